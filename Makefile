@@ -1,0 +1,55 @@
+# fxc: `make demo` and `make test` are all a person needs; both run `make setup` first.
+#
+#   setup      Debian packages (scripts/setup-system.sh, only the missing ones) + .venv/
+#              with `pip install -e '.[test]'`, redone only when pyproject.toml or the
+#              interpreter changes (the stamp file's name is keyed on both)
+#   demo       fxc inspect on the example documents
+#   test       pytest, then ruff
+#   lint       ruff only
+#   clean      build outputs and caches; distclean also removes .venv/
+
+PYTHON ?= python3
+VENV   := .venv
+VPY    := $(VENV)/bin/python
+
+# One key for "what the venv was built from": pyproject.toml's content and the interpreter.
+PY_ID     := $(shell $(PYTHON) -c 'import sys; print(sys.base_prefix, *sys.version_info[:3])' 2>/dev/null)
+SETUP_KEY := $(shell { cat pyproject.toml; echo '$(PY_ID)'; } | sha256sum | cut -c1-16)
+STAMP     := $(VENV)/.fxc-setup-$(SETUP_KEY)
+
+export PIP_DISABLE_PIP_VERSION_CHECK := 1
+
+.PHONY: setup system-packages demo test lint clean distclean
+
+setup: $(STAMP)
+
+system-packages:
+	@scripts/setup-system.sh
+
+$(STAMP): | system-packages
+	@test -n '$(PY_ID)' || { echo "make: '$(PYTHON)' does not run; set PYTHON=/path/to/python3 (>= 3.10)" >&2; exit 1; }
+	@if [ ! -x $(VPY) ] || [ "$$($(VPY) -c 'import sys; print(sys.base_prefix, *sys.version_info[:3])' 2>/dev/null)" != '$(PY_ID)' ]; then \
+	    echo "setup: creating $(VENV) with $(PYTHON) ($(PY_ID))"; \
+	    rm -rf $(VENV) && $(PYTHON) -m venv $(VENV); \
+	fi
+	$(VPY) -m pip install --quiet -e '.[test]'
+	@rm -f $(VENV)/.fxc-setup-*
+	@touch $@
+	@echo "setup: $(VENV) ready"
+
+demo: setup
+	$(VENV)/bin/fxc inspect examples/*.dae
+
+test: setup
+	$(VPY) -m pytest
+	$(VENV)/bin/ruff check .
+
+lint: setup
+	$(VENV)/bin/ruff check .
+
+clean:
+	rm -rf build dist out tests/_output .pytest_cache .ruff_cache *.egg-info
+	find . -path ./$(VENV) -prune -o -name __pycache__ -type d -prune -exec rm -rf {} +
+
+distclean: clean
+	rm -rf $(VENV)

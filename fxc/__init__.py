@@ -1,0 +1,3 @@
+"""fxc: a COLLADA FX effects compiler."""
+
+__version__ = "0.1.0"

@@ -1,0 +1,69 @@
+"""The catalogue of diagnostic codes.
+
+Codes are stable: tools grep for them, CI annotations link them, suppressions name them.
+Never renumber; retire a code by leaving it here with "(retired)" in its summary.
+Ranges: FXC00x loading, FXC01x URIs and archives, FXC02x reading, FXC03x resolution,
+FXC04x profiles and techniques, FXC1xx code generation and glslang.
+"""
+
+from __future__ import annotations
+
+from .model import Diagnostic, Origin, Severity
+
+CODES: dict[str, str] = {
+    "FXC001": "malformed XML",
+    "FXC002": "DTD, entity declaration or external entity refused",
+    "FXC003": "input file missing or unreadable",
+    "FXC004": "not a COLLADA document (unknown root element or namespace)",
+    "FXC005": "namespace and version attribute disagree; the namespace wins",
+    "FXC006": "bad .zae archive (not a zip, no manifest, unsafe or oversized member)",
+    "FXC007": "path leaves the asset root; refused",
+    "FXC008": "URI names an id that does not exist",
+    "FXC009": "URI is not well formed; read leniently",
+    "FXC010": "referenced document could not be loaded",
+    "FXC011": "document is not UTF-8/UTF-16 or has an encoding error",
+    "FXC012": "id used more than once in a document; the first one is used",
+    "FXC013": "SID path is malformed or names no element",
+    "FXC020": "number or value text could not be parsed",
+    "FXC021": "element not allowed here; ignored",
+    "FXC022": "unknown profile_COMMON shading element",
+    "FXC023": "profile_COMMON technique without a shading element",
+    "FXC030": "param ref names no newparam in any enclosing scope",
+    "FXC031": "texture= names an image id instead of a sampler param",
+    "FXC032": "image not declared",
+    "FXC033": "image file does not exist",
+    "FXC034": "<transparent> without opaque=; A_ONE assumed",
+    "FXC035": "texcoord has no bind_vertex_input; texcoord set 0 assumed",
+    "FXC036": "value coerced to the channel's type",
+    "FXC037": "value type does not fit the channel",
+    "FXC038": "sampler without an image",
+    "FXC039": "setparam names no newparam",
+    "FXC040": "material names an effect that does not exist",
+    "FXC041": "profile recognised but not compiled by fxc",
+    "FXC042": "technique_hint matches no technique",
+    "FXC043": "effect has no technique fxc can use",
+    "FXC044": "opaque mode not defined in this COLLADA version",
+    "FXC045": "unknown opaque mode",
+}
+
+
+def make(
+    severity: Severity,
+    code: str,
+    message: str,
+    origin: Origin | None = None,
+    *,
+    file: str | None = None,
+    line: int | None = None,
+) -> Diagnostic:
+    """Build a Diagnostic, refusing codes that are not in the catalogue (a typo is a bug)."""
+    if code not in CODES:
+        raise KeyError(f"unknown diagnostic code {code}")
+    if origin is not None:
+        file = origin.file if file is None else file
+        line = origin.line if line is None else line
+    return Diagnostic(severity, code, message, file, line)
+
+
+def has_errors(diagnostics) -> bool:
+    return any(d.severity == "error" for d in diagnostics)

@@ -1,0 +1,761 @@
+"""Safe loading of COLLADA documents (.dae, .zae), URIs, ids and SID paths.
+
+This is the only module that touches the file system for document data. Three rules make it
+safe to run on files written by anyone:
+
+- XML is parsed by a hardened lxml parser; a DOCTYPE that declares entities or names an
+  external DTD is refused before parsing (FXC002), so no billion-laughs and no XXE.
+- Every path (input, referenced document, image, archive member) is resolved, symlinks
+  included, and must lie inside the asset root; anything else is refused (FXC007) without
+  being opened.
+- A .zae is read in memory, never extracted; unsafe members (absolute or escaping names,
+  symlinks, oversized or absurdly compressed entries) refuse the whole archive (FXC006).
+
+Inside the URI space an archive behaves like a folder: `models/a.zae/dir/doc.dae` names the
+member `dir/doc.dae`, relative URIs of that document resolve next to it in the archive, and a
+member that is itself a zip can be walked into (`a.zae/inner.zip/dir/doc.dae`). Every failure
+is a Diagnostic appended to `Loader.diagnostics`; nothing here prints or raises to the caller.
+"""
+
+from __future__ import annotations
+
+import io
+import os
+import posixpath
+import re
+import stat
+import zipfile
+from collections import deque
+from dataclasses import dataclass, field, replace
+from pathlib import Path
+from urllib.parse import quote, unquote, urljoin, urlsplit
+
+from lxml import etree
+
+from .diagnostics import make
+from .model import Diagnostic, Origin, Severity
+
+NAMESPACES = {
+    "http://www.collada.org/2005/11/COLLADASchema": "1.4.1",
+    "http://www.collada.org/2008/03/COLLADASchema": "1.5.0",
+}
+_VERSION_ATTRS = {"1.4.1": ("1.4.0", "1.4.1"), "1.5.0": ("1.5.0",)}
+_XML_BASE = "{http://www.w3.org/XML/1998/namespace}base"
+
+MAX_FILE_BYTES = 512 * 1024 * 1024  # a document or archive on disk
+MAX_MEMBER_BYTES = 256 * 1024 * 1024  # one archive member, uncompressed
+MAX_ARCHIVE_BYTES = 1024 * 1024 * 1024  # all members of one archive, uncompressed
+MAX_RATIO = 200  # uncompressed/compressed, checked for members over RATIO_MIN_BYTES
+RATIO_MIN_BYTES = 1024 * 1024
+MAX_MEMBERS = 10000
+MAX_NESTING = 4  # archives inside archives
+
+_ARCHIVE_SUFFIXES = (".zae", ".zip")
+_ZIP_MAGIC = (b"PK\x03\x04", b"PK\x05\x06")
+_DRIVE = re.compile(r"^[A-Za-z]:(/|$)")  # C:/x (after backslashes became slashes)
+_DRIVE_PATH = re.compile(r"^/[A-Za-z]:(/|$)")  # /C:/x, the path of file:///C:/x
+_DRIVE_NETLOC = re.compile(r"^[A-Za-z]:$")  # file://C:/x puts the drive in the netloc
+_ENCODING_ERRORS = {
+    etree.ErrorTypes.ERR_INVALID_ENCODING,
+    etree.ErrorTypes.ERR_UNSUPPORTED_ENCODING,
+    etree.ErrorTypes.ERR_UNKNOWN_ENCODING,
+    etree.ErrorTypes.ERR_ENCODING_NAME,
+}
+_UTF_NAMES = {"UTF-8", "UTF8", "UTF-16", "UTF-16LE", "UTF-16BE", "US-ASCII", "ASCII"}
+
+
+class _Refuse(Exception):
+    """An archive or member that must not be read; the message says why."""
+
+
+@dataclass(frozen=True)
+class _Loc:
+    """Where bytes live: a resolved file inside the root, then member names of nested zips."""
+
+    disk: Path
+    members: tuple[str, ...] = ()
+
+
+@dataclass
+class _Archive:
+    """A validated zip held in memory: normalized member name -> ZipInfo (files only)."""
+
+    zf: zipfile.ZipFile
+    files: dict[str, zipfile.ZipInfo]
+
+
+@dataclass(frozen=True)
+class _Target:
+    """A URI after joining and leniency: what it names, or why it names nothing."""
+
+    kind: str  # ok | missing | refused | foreign | bad
+    loc: _Loc | None = None
+    display: str | None = None
+    fragment: str = ""
+
+
+@dataclass(frozen=True)
+class Resource:
+    """A file a document refers to (an image, an include), resolved but not read.
+
+    `display` says where it was looked for, relative to the asset root, so output never holds
+    absolute paths; for a Windows or network path it is that path, which cannot exist here.
+    """
+
+    uri: str
+    display: str | None
+    exists: bool
+    refused: bool
+    _loader: Loader | None = field(default=None, repr=False, compare=False)
+    _loc: _Loc | None = field(default=None, repr=False, compare=False)
+
+    def read_bytes(self) -> bytes:
+        """The file's bytes; refused and missing resources raise as open() would."""
+        if self.refused:
+            raise PermissionError(f"{self.uri}: outside the asset root; refused")
+        if not self.exists or self._loader is None or self._loc is None:
+            raise FileNotFoundError(f"{self.uri}: no such file")
+        try:
+            return self._loader._read_loc(self._loc)
+        except _Refuse as exc:
+            raise PermissionError(f"{self.uri}: {exc}") from None
+
+
+@dataclass(frozen=True)
+class SidPath:
+    """A parsed SID path: `start` is an id or "." (relative), then sids, then a selector."""
+
+    start: str
+    sids: tuple[str, ...]
+    member: str | None = None
+    indices: tuple[int, ...] = ()
+
+
+class Document:
+    """One parsed COLLADA document: its root element, version and id index."""
+
+    def __init__(self, loader: Loader, display: str, root: etree._Element, loc: _Loc,
+                 namespace: str, version: str) -> None:
+        self.loader = loader
+        self.display = display
+        self.root = root
+        self.namespace = namespace
+        self.version = version
+        self._loc = loc
+        self._uri = loader._uri(loc)
+        self._ids: dict[str, etree._Element] = {}
+        for el in root.iter(etree.Element):
+            ident = el.get("id")
+            if ident is None:
+                continue
+            if ident in self._ids:
+                self.diag("warning", "FXC012", f"id {ident!r} is used again (first at line "
+                          f"{self._ids[ident].sourceline}); the first one is used", el)
+            else:
+                self._ids[ident] = el
+
+    def __repr__(self) -> str:
+        return f"<Document {self.display} COLLADA {self.version}>"
+
+    def q(self, local: str) -> str:
+        """The Clark name of a COLLADA element, for find/findall/iter."""
+        return f"{{{self.namespace}}}{local}"
+
+    def local(self, el: etree._Element) -> str:
+        """The element's local name; '' for comments, PIs and entities."""
+        tag = el.tag
+        return tag.rpartition("}")[2] if isinstance(tag, str) else ""
+
+    def by_id(self, id: str) -> etree._Element | None:
+        return self._ids.get(id)
+
+    def line(self, el: etree._Element | None) -> int | None:
+        return None if el is None else el.sourceline
+
+    def origin(self, el: etree._Element | None) -> Origin:
+        return Origin(self.display, self.line(el))
+
+    def diag(self, severity: Severity, code: str, message: str,
+             el: etree._Element | None = None) -> Diagnostic:
+        """Record a finding at `el`'s line of this document and return it."""
+        d = make(severity, code, message, file=self.display, line=self.line(el))
+        self.loader.diagnostics.append(d)
+        return d
+
+    def resolve_element(self, url: str, context: etree._Element | None = None,
+                        ) -> tuple[Document, etree._Element] | None:
+        """The element a URI names: `#id` here, `other.dae#id` in a document loaded once.
+
+        A URI without a fragment names the other document's root. A bare `id` with no `#`
+        that matches an id here is accepted with a warning (exporters write that).
+        """
+        text = url.strip()
+        if not text:
+            self.diag("error", "FXC009", "empty URI", context)
+            return None
+        if text.startswith("#"):
+            return self._lookup(self, unquote(text[1:]), text, context)
+        if "#" not in text and "/" not in text and text in self._ids:
+            self.diag("warning", "FXC009", f"URI {text!r} lacks '#'; read as '#{text}'", context)
+            return self, self._ids[text]
+        target = self.loader._target(self, text, context)
+        if target.kind != "ok" or target.loc is None:
+            if target.kind != "refused":
+                self.diag("error", "FXC010", f"{text!r}: document "
+                          f"{target.display or text!r} not found", context)
+            return None
+        other = self if target.loc == self._loc else self.loader._load_loc(target.loc)
+        if other is None:
+            self.diag("error", "FXC010", f"{text!r}: document {target.display} could not "
+                      "be loaded", context)
+            return None
+        if not target.fragment:
+            return other, other.root
+        return self._lookup(other, target.fragment, text, context)
+
+    def _lookup(self, doc: Document, ident: str, url: str, context: etree._Element | None,
+                ) -> tuple[Document, etree._Element] | None:
+        el = doc.by_id(ident)
+        if el is None:
+            where = "" if doc is self else f" in {doc.display}"
+            self.diag("error", "FXC008", f"{url!r}: no element with id {ident!r}{where}",
+                      context)
+            return None
+        return doc, el
+
+    def resolve_resource(self, uri: str, context: etree._Element | None = None) -> Resource:
+        """Where a file URI (an image path) points, honouring xml:base; never raises."""
+        t = self.loader._target(self, uri, context)
+        if t.kind == "refused":
+            return Resource(uri, None, exists=False, refused=True)
+        exists = t.kind == "ok" and t.loc is not None
+        return Resource(uri, t.display, exists, refused=False, _loader=self.loader,
+                        _loc=t.loc if exists else None)
+
+    def _bases(self, context: etree._Element | None) -> list[str]:
+        """xml:base values on context and its ancestors, outermost first."""
+        if context is None:
+            return []
+        out = [b for b in (context.get(_XML_BASE),) if b is not None]
+        out += [a.get(_XML_BASE) for a in context.iterancestors() if a.get(_XML_BASE)]
+        return out[::-1]
+
+
+class Loader:
+    """Loads documents at most once each, refuses anything outside the asset root, and
+    collects every diagnostic of loading and URI work in `diagnostics`, in order."""
+
+    def __init__(self, root: Path | str) -> None:
+        self.root = Path(root).resolve()
+        self.diagnostics: list[Diagnostic] = []
+        self._docs: dict[_Loc, Document | None] = {}
+        self._archives: dict[_Loc, _Archive | None] = {}
+
+    # ------------------------------------------------------------------ public
+
+    def load(self, path: str | Path) -> Document | None:
+        """Load a .dae or .zae input (relative paths are taken from the cwd)."""
+        given = Path(path).as_posix()
+        try:
+            absolute = os.path.join(os.getcwd(), os.fspath(path))
+        except (OSError, TypeError, ValueError):
+            self._diag("error", "FXC003", "input path cannot be read", given)
+            return None
+        status, loc, display = self._locate(absolute)
+        if status == "refused":
+            self._diag("error", "FXC007", "input lies outside the asset root; refused "
+                       "(name a wider --root to allow it)", given)
+            return None
+        if status != "ok" or loc is None:
+            self._diag("error", "FXC003", "input file does not exist", display or given)
+            return None
+        return self._load_loc(loc)
+
+    # ------------------------------------------------------------------ locations
+
+    def _diag(self, severity: Severity, code: str, message: str, file: str | None = None,
+              line: int | None = None) -> Diagnostic:
+        d = make(severity, code, message, file=file, line=line)
+        self.diagnostics.append(d)
+        return d
+
+    def _display(self, loc: _Loc) -> str:
+        rel = loc.disk.relative_to(self.root).as_posix()
+        return "/".join([rel, *loc.members])
+
+    def _uri(self, loc: _Loc) -> str:
+        path = "/".join([loc.disk.as_posix(), *loc.members])
+        return "file://" + quote(path, safe="/")
+
+    def _inside(self, p: Path) -> bool:
+        return p == self.root or p.is_relative_to(self.root)
+
+    def _locate(self, path: str) -> tuple[str, _Loc | None, str | None]:
+        """Resolve an absolute path to a location: ("ok"|"missing"|"refused"|"bad", loc, display).
+
+        Only paths already proven inside the root are stat'ed; archives on the way are
+        walked into (an archive is a folder in URI space).
+        """
+        try:
+            resolved = Path(path).resolve()
+        except (OSError, RuntimeError, ValueError):
+            return "bad", None, None
+        if not self._inside(resolved):
+            return "refused", None, None
+        display = resolved.relative_to(self.root).as_posix()
+        cur = resolved
+        while True:
+            try:
+                if cur.is_file():
+                    break
+            except (OSError, ValueError):
+                pass
+            if cur == self.root:
+                return "missing", None, display
+            cur = cur.parent
+        if cur == resolved:
+            return "ok", _Loc(cur), display
+        if not cur.name.lower().endswith(_ARCHIVE_SUFFIXES):
+            return "missing", None, display
+        loc = _Loc(cur)
+        members = self._find_member(loc, resolved.relative_to(cur).as_posix())
+        if members is None:
+            return "missing", None, display
+        return "ok", _Loc(cur, members), display
+
+    def _find_member(self, loc: _Loc, rest: str) -> tuple[str, ...] | None:
+        """Member names leading to `rest` inside the archive at `loc` (nested zips walked)."""
+        arch = self._archive(loc)
+        if arch is None:
+            return None
+        if rest in arch.files:
+            return (*loc.members, rest)
+        parts = rest.split("/")
+        for i in range(len(parts) - 1, 0, -1):
+            prefix = "/".join(parts[:i])
+            if prefix in arch.files and prefix.lower().endswith(_ARCHIVE_SUFFIXES):
+                return self._find_member(_Loc(loc.disk, (*loc.members, prefix)),
+                                         "/".join(parts[i:]))
+        return None
+
+    def _read_loc(self, loc: _Loc) -> bytes:
+        """The bytes at a location; raises OSError or _Refuse (callers turn that into data)."""
+        if not loc.members:
+            if loc.disk.stat().st_size > MAX_FILE_BYTES:
+                raise _Refuse(f"larger than {MAX_FILE_BYTES >> 20} MiB")
+            return loc.disk.read_bytes()
+        parent = _Loc(loc.disk, loc.members[:-1])
+        arch = self._archive(parent)
+        name = loc.members[-1]
+        if arch is None or name not in arch.files:
+            raise FileNotFoundError(self._display(loc))
+        info = arch.files[name]
+        try:
+            with arch.zf.open(info) as f:
+                data = f.read(MAX_MEMBER_BYTES + 1)
+        except (zipfile.BadZipFile, RuntimeError, NotImplementedError, EOFError, ValueError,
+                OSError) as exc:  # bad CRC, encrypted, unknown compression, truncated
+            raise _Refuse(f"member cannot be read: {exc}") from None
+        if len(data) > MAX_MEMBER_BYTES or len(data) > info.file_size:
+            raise _Refuse("member is larger than its header says")
+        return data
+
+    def _archive(self, loc: _Loc, data: bytes | None = None) -> _Archive | None:
+        """The validated archive at `loc`, opened once; None (after FXC006) when unsafe."""
+        if loc in self._archives:
+            return self._archives[loc]
+        display = self._display(loc)
+        arch = None
+        try:
+            if len(loc.members) >= MAX_NESTING:
+                raise _Refuse(f"archives nested more than {MAX_NESTING} deep")
+            if data is None:
+                data = self._read_loc(loc)
+            arch = _open_zip(data)
+        except _Refuse as exc:
+            self._diag("error", "FXC006", f"archive refused: {exc}", display)
+        except OSError as exc:
+            self._diag("error", "FXC003", f"cannot read archive: {exc.strerror or exc}",
+                       display)
+        self._archives[loc] = arch
+        return arch
+
+    def _target(self, doc: Document, uri: str, context: etree._Element | None) -> _Target:
+        """Join a URI with the document's URI and xml:base, leniently; emits FXC007/FXC009."""
+        line = doc.line(context)
+        base = doc._uri
+        for b in doc._bases(context):
+            base = urljoin(base, self._lenient(doc, b, line))
+        text = self._lenient(doc, uri.strip(), line)
+        if not text:
+            doc.diag("warning", "FXC009", "empty URI", context)
+            return _Target("bad")
+        parts = urlsplit(urljoin(base, text))
+        fragment = unquote(parts.fragment)
+        if parts.scheme.lower() != "file":
+            doc.diag("error", "FXC007", f"{uri!r} is not a local file; fxc reads files under "
+                     "the asset root only", context)
+            return _Target("refused")
+        netloc, path = parts.netloc, unquote(parts.path)
+        if _DRIVE_NETLOC.match(netloc):
+            netloc, path = "", f"/{netloc}{path}"
+        if netloc and netloc.lower() != "localhost":
+            doc.diag("info", "FXC009", f"{uri!r} names a file on host {netloc!r}; "
+                     "it cannot exist here", context)
+            return _Target("foreign", display=f"//{netloc}{path}", fragment=fragment)
+        if _DRIVE_PATH.match(path):
+            doc.diag("info", "FXC009", f"{uri!r} is an absolute Windows path; "
+                     "it cannot exist here", context)
+            return _Target("foreign", display=path[1:], fragment=fragment)
+        if parts.query:
+            doc.diag("info", "FXC009", f"{uri!r}: query '?{parts.query}' ignored", context)
+        status, loc, display = self._locate(path)
+        if status == "refused":
+            doc.diag("error", "FXC007", f"{uri!r} leaves the asset root; refused", context)
+        elif status == "bad":
+            doc.diag("warning", "FXC009", f"{uri!r} is not a usable path", context)
+        return _Target(status, loc, display, fragment)
+
+    def _lenient(self, doc: Document, text: str, line: int | None) -> str:
+        """Raw OS paths as exporters write them, turned into URIs, with a note that we did."""
+        if "\\" in text:
+            text = text.replace("\\", "/")
+            self._diag("warning", "FXC009", f"backslashes in URI {text!r} read as '/'",
+                       doc.display, line)
+        if _DRIVE.match(text):
+            text = "file:///" + text
+        return text
+
+    # ------------------------------------------------------------------ documents
+
+    def _load_loc(self, loc: _Loc) -> Document | None:
+        """Load the document (or archive root document) at `loc`, once per location."""
+        if loc in self._docs:
+            return self._docs[loc]
+        self._docs[loc] = None  # a failure is remembered, and so are its diagnostics
+        display = self._display(loc)
+        try:
+            data = self._read_loc(loc)
+        except _Refuse as exc:
+            self._diag("error", "FXC006" if loc.members else "FXC003", str(exc), display)
+            return None
+        except OSError as exc:
+            self._diag("error", "FXC003", f"cannot read: {exc.strerror or exc}", display)
+            return None
+        name = (loc.members[-1] if loc.members else loc.disk.name).lower()
+        if data.startswith(_ZIP_MAGIC) or name.endswith(_ARCHIVE_SUFFIXES):
+            member = self._archive_root(loc, data, display)
+            doc = None if member is None else self._load_loc(member)
+        else:
+            doc = self._parse_document(loc, data, display)
+        self._docs[loc] = doc
+        return doc
+
+    def _archive_root(self, loc: _Loc, data: bytes, display: str) -> _Loc | None:
+        """The root document of an archive: manifest.xml's <dae_root>, else the lone .dae."""
+        arch = self._archive(loc, data)
+        if arch is None:
+            return None
+        manifest = next((n for n in arch.files if n.lower() == "manifest.xml"), None)
+        if manifest is None:
+            tops = [n for n in arch.files if "/" not in n and n.lower().endswith(".dae")]
+            if len(tops) != 1:
+                self._diag("error", "FXC006", f"no manifest.xml and {len(tops)} .dae files at "
+                           "the top level; cannot tell which is the root document", display)
+                return None
+            self._diag("warning", "FXC006", f"no manifest.xml; using the only top-level "
+                       f"document {tops[0]}", display)
+            return _Loc(loc.disk, (*loc.members, tops[0]))
+        mdisplay = f"{display}/{manifest}"
+        try:
+            root = self._parse(self._read_loc(_Loc(loc.disk, (*loc.members, manifest))),
+                               mdisplay)
+        except (_Refuse, OSError) as exc:
+            self._diag("error", "FXC006", f"cannot read manifest.xml: {exc}", display)
+            return None
+        if root is None:
+            return None
+        el = next((e for e in root.iter(etree.Element) if etree.QName(e).localname ==
+                   "dae_root"), None)
+        text = (el.text or "").strip() if el is not None else ""
+        if not text:
+            self._diag("error", "FXC006", "manifest.xml has no <dae_root>", mdisplay)
+            return None
+        parts = urlsplit(urljoin(self._uri(loc) + "/", text.replace("\\", "/")))
+        status, target, _ = self._locate(unquote(parts.path)) if parts.scheme == "file" else (
+            "bad", None, None)
+        if (status != "ok" or target is None or target.disk != loc.disk
+                or target.members[:len(loc.members)] != loc.members
+                or len(target.members) <= len(loc.members)):
+            self._diag("error", "FXC006", f"<dae_root> {text!r} names no document inside the "
+                       "archive", mdisplay, el.sourceline if el is not None else None)
+            return None
+        return target
+
+    def _parse_document(self, loc: _Loc, data: bytes, display: str) -> Document | None:
+        root = self._parse(data, display)
+        if root is None:
+            return None
+        qn = etree.QName(root)
+        version = NAMESPACES.get(qn.namespace or "")
+        if qn.localname != "COLLADA" or version is None:
+            self._diag("error", "FXC004", f"root element is <{root.tag}>; expected <COLLADA> "
+                       "in a COLLADA 1.4 or 1.5 namespace", display, root.sourceline)
+            return None
+        attr = root.get("version")
+        if attr is None:
+            self._diag("warning", "FXC005", f"<COLLADA> has no version attribute; read as "
+                       f"{version} by its namespace", display, root.sourceline)
+        elif attr.strip() not in _VERSION_ATTRS[version]:
+            self._diag("warning", "FXC005", f"version={attr!r} but the namespace is COLLADA "
+                       f"{version}'s; read as {version}", display, root.sourceline)
+        return Document(self, display, root, loc, qn.namespace or "", version)
+
+    def _parse(self, data: bytes, display: str) -> etree._Element | None:
+        """Parse XML bytes with no DTD, no entities and no network; None after a diagnostic."""
+        refusal = _doctype_refusal(data)
+        if refusal:
+            self._diag("error", "FXC002", refusal, display)
+            return None
+        attempts: list[str] = []
+        parser = etree.XMLParser(resolve_entities=False, no_network=True, load_dtd=False,
+                                 dtd_validation=False, huge_tree=False, attribute_defaults=False)
+        parser.resolvers.add(_RefusingResolver(attempts))
+        try:
+            root = etree.fromstring(data, parser)
+        except etree.XMLSyntaxError as exc:
+            line = exc.position[0] if exc.position else exc.lineno
+            col = exc.position[1] if exc.position else None
+            msg = exc.msg or str(exc)
+            if attempts:
+                self._diag("error", "FXC002", "external entity or DTD refused", display, line)
+            elif exc.code in _ENCODING_ERRORS:
+                self._diag("error", "FXC011", f"encoding error: {msg}", display, line)
+            else:
+                where = f" (column {col})" if col else ""
+                self._diag("error", "FXC001", f"malformed XML: {msg}{where}", display, line)
+            return None
+        except (etree.LxmlError, ValueError) as exc:
+            self._diag("error", "FXC001", f"malformed XML: {exc}", display)
+            return None
+        info = root.getroottree().docinfo
+        dtd = info.internalDTD
+        entities = list(dtd.entities()) if dtd is not None else []
+        if (attempts or info.system_url or info.public_id or entities
+                or any(isinstance(n, etree._Entity) for n in root.iter())):
+            self._diag("error", "FXC002", "DOCTYPE with entities or an external DTD refused",
+                       display)
+            return None
+        encoding = (info.encoding or "UTF-8").upper()
+        if encoding not in _UTF_NAMES:
+            self._diag("warning", "FXC011", f"document is encoded as {info.encoding}; COLLADA "
+                       "documents should be UTF-8", display)
+        return root
+
+
+class _RefusingResolver(etree.Resolver):
+    """Answers every external entity/DTD fetch with nothing, and remembers that one was tried."""
+
+    def __init__(self, attempts: list[str]) -> None:
+        super().__init__()
+        self.attempts = attempts
+
+    def resolve(self, url, pubid, context):  # noqa: ANN001, ANN201 (lxml's signature)
+        self.attempts.append(str(url))
+        return self.resolve_string("", context)
+
+
+_DOCTYPE_MARKS = tuple("<!DOCTYPE".encode(e) for e in ("utf-8", "utf-16-le", "utf-16-be"))
+_EXTERNAL_ID = re.compile(r"<!DOCTYPE\s+[^\s\[>]+\s+(SYSTEM|PUBLIC)\b")
+
+
+def _doctype_refusal(data: bytes) -> str | None:
+    """Why a DOCTYPE must be refused before parsing (entities, external DTD), or None.
+
+    Checked on the raw text so that libxml2 never sees an entity it could expand; a DOCTYPE
+    that only names the root element is harmless and allowed.
+    """
+    if not any(mark in data for mark in _DOCTYPE_MARKS):
+        return None
+    if data.startswith((b"\xff\xfe", b"\xfe\xff")):
+        text = data.decode("utf-16", errors="replace")
+    elif data.startswith(b"<\x00"):
+        text = data.decode("utf-16-le", errors="replace")
+    elif data.startswith(b"\x00<"):
+        text = data.decode("utf-16-be", errors="replace")
+    else:
+        text = data.decode("utf-8", errors="replace")
+    at = text.find("<!DOCTYPE")
+    if at < 0:
+        return None
+    if _EXTERNAL_ID.match(text, at):
+        return "DOCTYPE names an external DTD; refused"
+    if "<!ENTITY" in text[at:]:
+        return "DOCTYPE declares entities; refused"
+    return None
+
+
+def _open_zip(data: bytes) -> _Archive:
+    """Open and vet a zip held in memory; raises _Refuse for anything unsafe."""
+    try:
+        zf = zipfile.ZipFile(io.BytesIO(data))
+        infos = zf.infolist()
+    except (zipfile.BadZipFile, zipfile.LargeZipFile, OSError, ValueError, EOFError) as exc:
+        raise _Refuse(f"not a zip archive ({exc})") from None
+    if len(infos) > MAX_MEMBERS:
+        raise _Refuse(f"{len(infos)} members (more than {MAX_MEMBERS})")
+    files: dict[str, zipfile.ZipInfo] = {}
+    total = 0
+    for info in infos:
+        raw = info.filename
+        name = raw.replace("\\", "/")
+        if "\x00" in name or name.startswith("/") or re.match(r"^[A-Za-z]:", name):
+            raise _Refuse(f"member {raw!r} has an absolute name")
+        norm = posixpath.normpath(name)
+        if norm == ".." or norm.startswith("../"):
+            raise _Refuse(f"member {raw!r} leaves the archive")
+        if stat.S_ISLNK(info.external_attr >> 16):
+            raise _Refuse(f"member {raw!r} is a symbolic link")
+        if info.file_size > MAX_MEMBER_BYTES:
+            raise _Refuse(f"member {raw!r} is {info.file_size >> 20} MiB uncompressed "
+                          f"(more than {MAX_MEMBER_BYTES >> 20} MiB)")
+        if info.file_size > RATIO_MIN_BYTES and (
+                info.compress_size == 0 or info.file_size / info.compress_size > MAX_RATIO):
+            raise _Refuse(f"member {raw!r} is compressed more than {MAX_RATIO}:1 (zip bomb?)")
+        total += info.file_size
+        if total > MAX_ARCHIVE_BYTES:
+            raise _Refuse(f"members add up to more than {MAX_ARCHIVE_BYTES >> 20} MiB")
+        if not info.is_dir() and norm != ".":
+            files.setdefault(norm, info)
+    return _Archive(zf, files)
+
+
+# --------------------------------------------------------------------------- roots
+
+
+def default_root(inputs: list[Path], cwd: Path) -> Path:
+    """The asset root when none is given: the cwd, unless inputs lie outside it.
+
+    Then it is the folder of such an input (the common folder of several, and of the cwd too
+    when other inputs lie inside it), so that naming a file elsewhere works and its
+    neighbours are reachable, but nothing above what the user pointed at.
+    """
+    cwd = Path(cwd).resolve()
+    folders: list[str] = []
+    inside = False
+    for p in inputs:
+        r = (cwd / p).resolve()
+        if r == cwd or r.is_relative_to(cwd):
+            inside = True
+            continue
+        folder = r.parent
+        while not folder.is_dir() and folder != folder.parent:  # a member path in a .zae
+            folder = folder.parent
+        folders.append(str(folder))
+    if not folders:
+        return cwd
+    if inside:
+        folders.append(str(cwd))
+    return Path(os.path.commonpath(folders))
+
+
+# --------------------------------------------------------------------------- SID paths
+
+_INDICES = re.compile(r"^(?P<sid>[^()]+?)(?P<idx>(?:\(\d+\))+)$")
+_MEMBER = re.compile(r"^[A-Za-z_][\w\-]*$")
+
+
+def parse_sid_path(path: str) -> SidPath:
+    """Split a SID path (`Camera01/YFOV`, `./here/trans.X`, `here/mat(3)(2)`).
+
+    The first segment is an id, or "." for the current scope; a path with no "/" is a bare
+    sid relative to the current scope. The last segment may end in `.MEMBER` (split at its
+    last dot) or one or two `(i)` indices. Raises ValueError for a malformed path.
+    """
+    text = path.strip()
+    segments = text.split("/")
+    if len(segments) == 1:
+        start, sids = ".", segments
+    else:
+        start, sids = segments[0], segments[1:]
+    if not start or not text:
+        raise ValueError(f"SID path {path!r} has an empty first segment")
+    last = sids[-1]
+    member: str | None = None
+    indices: tuple[int, ...] = ()
+    m = _INDICES.match(last)
+    if m:
+        indices = tuple(int(i) for i in re.findall(r"\((\d+)\)", m.group("idx")))
+        if len(indices) > 2:
+            raise ValueError(f"SID path {path!r} has more than two indices")
+        last = m.group("sid")
+    elif "." in last:
+        last, member = last.rsplit(".", 1)
+        if not _MEMBER.match(member):
+            raise ValueError(f"SID path {path!r} has a bad member selector {member!r}")
+    sids = [*sids[:-1], last]
+    for sid in sids:
+        if not sid or any(c in sid for c in "()") or sid.isspace():
+            raise ValueError(f"SID path {path!r} has an empty or malformed segment")
+    return SidPath(start, tuple(sids), member, indices)
+
+
+def find_by_sid(doc: Document, start: etree._Element, sid: str) -> etree._Element | None:
+    """The element with `sid` in `start`'s scope, breadth first (shallowest, then first).
+
+    A sid is unique among the descendants of its nearest ancestor with an id or sid, so the
+    search does not descend below an element carrying an id or sid of its own (that element
+    opens a nested scope); such an element is itself a candidate. `start` is not a candidate.
+    """
+    queue = deque(start.iterchildren(etree.Element))
+    while queue:
+        el = queue.popleft()
+        if el.get("sid") == sid:
+            return el
+        if el.get("id") is None and el.get("sid") is None:
+            queue.extend(el.iterchildren(etree.Element))
+    return None
+
+
+def resolve_sid_path(doc: Document, path: str, context: etree._Element | None = None,
+                     ) -> tuple[etree._Element, SidPath] | None:
+    """The element a SID path names, and the parsed path (for its member/indices).
+
+    "." starts at `context`; if the first sid is not in its scope, the enclosing scopes are
+    tried outward, since the element holding a relative address is seldom the scope itself.
+    A last segment `a.b` that is not sid `a` with member `b` may be the sid `a.b` (NCNames
+    allow dots); then the returned path has no member. Failures give FXC013 and None.
+    """
+    try:
+        sp = parse_sid_path(path)
+    except ValueError as exc:
+        doc.diag("error", "FXC013", str(exc), context)
+        return None
+    if sp.start == ".":
+        if context is None:
+            doc.diag("error", "FXC013", f"relative SID path {path!r} without a context element")
+            return None
+        scopes = [context, *context.iterancestors()]
+    else:
+        el = doc.by_id(sp.start)
+        if el is None:
+            doc.diag("error", "FXC013", f"SID path {path!r}: no element with id "
+                     f"{sp.start!r}", context)
+            return None
+        scopes = [el]
+    for scope in scopes:
+        el, found = scope, True
+        for i, sid in enumerate(sp.sids):
+            hit = find_by_sid(doc, el, sid)
+            if hit is None and i == len(sp.sids) - 1 and sp.member is not None:
+                hit = find_by_sid(doc, el, f"{sid}.{sp.member}")
+                if hit is not None:
+                    sp = replace(sp, sids=(*sp.sids[:-1], f"{sid}.{sp.member}"), member=None)
+            if hit is None:
+                found = False
+                break
+            el = hit
+        if found:
+            return el, sp
+    doc.diag("error", "FXC013", f"SID path {path!r} names no element", context)
+    return None

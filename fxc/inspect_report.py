@@ -1,0 +1,99 @@
+"""`fxc inspect` output: the resolved documents as JSON data or as text for a person."""
+
+from __future__ import annotations
+
+from .model import Effect, ResolvedDocument, ResolvedMaterial
+
+
+def material_json(m: ResolvedMaterial) -> dict:
+    out: dict = {
+        "id": m.id, "name": m.name, "effect": m.effect, "profile": m.profile,
+        "technique": m.technique, "technique_reason": m.technique_reason,
+        "instanced": m.instanced,
+    }
+    if m.shading is not None:
+        out["shading"] = m.shading
+        out["channels"] = {name: ch.to_json() for name, ch in m.channels.items()}
+    if m.transparent_mode is not None:
+        out["transparent_mode"] = m.transparent_mode
+    out["params"] = {sid: p.to_json() for sid, p in m.params.items()}
+    if m.extras:
+        out["extras"] = m.extras
+    return out
+
+
+def effect_json(fx: Effect) -> dict:
+    profiles = []
+    for p in fx.profiles:
+        techniques = []
+        for t in p.techniques:
+            tj: dict = {"sid": t.sid}
+            if t.common is not None:
+                tj["shading"] = t.common.model
+            if t.passes:
+                tj["passes"] = [{"sid": ps.sid, "states": [s for s, _ in ps.states],
+                                 "shaders": [dict(sh) for sh in ps.shaders]}
+                                for ps in t.passes]
+            techniques.append(tj)
+        pj: dict = {"profile": p.kind, "techniques": techniques,
+                    "params": [x.sid for x in p.params]}
+        if p.platform:
+            pj["platform"] = p.platform
+        if p.code:
+            pj["code"] = [{k: v for k, v in c.items() if k != "text"} for c in p.code]
+        profiles.append(pj)
+    return {"id": fx.id, "name": fx.name, "params": [x.sid for x in fx.params],
+            "profiles": profiles}
+
+
+def document_json(d: ResolvedDocument) -> dict:
+    return {
+        "source": d.source,
+        "collada_version": d.collada_version or None,
+        "materials": [material_json(m) for m in d.materials],
+        "effects": [effect_json(fx) for fx in d.effects],
+        "images": [i.to_json() for i in d.images],
+        "diagnostics": [x.to_json() for x in d.diagnostics],
+    }
+
+
+def inspect_json(docs: list[ResolvedDocument]) -> dict:
+    return {"documents": [document_json(d) for d in docs]}
+
+
+def _value_text(ch) -> str:
+    if ch.kind == "texture":
+        img = ch.texture.image
+        name = img.id if img else "<none>"
+        state = "" if img is None or img.exists else " (missing)"
+        s = ch.texture.states
+        return (f"texture {name}{state} via {ch.texture.sid or '-'} texcoord {ch.texcoord} "
+                f"set {ch.input_set} [{s.wrap_s}/{s.wrap_t} {s.minfilter}/{s.magfilter}/"
+                f"{s.mipfilter}]")
+    vals = " ".join(f"{v:g}" for v in ch.value or ())
+    return f"{ch.kind} {vals}" + (f" (param {ch.param})" if ch.param else "")
+
+
+def inspect_text(docs: list[ResolvedDocument]) -> str:
+    lines: list[str] = []
+    for d in docs:
+        lines.append(f"{d.source}  (COLLADA {d.collada_version or '?'})")
+        for m in d.materials:
+            label = m.id if m.id is not None else "(no material)"
+            what = f"profile_{m.profile}/{m.technique}" if m.profile else "no technique"
+            shading = f" {m.shading}" if m.shading else ""
+            lines.append(f"  material {label}: effect {m.effect}, {what}{shading}"
+                         f"  [{m.technique_reason}]")
+            for name, ch in m.channels.items():
+                where = f"  @{ch.origin.line}" if ch.origin and ch.origin.line else ""
+                lines.append(f"    {name:<20} {_value_text(ch)}{where}")
+            if m.transparent_mode:
+                lines.append(f"    {'opaque mode':<20} {m.transparent_mode}")
+            if m.shading is None and m.params:
+                lines.append(f"    params: {', '.join(m.params)}")
+        for img in d.images:
+            lines.append(f"  image {img.id}: {img.path or '(embedded)'}"
+                         f"{'' if img.exists else '  MISSING'}")
+        for x in d.diagnostics:
+            lines.append(f"  {x.format()}")
+    return "\n".join(lines) + "\n"

@@ -1,0 +1,464 @@
+"""The effect model: what a COLLADA document says about effects, as frozen data.
+
+Two layers live here. The *read* layer (Effect, Profile, Technique, Param, ...) mirrors
+the document: values are as written, references are still sids and URIs, and every
+object remembers the file and line it came from. The *resolved* layer (ResolvedMaterial
+and friends) is what `fxc.resolve` makes of it: one entry per material, every channel
+turned into a colour, a float or a texture with its image and sampler states, and every
+value tagged with the declaration that won. Later stages (generators, the renderer) only
+ever see the resolved layer, so they never need to know COLLADA's scoping rules.
+
+Mappings are plain dicts inside frozen dataclasses: the objects are never mutated after
+construction and never hashed, and dicts keep document order, which the output relies on.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Literal
+
+Severity = Literal["error", "warning", "info"]
+
+
+@dataclass(frozen=True)
+class Origin:
+    """Where a thing was declared: the document (as displayed) and its 1-based line."""
+
+    file: str
+    line: int | None = None
+
+    def to_json(self) -> dict:
+        return {"file": self.file, "line": self.line}
+
+
+@dataclass(frozen=True)
+class Diagnostic:
+    """One finding, with a stable code from `fxc.diagnostics.CODES`.
+
+    `path` is an element path inside the document (e.g. `effect[@id='fx']/profile_COMMON`)
+    for the tools that want more than a line number.
+    """
+
+    severity: Severity
+    code: str
+    message: str
+    file: str | None = None
+    line: int | None = None
+    path: str | None = None
+
+    def to_json(self) -> dict:
+        return {
+            "severity": self.severity,
+            "code": self.code,
+            "message": self.message,
+            "file": self.file,
+            "line": self.line,
+        }
+
+    def format(self) -> str:
+        where = self.file or "<input>"
+        if self.line is not None:
+            where = f"{where}:{self.line}"
+        return f"{where}: {self.severity} {self.code}: {self.message}"
+
+
+# --------------------------------------------------------------------------- values
+
+
+@dataclass(frozen=True)
+class Value:
+    """A typed literal as the schemas spell it: `float3`, `bool2`, `int4x4`, `enum`...
+
+    `data` is flat, row-major for matrices (COLLADA writes matrices row by row).
+    Strings (enum, string) keep their text as the single item.
+    """
+
+    type: str
+    data: tuple
+
+    @property
+    def floats(self) -> tuple[float, ...]:
+        return tuple(float(x) for x in self.data)
+
+    def to_json(self) -> dict:
+        return {"type": self.type, "value": list(self.data)}
+
+
+@dataclass(frozen=True)
+class SamplerStates:
+    """Sampler state as written; None means "not written", defaults apply at resolution."""
+
+    wrap_s: str | None = None
+    wrap_t: str | None = None
+    wrap_p: str | None = None
+    minfilter: str | None = None
+    magfilter: str | None = None
+    mipfilter: str | None = None
+    border_color: tuple[float, ...] | None = None
+    mipmap_maxlevel: int | None = None
+    mipmap_bias: float | None = None
+    max_anisotropy: int | None = None
+
+
+@dataclass(frozen=True)
+class Sampler:
+    """A `<samplerXX>` newparam value.
+
+    1.4.1 samplers name a surface param by sid in `source`; 1.5 samplers hold an
+    `<instance_image url>` in `image_url`. Exporters mix them up, so both are kept.
+    """
+
+    type: str  # sampler1D, sampler2D, sampler3D, samplerCUBE, samplerRECT, samplerDEPTH
+    source: str | None = None
+    image_url: str | None = None
+    states: SamplerStates = SamplerStates()
+    origin: Origin | None = None
+
+
+@dataclass(frozen=True)
+class Surface:
+    """A 1.4.1 `<surface type>` newparam: which image(s) it is initialised from."""
+
+    type: str
+    init_from: str | None = None  # an image id
+    format: str | None = None
+    origin: Origin | None = None
+
+
+@dataclass(frozen=True)
+class Annotation:
+    name: str
+    value: Value | None
+
+
+ParamValue = Value | Sampler | Surface | None
+
+
+@dataclass(frozen=True)
+class Param:
+    """A `<newparam>`: a declaration in one scope (effect, profile, technique or pass)."""
+
+    sid: str
+    value: ParamValue
+    semantic: str | None = None
+    modifier: str | None = None
+    annotations: tuple[Annotation, ...] = ()
+    scope: str = "effect"  # effect | profile | technique | pass
+    origin: Origin | None = None
+
+
+@dataclass(frozen=True)
+class SetParam:
+    """A `<setparam ref>`: a new value for a param declared further out."""
+
+    ref: str
+    value: ParamValue
+    origin: Origin | None = None
+
+
+# --------------------------------------------------------------------------- images
+
+
+@dataclass(frozen=True)
+class Image:
+    """An `<image>`: a file reference (URI as written) or embedded hex data."""
+
+    id: str | None
+    name: str | None = None
+    uri: str | None = None
+    hex_format: str | None = None
+    hex_data: bytes | None = None
+    path: str | None = None  # where the file was looked for, relative to the asset root
+    exists: bool = False  # the file is there (or the data is embedded)
+    origin: Origin | None = None
+
+
+# --------------------------------------------------------------------------- profile_COMMON
+
+CHANNELS = (
+    "emission",
+    "ambient",
+    "diffuse",
+    "specular",
+    "shininess",
+    "reflective",
+    "reflectivity",
+    "transparent",
+    "transparency",
+    "index_of_refraction",
+)
+FLOAT_CHANNELS = frozenset({"shininess", "reflectivity", "transparency", "index_of_refraction"})
+SHADING_CHANNELS = {
+    "constant": ("emission", "reflective", "reflectivity", "transparent", "transparency",
+                 "index_of_refraction"),
+    "lambert": ("emission", "ambient", "diffuse", "reflective", "reflectivity", "transparent",
+                "transparency", "index_of_refraction"),
+    "phong": CHANNELS,
+    "blinn": CHANNELS,
+}
+
+
+@dataclass(frozen=True)
+class ChannelSource:
+    """One profile_COMMON channel as written: a literal, a `<param ref>` or a `<texture>`."""
+
+    kind: Literal["color", "float", "param", "texture"]
+    value: tuple[float, ...] | None = None
+    ref: str | None = None
+    texture: str | None = None
+    texcoord: str | None = None
+    opaque: str | None = None  # only on <transparent>; None when the attribute is absent
+    extras: dict = field(default_factory=dict)
+    origin: Origin | None = None
+
+
+@dataclass(frozen=True)
+class CommonShading:
+    """The single shading element of a profile_COMMON technique."""
+
+    model: Literal["constant", "lambert", "phong", "blinn"]
+    channels: dict[str, ChannelSource] = field(default_factory=dict)
+    origin: Origin | None = None
+
+
+# --------------------------------------------------------------------------- programmable
+
+
+@dataclass(frozen=True)
+class Pass:
+    sid: str | None
+    params: tuple[Param, ...] = ()
+    setparams: tuple[SetParam, ...] = ()
+    states: tuple[tuple[str, dict], ...] = ()  # (state name, attributes) in document order
+    shaders: tuple[dict, ...] = ()  # stage, entry, sources; read fully by the GLSL reader
+    origin: Origin | None = None
+
+
+@dataclass(frozen=True)
+class Technique:
+    sid: str | None
+    id: str | None = None
+    common: CommonShading | None = None
+    params: tuple[Param, ...] = ()
+    setparams: tuple[SetParam, ...] = ()
+    passes: tuple[Pass, ...] = ()
+    extras: dict = field(default_factory=dict)
+    origin: Origin | None = None
+
+
+PROFILE_KINDS = ("COMMON", "GLSL", "GLES2", "GLES", "CG", "BRIDGE")
+
+
+@dataclass(frozen=True)
+class Profile:
+    """A `<profile_XXX>` of an effect. `kind` is the suffix: COMMON, GLSL, GLES2, ..."""
+
+    kind: str
+    id: str | None = None
+    platform: str | None = None
+    params: tuple[Param, ...] = ()
+    techniques: tuple[Technique, ...] = ()
+    images: tuple[Image, ...] = ()
+    code: tuple[dict, ...] = ()  # <code>/<include>: sid, text or url, origin
+    extras: dict = field(default_factory=dict)
+    origin: Origin | None = None
+
+
+@dataclass(frozen=True)
+class Effect:
+    id: str | None
+    name: str | None = None
+    params: tuple[Param, ...] = ()
+    profiles: tuple[Profile, ...] = ()
+    images: tuple[Image, ...] = ()
+    extras: dict = field(default_factory=dict)
+    origin: Origin | None = None
+
+
+# --------------------------------------------------------------------------- materials
+
+
+@dataclass(frozen=True)
+class TechniqueHint:
+    platform: str | None
+    profile: str | None
+    ref: str | None
+    origin: Origin | None = None
+
+
+@dataclass(frozen=True)
+class Material:
+    id: str | None
+    name: str | None
+    effect_url: str | None
+    setparams: tuple[SetParam, ...] = ()
+    hints: tuple[TechniqueHint, ...] = ()
+    origin: Origin | None = None
+
+
+@dataclass(frozen=True)
+class VertexInputBinding:
+    """`<bind_vertex_input semantic input_semantic input_set>` of an instance_material."""
+
+    semantic: str
+    input_semantic: str | None
+    input_set: int | None
+    origin: Origin | None = None
+
+
+@dataclass(frozen=True)
+class MaterialInstance:
+    """A scene's `<instance_material symbol target>`: how geometry feeds a material."""
+
+    symbol: str | None
+    target: str  # the material URI as written
+    vertex_inputs: tuple[VertexInputBinding, ...] = ()
+    binds: tuple[tuple[str, str], ...] = ()  # (semantic, target SID path)
+    origin: Origin | None = None
+
+
+@dataclass(frozen=True)
+class DocumentModel:
+    """Everything the readers took from one document, in document order."""
+
+    source: str
+    collada_version: str
+    images: tuple[Image, ...] = ()
+    effects: tuple[Effect, ...] = ()
+    materials: tuple[Material, ...] = ()
+    instances: tuple[MaterialInstance, ...] = ()
+
+
+# --------------------------------------------------------------------------- resolved
+
+
+@dataclass(frozen=True)
+class ResolvedImage:
+    id: str | None
+    uri: str | None  # as written
+    path: str | None  # where it was looked for, relative to the asset root (or archive)
+    exists: bool
+    embedded: bool = False
+    origin: Origin | None = None
+
+    def to_json(self) -> dict:
+        return {"id": self.id, "path": self.path, "exists": self.exists}
+
+
+# The schemas' defaults differ by version: 1.5 says LINEAR filtering and no level cap
+# (mip_max_level 0); 1.4.1 says NONE for the filters and 255 for mipmap_maxlevel. NONE
+# is kept as written; the targets decide what sampling it means (see profiles/).
+DEFAULT_SAMPLER_STATES = SamplerStates(
+    wrap_s="WRAP", wrap_t="WRAP", wrap_p="WRAP", minfilter="LINEAR", magfilter="LINEAR",
+    mipfilter="LINEAR", border_color=(0.0, 0.0, 0.0, 0.0), mipmap_maxlevel=0,
+    mipmap_bias=0.0, max_anisotropy=1,
+)
+DEFAULT_SAMPLER_STATES_141 = SamplerStates(
+    wrap_s="WRAP", wrap_t="WRAP", wrap_p="WRAP", minfilter="NONE", magfilter="NONE",
+    mipfilter="NONE", border_color=(0.0, 0.0, 0.0, 0.0), mipmap_maxlevel=255,
+    mipmap_bias=0.0, max_anisotropy=1,
+)
+
+
+@dataclass(frozen=True)
+class ResolvedSampler:
+    type: str
+    image: ResolvedImage | None
+    states: SamplerStates  # every field filled (defaults applied)
+    sid: str | None = None
+    origin: Origin | None = None
+
+    def states_json(self) -> dict:
+        s = self.states
+        return {
+            "wrap_s": s.wrap_s, "wrap_t": s.wrap_t, "minfilter": s.minfilter,
+            "magfilter": s.magfilter, "mipfilter": s.mipfilter,
+            "border_color": list(s.border_color or ()),
+        }
+
+
+@dataclass(frozen=True)
+class ResolvedChannel:
+    """A profile_COMMON channel after resolution: exactly one of value / texture is set."""
+
+    name: str
+    kind: Literal["color", "float", "texture"]
+    value: tuple[float, ...] | None = None
+    texture: ResolvedSampler | None = None
+    texcoord: str | None = None
+    input_set: int | None = None
+    param: str | None = None  # the sid that supplied it, when it came through a param
+    origin: Origin | None = None
+
+    def to_json(self) -> dict:
+        out: dict = {"kind": self.kind, "origin": self.origin.to_json() if self.origin else None}
+        if self.value is not None:
+            out["value"] = list(self.value)
+        if self.texture is not None:
+            out["image"] = self.texture.image.id if self.texture.image else None
+            out["texcoord"] = self.texcoord
+            out["input_set"] = self.input_set
+            out["sampler"] = self.texture.states_json()
+        if self.param is not None:
+            out["param"] = self.param
+        return out
+
+
+@dataclass(frozen=True)
+class ResolvedParam:
+    sid: str
+    value: ParamValue
+    semantic: str | None
+    modifier: str | None
+    annotations: tuple[Annotation, ...]
+    origin: Origin | None  # the declaration or override that won
+
+    def to_json(self) -> dict:
+        v = self.value
+        if isinstance(v, Value):
+            value: object = v.to_json()
+        elif isinstance(v, Sampler):
+            value = {"type": v.type, "source": v.source, "image_url": v.image_url}
+        elif isinstance(v, Surface):
+            value = {"type": "surface", "surface_type": v.type, "init_from": v.init_from}
+        else:
+            value = None
+        out = {"value": value, "origin": self.origin.to_json() if self.origin else None}
+        if self.semantic:
+            out["semantic"] = self.semantic
+        if self.modifier:
+            out["modifier"] = self.modifier
+        if self.annotations:
+            out["annotations"] = {
+                a.name: (a.value.to_json() if a.value else None) for a in self.annotations
+            }
+        return out
+
+
+@dataclass(frozen=True)
+class ResolvedMaterial:
+    """One material (or an effect no material uses, with `id` None), fully resolved."""
+
+    id: str | None
+    name: str | None
+    effect: str | None
+    profile: str | None  # COMMON, GLSL, ...
+    technique: str | None  # technique sid
+    technique_reason: str = ""
+    shading: str | None = None  # constant | lambert | phong | blinn for COMMON
+    channels: dict[str, ResolvedChannel] = field(default_factory=dict)
+    transparent_mode: str | None = None  # A_ONE, RGB_ZERO, A_ZERO, RGB_ONE when transparent
+    params: dict[str, ResolvedParam] = field(default_factory=dict)
+    extras: dict = field(default_factory=dict)
+    instanced: bool = False  # some scene node binds this material (what a viewer would draw)
+    origin: Origin | None = None
+
+
+@dataclass(frozen=True)
+class ResolvedDocument:
+    source: str
+    collada_version: str
+    materials: tuple[ResolvedMaterial, ...]
+    effects: tuple[Effect, ...]
+    images: tuple[ResolvedImage, ...]
+    diagnostics: tuple[Diagnostic, ...]

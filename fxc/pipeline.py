@@ -1,0 +1,53 @@
+"""The front half of every command: load → read → resolve, one input at a time.
+
+A failing input yields a ResolvedDocument with no materials and its diagnostics, so the
+batch goes on and the output keeps one entry per input, in input order.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from .document import Loader
+from .model import Diagnostic, Effect, Origin, ResolvedDocument
+from .read import read_document, read_effect
+from .resolve import resolve_document
+
+
+def _display(path: Path, root: Path) -> str:
+    try:
+        return path.resolve().relative_to(root).as_posix()
+    except ValueError:
+        return path.as_posix()
+
+
+def resolve_file(loader: Loader, path: Path) -> ResolvedDocument:
+    """Load, read and resolve one input; all diagnostics it caused are in the result."""
+    start = len(loader.diagnostics)
+    doc = loader.load(path)
+    if doc is None:
+        diags = tuple(loader.diagnostics[start:])
+        return ResolvedDocument(_display(path, loader.root), "", (), (), (), diags)
+    model = read_document(doc)
+    effect_cache: dict[str, Effect | None] = {}
+
+    def find_effect(url: str, origin: Origin | None) -> Effect | None:
+        if url not in effect_cache:
+            hit = doc.resolve_element(url)
+            effect_cache[url] = read_effect(hit[0], hit[1]) if hit else None
+        return effect_cache[url]
+
+    diags: list[Diagnostic] = list(loader.diagnostics[start:])
+    mark = len(loader.diagnostics)
+    resolved = resolve_document(model, diags, find_effect)
+    extra = loader.diagnostics[mark:]  # from documents loaded while resolving
+    if extra:
+        resolved = ResolvedDocument(resolved.source, resolved.collada_version,
+                                    resolved.materials, resolved.effects, resolved.images,
+                                    resolved.diagnostics + tuple(extra))
+    return resolved
+
+
+def resolve_files(paths: list[Path], root: Path) -> list[ResolvedDocument]:
+    loader = Loader(root)
+    return [resolve_file(loader, p) for p in paths]

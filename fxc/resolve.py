@@ -1,0 +1,406 @@
+"""Resolution: COLLADA's parameter rules applied, one ResolvedMaterial per material.
+
+The rules are those of `collada-fx.md` §3: a reference names the nearest enclosing
+`<newparam>` (technique → profile → effect; passes come with the programmable
+profiles), a material's `<setparam>` overrides that value for that material only, and
+`technique_hint` picks the technique. Only the chosen profile's scopes are searched, so
+a same-sid param in profile_GLES or profile_CG never shadows profile_COMMON's.
+
+This module never touches XML: it works on the model the readers built, and reports
+through the diagnostics list it is given.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass, replace
+
+from .diagnostics import make
+from .model import (
+    DEFAULT_SAMPLER_STATES,
+    DEFAULT_SAMPLER_STATES_141,
+    FLOAT_CHANNELS,
+    SHADING_CHANNELS,
+    ChannelSource,
+    Diagnostic,
+    DocumentModel,
+    Effect,
+    Image,
+    Material,
+    Origin,
+    Param,
+    Profile,
+    ResolvedChannel,
+    ResolvedDocument,
+    ResolvedImage,
+    ResolvedMaterial,
+    ResolvedParam,
+    ResolvedSampler,
+    Sampler,
+    SamplerStates,
+    SetParam,
+    Surface,
+    Technique,
+    Value,
+)
+
+OPAQUE_MODES = {"A_ONE": "1.4.1", "RGB_ZERO": "1.4.1", "A_ZERO": "1.5.0", "RGB_ONE": "1.5.0"}
+#: Profiles fxc generates code for, in the order it prefers them without a hint.
+COMPILED_PROFILES = ("COMMON", "GLSL", "GLES2")
+
+EffectLookup = Callable[[str, Origin | None], Effect | None]
+
+
+@dataclass(frozen=True)
+class _Scope:
+    """The params visible from a technique: sid → (Param, value, origin of the value)."""
+
+    entries: dict[str, tuple[Param, object, Origin | None]]
+
+
+def _strip_fragment(url: str | None) -> str | None:
+    if not url:
+        return None
+    return url[1:] if url.startswith("#") else url
+
+
+class _Resolver:
+    def __init__(self, model: DocumentModel, diagnostics: list[Diagnostic],
+                 find_effect: EffectLookup | None) -> None:
+        self.model = model
+        self.diags = diagnostics
+        self.find_effect = find_effect
+        self.v15 = model.collada_version.startswith("1.5")
+        self.images: dict[str, Image] = {}
+        for img in model.images:
+            if img.id:
+                self.images.setdefault(img.id, img)
+        for fx in model.effects:
+            for img in fx.images + tuple(i for p in fx.profiles for i in p.images):
+                if img.id:
+                    self.images.setdefault(img.id, img)
+        self.effects = {fx.id: fx for fx in model.effects if fx.id}
+
+    # ------------------------------------------------------------------ diagnostics
+
+    def diag(self, severity, code, message, origin: Origin | None) -> None:
+        self.diags.append(make(severity, code, message, origin,
+                               file=None if origin else self.model.source))
+
+    # ------------------------------------------------------------------ technique choice
+
+    def choose(self, effect: Effect, material: Material | None
+               ) -> tuple[Profile | None, Technique | None, str]:
+        hints = material.hints if material else ()
+        for hint in hints:
+            for profile in effect.profiles:
+                if hint.profile and hint.profile.upper() != profile.kind:
+                    continue
+                for tech in profile.techniques:
+                    if hint.ref and tech.sid == hint.ref:
+                        return profile, tech, (f"technique_hint ref={hint.ref!r}"
+                                               + (f" platform={hint.platform!r}"
+                                                  if hint.platform else ""))
+                if not hint.ref and profile.techniques:
+                    return profile, profile.techniques[0], (
+                        f"technique_hint profile={hint.profile!r}: first technique")
+            self.diag("warning", "FXC042",
+                      f"technique_hint ref={hint.ref!r} profile={hint.profile!r} matches no "
+                      f"technique of effect {effect.id!r}", hint.origin)
+        by_kind = {p.kind: p for p in reversed(effect.profiles)}
+        for kind in COMPILED_PROFILES:
+            p = by_kind.get(kind)
+            if p is not None and p.techniques:
+                why = ("profile_COMMON, the portable fallback" if kind == "COMMON"
+                       else f"first technique of profile_{kind}")
+                return p, p.techniques[0], why + (" (no technique_hint)" if not hints else "")
+        for p in effect.profiles:
+            if p.techniques:
+                return p, p.techniques[0], f"first technique of profile_{p.kind}"
+        return None, None, "no technique"
+
+    # ------------------------------------------------------------------ scopes
+
+    def scope(self, effect: Effect, profile: Profile | None, tech: Technique | None,
+              material: Material | None) -> _Scope:
+        entries: dict[str, tuple[Param, object, Origin | None]] = {}
+        layers = [effect.params]
+        if profile is not None:
+            layers.append(profile.params)
+        if tech is not None:
+            layers.append(tech.params)
+        for layer in layers:  # outermost first, inner declarations replace outer ones
+            for p in layer:
+                entries[p.sid] = (p, p.value, p.origin)
+        overrides: list[SetParam] = list(tech.setparams) if tech is not None else []
+        if material is not None:
+            overrides += material.setparams
+        for sp in overrides:
+            hit = entries.get(sp.ref)
+            if hit is None:
+                self.diag("warning", "FXC039",
+                          f"setparam ref={sp.ref!r} names no newparam of effect {effect.id!r}",
+                          sp.origin)
+                continue
+            entries[sp.ref] = (hit[0], self.coerce_override(hit[0], sp), sp.origin)
+        return _Scope(entries)
+
+    def coerce_override(self, param: Param, sp: SetParam) -> object:
+        old, new = param.value, sp.value
+        if isinstance(old, Value) and isinstance(new, Value) and old.type != new.type:
+            self.diag("warning", "FXC037",
+                      f"setparam ref={sp.ref!r} gives a {new.type} for a {old.type} param",
+                      sp.origin)
+        return new
+
+    # ------------------------------------------------------------------ channels
+
+    def image(self, image_id: str | None, origin: Origin | None) -> ResolvedImage | None:
+        if not image_id:
+            return None
+        img = self.images.get(image_id)
+        if img is None:
+            self.diag("warning", "FXC032", f"image {image_id!r} is not declared", origin)
+            return ResolvedImage(image_id, None, None, False, origin=origin)
+        return ResolvedImage(img.id, img.uri, img.path, img.exists,
+                             embedded=img.hex_data is not None, origin=img.origin)
+
+    def states(self, written: SamplerStates) -> SamplerStates:
+        base = DEFAULT_SAMPLER_STATES if self.v15 else DEFAULT_SAMPLER_STATES_141
+        filled = {k: v for k, v in written.__dict__.items() if v is not None}
+        return replace(base, **filled)
+
+    def sampler(self, sid: str, sampler: Sampler, scope: _Scope,
+                origin: Origin | None) -> ResolvedSampler:
+        image = None
+        if sampler.image_url:
+            image = self.image(_strip_fragment(sampler.image_url), sampler.origin)
+        elif sampler.source:
+            hit = scope.entries.get(sampler.source)
+            surface = hit[1] if hit else None
+            if isinstance(surface, Surface):
+                image = self.image(surface.init_from, surface.origin)
+                if surface.init_from is None:
+                    self.diag("warning", "FXC038",
+                              f"surface {sampler.source!r} is initialised from no image",
+                              surface.origin)
+            elif sampler.source in self.images:
+                self.diag("warning", "FXC031",
+                          f"sampler {sid!r} <source> names image {sampler.source!r} "
+                          "instead of a surface param", sampler.origin)
+                image = self.image(sampler.source, sampler.origin)
+            else:
+                self.diag("warning", "FXC038",
+                          f"sampler {sid!r}: source {sampler.source!r} is no surface param",
+                          sampler.origin)
+        else:
+            self.diag("warning", "FXC038", f"sampler {sid!r} names no image", sampler.origin)
+        return ResolvedSampler(sampler.type, image, self.states(sampler.states), sid, origin)
+
+    def texture(self, name: str, src: ChannelSource, scope: _Scope,
+                input_sets: dict[str, int]) -> ResolvedChannel:
+        sid = src.texture or ""
+        hit = scope.entries.get(sid)
+        if hit is not None and isinstance(hit[1], Sampler):
+            tex = self.sampler(sid, hit[1], scope, hit[2])
+        elif sid in self.images:
+            self.diag("warning", "FXC031",
+                      f"<{name}> texture={sid!r} names an image, not a sampler param; "
+                      "read with default sampler states", src.origin)
+            tex = ResolvedSampler("sampler2D", self.image(sid, src.origin),
+                                  self.states(SamplerStates()), None, src.origin)
+        else:
+            what = "a non-sampler param" if hit is not None else "nothing declared"
+            self.diag("warning", "FXC032",
+                      f"<{name}> texture={sid!r} names {what}; rendered as a missing image",
+                      src.origin)
+            tex = ResolvedSampler("sampler2D", None, self.states(SamplerStates()), None,
+                                  src.origin)
+        input_set = input_sets.get(src.texcoord or "")
+        if input_set is None:
+            self.diag("warning", "FXC035",
+                      f"<{name}> texcoord={src.texcoord!r} has no bind_vertex_input; "
+                      "texcoord set 0 assumed", src.origin)
+            input_set = 0
+        return ResolvedChannel(name, "texture", texture=tex, texcoord=src.texcoord,
+                               input_set=input_set, origin=src.origin)
+
+    def literal(self, name: str, nums: tuple, origin: Origin | None,
+                param: str | None = None) -> ResolvedChannel:
+        if name in FLOAT_CHANNELS:
+            if len(nums) != 1:
+                self.diag("warning", "FXC036",
+                          f"<{name}> takes one float; the first of {len(nums)} values is used",
+                          origin)
+            return ResolvedChannel(name, "float", value=(float(nums[0]) if nums else 0.0,),
+                                   param=param, origin=origin)
+        vals = tuple(float(x) for x in nums)
+        if len(vals) == 3:
+            self.diag("info", "FXC036", f"<{name}>: RGB colour given, alpha 1 added", origin)
+            vals += (1.0,)
+        elif len(vals) != 4:
+            self.diag("warning", "FXC037",
+                      f"<{name}> needs an RGBA colour, got {len(vals)} value(s)", origin)
+            vals = (vals + (0.0, 0.0, 0.0, 1.0))[:4]
+        return ResolvedChannel(name, "color", value=vals, param=param, origin=origin)
+
+    def channel(self, name: str, src: ChannelSource, scope: _Scope,
+                input_sets: dict[str, int]) -> ResolvedChannel | None:
+        if src.kind in ("color", "float"):
+            return self.literal(name, src.value or (), src.origin)
+        if src.kind == "texture":
+            return self.texture(name, src, scope, input_sets)
+        hit = scope.entries.get(src.ref or "")
+        if hit is None:
+            self.diag("error", "FXC030",
+                      f"<{name}><param ref={src.ref!r}/> names no newparam in any enclosing "
+                      "scope", src.origin)
+            return None
+        value, origin = hit[1], hit[2]
+        if isinstance(value, Value) and value.type.startswith("float"):
+            return self.literal(name, value.data, origin, param=src.ref)
+        if isinstance(value, Sampler):
+            tex_src = replace(src, kind="texture", texture=src.ref)
+            return self.texture(name, tex_src, scope, input_sets)
+        kind = value.type if isinstance(value, Value) else type(value).__name__
+        self.diag("warning", "FXC037", f"<{name}> param {src.ref!r} holds a {kind}, "
+                  "which is no colour or float; channel treated as absent", src.origin)
+        return None
+
+    # ------------------------------------------------------------------ materials
+
+    def input_sets(self, material_id: str | None) -> dict[str, int]:
+        out: dict[str, int] = {}
+        if material_id is None:
+            return out
+        for inst in self.model.instances:
+            if _strip_fragment(inst.target) != material_id:
+                continue
+            for b in inst.vertex_inputs:
+                if b.input_set is None:
+                    continue
+                prev = out.setdefault(b.semantic, b.input_set)
+                if prev != b.input_set:
+                    self.diag("warning", "FXC035",
+                              f"material {material_id!r}: instances bind {b.semantic!r} to "
+                              f"sets {prev} and {b.input_set}; set {prev} used", b.origin)
+        return out
+
+    def effect_of(self, material: Material) -> Effect | None:
+        url = material.effect_url
+        if not url:
+            return None
+        if url.startswith("#"):
+            fx = self.effects.get(url[1:])
+        elif "#" not in url and url in self.effects:
+            self.diag("warning", "FXC009", f"instance_effect url={url!r} lacks '#'; read as "
+                      "a fragment", material.origin)
+            fx = self.effects[url]
+        else:
+            fx = self.find_effect(url, material.origin) if self.find_effect else None
+            if fx is None and not self.find_effect:
+                self.diag("error", "FXC010", f"effect {url!r} is in another document",
+                          material.origin)
+            return fx
+        if fx is None:
+            self.diag("error", "FXC040", f"material {material.id!r} instantiates {url!r}, "
+                      "which is no effect", material.origin)
+        return fx
+
+    def material(self, effect: Effect, material: Material | None) -> ResolvedMaterial:
+        profile, tech, why = self.choose(effect, material)
+        scope = self.scope(effect, profile, tech, material)
+        params = {
+            sid: ResolvedParam(sid, value, p.semantic, p.modifier, p.annotations, origin)
+            for sid, (p, value, origin) in scope.entries.items()
+        }
+        mid = material.id if material else None
+        instanced = any(_strip_fragment(i.target) == mid for i in self.model.instances)
+        base = dict(
+            instanced=instanced and mid is not None,
+            id=mid, name=material.name if material else None, effect=effect.id,
+            profile=profile.kind if profile else None, technique=tech.sid if tech else None,
+            technique_reason=why, params=params, extras={**effect.extras, **(
+                profile.extras if profile else {}), **(tech.extras if tech else {})},
+            origin=material.origin if material else effect.origin,
+        )
+        if tech is None or tech.common is None:
+            return ResolvedMaterial(**base)
+        shading = tech.common
+        input_sets = self.input_sets(mid)
+        channels: dict[str, ResolvedChannel] = {}
+        for name, src in shading.channels.items():
+            if name not in SHADING_CHANNELS[shading.model]:
+                self.diag("warning", "FXC021",
+                          f"<{name}> is not a channel of <{shading.model}>; kept, unused",
+                          src.origin)
+            ch = self.channel(name, src, scope, input_sets)
+            if ch is not None:
+                channels[name] = ch
+        return ResolvedMaterial(**base, shading=shading.model, channels=channels,
+                                transparent_mode=self.opaque_mode(shading.channels))
+
+    def opaque_mode(self, channels: dict[str, ChannelSource]) -> str | None:
+        src = channels.get("transparent")
+        if src is None:
+            return None
+        mode = src.opaque
+        if mode is None:
+            self.diag("warning", "FXC034", "<transparent> without opaque=; A_ONE assumed",
+                      src.origin)
+            return "A_ONE"
+        if mode not in OPAQUE_MODES:
+            self.diag("warning", "FXC045", f"opaque={mode!r} is no COLLADA mode; A_ONE used",
+                      src.origin)
+            return "A_ONE"
+        if OPAQUE_MODES[mode] == "1.5.0" and not self.v15:
+            self.diag("warning", "FXC044",
+                      f"opaque={mode!r} is COLLADA 1.5; applied in this 1.4 document anyway",
+                      src.origin)
+        return mode
+
+    def run(self) -> tuple[ResolvedMaterial, ...]:
+        out = []
+        used: set[str] = set()
+        for m in self.model.materials:
+            fx = self.effect_of(m)
+            if fx is None:
+                out.append(ResolvedMaterial(id=m.id, name=m.name, effect=_strip_fragment(
+                    m.effect_url), profile=None, technique=None,
+                    technique_reason="effect not found", origin=m.origin))
+                continue
+            used.add(fx.id or "")
+            out.append(self.material(fx, m))
+        for fx in self.model.effects:
+            if (fx.id or "") not in used:
+                out.append(self.material(fx, None))
+        for r in out:
+            if r.profile is not None and r.profile not in COMPILED_PROFILES:
+                self.diag("info", "FXC041", f"material {r.id!r} uses profile_{r.profile}, "
+                          "which fxc lists but does not compile", r.origin)
+            elif r.profile is None and r.technique_reason == "no technique":
+                self.diag("warning", "FXC043", f"effect {r.effect!r} has no technique",
+                          r.origin)
+        return tuple(out)
+
+
+def resolve_document(model: DocumentModel, diagnostics: list[Diagnostic],
+                     find_effect: EffectLookup | None = None) -> ResolvedDocument:
+    """Resolve every material of `model` (then every effect no material uses).
+
+    `diagnostics` is the document's list so far (from loading and reading); resolution
+    appends to it, and the ResolvedDocument carries the whole list.
+    """
+    materials = _Resolver(model, diagnostics, find_effect).run()
+    images = []
+    seen = set()
+    for img in model.images + tuple(i for fx in model.effects for i in fx.images) + tuple(
+            i for fx in model.effects for p in fx.profiles for i in p.images):
+        key = (img.id, img.origin)
+        if key in seen:
+            continue
+        seen.add(key)
+        images.append(ResolvedImage(img.id, img.uri, img.path, img.exists,
+                                    embedded=img.hex_data is not None, origin=img.origin))
+    return ResolvedDocument(model.source, model.collada_version, materials, model.effects,
+                            tuple(images), tuple(diagnostics))

@@ -1,0 +1,57 @@
+"""Output targets: one profile file each under `profiles/`, loaded into `Target` objects.
+
+`load_target("gles2")` reads `profiles/gles2.toml` once per process. Targets whose
+behaviour is more than data get a subclass here; the rest use `Target` itself.
+"""
+
+from __future__ import annotations
+
+from functools import lru_cache
+
+try:
+    import tomllib
+except ModuleNotFoundError:  # Python 3.10
+    import tomli as tomllib  # type: ignore[no-redef]
+
+from ..resources import data_dir
+from .base import SamplerIssue, StageSpelling, Target
+from .vulkan import VulkanTarget
+
+TARGET_NAMES: tuple[str, ...] = ("glsl", "gles2", "vulkan")
+_CLASSES: dict[str, type[Target]] = {"vulkan": VulkanTarget}
+
+__all__ = ["TARGET_NAMES", "SamplerIssue", "StageSpelling", "Target", "load_target",
+           "reserved_identifiers", "reserved_prefixes"]
+
+
+@lru_cache(maxsize=None)
+def load_target(name: str) -> Target:
+    """The target called `name`; KeyError if there is no profile of that name."""
+    path = data_dir("profiles") / f"{name}.toml"
+    if not path.is_file():
+        raise KeyError(f"unknown target {name!r} (known: {', '.join(TARGET_NAMES)})")
+    with path.open("rb") as f:
+        data = tomllib.load(f)
+    return _CLASSES.get(name, Target)(name=name, data=data)
+
+
+@lru_cache(maxsize=None)
+def reserved_identifiers() -> frozenset[str]:
+    """Keywords and built-ins of every target's language: what a generated name must avoid.
+
+    The union, so that a name is the same on every target and the manifests agree.
+    """
+    out: frozenset[str] = frozenset()
+    for name in TARGET_NAMES:
+        out |= load_target(name).reserved_words
+    return out
+
+
+@lru_cache(maxsize=None)
+def reserved_prefixes() -> tuple[str, ...]:
+    seen: list[str] = []
+    for name in TARGET_NAMES:
+        for p in load_target(name).reserved_prefixes:
+            if p not in seen:
+                seen.append(p)
+    return tuple(seen)

@@ -1,0 +1,90 @@
+"""`fxc inspect` as a user runs it: the installed console script, exit codes, JSON shape."""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+from corpus import all_documents, corpus_dir
+from docs import write
+
+REPO = Path(__file__).resolve().parents[1]
+EXAMPLES = sorted((REPO / "examples").glob("*.dae"))
+
+
+def fxc(*args: str, cwd: Path | None = None) -> subprocess.CompletedProcess:
+    env = dict(os.environ, PYTHONPATH=str(REPO))
+    return subprocess.run([sys.executable, "-m", "fxc.cli", *args], capture_output=True,
+                          text=True, cwd=cwd or REPO, env=env, check=False)
+
+
+def test_examples_inspect_json():
+    assert len(EXAMPLES) >= 2, "examples/ should hold a 1.4.1 and a 1.5.0 document"
+    r = fxc("inspect", "--json", *[str(p.relative_to(REPO)) for p in EXAMPLES])
+    assert r.returncode == 0, r.stdout + r.stderr
+    data = json.loads(r.stdout)
+    versions = {d["collada_version"] for d in data["documents"]}
+    assert versions == {"1.4.1", "1.5.0"}
+    for d in data["documents"]:
+        assert d["materials"], d["source"]
+        assert not d["source"].startswith("/")
+        kinds = {ch["kind"] for m in d["materials"] for ch in m.get("channels", {}).values()}
+        assert kinds >= {"color", "texture"}
+        for img in d["images"]:
+            assert img["exists"], img
+        for m in d["materials"]:
+            for ch in m.get("channels", {}).values():
+                assert ch["origin"]["file"] == d["source"] and ch["origin"]["line"] > 0
+
+
+def test_text_output_names_materials():
+    r = fxc("inspect", str(EXAMPLES[0].relative_to(REPO)))
+    assert r.returncode == 0, r.stderr
+    assert "material" in r.stdout and "diffuse" in r.stdout
+
+
+def test_exit_codes(tmp_path):
+    ok = write(tmp_path, "")
+    bad = tmp_path / "bad.dae"
+    bad.write_text("<COLLADA><unclosed></COLLADA>")
+    r = fxc("inspect", "--json", str(ok), str(bad), cwd=tmp_path)
+    assert r.returncode == 1
+    docs = json.loads(r.stdout)["documents"]
+    assert [d["source"] for d in docs] == ["doc.dae", "bad.dae"]  # the batch went on
+    (diag,) = docs[1]["diagnostics"]
+    assert diag["code"] == "FXC001" and diag["file"] == "bad.dae" and diag["line"] == 1
+    assert "Traceback" not in r.stderr
+    assert fxc("inspect", str(ok), cwd=tmp_path).returncode == 0
+    assert fxc("inspect", cwd=tmp_path).returncode == 2
+    assert fxc("frobnicate", cwd=tmp_path).returncode == 2
+    assert fxc("inspect", "--root", str(tmp_path / "nope"), str(ok)).returncode == 2
+
+
+def test_root_refuses_escaping_image(tmp_path):
+    (tmp_path / "secret.png").write_bytes(b"x")
+    proj = tmp_path / "proj"
+    proj.mkdir()
+    body = '<library_images><image id="i"><init_from>../secret.png</init_from></image>' \
+           "</library_images>"
+    doc = write(proj, body)
+    r = fxc("inspect", "--json", "--root", str(proj), str(doc), cwd=proj)
+    data = json.loads(r.stdout)["documents"][0]
+    assert "FXC007" in [d["code"] for d in data["diagnostics"]]
+    assert data["images"] == [{"id": "i", "path": None, "exists": False}]
+
+
+def test_every_corpus_document_inspects_without_error():
+    from fxc.pipeline import resolve_files
+
+    docs = all_documents()
+    assert len(docs) >= 430
+    results = resolve_files(docs, corpus_dir())
+    errors = [d.format() for r in results for d in r.diagnostics if d.severity == "error"]
+    assert errors == []
+    assert all(r.collada_version in ("1.4.1", "1.5.0") for r in results)
+    from fxc.inspect_report import inspect_json
+
+    json.dumps(inspect_json(results))  # every value is JSON-serialisable

@@ -1,0 +1,95 @@
+"""`pip install <checkout>` (not editable) gives a working fxc outside the checkout.
+
+Builds the wheel with hatchling, installs it and its dependencies into a fresh venv under
+tmp_path (about 15 s with a warm pip cache: the venv is made without pip and filled by
+this interpreter's pip through `pip --python`), then runs the installed code from a
+directory outside the checkout, so the data directories must come from the wheel's
+`fxc/_data/`, never from the checkout's top level.
+"""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+import sysconfig
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def _run(args: list[str | Path], cwd: Path, timeout: float = 300) -> str:
+    env = {k: v for k, v in os.environ.items() if k not in ("PYTHONPATH", "PYTHONHOME")}
+    env["PIP_DISABLE_PIP_VERSION_CHECK"] = "1"
+    proc = subprocess.run(
+        [str(a) for a in args],
+        cwd=cwd,
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=timeout,
+    )
+    if proc.returncode != 0:
+        pytest.fail(
+            f"{' '.join(map(str, args))} exited {proc.returncode}\n"
+            f"--- stdout\n{proc.stdout}\n--- stderr\n{proc.stderr}",
+            pytrace=False,
+        )
+    return proc.stdout
+
+
+@pytest.fixture(scope="module")
+def installed(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """A fresh venv with `pip install <checkout>` in it; returns the venv's directory."""
+    work = tmp_path_factory.mktemp("install")
+    venv = work / "venv"
+    _run([sys.executable, "-m", "venv", "--without-pip", venv], cwd=work)
+    python = venv / "bin" / "python"
+    _run([sys.executable, "-m", "pip", "--python", python, "install", "--quiet", ROOT], cwd=work)
+    return venv
+
+
+def _site_packages(venv: Path) -> Path:
+    out = _run(
+        [venv / "bin" / "python", "-c", "import sysconfig; print(sysconfig.get_path('purelib'))"],
+        cwd=venv.parent,
+    )
+    return Path(out.strip()).resolve()
+
+
+def test_installed_data_dirs_come_from_site_packages(installed: Path):
+    site = _site_packages(installed)
+    code = (
+        "import fxc; from fxc.resources import data_dir; "
+        "print(fxc.__file__); print(data_dir('profiles')); print(data_dir('templates'))"
+    )
+    out = _run([installed / "bin" / "python", "-c", code], cwd=installed.parent)
+    package, profiles, templates = (Path(line).resolve() for line in out.splitlines())
+
+    for path in (package, profiles, templates):
+        assert path.is_relative_to(site), f"{path} is not inside {site}"
+        assert not path.is_relative_to(ROOT), f"{path} comes from the checkout"
+    assert profiles == site / "fxc" / "_data" / "profiles"
+    assert templates == site / "fxc" / "_data" / "templates"
+    # every file of the checkout's data dirs made it into the wheel
+    for name, installed_dir in (("profiles", profiles), ("templates", templates)):
+        want = sorted(p.relative_to(ROOT / name) for p in (ROOT / name).rglob("*") if p.is_file())
+        have = sorted(p.relative_to(installed_dir) for p in installed_dir.rglob("*") if p.is_file())
+        assert have == want, name
+
+
+def test_installed_fxc_version(installed: Path):
+    # LEAD: this runs once fxc/cli.py exists; until then it is reported as skipped.
+    if not (ROOT / "fxc" / "cli.py").is_file():
+        pytest.skip("fxc/cli.py is not written yet: `fxc --version` cannot run")
+    from fxc import __version__
+
+    out = _run([installed / "bin" / "fxc", "--version"], cwd=installed.parent)
+    assert __version__ in out
+
+
+def test_this_interpreter_is_not_the_installed_one(installed: Path):
+    # guards the test itself: the fresh venv must not share site-packages with ours
+    assert _site_packages(installed) != Path(sysconfig.get_path("purelib")).resolve()
