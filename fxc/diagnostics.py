@@ -44,6 +44,23 @@ CODES: dict[str, str] = {
     "FXC043": "effect has no technique fxc can use",
     "FXC044": "opaque mode not defined in this COLLADA version",
     "FXC045": "unknown opaque mode",
+    # FXC1xx: code generation (fxc.generate, fxc.blend, fxc.compile) and tools (fxc.glslang)
+    "FXC100": "generated shader rejected by glslang (a bug in fxc: please report it)",
+    "FXC101": "glslang warning on a generated shader",
+    "FXC102": "required tool not found (glslangValidator / spirv-val); install it",
+    "FXC103": "SPIR-V failed spirv-val validation",
+    "FXC104": "tool failed to run (crashed, timed out or printed something unexpected)",
+    "FXC105": "shader reflection disagrees with the generated interface (a bug in fxc)",
+    "FXC110": "per-channel transparency approximated: target has no dual-source blending",
+    "FXC111": "sampler state not supported by the target; nearest supported state used",
+    "FXC112": "sampler type used by a profile_COMMON channel bound as sampler2D",
+    "FXC113": "channel not used by the shading model; value kept in the manifest only",
+    "FXC114": "texcoord set beyond the target's vertex attribute limit; location moved",
+    "FXC115": "material not generated as asked (no shading model, or not profile_COMMON)",
+    "FXC116": "unknown target",
+    "FXC117": "output file could not be written",
+    "FXC118": "float channel given as a texture; red component used",
+    "FXC121": "sampler state needs an extension or device feature on the target",
 }
 
 

@@ -296,8 +296,8 @@ class Loader:
         Only paths already proven inside the root are stat'ed; archives on the way are
         walked into (an archive is a folder in URI space).
         """
-        try:
-            resolved = Path(path).resolve()
+        try:  # realpath, not Path.resolve(): 3.11's resolve() also stat()s the result
+            resolved = Path(os.path.realpath(path))
         except (OSError, RuntimeError, ValueError):
             return "bad", None, None
         if not self._inside(resolved):
@@ -560,7 +560,7 @@ class _RefusingResolver(etree.Resolver):
         super().__init__()
         self.attempts = attempts
 
-    def resolve(self, url, pubid, context):  # noqa: ANN001, ANN201 (lxml's signature)
+    def resolve(self, url: str, pubid: str | None, context: object) -> object:
         self.attempts.append(str(url))
         return self.resolve_string("", context)
 

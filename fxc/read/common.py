@@ -49,8 +49,8 @@ def read_shading(doc: Document, el: etree._Element) -> CommonShading:
             src = read_channel(doc, c, t)
             if src is not None:
                 if t in FLOAT_CHANNELS and src.kind in ("color", "texture"):
-                    doc.diag("warning", "FXC037", f"<{t}> is a float channel but holds a {src.kind}",
-                             c)
+                    doc.diag("warning", "FXC037",
+                             f"<{t}> is a float channel but holds a {src.kind}", c)
                 channels[t] = src
         elif t != "extra":
             doc.diag("warning", "FXC021", f"<{t}> is not a channel of <{model}>; ignored", c)

@@ -1,0 +1,203 @@
+"""Resolved materials → shader files, SPIR-V and `manifest.json` in an output directory.
+
+The output is a build artefact other tools cache and diff, so it is deterministic: shader
+files are named by a hash of their text (materials with the same features share one
+file), JSON keys are sorted, paths are relative to the output directory, nothing records a
+time or an absolute path, and every file is written atomically (a temporary file in the
+same directory, then `os.replace`), so a reader never sees half a file and an interrupted
+run leaves the previous output intact. Errors never stop the batch: a material that fails
+becomes diagnostics and the others still compile.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+import tempfile
+from pathlib import Path
+
+from . import __version__, glslang
+from .diagnostics import make
+from .generate import GeneratedProgram, generate
+from .model import Diagnostic, ResolvedMaterial
+from .targets import Target, load_target
+
+Item = tuple[str, str, list[ResolvedMaterial], list[Diagnostic]]
+
+
+def write_atomic(path: Path, data: bytes) -> None:
+    """Write `data` to `path` via a temporary file in the same directory and os.replace.
+
+    An identical existing file is left alone (its mtime too), which keeps incremental
+    builds quiet.
+    """
+    path.parent.mkdir(parents=True, exist_ok=True)
+    try:
+        if path.is_file() and path.read_bytes() == data:
+            return
+    except OSError:
+        pass
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    try:
+        with os.fdopen(fd, "wb") as f:
+            f.write(data)
+        os.chmod(tmp, 0o644)
+        os.replace(tmp, path)
+    except BaseException:
+        try:
+            os.unlink(tmp)
+        except OSError:
+            pass
+        raise
+
+
+def manifest_bytes(manifest: dict) -> bytes:
+    return (json.dumps(manifest, sort_keys=True, indent=2, ensure_ascii=False) + "\n").encode()
+
+
+class _Writer:
+    """Writes each distinct shader once per run and checks it with the tools once."""
+
+    def __init__(self, outdir: Path) -> None:
+        self.outdir = outdir
+        self.done: dict[str, tuple[dict, list[Diagnostic]]] = {}
+        self.reported: set[tuple[str, str]] = set()
+
+    def _write(self, rel: str, data: bytes, diags: list[Diagnostic]) -> None:
+        try:
+            write_atomic(self.outdir / rel, data)
+        except OSError as exc:
+            diags.append(make("error", "FXC117", f"could not write {rel}: {exc.strerror}",
+                              file=rel))
+
+    def stage(self, text: str, stage: str, target: Target, prog: GeneratedProgram
+              ) -> tuple[dict, list[Diagnostic]]:
+        ext = glslang.STAGES[stage]
+        digest = hashlib.sha256(text.encode("utf-8")).hexdigest()[:16]
+        rel = f"shaders/{digest}.{target.name}.{ext}"
+        if rel in self.done:
+            return self.done[rel]
+        diags: list[Diagnostic] = []
+        self._write(rel, text.encode("utf-8"), diags)
+        entry = {"source": rel}
+        refl, cdiags = glslang.reflect(text, stage, target, file=rel)
+        diags += cdiags
+        if target.spirv and refl is not None:
+            blob, sdiags = glslang.compile_spirv(text, stage, file=rel)
+            diags += sdiags
+            if blob is not None:
+                ok, vdiags = glslang.validate_spirv(blob, file=rel + ".spv")
+                diags += vdiags
+                self._write(rel + ".spv", blob, diags)
+                entry["spirv"] = rel + ".spv"
+        if refl is not None:
+            diags += _cross_check(prog, stage, refl, target, rel)
+        self.done[rel] = (entry, diags)
+        return entry, diags
+
+    def once(self, diags: list[Diagnostic]) -> list[Diagnostic]:
+        """Tool-missing errors are reported once per run, not once per shader."""
+        out = []
+        for d in diags:
+            if d.code in ("FXC102", "FXC104"):
+                key = (d.code, d.message)
+                if key in self.reported:
+                    continue
+                self.reported.add(key)
+                d = Diagnostic(d.severity, d.code, d.message, None, None)
+            out.append(d)
+        return out
+
+
+def _cross_check(prog: GeneratedProgram, stage: str, refl, target: Target, rel: str
+                 ) -> list[Diagnostic]:
+    """Compare glslang's reflection with the interface the generator promised."""
+    problems = []
+    for u in prog.uniforms:
+        r = refl.uniform(u.name)
+        if r is None or u.offset is None:
+            continue
+        if r.offset != u.offset or (u.block and r.block != u.block):
+            problems.append(f"{u.name}: offset {r.offset} in {r.block}, manifest says "
+                            f"{u.offset} in {u.block}")
+    for b in prog.blocks:
+        r = refl.block(b.name)
+        if r is not None and (r.size != b.size or (target.descriptor_sets and
+                                                   (r.set, r.binding) != (b.set, b.binding))):
+            problems.append(f"block {b.name}: size {r.size} set {r.set} binding {r.binding}")
+    if target.descriptor_sets:
+        for s in refl.samplers:
+            mine = next((x for x in prog.samplers if x.name == s.name), None)
+            if mine is None or (s.set, s.binding) != (mine.set, mine.binding):
+                problems.append(f"sampler {s.name}: set {s.set} binding {s.binding}")
+        if stage == "vertex":
+            for v in refl.inputs:
+                mine = next((a for a in prog.attributes if a.name == v.name), None)
+                if mine is None or mine.location != v.location:
+                    problems.append(f"attribute {v.name}: location {v.location}")
+    return [make("error", "FXC105", f"{target.name} {stage}: {p}", file=rel) for p in problems]
+
+
+def _with_file(diags, source: str) -> list[Diagnostic]:
+    return [d if d.file else Diagnostic(d.severity, d.code, d.message, source, d.line, d.path)
+            for d in diags]
+
+
+def compile_materials(
+    items: list[Item], outdir: Path, targets: list[str]
+) -> tuple[dict, list[Diagnostic]]:
+    """Compile every profile_COMMON material of every document for every target.
+
+    `items` are (source as displayed, COLLADA version, resolved materials, diagnostics so
+    far). Writes `outdir/shaders/*` and `outdir/manifest.json`; returns the manifest and
+    all diagnostics (the input ones included, in document order).
+    """
+    outdir = Path(outdir)
+    all_diags: list[Diagnostic] = []
+    resolved: list[Target] = []
+    for name in targets:
+        try:
+            resolved.append(load_target(name))
+        except KeyError as exc:
+            all_diags.append(make("error", "FXC116", str(exc.args[0])))
+    writer = _Writer(outdir)
+    documents = []
+    for source, version, materials, diags in items:
+        doc_diags = list(diags)
+        entries = []
+        for mat in materials:
+            entry = {"id": mat.id, "name": mat.name, "effect": mat.effect,
+                     "profile": mat.profile, "technique": mat.technique,
+                     "shading": mat.shading, "transparent_mode": mat.transparent_mode,
+                     "targets": {}}
+            if mat.profile != "COMMON":
+                doc_diags.append(make(
+                    "info", "FXC115",
+                    f"material {mat.id or mat.effect}: profile_{mat.profile} is not "
+                    "generated by fxc's profile_COMMON generator", mat.origin, file=source))
+                entries.append(entry)
+                continue
+            for t in resolved:
+                prog = generate(mat, t)
+                doc_diags += _with_file(prog.diagnostics, source)
+                stages = {}
+                for stage, text in (("vertex", prog.vertex), ("fragment", prog.fragment)):
+                    st, sdiags = writer.stage(text, stage, t, prog)
+                    stages[stage] = st
+                    doc_diags += writer.once(sdiags)
+                entry["values"] = prog.values
+                entry["targets"][t.name] = {
+                    "passes": [{"sid": None, "stages": stages, **prog.interface_json()}]}
+            entries.append(entry)
+        documents.append({"source": source, "collada_version": version, "materials": entries,
+                          "diagnostics": [d.to_json() for d in doc_diags]})
+        all_diags += doc_diags
+    manifest = {"fxc": {"version": __version__}, "targets": [t.name for t in resolved],
+                "documents": documents}
+    try:
+        write_atomic(outdir / "manifest.json", manifest_bytes(manifest))
+    except OSError as exc:
+        all_diags.append(make("error", "FXC117",
+                              f"could not write manifest.json: {exc.strerror}"))
+    return manifest, all_diags

@@ -1,0 +1,627 @@
+"""profile_COMMON → shader text for one target, with the interface an engine binds to.
+
+The shader text depends only on the effect's *features*: the shading model, which
+channels are textures (and from which texcoord set and sampler), and how transparency is
+blended. Colours and floats are uniforms, so every material of an effect, and every effect
+with the same features, shares one program; the values an engine uploads are in
+`GeneratedProgram.uniforms` (and `values`). The uniform and attribute names are a contract,
+documented in docs/shader-interface.md; every name is the same on every target.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import re
+from dataclasses import dataclass, field, replace
+from functools import lru_cache
+
+import jinja2
+
+from .blend import BlendPlan, plan_blend
+from .diagnostics import make
+from .model import (
+    CHANNELS,
+    DEFAULT_SAMPLER_STATES,
+    FLOAT_CHANNELS,
+    SHADING_CHANNELS,
+    Diagnostic,
+    ResolvedChannel,
+    ResolvedMaterial,
+    ResolvedSampler,
+    SamplerStates,
+)
+from .resources import data_dir
+from .targets import Target, load_target, reserved_identifiers, reserved_prefixes
+
+# --------------------------------------------------------------------------- the interface
+
+LIGHT_TYPES = {"none": 0, "ambient": 1, "directional": 2, "point": 3, "spot": 4}
+
+# Channels the lighting equations use, per model; the others (reflective, reflectivity,
+# index_of_refraction) are kept as uniforms for a renderer with an environment.
+SHADED_CHANNELS = {
+    "constant": ("emission",),
+    "lambert": ("emission", "ambient", "diffuse"),
+    "phong": ("emission", "ambient", "diffuse", "specular", "shininess"),
+    "blinn": ("emission", "ambient", "diffuse", "specular", "shininess"),
+}
+COLOR_DEFAULT = (0.0, 0.0, 0.0, 1.0)
+FLOAT_DEFAULTS = {"shininess": 0.0, "reflectivity": 0.0, "transparency": 1.0,
+                  "index_of_refraction": 0.0}
+
+POSITION_LOCATION = 0
+NORMAL_LOCATION = 1
+FIRST_TEXCOORD_LOCATION = 2
+
+
+@dataclass(frozen=True)
+class UniformInfo:
+    """One uniform (or uniform-block member): what it is and where its value comes from.
+
+    source: {"channel": name, "param": sid|None} for material values,
+            {"scene": what} for values the engine computes (transforms, lights).
+    """
+
+    name: str
+    type: str
+    block: str | None
+    offset: int | None
+    array_size: int | None = None
+    source: dict = field(default_factory=dict)
+    semantic: str | None = None
+    value: tuple | None = None
+    texture: str | None = None  # the sampler that replaces this value, if any
+
+    def to_json(self) -> dict:
+        out = {"name": self.name, "type": self.type, "block": self.block,
+               "offset": self.offset, "array_size": self.array_size,
+               "source": dict(self.source), "semantic": self.semantic}
+        if self.value is not None:
+            out["value"] = list(self.value)
+        if self.texture is not None:
+            out["texture"] = self.texture
+        return out
+
+
+@dataclass(frozen=True)
+class BlockInfo:
+    name: str
+    stage: str  # the stage that declares it
+    size: int
+    set: int | None
+    binding: int | None
+
+    def to_json(self) -> dict:
+        return {"name": self.name, "stage": self.stage, "size": self.size, "set": self.set,
+                "binding": self.binding, "layout": "std140"}
+
+
+@dataclass(frozen=True)
+class SamplerInfo:
+    name: str
+    type: str  # GLSL type
+    collada_type: str
+    unit: int | None
+    set: int | None
+    binding: int | None
+    sid: str | None
+    channels: tuple[str, ...]
+    texcoord_sets: tuple[int, ...]
+    image: dict | None
+    collada_states: dict
+    states: dict  # the target's spelling (GL texture parameters / VkSamplerCreateInfo)
+
+    def to_json(self) -> dict:
+        return {"name": self.name, "type": self.type, "collada_type": self.collada_type,
+                "unit": self.unit, "set": self.set, "binding": self.binding, "sid": self.sid,
+                "channels": list(self.channels), "texcoord_sets": list(self.texcoord_sets),
+                "image": self.image, "collada_states": self.collada_states,
+                "states": self.states}
+
+
+@dataclass(frozen=True)
+class AttributeInfo:
+    name: str
+    type: str
+    location: int
+    semantic: str  # COLLADA input semantic: POSITION, NORMAL, TEXCOORD
+    input_set: int
+
+    def to_json(self) -> dict:
+        return {"name": self.name, "type": self.type, "location": self.location,
+                "semantic": self.semantic, "input_set": self.input_set}
+
+
+@dataclass(frozen=True)
+class OutputInfo:
+    name: str
+    location: int | None
+    index: int | None
+    role: str  # color | blend_factor
+
+    def to_json(self) -> dict:
+        return {"name": self.name, "location": self.location, "index": self.index,
+                "role": self.role}
+
+
+@dataclass(frozen=True)
+class GeneratedProgram:
+    """Shader text for both stages of one material on one target, and its interface."""
+
+    target: str
+    vertex: str
+    fragment: str
+    uniforms: tuple[UniformInfo, ...]
+    blocks: tuple[BlockInfo, ...]
+    samplers: tuple[SamplerInfo, ...]
+    attributes: tuple[AttributeInfo, ...]
+    outputs: tuple[OutputInfo, ...]
+    states: dict
+    requires: tuple[str, ...]
+    values: dict
+    diagnostics: tuple[Diagnostic, ...] = ()
+
+    def interface_json(self) -> dict:
+        """The pass description of the manifest, less the stage file paths."""
+        return {
+            "uniforms": [u.to_json() for u in self.uniforms],
+            "blocks": [b.to_json() for b in self.blocks],
+            "samplers": [s.to_json() for s in self.samplers],
+            "attributes": [a.to_json() for a in self.attributes],
+            "outputs": [o.to_json() for o in self.outputs],
+            "states": self.states,
+            "requires": list(self.requires),
+        }
+
+
+# --------------------------------------------------------------------------- identifiers
+
+_MAX_IDENT = 60
+
+
+def make_identifier(raw: str | None, taken: set[str], *, fallback: str = "unnamed") -> str:
+    """A legal GLSL name for a COLLADA id/sid, the same on every target; adds it to `taken`.
+
+    Deterministic: characters outside [A-Za-z0-9_] become `_`, runs of `_` collapse (GLSL
+    reserves `__`), a leading digit gets `n`, a name that starts with a reserved prefix
+    (`gl_`, fxc's own `fx`) or is a keyword/built-in of any target gets `c_`, a long name is
+    cut and suffixed with a hash of the original, and a name already taken gets `_2`, `_3`...
+    in the order of the calls, so the same input always yields the same names.
+    """
+    text = raw if raw else fallback
+    s = re.sub(r"[^A-Za-z0-9_]", "_", text)
+    s = re.sub(r"_+", "_", s).strip("_") or fallback
+    if s[0].isdigit():
+        s = "n" + s
+    low = s.lower()
+    if any(low.startswith(p.lower()) for p in reserved_prefixes()) or s in reserved_identifiers():
+        s = "c_" + s
+    if len(s) > _MAX_IDENT:
+        digest = hashlib.sha1(text.encode("utf-8")).hexdigest()[:8]
+        s = s[: _MAX_IDENT - 9].rstrip("_") + "_" + digest
+    base, n = s, 2
+    while s in taken:
+        s = f"{base}_{n}"
+        n += 1
+    taken.add(s)
+    return s
+
+
+# --------------------------------------------------------------------------- std140
+
+
+_SIZES = {"float": (4, 4), "int": (4, 4), "vec2": (8, 8), "vec3": (12, 16), "vec4": (16, 16),
+          "mat4": (64, 16)}
+
+
+def std140_offsets(members: list[tuple[str, str, int | None]]) -> tuple[list[int], int]:
+    """Offsets of (name, type, array_size) members under std140, and the block's size."""
+    offsets, pos = [], 0
+    for _name, typ, array in members:
+        size, align = _SIZES[typ]
+        if array:
+            align = max(align, 16)
+            stride = max(size, 16) if typ != "mat4" else 64
+            size = stride * array
+        pos = (pos + align - 1) // align * align
+        offsets.append(pos)
+        pos += size
+    return offsets, pos
+
+
+# --------------------------------------------------------------------------- features
+
+
+@dataclass(frozen=True)
+class ChannelUse:
+    """One channel the fragment shader reads, as the template needs it."""
+
+    name: str
+    local: str  # fxDiffuse
+    type: str  # vec4 | float
+    uniform: str  # fx_diffuse
+    sampler: str | None = None
+    sampler_type: str = "sampler2D"
+    texcoord: str | None = None  # the varying
+    swizzle: str = ""
+
+
+@dataclass(frozen=True)
+class Features:
+    shading: str
+    lit: bool
+    specular: str | None  # phong | blinn | None
+    channels: tuple[ChannelUse, ...]
+    texcoord_sets: tuple[int, ...]
+    texcoord_locations: dict
+    samplers: tuple[SamplerInfo, ...]
+    alpha: str
+    factor: str | None
+
+
+def _local(channel: str) -> str:
+    return "fx" + "".join(p.capitalize() for p in channel.split("_"))
+
+
+def _color_value(ch: ResolvedChannel | None) -> tuple[float, ...]:
+    if ch is None or ch.value is None:
+        return COLOR_DEFAULT
+    v = tuple(float(x) for x in ch.value)
+    if len(v) == 1:
+        return (v[0], v[0], v[0], 1.0)
+    if len(v) == 3:
+        return v + (1.0,)
+    return (v + COLOR_DEFAULT[len(v):])[:4]
+
+
+def _float_value(name: str, ch: ResolvedChannel | None) -> float:
+    if ch is None or ch.value is None or not ch.value:
+        return FLOAT_DEFAULTS[name]
+    return float(ch.value[0])
+
+
+def _states_json(states: SamplerStates) -> dict:
+    return {
+        "wrap_s": states.wrap_s, "wrap_t": states.wrap_t, "wrap_p": states.wrap_p,
+        "minfilter": states.minfilter, "magfilter": states.magfilter,
+        "mipfilter": states.mipfilter,
+        "border_color": list(states.border_color) if states.border_color is not None else None,
+        "mipmap_maxlevel": states.mipmap_maxlevel, "mipmap_bias": states.mipmap_bias,
+        "max_anisotropy": states.max_anisotropy,
+    }
+
+
+def _filled(states: SamplerStates | None) -> SamplerStates:
+    """Defaults for any field left None (the resolver fills them; be safe anyway)."""
+    if states is None:
+        return DEFAULT_SAMPLER_STATES
+    kw = {k: (getattr(states, k) if getattr(states, k) is not None
+              else getattr(DEFAULT_SAMPLER_STATES, k))
+          for k in DEFAULT_SAMPLER_STATES.__dataclass_fields__}
+    return SamplerStates(**kw)
+
+
+def _sampler_key(s: ResolvedSampler) -> tuple:
+    img = s.image
+    return (s.sid, s.type, img.id if img else None, img.path if img else None,
+            _filled(s.states))
+
+
+class _Builder:
+    """Collects names, samplers and diagnostics while one program is generated."""
+
+    def __init__(self, material: ResolvedMaterial, target: Target) -> None:
+        self.m = material
+        self.t = target
+        self.diags: list[Diagnostic] = []
+        self.taken: set[str] = set()
+        self.samplers: list[SamplerInfo] = []
+        self._sampler_by_key: dict[tuple, int] = {}
+        self.texcoord_locations: dict[int, int] = {}
+        self.requires: list[str] = []
+
+    def warn(self, code: str, message: str, severity: str = "warning",
+             origin=None) -> None:
+        self.diags.append(make(severity, code, message, origin or self.m.origin))
+
+    # -- texcoords
+    def texcoord(self, ch: ResolvedChannel) -> str:
+        s = ch.input_set if ch.input_set is not None else 0
+        if s not in self.texcoord_locations:
+            loc = FIRST_TEXCOORD_LOCATION + s
+            used = set(self.texcoord_locations.values()) | {POSITION_LOCATION, NORMAL_LOCATION}
+            if loc >= self.t.max_vertex_attribs:
+                loc = next(i for i in range(FIRST_TEXCOORD_LOCATION, 1 << 16) if i not in used)
+                self.warn("FXC114",
+                          f"texcoord set {s} of channel {ch.name} would be attribute location "
+                          f"{FIRST_TEXCOORD_LOCATION + s}, beyond {self.t.name}'s "
+                          f"{self.t.max_vertex_attribs} vertex attributes; location {loc} "
+                          "used instead (see the manifest's attributes)", origin=ch.origin)
+                if loc >= self.t.max_vertex_attribs:
+                    self.warn("FXC114", f"too many texcoord sets for {self.t.name}",
+                              "error", origin=ch.origin)
+            self.texcoord_locations[s] = loc
+        return f"fxv_texcoord{s}"
+
+    # -- samplers
+    def sampler(self, ch: ResolvedChannel) -> SamplerInfo:
+        rs = ch.texture
+        assert rs is not None
+        key = _sampler_key(rs)
+        if key in self._sampler_by_key:
+            i = self._sampler_by_key[key]
+            old = self.samplers[i]
+            s = ch.input_set if ch.input_set is not None else 0
+            self.samplers[i] = replace(
+                old, channels=old.channels + (ch.name,),
+                texcoord_sets=tuple(sorted(set(old.texcoord_sets) | {s})))
+            return self.samplers[i]
+        if rs.type != "sampler2D":
+            self.warn("FXC112",
+                      f"channel {ch.name} uses a {rs.type}; profile_COMMON channels are "
+                      "sampled with 2D texture coordinates, so it is bound as a sampler2D",
+                      origin=ch.origin)
+        index = len(self.samplers)
+        name = make_identifier(rs.sid, self.taken, fallback=f"{ch.name}_texture")
+        unit, set_, binding = self.t.sampler_binding(index)
+        states = _filled(rs.states)
+        mapped, issues = self.t.sampler_states(states)
+        for issue in issues:
+            if issue.kind == "requires":
+                if issue.used not in self.requires:
+                    self.requires.append(issue.used)
+                self.warn("FXC121",
+                          f"sampler {name}: {issue.state} {issue.wanted} needs "
+                          f"{issue.used} on {self.t.name}", "info", origin=rs.origin)
+            else:
+                self.warn("FXC111",
+                          f"sampler {name}: {issue.state} {issue.wanted} is not supported by "
+                          f"{self.t.description}; {issue.used} used instead",
+                          origin=rs.origin or ch.origin)
+        img = rs.image
+        image = None if img is None else {"id": img.id, "uri": img.uri, "path": img.path,
+                                          "exists": img.exists, "embedded": img.embedded}
+        s = ch.input_set if ch.input_set is not None else 0
+        info = SamplerInfo(name=name, type="sampler2D", collada_type=rs.type, unit=unit,
+                           set=set_, binding=binding, sid=rs.sid, channels=(ch.name,),
+                           texcoord_sets=(s,), image=image,
+                           collada_states=_states_json(states), states=mapped)
+        self._sampler_by_key[key] = index
+        self.samplers.append(info)
+        return info
+
+
+# --------------------------------------------------------------------------- templates
+
+
+@lru_cache(maxsize=1)
+def _environment() -> jinja2.Environment:
+    return jinja2.Environment(
+        loader=jinja2.FileSystemLoader(str(data_dir("templates"))),
+        undefined=jinja2.StrictUndefined,
+        trim_blocks=True,
+        lstrip_blocks=True,
+        keep_trailing_newline=True,
+        autoescape=False,
+    )
+
+
+def _render(name: str, **context) -> str:
+    text = _environment().get_template(name).render(**context)
+    # One blank line at most, no trailing blanks: templates stay readable, output stays tidy.
+    text = re.sub(r"[ \t]+\n", "\n", text)
+    text = re.sub(r"\n{3,}", "\n\n", text)
+    return text.strip("\n") + "\n"
+
+
+# --------------------------------------------------------------------------- blocks
+
+
+def _transform_members() -> list[tuple[str, str, int | None, dict, str | None]]:
+    return [
+        ("fx_world_view", "mat4", None, {"scene": "world_view"}, "WORLDVIEW"),
+        ("fx_projection", "mat4", None, {"scene": "projection"}, "PROJECTION"),
+        ("fx_world_view_it", "mat4", None, {"scene": "world_view_inverse_transpose"},
+         "WORLDVIEWINVERSETRANSPOSE"),
+    ]
+
+
+def _light_members(n: int) -> list[tuple[str, str, int | None, dict, str | None]]:
+    return [
+        ("fx_light_color", "vec4", n, {"scene": "light.color"}, None),
+        ("fx_light_position", "vec4", n, {"scene": "light.position"}, None),
+        ("fx_light_direction", "vec4", n, {"scene": "light.direction"}, None),
+        ("fx_light_attenuation", "vec4", n, {"scene": "light.attenuation"}, None),
+        ("fx_light_count", "int", None, {"scene": "light.count"}, None),
+    ]
+
+
+def _material_members(m: ResolvedMaterial) -> list[tuple[str, str, int | None, dict, str | None]]:
+    out = []
+    for ch in CHANNELS:
+        c = m.channels.get(ch)
+        param = c.param if c is not None else None
+        semantic = None
+        if param and param in m.params:
+            semantic = m.params[param].semantic
+        out.append((f"fx_{ch}", "float" if ch in FLOAT_CHANNELS else "vec4", None,
+                    {"channel": ch, "param": param}, semantic))
+    # std140 wants the floats after the vec4s; CHANNELS interleaves them.
+    out.sort(key=lambda r: r[1] == "float")
+    return out
+
+
+@dataclass(frozen=True)
+class _Block:
+    name: str
+    stage: str
+    members: tuple[tuple[str, str, int | None, dict, str | None], ...]
+    offsets: tuple[int, ...]
+    size: int
+
+    def decls(self) -> list[str]:
+        return [f"{typ} {name}" + (f"[{arr}]" if arr else "")
+                for name, typ, arr, _src, _sem in self.members]
+
+
+def _block(name: str, stage: str, members) -> _Block:
+    offsets, size = std140_offsets([(n, t, a) for n, t, a, _s, _m in members])
+    return _Block(name, stage, tuple(members), tuple(offsets), size)
+
+
+# --------------------------------------------------------------------------- generate
+
+
+def generate(material: ResolvedMaterial, target: Target | str) -> GeneratedProgram:
+    """Generate the program of a profile_COMMON material for `target`.
+
+    Never raises for a material the resolver produced: problems become diagnostics (a
+    material without a shading model gets constant shading and an error).
+    """
+    t = load_target(target) if isinstance(target, str) else target
+    b = _Builder(material, t)
+    shading = material.shading
+    if shading not in SHADING_CHANNELS:
+        b.warn("FXC115", f"material has no profile_COMMON shading model ({shading!r}); "
+               "constant shading generated", "error")
+        shading = "constant"
+    lit = shading != "constant"
+    chans = material.channels
+
+    # Transparency first: it decides whether the shader reads <transparent>.
+    mode = material.transparent_mode
+    tch = chans.get("transparent")
+    trch = chans.get("transparency")
+    per_pixel = any(c is not None and c.kind == "texture" for c in (tch, trch))
+    plan: BlendPlan = plan_blend(
+        mode, t, per_pixel=per_pixel, transparent=_color_value(tch),
+        transparency=_float_value("transparency", trch), origin=tch.origin if tch else None)
+    b.diags.extend(plan.diagnostics)
+
+    applied = list(SHADED_CHANNELS[shading])
+    if plan.uses_transparent:
+        applied += ["transparent", "transparency"]
+
+    for name, ch in chans.items():
+        if name not in SHADING_CHANNELS[shading] and name in CHANNELS:
+            b.warn("FXC113", f"channel {name} is not part of {shading} shading; its value is "
+                   "kept in the manifest only", "info", origin=ch.origin)
+
+    uses: list[ChannelUse] = []
+    for name in applied:
+        ch = chans.get(name)
+        typ = "float" if name in FLOAT_CHANNELS else "vec4"
+        if ch is not None and ch.kind == "texture" and ch.texture is not None:
+            sinfo = b.sampler(ch)
+            uv = b.texcoord(ch)
+            swz = ""
+            if typ == "float":
+                swz = ".r"
+                b.warn("FXC118", f"float channel {name} is given as a texture; its red "
+                       "component is used", origin=ch.origin)
+            uses.append(ChannelUse(name, _local(name), typ, f"fx_{name}", sinfo.name,
+                                   sinfo.type, uv, swz))
+        else:
+            uses.append(ChannelUse(name, _local(name), typ, f"fx_{name}"))
+    # Textures of channels the shading does not apply still appear in the manifest values.
+
+    texcoord_sets = tuple(sorted(b.texcoord_locations))
+    features = Features(
+        shading=shading, lit=lit, specular=shading if shading in ("phong", "blinn") else None,
+        channels=tuple(uses), texcoord_sets=texcoord_sets,
+        texcoord_locations=dict(b.texcoord_locations), samplers=tuple(b.samplers),
+        alpha=plan.alpha, factor=plan.factor)
+
+    transforms = _block("FxTransforms", "vertex", _transform_members())
+    lights = _block("FxLights", "fragment", _light_members(t.max_lights))
+    mat_block = _block("FxMaterial", "fragment", _material_members(material))
+    frag_blocks = [lights, mat_block] if lit else [mat_block]
+
+    vertex = _render("common.vert.j2", t=t.stage("vertex"), fx=features, blocks=[transforms])
+    fragment = _render("common.frag.j2", t=t.stage("fragment"), fx=features,
+                       blocks=frag_blocks, max_lights=t.max_lights, light_types=LIGHT_TYPES)
+
+    # -- interface
+    values = _values(material, applied, b)
+    uniforms: list[UniformInfo] = []
+    blocks: list[BlockInfo] = []
+    for blk in [transforms, *frag_blocks]:
+        set_, binding = t.block_binding(blk.name)
+        in_block = t.uniform_blocks
+        if in_block:
+            blocks.append(BlockInfo(blk.name, blk.stage, blk.size, set_, binding))
+        for (name, typ, arr, src, sem), off in zip(blk.members, blk.offsets):
+            value = None
+            tex = None
+            if "channel" in src:
+                v = values[src["channel"]]
+                value = tuple(v["value"]) if isinstance(v["value"], list) else (v["value"],)
+                tex = v.get("sampler")
+            uniforms.append(UniformInfo(name, typ, blk.name if in_block else None,
+                                        off if in_block else None, arr, src, sem, value, tex))
+    samplers = tuple(b.samplers)
+    attributes = [AttributeInfo("fx_position", "vec3", POSITION_LOCATION, "POSITION", 0)]
+    if lit:
+        attributes.append(AttributeInfo("fx_normal", "vec3", NORMAL_LOCATION, "NORMAL", 0))
+    for s in texcoord_sets:
+        attributes.append(AttributeInfo(f"fx_texcoord{s}", "vec2", b.texcoord_locations[s],
+                                        "TEXCOORD", s))
+    sp = t.stage("fragment")
+    if sp.declare_outputs:
+        outputs = [OutputInfo(sp.frag_color, 0, 0, "color")]
+        if plan.factor:
+            outputs.append(OutputInfo(sp.frag_factor, 0, 1, "blend_factor"))
+    else:
+        outputs = [OutputInfo(sp.frag_color, None, None, "color")]
+    requires = list(b.requires)
+    if plan.state["dual_source"] and t.data["blend"].get("dual_source_feature"):
+        requires.append(t.data["blend"]["dual_source_feature"])
+    blended = plan.state["enable"]
+    double_sided = bool(material.extras.get("double_sided")) if material.extras else False
+    states = {
+        "transparency": {"mode": mode, "method": plan.method},
+        "blend": t.blend_json(plan.state),
+        "depth": t.depth_json({"test_enable": True, "func": "GL_LESS",
+                               "write_enable": not blended}),
+        "raster": t.raster_json({"cull_enable": not double_sided, "cull_face": "GL_BACK",
+                                 "front_face": "GL_CCW"}),
+    }
+    return GeneratedProgram(
+        target=t.name, vertex=vertex, fragment=fragment, uniforms=tuple(uniforms),
+        blocks=tuple(blocks), samplers=samplers, attributes=tuple(attributes),
+        outputs=tuple(outputs), states=states, requires=tuple(sorted(set(requires))),
+        values=values, diagnostics=tuple(b.diags))
+
+
+def _values(material: ResolvedMaterial, applied: list[str], b: _Builder) -> dict:
+    """Every channel's value as the manifest records it, applied by the shader or not."""
+    out: dict = {}
+    by_channel = {c: s.name for s in b.samplers for c in s.channels}
+    for name in CHANNELS:
+        ch = material.channels.get(name)
+        is_float = name in FLOAT_CHANNELS
+        entry: dict = {
+            "uniform": f"fx_{name}",
+            "kind": ch.kind if ch is not None else ("float" if is_float else "color"),
+            "value": _float_value(name, ch) if is_float else list(_color_value(ch)),
+            "default": ch is None,
+            "applied": name in applied,
+            "param": ch.param if ch is not None else None,
+        }
+        if ch is not None and ch.kind == "texture":
+            entry["value"] = FLOAT_DEFAULTS[name] if is_float else list(COLOR_DEFAULT)
+            entry["texcoord"] = ch.texcoord
+            entry["input_set"] = ch.input_set if ch.input_set is not None else 0
+            rs = ch.texture
+            if name in by_channel:
+                entry["sampler"] = by_channel[name]
+            elif rs is not None:
+                img = rs.image
+                entry["image"] = None if img is None else {
+                    "id": img.id, "uri": img.uri, "path": img.path, "exists": img.exists}
+                entry["sampler_sid"] = rs.sid
+                entry["collada_states"] = _states_json(_filled(rs.states))
+        if ch is not None and ch.param and ch.param in material.params:
+            entry["semantic"] = material.params[ch.param].semantic
+        out[name] = entry
+    return out
