@@ -64,6 +64,15 @@ def _strip_fragment(url: str | None) -> str | None:
     return url[1:] if url.startswith("#") else url
 
 
+def _merge_extras(*holders) -> dict:
+    """Exporter extras of effect, profile and technique: per kind, per exporter profile."""
+    out: dict = {}
+    for h in holders:
+        for kind, by_profile in (h.extras if h is not None else {}).items():
+            out.setdefault(kind, {}).update(by_profile)
+    return out
+
+
 class _Resolver:
     def __init__(self, model: DocumentModel, diagnostics: list[Diagnostic],
                  find_effect: EffectLookup | None) -> None:
@@ -320,8 +329,8 @@ class _Resolver:
             instanced=instanced and mid is not None,
             id=mid, name=material.name if material else None, effect=effect.id,
             profile=profile.kind if profile else None, technique=tech.sid if tech else None,
-            technique_reason=why, params=params, extras={**effect.extras, **(
-                profile.extras if profile else {}), **(tech.extras if tech else {})},
+            technique_reason=why, params=params,
+            extras=_merge_extras(effect, profile, tech),
             origin=material.origin if material else effect.origin,
         )
         if tech is None or tech.common is None:

@@ -1,0 +1,15 @@
+#version 450
+
+layout(std140, set = 0, binding = 0) uniform FxTransforms {
+    mat4 fx_world_view;
+    mat4 fx_projection;
+    mat4 fx_world_view_it;
+};
+
+layout(location = 0) in vec3 fx_position;
+
+void main()
+{
+    vec4 fxViewPosition = fx_world_view * vec4(fx_position, 1.0);
+    gl_Position = fx_projection * fxViewPosition;
+}

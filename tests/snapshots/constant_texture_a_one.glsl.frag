@@ -1,0 +1,33 @@
+#version 330 core
+
+layout(std140) uniform FxMaterial {
+    vec4 fx_emission;
+    vec4 fx_ambient;
+    vec4 fx_diffuse;
+    vec4 fx_specular;
+    vec4 fx_reflective;
+    vec4 fx_transparent;
+    float fx_shininess;
+    float fx_reflectivity;
+    float fx_transparency;
+    float fx_index_of_refraction;
+};
+
+uniform sampler2D file1_sampler;
+uniform sampler2D file2_sampler;
+
+in vec2 fxv_texcoord0;
+
+layout(location = 0) out vec4 fx_frag_color;
+
+void main()
+{
+    vec4 fxEmission = texture(file1_sampler, fxv_texcoord0);
+    vec4 fxTransparent = texture(file2_sampler, fxv_texcoord0);
+    float fxTransparency = fx_transparency;
+
+    vec3 fxColor = fxEmission.rgb;
+
+    float fxAlpha = clamp(fxTransparent.a * fxTransparency, 0.0, 1.0);
+    fx_frag_color = vec4(fxColor, fxAlpha);
+}

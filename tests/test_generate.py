@@ -1,0 +1,238 @@
+"""Generator tests: snapshots of the shader text per target, each compiled by glslang, and
+the interface contract (names, layout, locations, samplers, sampler states).
+
+Regenerate the snapshots (then review with `git diff tests/snapshots`):
+
+    FXC_UPDATE_SNAPSHOTS=1 python -m pytest tests/test_generate.py
+"""
+
+from __future__ import annotations
+
+import os
+import re
+from dataclasses import replace
+from pathlib import Path
+
+import pytest
+from factories import material, number, sampler, snapshot_cases, texture
+
+from fxc import glslang
+from fxc.generate import generate, make_identifier, std140_offsets
+from fxc.model import DEFAULT_SAMPLER_STATES, CHANNELS
+from fxc.resources import data_dir
+from fxc.targets import TARGET_NAMES, load_target, reserved_identifiers
+
+SNAPSHOTS = Path(__file__).resolve().parent / "snapshots"
+UPDATE = os.environ.get("FXC_UPDATE_SNAPSHOTS") == "1"
+CASES = snapshot_cases()
+STAGES = (("vertex", "vert"), ("fragment", "frag"))
+
+
+# --------------------------------------------------------------------------- snapshots
+
+
+@pytest.mark.parametrize("target", TARGET_NAMES)
+@pytest.mark.parametrize("name", sorted(CASES))
+def test_snapshot(name: str, target: str) -> None:
+    prog = generate(CASES[name], target)
+    for stage, ext in STAGES:
+        text = getattr(prog, stage)
+        path = SNAPSHOTS / f"{name}.{target}.{ext}"
+        if UPDATE:
+            SNAPSHOTS.mkdir(exist_ok=True)
+            if not path.is_file() or path.read_text(encoding="utf-8") != text:
+                path.write_text(text, encoding="utf-8")
+        else:
+            assert path.is_file(), f"missing snapshot {path.name}; regenerate (module doc)"
+            assert text == path.read_text(encoding="utf-8"), (
+                f"{path.name} differs from the generated text; if the change is intended, "
+                "regenerate with FXC_UPDATE_SNAPSHOTS=1 and review the diff")
+        ok, diags = glslang.check_glsl(text, stage, target, file=str(path))
+        assert ok, [d.format() for d in diags]
+        assert not diags, [d.format() for d in diags]  # not even a warning
+        if load_target(target).spirv:
+            blob, sdiags = glslang.compile_spirv(text, stage, file=str(path))
+            assert blob is not None, sdiags
+            ok, vdiags = glslang.validate_spirv(blob)
+            assert ok, [d.format() for d in vdiags]
+    ok, ldiags = glslang.link_program(prog.vertex, prog.fragment, target)
+    assert ok, [d.format() for d in ldiags]
+
+
+def test_no_stale_snapshots() -> None:
+    expected = {f"{n}.{t}.{e}" for n in CASES for t in TARGET_NAMES for _s, e in STAGES}
+    present = {p.name for p in SNAPSHOTS.iterdir() if p.is_file()}
+    stale = present - expected
+    if UPDATE:
+        for name in stale:
+            (SNAPSHOTS / name).unlink()
+        return
+    assert not stale, f"snapshots no case produces: {sorted(stale)}"
+
+
+def test_templates_never_name_a_target() -> None:
+    """Templates branch on effect features only; spelling comes from the target object."""
+    for path in data_dir("templates").iterdir():
+        text = path.read_text(encoding="utf-8")
+        for tname in TARGET_NAMES:
+            assert not re.search(rf"\b{tname}\b", text), f"{path.name} mentions {tname}"
+        assert "target" not in re.findall(r"{%[^%]*%}", text).__str__()
+
+
+def test_same_features_same_text_different_values() -> None:
+    a = material("phong", mode="A_ONE", transparent=(1, 0, 0, 0.3))
+    b = material("phong", mode="A_ONE", transparent=(0, 1, 0, 0.9), transparency=0.5)
+    for t in TARGET_NAMES:
+        pa, pb = generate(a, t), generate(b, t)
+        assert (pa.vertex, pa.fragment) == (pb.vertex, pb.fragment)
+        ua = {u.name: u.value for u in pa.uniforms}
+        ub = {u.name: u.value for u in pb.uniforms}
+        assert ua["fx_transparent"] == (1.0, 0.0, 0.0, 0.3)
+        assert ub["fx_transparency"] == (0.5,)
+
+
+# --------------------------------------------------------------------------- identifiers
+
+
+def test_identifiers_are_legal_and_stable() -> None:
+    taken: set[str] = set()
+    names = [make_identifier(raw, taken) for raw in (
+        "file1-sampler", "gl_Position", "texture2D", "a__b", "a_-b", "2d", "", "é", "fxFoo",
+        "main", "max", "x" * 200, "sampler")]
+    assert names[:6] == ["file1_sampler", "c_gl_Position", "c_texture2D", "a_b", "a_b_2",
+                         "n2d"]
+    assert names[6] == "unnamed" and names[7] == "unnamed_2"
+    assert names[8] == "c_fxFoo" and names[9] == "c_main" and names[10] == "c_max"
+    assert len(names[11]) <= 60 and names[12] == "c_sampler"
+    reserved = reserved_identifiers()
+    for n in names:
+        assert re.fullmatch(r"[A-Za-z][A-Za-z0-9_]*", n)
+        assert "__" not in n and not n.startswith("gl_") and n not in reserved
+    taken2: set[str] = set()
+    assert [make_identifier(r, taken2) for r in ("file1-sampler", "a__b", "a_-b")] == \
+        ["file1_sampler", "a_b", "a_b_2"]
+
+
+def test_reserved_words_cover_every_language() -> None:
+    r = reserved_identifiers()
+    # one keyword only each language has: ES 1.00 `superp`, 3.30 `sampler2DMS`, Vulkan
+    # `texture2D` (a type there, a function in ES) and `subpassInput`
+    assert {"superp", "sampler2DMS", "texture2D", "subpassInput", "texture", "pow"} <= r
+
+
+def test_sampler_names_sanitised_in_text() -> None:
+    prog = generate(CASES["lambert_reserved_names"], "vulkan")
+    names = [s.name for s in prog.samplers]
+    assert names == ["c_fx_emission", "a_b_c", "c_texture2D"]
+    for n in names:
+        assert f"uniform sampler2D {n};" in prog.fragment
+
+
+# --------------------------------------------------------------------------- interface
+
+
+def test_material_block_layout_is_fixed() -> None:
+    prog = generate(material("constant"), "glsl")
+    mat = [u for u in prog.uniforms if u.block == "FxMaterial"]
+    assert [u.name for u in mat] == [
+        "fx_emission", "fx_ambient", "fx_diffuse", "fx_specular", "fx_reflective",
+        "fx_transparent", "fx_shininess", "fx_reflectivity", "fx_transparency",
+        "fx_index_of_refraction"]
+    assert [u.offset for u in mat] == [0, 16, 32, 48, 64, 80, 96, 100, 104, 108]
+    assert {u.source["channel"] for u in mat} == set(CHANNELS)
+    assert std140_offsets([("a", "float", None), ("b", "vec4", 3), ("c", "int", None)]) == \
+        ([0, 16, 64], 68)
+
+
+def test_values_kept_even_where_unused() -> None:
+    m = material("lambert", extra={"specular": texture("specular"),
+                                   "shininess": number("shininess", 7.0)})
+    prog = generate(m, "gles2")
+    v = prog.values
+    assert v["reflective"]["value"] == [0.9, 0.9, 0.9, 1.0] and not v["reflective"]["applied"]
+    assert v["reflectivity"]["value"] == 0.25 and v["index_of_refraction"]["value"] == 1.5
+    assert v["shininess"]["value"] == 7.0 and not v["shininess"]["applied"]
+    assert v["specular"]["kind"] == "texture" and v["specular"]["image"]["path"]
+    assert v["transparency"]["value"] == 1.0 and v["transparency"]["default"]
+    assert {d.code for d in prog.diagnostics} == {"FXC113"}
+    assert not prog.samplers  # specular is not part of lambert: nothing sampled
+
+
+def test_attributes_and_locations() -> None:
+    prog = generate(CASES["phong_two_sets_shared_sampler"], "vulkan")
+    assert [(a.name, a.location, a.semantic, a.input_set) for a in prog.attributes] == [
+        ("fx_position", 0, "POSITION", 0), ("fx_normal", 1, "NORMAL", 0),
+        ("fx_texcoord0", 2, "TEXCOORD", 0), ("fx_texcoord1", 3, "TEXCOORD", 1)]
+    # samplers in channel order (emission, ambient, diffuse, ...), one per distinct sampler
+    ambient, shared = prog.samplers
+    assert ambient.name == "c_gl_Ambient_map" and (ambient.set, ambient.binding) == (1, 1)
+    assert shared.name == "diffuse_sampler" and shared.channels == ("diffuse", "specular")
+    assert shared.texcoord_sets == (0, 1) and (shared.set, shared.binding) == (1, 2)
+    assert "layout(location = 3) in vec2 fx_texcoord1;" in prog.vertex
+    constant = generate(material("constant"), "glsl")
+    assert [a.name for a in constant.attributes] == ["fx_position"]
+
+
+def test_texcoord_set_beyond_attribute_limit() -> None:
+    m = material("lambert", extra={"diffuse": texture("diffuse", input_set=7)})
+    prog = generate(m, "gles2")  # 8 attributes: 2 + 7 does not fit
+    assert [a.location for a in prog.attributes] == [0, 1, 2]
+    assert "FXC114" in {d.code for d in prog.diagnostics}
+    assert [a.location for a in generate(m, "glsl").attributes] == [0, 1, 9]
+
+
+def test_gles2_sampler_state_fallbacks() -> None:
+    states = replace(DEFAULT_SAMPLER_STATES, wrap_s="BORDER", wrap_t="MIRROR_ONCE",
+                     mipmap_bias=0.5, border_color=(1.0, 0.0, 0.0, 1.0))
+    m = material("lambert", extra={"diffuse": texture("diffuse", sampler("s", states=states))})
+    gl = generate(m, "glsl")
+    assert gl.samplers[0].states["GL_TEXTURE_WRAP_S"] == "GL_CLAMP_TO_BORDER"
+    assert gl.samplers[0].states["GL_TEXTURE_BORDER_COLOR"] == [1.0, 0.0, 0.0, 1.0]
+    assert gl.samplers[0].states["GL_TEXTURE_LOD_BIAS"] == 0.5
+    es = generate(m, "gles2")
+    st = es.samplers[0].states
+    assert st["GL_TEXTURE_WRAP_S"] == "GL_CLAMP_TO_EDGE"
+    assert st["GL_TEXTURE_WRAP_T"] == "GL_MIRRORED_REPEAT"
+    assert "GL_TEXTURE_LOD_BIAS" not in st
+    msgs = [d.message for d in es.diagnostics if d.code == "FXC111"]
+    assert len(msgs) == 3 and any("BORDER" in m for m in msgs)
+    vk = generate(m, "vulkan")
+    vs = vk.samplers[0].states
+    assert vs["addressModeU"] == "VK_SAMPLER_ADDRESS_MODE_CLAMP_TO_BORDER"
+    assert vs["borderColor"] == "VK_BORDER_COLOR_FLOAT_OPAQUE_BLACK"  # nearest fixed colour
+    assert {d.code for d in vk.diagnostics} == {"FXC111"}  # custom border + mirror once
+
+
+def test_filters_and_anisotropy() -> None:
+    states = replace(DEFAULT_SAMPLER_STATES, minfilter="ANISOTROPIC", mipfilter="NONE",
+                     magfilter="NEAREST", max_anisotropy=8)
+    m = material("lambert", extra={"diffuse": texture("diffuse", sampler("s", states=states))})
+    gl = generate(m, "glsl")
+    st = gl.samplers[0].states
+    assert st["GL_TEXTURE_MIN_FILTER"] == "GL_LINEAR" and st["GL_TEXTURE_MAG_FILTER"] == \
+        "GL_NEAREST"
+    assert st["GL_TEXTURE_MAX_ANISOTROPY_EXT"] == 8.0
+    assert gl.requires == ("GL_EXT_texture_filter_anisotropic",)
+    vk = generate(m, "vulkan").samplers[0].states
+    assert vk["anisotropyEnable"] and vk["maxLod"] == 0.25
+    default = generate(material("lambert", textured=True), "glsl").samplers[0].states
+    assert default["GL_TEXTURE_MIN_FILTER"] == "GL_LINEAR_MIPMAP_LINEAR"
+
+
+def test_non_2d_sampler_and_float_texture() -> None:
+    m = material("phong", extra={
+        "diffuse": texture("diffuse", sampler("cube", type_="samplerCUBE")),
+        "shininess": texture("shininess", sampler("shine"))})
+    prog = generate(m, "glsl")
+    codes = [d.code for d in prog.diagnostics]
+    assert "FXC112" in codes and "FXC118" in codes
+    assert "texture(shine, fxv_texcoord0).r" in prog.fragment
+    ok, diags = glslang.check_glsl(prog.fragment, "fragment", "glsl")
+    assert ok, diags
+
+
+def test_no_shading_model_is_an_error_not_a_crash() -> None:
+    m = replace(material("constant"), shading=None)
+    prog = generate(m, "gles2")
+    assert [d.code for d in prog.diagnostics] == ["FXC115"]
+    assert "gl_FragColor" in prog.fragment

@@ -1,0 +1,161 @@
+"""The readers: every newparam value form, profiles listed, extras kept, nothing breaks."""
+
+from __future__ import annotations
+
+import json
+import zipfile
+
+from docs import collada, write
+from fxc.document import Loader
+from fxc.inspect_report import inspect_json
+from fxc.model import Sampler, Surface, Value
+from fxc.pipeline import resolve_files
+from fxc.read import read_document
+
+VALUES = """
+<library_effects><effect id="fx">
+  <newparam sid="b"><bool>true</bool></newparam>
+  <newparam sid="b3"><bool3>true false 1</bool3></newparam>
+  <newparam sid="i2"><int2>3 -4</int2></newparam>
+  <newparam sid="f"><float>0.5</float></newparam>
+  <newparam sid="m"><semantic>WORLDVIEWPROJECTION</semantic><modifier>UNIFORM</modifier>
+    <annotate name="UIName"><string>World view projection</string></annotate>
+    <float4x4>1 0 0 0 0 1 0 0 0 0 1 0 0 0 0 1</float4x4></newparam>
+  <newparam sid="m23"><float2x3>1 2 3 4 5 6</float2x3></newparam>
+  <newparam sid="e"><enum>SRC_ALPHA</enum></newparam>
+  <profile_COMMON>
+    <newparam sid="surf"><surface type="CUBE"><init_from>img</init_from>
+      <format>R8G8B8A8</format></surface></newparam>
+    <newparam sid="s1"><sampler1D><source>surf</source></sampler1D></newparam>
+    <newparam sid="s3"><sampler3D><source>surf</source><wrap_p>MIRROR</wrap_p></sampler3D>
+    </newparam>
+    <newparam sid="sc"><samplerCUBE><source>surf</source><border_color>1 0 0 1</border_color>
+      <mipmap_maxlevel>4</mipmap_maxlevel><mipmap_bias>-0.5</mipmap_bias></samplerCUBE>
+    </newparam>
+    <newparam sid="sr"><samplerRECT><source>surf</source></samplerRECT></newparam>
+    <newparam sid="sd"><samplerDEPTH><source>surf</source></samplerDEPTH></newparam>
+    <technique sid="t"><constant><emission><color>1 1 1 1</color></emission></constant>
+    </technique>
+  </profile_COMMON>
+</effect></library_effects>
+"""
+
+
+def test_every_value_form(tmp_path):
+    path = write(tmp_path, VALUES)
+    loader = Loader(tmp_path)
+    model = read_document(loader.load(path))
+    (fx,) = model.effects
+    p = {x.sid: x for x in fx.params + fx.profiles[0].params}
+    assert p["b"].value == Value("bool", (True,))
+    assert p["b3"].value == Value("bool3", (True, False, True))
+    assert p["i2"].value == Value("int2", (3, -4))
+    assert p["m"].value.type == "float4x4" and len(p["m"].value.data) == 16
+    assert (p["m"].semantic, p["m"].modifier) == ("WORLDVIEWPROJECTION", "UNIFORM")
+    (ann,) = p["m"].annotations
+    assert ann.name == "UIName" and ann.value == Value("string", ("World view projection",))
+    assert p["m23"].value == Value("float2x3", (1.0, 2.0, 3.0, 4.0, 5.0, 6.0))
+    assert p["e"].value == Value("enum", ("SRC_ALPHA",))
+    assert p["surf"].value == Surface("CUBE", "img", "R8G8B8A8", p["surf"].value.origin)
+    types = {sid: p[sid].value.type for sid in ("s1", "s3", "sc", "sr", "sd")}
+    assert types == {"s1": "sampler1D", "s3": "sampler3D", "sc": "samplerCUBE",
+                     "sr": "samplerRECT", "sd": "samplerDEPTH"}
+    sc = p["sc"].value
+    assert isinstance(sc, Sampler) and sc.states.border_color == (1.0, 0.0, 0.0, 1.0)
+    assert (sc.states.mipmap_maxlevel, sc.states.mipmap_bias) == (4, -0.5)
+    assert p["s3"].value.states.wrap_p == "MIRROR"
+    # scopes are recorded
+    assert p["f"].scope == "effect" and p["surf"].scope == "profile"
+    assert not loader.diagnostics
+
+
+def test_bad_numbers_are_diagnostics_not_crashes(tmp_path):
+    body = """<library_effects><effect id="fx"><newparam sid="f"><float3>1 x 2</float3>
+      </newparam><profile_COMMON><technique sid="t"><lambert>
+      <diffuse><color>0.1 0.2</color></diffuse></lambert></technique></profile_COMMON>
+      </effect></library_effects>"""
+    (doc,) = resolve_files([write(tmp_path, body)], tmp_path)
+    found = {(d.code, d.severity) for d in doc.diagnostics}
+    assert ("FXC020", "error") in found  # "x" is no float
+    assert ("FXC037", "warning") in found  # two values are no colour
+
+
+PROFILES = """
+<library_effects><effect id="fx">
+  <extra><technique profile="GOOGLEEARTH"><double_sided>1</double_sided></technique></extra>
+  <profile_GLSL>
+    <code sid="vs">void main() { gl_Position = vec4(0.0); }</code>
+    <technique sid="glsl-t"><pass sid="p0"><depth_test_enable value="true"/>
+      <shader stage="VERTEXPROGRAM"><name source="vs">main</name></shader></pass>
+      <pass sid="p1"/></technique>
+  </profile_GLSL>
+  <profile_CG platform="PC-OGL"><technique sid="cg-t"><pass sid="p"/></technique></profile_CG>
+  <profile_GLES platform="PS3"><technique sid="gles-t"><pass/></technique></profile_GLES>
+  <profile_COMMON>
+    <technique sid="common">
+      <phong><diffuse><texture texture="s" texcoord="T"><extra><technique profile="MAYA">
+        <wrapU>1</wrapU></technique></extra></texture></diffuse></phong>
+      <extra>
+        <technique profile="FCOLLADA"><bump><texture texture="n" texcoord="T"/></bump></technique>
+        <technique profile="MAX3D"><double_sided>0</double_sided><anything><deep/></anything>
+        </technique>
+      </extra>
+    </technique>
+    <extra><technique profile="X"><whatever/></technique></extra>
+  </profile_COMMON>
+</effect></library_effects>
+"""
+
+
+def test_profiles_listed_and_extras_kept(tmp_path):
+    (doc,) = resolve_files([write(tmp_path, PROFILES)], tmp_path)
+    (fx,) = doc.effects
+    assert [p.kind for p in fx.profiles] == ["GLSL", "CG", "GLES", "COMMON"]
+    glsl = fx.profiles[0]
+    assert [t.sid for t in glsl.techniques] == ["glsl-t"]
+    assert [ps.sid for ps in glsl.techniques[0].passes] == ["p0", "p1"]
+    assert glsl.techniques[0].passes[0].states == (("depth_test_enable", {"value": "true"}),)
+    assert glsl.code[0]["sid"] == "vs"
+    (m,) = doc.materials
+    assert m.profile == "COMMON" and m.shading == "phong"
+    assert m.extras["double_sided"] == {"GOOGLEEARTH": True, "MAX3D": False}
+    assert m.extras["bump"]["FCOLLADA"]["texture"] == "n"
+    listed = inspect_json([doc])["documents"][0]["effects"][0]
+    assert [p["profile"] for p in listed["profiles"]] == ["GLSL", "CG", "GLES", "COMMON"]
+    assert listed["profiles"][0]["techniques"][0]["passes"][0]["states"] == ["depth_test_enable"]
+    assert not [d for d in doc.diagnostics if d.severity == "error"]
+
+
+def test_zae_archive_images_resolve_inside(tmp_path):
+    body = """<library_images><image id="i"><init_from>tex/a.png</init_from></image>
+      </library_images>"""
+    zae = tmp_path / "model.zae"
+    with zipfile.ZipFile(zae, "w") as z:
+        z.writestr("manifest.xml", "<dae_root>./scene/doc.dae</dae_root>")
+        z.writestr("scene/doc.dae", collada(body))
+        z.writestr("scene/tex/a.png", b"\x89PNG")
+    (doc,) = resolve_files([zae], tmp_path)
+    assert doc.source == "model.zae/scene/doc.dae"
+    assert doc.images[0].to_json() == {"id": "i", "path": "model.zae/scene/tex/a.png",
+                                       "exists": True}
+    json.dumps(inspect_json([doc]))
+
+
+def test_hostile_documents_refused_through_the_pipeline(tmp_path):
+    secret = tmp_path / "secret.txt"
+    secret.write_text("TOPSECRET")
+    xxe = tmp_path / "xxe.dae"
+    xxe.write_text(f'<?xml version="1.0"?><!DOCTYPE COLLADA [<!ENTITY x SYSTEM '
+                   f'"file://{secret}">]><COLLADA xmlns="http://www.collada.org/2005/11/'
+                   'COLLADASchema" version="1.4.1"><asset><contributor><author>&x;</author>'
+                   "</contributor></asset></COLLADA>")
+    lol = tmp_path / "lol.dae"
+    lol.write_text('<?xml version="1.0"?><!DOCTYPE lolz [<!ENTITY a "aaaaaaaaaa">'
+                   '<!ENTITY b "&a;&a;&a;&a;&a;&a;&a;&a;&a;&a;">'
+                   '<!ENTITY c "&b;&b;&b;&b;&b;&b;&b;&b;&b;&b;">]><COLLADA>&c;</COLLADA>')
+    docs = resolve_files([xxe, lol, write(tmp_path, "")], tmp_path)
+    for d in docs[:2]:
+        assert [x.code for x in d.diagnostics] == ["FXC002"]
+        assert d.diagnostics[0].severity == "error"
+    assert "TOPSECRET" not in json.dumps(inspect_json(docs))
+    assert docs[2].collada_version == "1.4.1"  # the batch went on
