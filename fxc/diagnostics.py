@@ -28,6 +28,7 @@ CODES: dict[str, str] = {
     "FXC021": "element not allowed here; ignored",
     "FXC022": "unknown profile_COMMON shading element",
     "FXC023": "profile_COMMON technique without a shading element",
+    "FXC024": "include file missing or unreadable",
     "FXC030": "param ref names no newparam in any enclosing scope",
     "FXC031": "texture= names an image id instead of a sampler param",
     "FXC032": "image not declared",

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from .model import Effect, ResolvedDocument, ResolvedMaterial
+from .model import Effect, Pass, ResolvedDocument, ResolvedMaterial
 
 
 def material_json(m: ResolvedMaterial) -> dict:
@@ -22,6 +22,19 @@ def material_json(m: ResolvedMaterial) -> dict:
     return out
 
 
+def pass_json(ps: Pass) -> dict:
+    return {
+        "sid": ps.sid,
+        "states": [st.name for st in ps.states],
+        "shaders": [{"stage": sh.stage, "entry": sh.entry,
+                     "sources": [s.ref if s.kind == "import" else "<inline>"
+                                 for s in sh.sources],
+                     "bindings": [b.symbol for b in sh.bindings]} for sh in ps.shaders],
+        "attributes": {a.symbol: a.semantic for a in ps.attributes},
+        "bindings": [b.symbol for b in ps.bindings],
+    }
+
+
 def effect_json(fx: Effect) -> dict:
     profiles = []
     for p in fx.profiles:
@@ -31,16 +44,17 @@ def effect_json(fx: Effect) -> dict:
             if t.common is not None:
                 tj["shading"] = t.common.model
             if t.passes:
-                tj["passes"] = [{"sid": ps.sid, "states": [s for s, _ in ps.states],
-                                 "shaders": [dict(sh) for sh in ps.shaders]}
-                                for ps in t.passes]
+                tj["passes"] = [pass_json(ps) for ps in t.passes]
             techniques.append(tj)
         pj: dict = {"profile": p.kind, "techniques": techniques,
                     "params": [x.sid for x in p.params]}
         if p.platform:
             pj["platform"] = p.platform
         if p.code:
-            pj["code"] = [{k: v for k, v in c.items() if k != "text"} for c in p.code]
+            pj["code"] = [{"kind": c.kind, "sid": c.sid, "url": c.url, "path": c.path,
+                           "line": c.origin.line if c.origin else None} for c in p.code]
+        if p.language:
+            pj["language"] = p.language
         profiles.append(pj)
     return {"id": fx.id, "name": fx.name, "params": [x.sid for x in fx.params],
             "profiles": profiles}

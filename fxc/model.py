@@ -225,12 +225,98 @@ class CommonShading:
 
 
 @dataclass(frozen=True)
+class CodeBlock:
+    """A profile's `<code sid>` text or `<include sid url>` reference.
+
+    `origin.line` is the line on which the text starts, so that shader compiler messages
+    can be mapped back to the `.dae`: line k of `text` (0-based) is `origin.line + k`.
+    """
+
+    kind: Literal["code", "include"]
+    sid: str | None
+    text: str | None = None  # code: the text as written; include: the file's text
+    url: str | None = None  # include: the URI as written
+    path: str | None = None  # include: where it was looked for (relative to the asset root)
+    exists: bool = False
+    origin: Origin | None = None
+
+    def text_start(self) -> Origin | None:
+        """Where line 0 of `text` stands: the include file's first line, or the `<code>`
+        element's line (its text starts right after the start tag)."""
+        if self.kind == "include":
+            return Origin(self.path, 1) if self.path else None
+        return self.origin
+
+
+@dataclass(frozen=True)
+class SourceRef:
+    """One piece of a shader's source: inline text (1.5 `<inline>`) or a code/include sid."""
+
+    kind: Literal["inline", "import"]
+    text: str | None = None
+    ref: str | None = None
+    origin: Origin | None = None
+
+
+@dataclass(frozen=True)
+class UniformBinding:
+    """`<bind symbol>` (1.4.1) or `<bind_uniform symbol>` (1.5): a uniform's value source."""
+
+    symbol: str
+    param: str | None = None  # a param ref
+    value: ParamValue = None  # or a literal value
+    origin: Origin | None = None
+
+
+@dataclass(frozen=True)
+class AttributeBinding:
+    """1.5 `<bind_attribute symbol><semantic>`: which geometry input feeds an attribute."""
+
+    symbol: str
+    semantic: str | None
+    origin: Origin | None = None
+
+
+@dataclass(frozen=True)
+class Shader:
+    """One `<shader stage>`: the stage name as written, its entry point and sources."""
+
+    stage: str  # VERTEXPROGRAM, FRAGMENTPROGRAM (1.4.1) or VERTEX, FRAGMENT, ... (1.5)
+    entry: str | None = None
+    sources: tuple[SourceRef, ...] = ()
+    compiler_target: str | None = None
+    compiler_options: str | None = None
+    bindings: tuple[UniformBinding, ...] = ()
+    origin: Origin | None = None
+
+
+@dataclass(frozen=True)
+class RenderState:
+    """One render state of a pass, e.g. `blend_func` with `{"src": ..., "dest": ...}`.
+
+    `values` holds `value` attributes (the state's own under the key "value", those of
+    compound children under the child's name); `params` holds `param` references the same
+    way; `index` is the state's index attribute (lights, texture units, clip planes).
+    """
+
+    name: str
+    values: dict[str, str] = field(default_factory=dict)
+    params: dict[str, str] = field(default_factory=dict)
+    index: int | None = None
+    origin: Origin | None = None
+
+
+@dataclass(frozen=True)
 class Pass:
     sid: str | None
     params: tuple[Param, ...] = ()
     setparams: tuple[SetParam, ...] = ()
-    states: tuple[tuple[str, dict], ...] = ()  # (state name, attributes) in document order
-    shaders: tuple[dict, ...] = ()  # stage, entry, sources; read fully by the GLSL reader
+    states: tuple[RenderState, ...] = ()  # in document order
+    shaders: tuple[Shader, ...] = ()
+    attributes: tuple[AttributeBinding, ...] = ()
+    bindings: tuple[UniformBinding, ...] = ()  # 1.5 <program>-level bind_uniform
+    evaluate: dict = field(default_factory=dict)  # 1.5 <evaluate>: render targets, clears
+    annotations: tuple[Annotation, ...] = ()
     origin: Origin | None = None
 
 
@@ -255,11 +341,12 @@ class Profile:
 
     kind: str
     id: str | None = None
-    platform: str | None = None
+    platform: str | None = None  # platform= (GLSL, CG, GLES) or platforms= (GLES2)
+    language: str | None = None  # profile_GLES2's language= (GLSL or GLSLES)
     params: tuple[Param, ...] = ()
     techniques: tuple[Technique, ...] = ()
     images: tuple[Image, ...] = ()
-    code: tuple[dict, ...] = ()  # <code>/<include>: sid, text or url, origin
+    code: tuple[CodeBlock, ...] = ()  # <code>/<include> in document order
     extras: dict = field(default_factory=dict)
     origin: Origin | None = None
 

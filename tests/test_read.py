@@ -114,8 +114,11 @@ def test_profiles_listed_and_extras_kept(tmp_path):
     glsl = fx.profiles[0]
     assert [t.sid for t in glsl.techniques] == ["glsl-t"]
     assert [ps.sid for ps in glsl.techniques[0].passes] == ["p0", "p1"]
-    assert glsl.techniques[0].passes[0].states == (("depth_test_enable", {"value": "true"}),)
-    assert glsl.code[0]["sid"] == "vs"
+    (state,) = glsl.techniques[0].passes[0].states
+    assert (state.name, state.values) == ("depth_test_enable", {"value": "true"})
+    assert glsl.code[0].sid == "vs" and "gl_Position" in glsl.code[0].text
+    (shader,) = glsl.techniques[0].passes[0].shaders
+    assert (shader.stage, shader.entry, shader.sources[0].ref) == ("VERTEXPROGRAM", "main", "vs")
     (m,) = doc.materials
     assert m.profile == "COMMON" and m.shading == "phong"
     assert m.extras["double_sided"] == {"GOOGLEEARTH": True, "MAX3D": False}
@@ -159,3 +162,89 @@ def test_hostile_documents_refused_through_the_pipeline(tmp_path):
         assert d.diagnostics[0].severity == "error"
     assert "TOPSECRET" not in json.dumps(inspect_json(docs))
     assert docs[2].collada_version == "1.4.1"  # the batch went on
+
+
+def _rendermonkey(version: str):
+    from corpus import corpus_dir
+
+    path = corpus_dir() / "glsl" / f"rendermonkey-{version}" / "glsl_example.dae"
+    loader = Loader(corpus_dir())
+    return read_document(loader.load(path)), loader.diagnostics
+
+
+def test_rendermonkey_141_glsl_structure():
+    model, diags = _rendermonkey("1.4.1")
+    (fx,) = model.effects
+    (glsl,) = [p for p in fx.profiles if p.kind == "GLSL"]
+    assert [c.sid for c in glsl.code] == ["Vertex_Program_E0_P0_VP", "Fragment_Program_E0_P0_FP"]
+    (tech,) = glsl.techniques
+    (ps,) = tech.passes
+    vs, fs = ps.shaders
+    assert (vs.stage, vs.entry, vs.compiler_target) == ("VERTEXPROGRAM", "main", "110")
+    assert [s.ref for s in vs.sources] == ["Vertex_Program_E0_P0_VP"]
+    assert [b.symbol for b in vs.bindings] == ["fvEyePosition", "fvLightPosition"]
+    assert [(b.symbol, b.param) for b in fs.bindings][-1] == ("bumpMap", "bumpMap_Sampler")
+    # the code text's first line maps back to the <code> element's line
+    code = glsl.code[0]
+    assert code.text_start().line == code.origin.line
+    assert not [d for d in diags if d.severity == "error"]
+
+
+def test_rendermonkey_15_program_structure():
+    model, _ = _rendermonkey("1.5.0")
+    (fx,) = model.effects
+    (glsl,) = [p for p in fx.profiles if p.kind == "GLSL"]
+    (ps,) = glsl.techniques[0].passes
+    assert [s.stage for s in ps.shaders] == ["VERTEX", "FRAGMENT"]
+    assert [s.sources[0].kind for s in ps.shaders] == ["import", "import"]
+    assert len(ps.bindings) == 8 and ps.bindings[0].param == "fSpecularPower_E0_P0"
+
+
+GLES2 = """
+<library_effects><effect id="fx"><profile_GLES2 language="GLSLES" platforms="PC">
+  <include sid="lib" url="shaders/lib.glsl"/>
+  <include sid="gone" url="shaders/missing.glsl"/>
+  <newparam sid="tint"><float4>1 0 0 1</float4></newparam>
+  <technique sid="t"><pass sid="p">
+    <states><blend_enable value="true"/>
+      <blend_func><src value="SRC_ALPHA"/><dest value="ONE_MINUS_SRC_ALPHA"/></blend_func>
+      <depth_mask param="dm"/></states>
+    <program>
+      <shader stage="VERTEX"><sources entry="main"><import ref="lib"/><inline>
+void main() { gl_Position = vec4(0.0); }</inline></sources></shader>
+      <shader stage="FRAGMENT"><sources entry="main"><inline>uniform lowp vec4 u_tint;
+void main() { gl_FragColor = u_tint; }</inline></sources></shader>
+      <bind_attribute symbol="a_pos"><semantic>POSITION</semantic></bind_attribute>
+      <bind_uniform symbol="u_tint"><param ref="tint"/></bind_uniform>
+      <bind_uniform symbol="u_k"><float>2</float></bind_uniform>
+    </program>
+    <evaluate><color_clear index="0">0 0 0 1</color_clear></evaluate>
+  </pass></technique>
+</profile_GLES2></effect></library_effects>
+"""
+
+
+def test_gles2_15_full_reading(tmp_path):
+    (tmp_path / "shaders").mkdir()
+    (tmp_path / "shaders" / "lib.glsl").write_text("attribute vec4 a_pos;\n")
+    path = write(tmp_path, GLES2, "1.5.0")
+    loader = Loader(tmp_path)
+    model = read_document(loader.load(path))
+    (prof,) = model.effects[0].profiles
+    assert (prof.kind, prof.language, prof.platform) == ("GLES2", "GLSLES", "PC")
+    lib, gone = prof.code
+    assert lib.text == "attribute vec4 a_pos;\n" and lib.text_start().file == "shaders/lib.glsl"
+    assert not gone.exists
+    assert [d.code for d in loader.diagnostics] == ["FXC024"]
+    (ps,) = prof.techniques[0].passes
+    names = [s.name for s in ps.states]
+    assert names == ["blend_enable", "blend_func", "depth_mask"]
+    assert ps.states[1].values == {"src": "SRC_ALPHA", "dest": "ONE_MINUS_SRC_ALPHA"}
+    assert ps.states[2].params == {"value": "dm"}
+    vs, fs = ps.shaders
+    assert [s.kind for s in vs.sources] == ["import", "inline"]
+    assert vs.sources[1].text.strip().startswith("void main()")
+    assert ps.attributes[0].symbol == "a_pos" and ps.attributes[0].semantic == "POSITION"
+    assert [(b.symbol, b.param) for b in ps.bindings][0] == ("u_tint", "tint")
+    assert ps.bindings[1].value == Value("float", (2.0,))
+    assert ps.evaluate["color_clear"][0]["index"] == "0"

@@ -80,6 +80,7 @@ def read_profile(doc: Document, el: etree._Element) -> Profile:
                  el)
     return Profile(
         kind=kind, id=el.get("id"), platform=el.get("platform") or el.get("platforms"),
+        language=el.get("language"),
         params=read_params(doc, el, "profile"), techniques=tuple(techniques),
         images=tuple(read_image(doc, i) for i in el.findall(doc.q("image"))),
         code=read_code(doc, el) if kind != "COMMON" else (),
