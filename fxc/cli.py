@@ -46,6 +46,27 @@ def cmd_inspect(args: argparse.Namespace) -> int:
     return 1 if any(has_errors(d.diagnostics) for d in docs) else 0
 
 
+def cmd_compile(args: argparse.Namespace) -> int:
+    from .compile import compile_materials
+    from .pipeline import resolve_files
+
+    inputs = [Path(p) for p in args.inputs]
+    docs = resolve_files(inputs, _root(args, inputs))
+    items = [(d.source, d.collada_version, list(d.materials), list(d.diagnostics)) for d in docs]
+    targets = args.target or list(TARGETS)
+    _, diags = compile_materials(items, Path(args.output), targets)
+    for d in diags:
+        if d.severity != "info" or args.verbose:
+            sys.stderr.write(d.format() + "\n")
+    n = sum(len(d.materials) for d in docs)
+    sys.stderr.write(f"fxc: {n} material(s) of {len(docs)} document(s) for "
+                     f"{', '.join(targets)} -> {args.output}/manifest.json\n")
+    return 1 if has_errors(diags) else 0
+
+
+TARGETS = ("glsl", "gles2", "vulkan")
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = _Parser(prog="fxc", description="COLLADA FX effects compiler")
     p.add_argument("--version", action="version", version=f"fxc {__version__}")
@@ -61,6 +82,15 @@ def build_parser() -> argparse.ArgumentParser:
     ins.add_argument("inputs", nargs="+", metavar="FILE", help=".dae or .zae files")
     ins.add_argument("--json", action="store_true", help="print one JSON object")
     ins.set_defaults(func=cmd_inspect)
+
+    comp = sub.add_parser("compile", parents=[common],
+                          help="generate and check shaders; write OUTDIR/manifest.json")
+    comp.add_argument("inputs", nargs="+", metavar="INPUT", help=".dae or .zae files")
+    comp.add_argument("-o", "--output", required=True, metavar="OUTDIR")
+    comp.add_argument("--target", action="append", choices=TARGETS,
+                      help="a target to generate for (repeatable; default: all three)")
+    comp.add_argument("-v", "--verbose", action="store_true", help="also print info diagnostics")
+    comp.set_defaults(func=cmd_compile)
     return p
 
 

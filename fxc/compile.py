@@ -162,11 +162,20 @@ def compile_materials(
         except KeyError as exc:
             all_diags.append(make("error", "FXC116", str(exc.args[0])))
     writer = _Writer(outdir)
+    programs: dict[tuple[int, int, str], GeneratedProgram] = {}
+    for i, (_source, _version, materials, _diags) in enumerate(items):
+        for j, mat in enumerate(materials):
+            if mat.profile == "COMMON":
+                for t in resolved:
+                    programs[i, j, t.name] = generate(mat, t)
+    glslang.prefetch((text, stage, load_target(key[2]))
+                     for key, prog in programs.items()
+                     for stage, text in (("vertex", prog.vertex), ("fragment", prog.fragment)))
     documents = []
-    for source, version, materials, diags in items:
+    for i, (source, version, materials, diags) in enumerate(items):
         doc_diags = list(diags)
         entries = []
-        for mat in materials:
+        for j, mat in enumerate(materials):
             entry = {"id": mat.id, "name": mat.name, "effect": mat.effect,
                      "profile": mat.profile, "technique": mat.technique,
                      "shading": mat.shading, "transparent_mode": mat.transparent_mode,
@@ -179,7 +188,7 @@ def compile_materials(
                 entries.append(entry)
                 continue
             for t in resolved:
-                prog = generate(mat, t)
+                prog = programs[i, j, t.name]
                 doc_diags += _with_file(prog.diagnostics, source)
                 stages = {}
                 for stage, text in (("vertex", prog.vertex), ("fragment", prog.fragment)):

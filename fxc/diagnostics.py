@@ -3,7 +3,8 @@
 Codes are stable: tools grep for them, CI annotations link them, suppressions name them.
 Never renumber; retire a code by leaving it here with "(retired)" in its summary.
 Ranges: FXC00x loading, FXC01x URIs and archives, FXC02x reading, FXC03x resolution,
-FXC04x profiles and techniques, FXC1xx code generation and glslang.
+FXC04x profiles and techniques, FXC1xx code generation and glslang, FXC2xx preview
+rendering.
 """
 
 from __future__ import annotations
@@ -62,6 +63,20 @@ CODES: dict[str, str] = {
     "FXC117": "output file could not be written",
     "FXC118": "float channel given as a texture; red component used",
     "FXC121": "sampler state needs an extension or device feature on the target",
+    # FXC2xx: preview rendering (fxc.render, fxc.preview) and image comparison
+    "FXC200": "image file missing or unreadable; the preview shows a placeholder texture",
+    "FXC201": "sampler without a readable image (none, or embedded data); placeholder shown",
+    "FXC202": "image cannot be decoded; the preview shows a placeholder texture",
+    "FXC203": "image resampled to a power-of-two size for the preview",
+    "FXC210": "render backend unavailable (a driver or library is missing); install it",
+    "FXC211": "render backend failed (context, program, pipeline, or its worker process)",
+    "FXC212": "Vulkan validation layer message (a bug in fxc's renderer or shaders)",
+    "FXC213": "material has no compiled program for the backend's target; not rendered",
+    "FXC214": "render or sampler state the backend cannot set; its default used",
+    "FXC215": "shader input the preview mesh or engine does not provide; zeros fed",
+    "FXC220": "preview output could not be written",
+    "FXC221": "no such material in the document",
+    "FXC222": "unknown render backend",
 }
 
 

@@ -17,7 +17,7 @@ from functools import lru_cache
 
 import jinja2
 
-from .blend import BlendPlan, plan_blend
+from .blend import MODES, BlendPlan, plan_blend
 from .diagnostics import make
 from .model import (
     CHANNELS,
@@ -73,13 +73,13 @@ class UniformInfo:
     texture: str | None = None  # the sampler that replaces this value, if any
 
     def to_json(self) -> dict:
-        out = {"name": self.name, "type": self.type, "block": self.block,
-               "offset": self.offset, "array_size": self.array_size,
-               "source": dict(self.source), "semantic": self.semantic}
+        """Optional keys that would be null are left out (the manifest repeats this a lot)."""
+        out: dict = {"name": self.name, "type": self.type, "source": dict(self.source)}
+        optional = {"block": self.block, "offset": self.offset, "array_size": self.array_size,
+                    "semantic": self.semantic, "texture": self.texture}
+        out.update({k: v for k, v in optional.items() if v is not None})
         if self.value is not None:
             out["value"] = list(self.value)
-        if self.texture is not None:
-            out["texture"] = self.texture
         return out
 
 
@@ -490,6 +490,11 @@ def generate(material: ResolvedMaterial, target: Target | str) -> GeneratedProgr
 
     # Transparency first: it decides whether the shader reads <transparent>.
     mode = material.transparent_mode
+    if mode is not None and mode not in MODES:
+        b.warn("FXC115", f"unknown transparency mode {mode!r}; A_ONE (the default) used",
+               origin=material.channels["transparent"].origin
+               if "transparent" in material.channels else None)
+        mode = "A_ONE"
     tch = chans.get("transparent")
     trch = chans.get("transparency")
     per_pixel = any(c is not None and c.kind == "texture" for c in (tch, trch))
@@ -577,7 +582,8 @@ def generate(material: ResolvedMaterial, target: Target | str) -> GeneratedProgr
     if plan.state["dual_source"] and t.data["blend"].get("dual_source_feature"):
         requires.append(t.data["blend"]["dual_source_feature"])
     blended = plan.state["enable"]
-    double_sided = bool(material.extras.get("double_sided")) if material.extras else False
+    # extras: {"double_sided": {exporter profile: bool}}; any exporter saying so wins
+    double_sided = any(material.extras.get("double_sided", {}).values())
     states = {
         "transparency": {"mode": mode, "method": plan.method},
         "blend": t.blend_json(plan.state),

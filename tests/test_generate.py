@@ -14,11 +14,11 @@ from dataclasses import replace
 from pathlib import Path
 
 import pytest
-from factories import material, number, sampler, snapshot_cases, texture
 
+from factories import material, number, sampler, snapshot_cases, texture
 from fxc import glslang
 from fxc.generate import generate, make_identifier, std140_offsets
-from fxc.model import DEFAULT_SAMPLER_STATES, CHANNELS
+from fxc.model import CHANNELS, DEFAULT_SAMPLER_STATES
 from fxc.resources import data_dir
 from fxc.targets import TARGET_NAMES, load_target, reserved_identifiers
 
@@ -76,7 +76,7 @@ def test_templates_never_name_a_target() -> None:
         text = path.read_text(encoding="utf-8")
         for tname in TARGET_NAMES:
             assert not re.search(rf"\b{tname}\b", text), f"{path.name} mentions {tname}"
-        assert "target" not in re.findall(r"{%[^%]*%}", text).__str__()
+        assert not re.search(r"\bt\.(name|target|data)\b", text), path.name
 
 
 def test_same_features_same_text_different_values() -> None:
@@ -229,6 +229,13 @@ def test_non_2d_sampler_and_float_texture() -> None:
     assert "texture(shine, fxv_texcoord0).r" in prog.fragment
     ok, diags = glslang.check_glsl(prog.fragment, "fragment", "glsl")
     assert ok, diags
+
+
+def test_unknown_mode_falls_back_to_a_one() -> None:
+    prog = generate(replace(material("lambert", mode="A_ONE"), transparent_mode="A_HALF"),
+                    "glsl")
+    assert [d.code for d in prog.diagnostics] == ["FXC115"]
+    assert prog.states["transparency"]["mode"] == "A_ONE"
 
 
 def test_no_shading_model_is_an_error_not_a_crash() -> None:

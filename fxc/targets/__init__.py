@@ -6,7 +6,7 @@ behaviour is more than data get a subclass here; the rest use `Target` itself.
 
 from __future__ import annotations
 
-from functools import lru_cache
+from functools import cache
 
 try:
     import tomllib
@@ -24,7 +24,7 @@ __all__ = ["TARGET_NAMES", "SamplerIssue", "StageSpelling", "Target", "load_targ
            "reserved_identifiers", "reserved_prefixes"]
 
 
-@lru_cache(maxsize=None)
+@cache
 def load_target(name: str) -> Target:
     """The target called `name`; KeyError if there is no profile of that name."""
     path = data_dir("profiles") / f"{name}.toml"
@@ -35,7 +35,7 @@ def load_target(name: str) -> Target:
     return _CLASSES.get(name, Target)(name=name, data=data)
 
 
-@lru_cache(maxsize=None)
+@cache
 def reserved_identifiers() -> frozenset[str]:
     """Keywords and built-ins of every target's language: what a generated name must avoid.
 
@@ -47,7 +47,7 @@ def reserved_identifiers() -> frozenset[str]:
     return out
 
 
-@lru_cache(maxsize=None)
+@cache
 def reserved_prefixes() -> tuple[str, ...]:
     seen: list[str] = []
     for name in TARGET_NAMES:

@@ -136,7 +136,6 @@ class Target:
         each with what was used instead, so that the caller can report them.
         """
         issues: list[SamplerIssue] = []
-        s = self.data["sampler"]
         wraps = {}
         for axis, gl in (("wrap_s", "GL_TEXTURE_WRAP_S"), ("wrap_t", "GL_TEXTURE_WRAP_T"),
                          ("wrap_p", "GL_TEXTURE_WRAP_R")):

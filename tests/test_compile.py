@@ -1,0 +1,111 @@
+"""compile_materials: files, manifest shape, sharing, determinism, atomic writes."""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+from dataclasses import replace
+from pathlib import Path
+
+from factories import color, material
+from fxc.compile import compile_materials
+from fxc.targets import TARGET_NAMES
+
+
+def _items():
+    red = material("phong", id_="red", mode="A_ONE")
+    blue = replace(red, id=None, name=None,  # an effect no material uses
+                   channels={**red.channels, "diffuse": color("diffuse", (0, 0, 1, 1))})
+    tex = material("blinn", id_="tex", textured=True, mode="RGB_ZERO")
+    glsl = replace(material("lambert", id_="prog"), profile="GLSL", shading=None)
+    return [("scenes/a.dae", "1.4.1", [red, blue, tex], []),
+            ("b.dae", "1.5.0", [glsl, material("constant", id_="c")], [])]
+
+
+def _tree(root: Path) -> dict[str, bytes]:
+    return {str(p.relative_to(root)): p.read_bytes() for p in sorted(root.rglob("*"))
+            if p.is_file()}
+
+
+def test_manifest_shape_and_files(tmp_path: Path) -> None:
+    out = tmp_path / "out"
+    manifest, diags = compile_materials(_items(), out, list(TARGET_NAMES))
+    assert json.loads((out / "manifest.json").read_text()) == manifest
+    assert manifest["fxc"]["version"] and manifest["targets"] == list(TARGET_NAMES)
+    doc_a, doc_b = manifest["documents"]
+    assert (doc_a["source"], doc_a["collada_version"]) == ("scenes/a.dae", "1.4.1")
+    red, blue, tex = doc_a["materials"]
+    assert (red["id"], red["effect"], red["profile"], red["technique"]) == \
+        ("red", "fx", "COMMON", "common")
+    assert blue["id"] is None
+    for m in (red, blue, tex):
+        assert set(m["targets"]) == set(TARGET_NAMES)
+        for tname, tgt in m["targets"].items():
+            (p,) = tgt["passes"]
+            assert set(p) >= {"sid", "stages", "uniforms", "samplers", "attributes", "states"}
+            for stage in ("vertex", "fragment"):
+                st = p["stages"][stage]
+                assert (out / st["source"]).is_file() and not Path(st["source"]).is_absolute()
+                assert ("spirv" in st) == (tname == "vulkan")
+                if "spirv" in st:
+                    assert (out / st["spirv"]).read_bytes()[:4] == b"\x03\x02\x23\x07"
+    # materials of one effect (same features) share their files, values differ
+    assert red["targets"]["glsl"]["passes"][0]["stages"] == \
+        blue["targets"]["glsl"]["passes"][0]["stages"]
+    assert red["values"]["diffuse"]["value"] != blue["values"]["diffuse"]["value"]
+    # every value is kept, used by the shading or not
+    assert red["values"]["index_of_refraction"]["value"] == 1.5
+    assert red["values"]["reflective"]["applied"] is False
+    uni = {u["name"]: u for u in red["targets"]["vulkan"]["passes"][0]["uniforms"]}
+    assert uni["fx_reflectivity"]["value"] == [0.25]
+    assert uni["fx_world_view"]["semantic"] == "WORLDVIEW"
+    assert uni["fx_light_color"]["array_size"] == 8
+    # samplers carry states and image path
+    (s1, s2) = tex["targets"]["glsl"]["passes"][0]["samplers"]
+    assert s1["image"]["path"] == "textures/img.png" and s1["unit"] == 0
+    assert s2["collada_states"]["wrap_s"] == "WRAP" and s2["states"]["GL_TEXTURE_WRAP_S"]
+    assert tex["targets"]["gles2"]["passes"][0]["states"]["transparency"]["method"] == \
+        "luminance_alpha"
+    # a profile_GLSL material is reported, not generated
+    prog, const = doc_b["materials"]
+    assert prog["targets"] == {} and const["targets"]
+    assert any(d["code"] == "FXC115" for d in doc_b["diagnostics"])
+    assert any(d["code"] == "FXC110" for d in doc_a["diagnostics"])
+    assert not [d for d in diags if d.severity == "error"]
+    # no stray temp files
+    assert not [p for p in out.rglob("*") if p.name.startswith(".")]
+
+
+def test_deterministic_byte_identical(tmp_path: Path) -> None:
+    a, b = tmp_path / "one", tmp_path / "two"
+    compile_materials(_items(), a, list(TARGET_NAMES))
+    compile_materials(_items(), b, list(TARGET_NAMES))
+    ta, tb = _tree(a), _tree(b)
+    assert ta == tb and len(ta) > 10
+    assert str(tmp_path) not in (a / "manifest.json").read_text()
+    compile_materials(_items(), a, list(TARGET_NAMES))  # rerun in place: unchanged
+    assert _tree(a) == ta
+
+
+def test_deterministic_across_processes(tmp_path: Path) -> None:
+    """Hash seeds differ between processes: nothing may depend on set or dict-hash order."""
+    repo = Path(__file__).resolve().parent.parent
+    script = (
+        "import sys; sys.path.insert(0, {tests!r}); from pathlib import Path; "
+        "from test_compile import _items; from fxc.compile import compile_materials; "
+        "compile_materials(_items(), Path(sys.argv[1]), ['gles2', 'vulkan'])"
+    ).format(tests=str(repo / "tests"))
+    for seed in ("1", "2"):
+        env = {**os.environ, "PYTHONHASHSEED": seed,
+               "PYTHONPATH": str(repo) + os.pathsep + os.environ.get("PYTHONPATH", "")}
+        subprocess.run([sys.executable, "-c", script, str(tmp_path / seed)], env=env,
+                       check=True)
+    assert _tree(tmp_path / "1") == _tree(tmp_path / "2")
+
+
+def test_unknown_target_is_a_diagnostic(tmp_path: Path) -> None:
+    manifest, diags = compile_materials(_items()[1:], tmp_path, ["gles2", "metal"])
+    assert [d.code for d in diags if d.severity == "error"] == ["FXC116"]
+    assert manifest["targets"] == ["gles2"]
