@@ -3,7 +3,7 @@
 #   setup      Debian packages (scripts/setup-system.sh, only the missing ones) + .venv/
 #              with `pip install -e '.[test]'`, redone only when pyproject.toml or the
 #              interpreter changes (the stamp file's name is keyed on both)
-#   demo       fxc inspect on the example documents
+#   demo       fxc inspect and fxc compile on the example documents (out/demo/)
 #   test       pytest, then ruff
 #   lint       ruff only
 #   clean      build outputs and caches; distclean also removes .venv/
@@ -19,7 +19,7 @@ STAMP     := $(VENV)/.fxc-setup-$(SETUP_KEY)
 
 export PIP_DISABLE_PIP_VERSION_CHECK := 1
 
-.PHONY: setup system-packages demo test lint clean distclean
+.PHONY: setup system-packages demo test lint clean distclean snapshots
 
 setup: $(STAMP)
 
@@ -39,10 +39,17 @@ $(STAMP): | system-packages
 
 demo: setup
 	$(VENV)/bin/fxc inspect examples/*.dae
+	$(VENV)/bin/fxc compile examples/*.dae -o out/demo
+	@echo "demo: shaders and manifest in out/demo/ (see out/demo/manifest.json)"
 
 test: setup
 	$(VPY) -m pytest
 	$(VENV)/bin/ruff check .
+
+# Regenerate the shader snapshots under tests/snapshots/; read `git diff` before committing.
+snapshots: setup
+	FXC_UPDATE_SNAPSHOTS=1 $(VPY) -m pytest -q tests/test_generate.py
+	@git diff --stat -- tests/snapshots || true
 
 lint: setup
 	$(VENV)/bin/ruff check .
