@@ -109,3 +109,17 @@ def test_unknown_target_is_a_diagnostic(tmp_path: Path) -> None:
     manifest, diags = compile_materials(_items()[1:], tmp_path, ["gles2", "metal"])
     assert [d.code for d in diags if d.severity == "error"] == ["FXC116"]
     assert manifest["targets"] == ["gles2"]
+
+
+def test_double_sided_extra_turns_culling_off() -> None:
+    """Exporters' double_sided extras (by exporter profile) decide back-face culling."""
+    from dataclasses import replace
+
+    from factories import material
+    from fxc.generate import generate
+
+    base = material("lambert")
+    for extras, cull in (({}, True), ({"double_sided": {"MAX3D": False}}, True),
+                         ({"double_sided": {"MAX3D": False, "GOOGLEEARTH": True}}, False)):
+        prog = generate(replace(base, extras=extras), "glsl")
+        assert prog.states["raster"]["cull_enable"] is cull, extras
