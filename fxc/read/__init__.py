@@ -21,7 +21,14 @@ from ..model import (
 )
 from .common import read_common_technique
 from .programmable import read_code, read_programmable_technique
-from .values import element_children, read_extras, read_params, read_setparams, text_of
+from .values import (
+    element_children,
+    int_attr,
+    read_extras,
+    read_params,
+    read_setparams,
+    text_of,
+)
 
 __all__ = ["read_document"]
 
@@ -123,14 +130,8 @@ def read_material(doc: Document, el: etree._Element) -> Material:
 def read_instance(doc: Document, el: etree._Element) -> MaterialInstance:
     inputs = []
     for b in el.findall(doc.q("bind_vertex_input")):
-        raw_set = b.get("input_set")
-        try:
-            input_set = int(raw_set) if raw_set is not None else None
-        except ValueError:
-            doc.diag("warning", "FXC020", f"input_set {raw_set!r} is not an integer", b)
-            input_set = None
         inputs.append(VertexInputBinding(b.get("semantic") or "", b.get("input_semantic"),
-                                         input_set, doc.origin(b)))
+                                         int_attr(doc, b, "input_set"), doc.origin(b)))
     binds = tuple((b.get("semantic") or "", b.get("target") or "")
                   for b in el.findall(doc.q("bind")))
     return MaterialInstance(el.get("symbol"), el.get("target") or "", tuple(inputs), binds,

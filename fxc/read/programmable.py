@@ -30,6 +30,7 @@ from ..model import (
 )
 from .values import (
     element_children,
+    int_attr,
     read_annotations,
     read_extras,
     read_params,
@@ -65,13 +66,8 @@ def read_state(doc: Document, el: etree._Element) -> RenderState:
             values[name] = text_of(c)
         if c.get("param") is not None:
             params[name] = c.get("param")
-    raw_index = el.get("index")
-    try:
-        index = int(raw_index) if raw_index is not None else None
-    except ValueError:
-        doc.diag("warning", "FXC020", f"<{doc.local(el)} index={raw_index!r}> is no integer", el)
-        index = None
-    return RenderState(doc.local(el), values, params, index, doc.origin(el))
+    return RenderState(doc.local(el), values, params, int_attr(doc, el, "index"),
+                       doc.origin(el))
 
 
 def read_binding(doc: Document, el: etree._Element) -> UniformBinding | None:

@@ -31,6 +31,16 @@ def text_of(el: etree._Element | None) -> str:
     return (el.text or "").strip() if el is not None else ""
 
 
+def int_attr(doc: Document, el: etree._Element, name: str) -> int | None:
+    """An integer attribute (input_set, index); bad text is a warning and reads as absent."""
+    raw = el.get(name)
+    try:
+        return int(raw) if raw is not None else None
+    except ValueError:
+        doc.diag("warning", "FXC020", f"<{doc.local(el)} {name}={raw!r}> is not an integer", el)
+        return None
+
+
 def parse_numbers(doc: Document, el: etree._Element, kind: str) -> tuple | None:
     """The whitespace-separated list in `el`, as bools, ints or floats; None on bad text."""
     words = (el.text or "").split()
