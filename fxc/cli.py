@@ -55,9 +55,7 @@ def cmd_compile(args: argparse.Namespace) -> int:
     items = [(d.source, d.collada_version, list(d.materials), list(d.diagnostics)) for d in docs]
     targets = args.target or list(TARGETS)
     _, diags = compile_materials(items, Path(args.output), targets)
-    for d in diags:
-        if d.severity != "info" or args.verbose:
-            sys.stderr.write(d.format() + "\n")
+    _report(diags, args.verbose)
     n = sum(len(d.materials) for d in docs)
     sys.stderr.write(f"fxc: {n} material(s) of {len(docs)} document(s) for "
                      f"{', '.join(targets)} -> {args.output}/manifest.json\n")
@@ -65,6 +63,45 @@ def cmd_compile(args: argparse.Namespace) -> int:
 
 
 TARGETS = ("glsl", "gles2", "vulkan")
+BACKENDS = ("gl", "osmesa", "gles2", "vulkan")  # fxc.render.BACKENDS, without importing it
+
+
+def _report(diags, verbose: bool) -> None:
+    for d in diags:
+        if d.severity != "info" or verbose:
+            sys.stderr.write(d.format() + "\n")
+
+
+def _usage_error(message: str) -> int:
+    sys.stderr.write(f"fxc preview: error: {message}\n")
+    return 2
+
+
+def cmd_preview(args: argparse.Namespace) -> int:
+    from .preview import preview_documents, preview_single
+
+    inputs = [Path(p) for p in args.inputs]
+    if (args.output is None) == (args.out_dir is None):
+        return _usage_error("give either -o OUT.png (one document) or --out-dir DIR (batch)")
+    if args.size < 8 or args.size > 4096:
+        return _usage_error("--size must be between 8 and 4096")
+    root = _root(args, inputs)
+    if args.output is not None:
+        if len(inputs) != 1 or (args.backend and len(args.backend) > 1):
+            return _usage_error("-o renders one document on one backend; use --out-dir")
+        diags = preview_single(inputs[0], args.material, (args.backend or ["gl"])[0],
+                               args.size, args.output, root=root)
+        _report(diags, args.verbose)
+        if not has_errors(diags):
+            sys.stdout.write(f"{args.output}\n")
+        return 1 if has_errors(diags) else 0
+    if args.material is not None:
+        return _usage_error("--material goes with -o; --out-dir renders every material")
+    index, diags = preview_documents(inputs, root, args.backend or list(BACKENDS), args.size,
+                                     args.out_dir)
+    _report(diags, args.verbose)
+    sys.stdout.write(f"{Path(args.out_dir) / 'index.json'} ({len(index)} previews)\n")
+    return 1 if has_errors(diags) else 0
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -91,6 +128,23 @@ def build_parser() -> argparse.ArgumentParser:
                       help="a target to generate for (repeatable; default: all three)")
     comp.add_argument("-v", "--verbose", action="store_true", help="also print info diagnostics")
     comp.set_defaults(func=cmd_compile)
+
+    prev = sub.add_parser(
+        "preview", parents=[common],
+        help="render materials on a reference sphere (Mesa llvmpipe / lavapipe)",
+        description="One material, or a labelled contact sheet of all of a document's "
+                    "materials (-o OUT.png); or every material of every input on each "
+                    "backend, with DIR/index.json (--out-dir DIR).")
+    prev.add_argument("inputs", nargs="+", metavar="INPUT", help=".dae or .zae files")
+    prev.add_argument("-o", "--output", metavar="OUT.png", help="one image (or contact sheet)")
+    prev.add_argument("--out-dir", metavar="DIR", help="batch: images and index.json")
+    prev.add_argument("--material", metavar="ID", help="with -o: just this material")
+    prev.add_argument("--backend", action="append", choices=BACKENDS,
+                      help="gl (EGL), osmesa, gles2 or vulkan (lavapipe); repeatable with "
+                           "--out-dir (default: gl for -o, all four for --out-dir)")
+    prev.add_argument("--size", type=int, default=256, help="tile size in pixels (256)")
+    prev.add_argument("-v", "--verbose", action="store_true", help="also print info diagnostics")
+    prev.set_defaults(func=cmd_preview)
     return p
 
 

@@ -47,6 +47,11 @@ RENDER_ONLY = {
 UNBOUND_TEXCOORD = {("twoImages", "_reference_twoImages"),
                     ("twoImagesDiffDir", "_reference_twoImages")}
 
+#: Rows where the suite expects a diffuse colour's alpha to show. The formulas of
+#: collada-fx.md §4 take opacity from <transparent>/<transparency> only and never read the
+#: alpha of diffuse, so fxc resolves (and renders) these pairs the same.
+DIFFUSE_ALPHA = {("alpha", "_reference_alpha")}
+
 #: The suite's errata (corpus README): these documents declare another opaque mode than
 #: their names say. fxc follows the document, so these `equal` rows come out different.
 ERRATA = {
@@ -77,17 +82,20 @@ def texels(path: str) -> tuple[tuple[float, ...] | None, bytes]:
     return solid, rgba.tobytes()
 
 
-def channel_look(ch: ResolvedChannel | None, default: tuple) -> tuple:
+def channel_look(ch: ResolvedChannel | None, default: tuple, rgb_only: bool = False) -> tuple:
+    """What a renderer draws for a channel; `rgb_only` for the lit colours, whose alpha
+    the shading formulas of collada-fx.md §4 never read."""
+    keep = slice(0, 3) if rgb_only else slice(None)
     if ch is None:
-        return ("value", default)
+        return ("value", default[keep])
     if ch.kind != "texture":
-        return ("value", ch.value)
+        return ("value", ch.value[keep])
     img = ch.texture.image
     if img is None or not img.exists:
         return ("missing", img.id if img else None)
     solid, data = texels(img.path)
     if solid is not None:
-        return ("value", solid)
+        return ("value", solid[keep])
     s = ch.texture.states
     return ("texture", data, {"input_set": ch.input_set, "wrap": (s.wrap_s, s.wrap_t),
                               "filter": (s.minfilter, s.magfilter, s.mipfilter)})
@@ -121,7 +129,7 @@ def look(m: ResolvedMaterial) -> dict:
         if name in UNLIT:
             continue
         default = (0.0,) if name == "shininess" else (0.0, 0.0, 0.0, 1.0)
-        out[name] = channel_look(m.channels.get(name), default)
+        out[name] = channel_look(m.channels.get(name), default, rgb_only=name != "shininess")
     return out
 
 
@@ -170,6 +178,10 @@ def test_pair(row):
     if key in UNBOUND_TEXCOORD:
         expected = "different"
         assert looks_equal(a, b, ignore="input_set")
+    if key in DIFFUSE_ALPHA:
+        expected = "equal"
+        assert [m.channels["diffuse"].value[3] for m in a] != [
+            m.channels["diffuse"].value[3] for m in b], "the alpha should differ"
     if case in ERRATA and "1_5" in row["case_local_path"]:
         expected = "different"  # suite erratum: the document, not the file name, decides
     assert verdict == expected, (

@@ -1,0 +1,294 @@
+"""`fxc preview`: every material of some documents on the preview sphere, per backend.
+
+The renderer consumes the compile output: the documents are resolved and compiled
+(`fxc.compile.compile_materials`, into a temporary build directory) for the targets the
+backends draw, and each backend renders the manifest's passes with the manifest's values
+(`fxc.render`). Nothing here generates a shader. What a preview shows, and its colour,
+orientation and depth conventions, are in `fxc.render.scene` and docs/preview.md.
+
+Two entry points, one per CLI form:
+
+- `preview_documents(paths, root, backends, size, out_dir)`: a PNG per (document,
+  material, backend) and `out_dir/index.json`, in document and material order (the order
+  of `fxc inspect`).
+- `preview_single(path, material_id, backend, size, out_png)`: one material, or a labelled
+  contact sheet of all of a document's materials.
+
+Errors never stop the batch (a material that does not render has `image` null and says why
+in its diagnostics), and every file is written atomically.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import io
+import json
+import math
+import re
+import tempfile
+from collections.abc import Iterator, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+from PIL import Image, ImageDraw, ImageFont
+
+from .compile import compile_materials, write_atomic
+from .diagnostics import make
+from .model import Diagnostic, ResolvedDocument
+from .pipeline import resolve_files
+from .render.engine import RenderJob
+from .render.worker import BACKENDS, TARGET_OF, BackendProcess
+
+DEFAULT_SIZE = 256
+LABEL_HEIGHT = 18
+SHEET_BACKGROUND = (32, 32, 32)
+LABEL_COLOR = (235, 235, 235)
+MISSING_TILE = (64, 64, 64)
+
+
+@dataclass(frozen=True, eq=False)
+class Rendered:
+    """One (document, material, backend) preview."""
+
+    source: str
+    material: str | None  # the material id; None for an effect no material uses
+    effect: str | None
+    index: int  # the material's place in its document
+    backend: str
+    image: np.ndarray | None  # RGBA uint8, row 0 = top; None when nothing was rendered
+    diagnostics: tuple[Diagnostic, ...]
+
+    @property
+    def label(self) -> str:
+        return self.material if self.material is not None else f"(effect {self.effect})"
+
+
+def render_documents(docs: list[ResolvedDocument], root: Path, backends: Sequence[str],
+                     size: int, *, env: dict[str, str] | None = None
+                     ) -> tuple[list[Rendered], list[Diagnostic]]:
+    """Compile and render every material of `docs` on every backend, in document order.
+
+    Returns the previews and every diagnostic (resolution, compilation, rendering). `env`
+    is the environment of the backend workers (default: this process's).
+    """
+    items = [(d.source, d.collada_version, list(d.materials), list(d.diagnostics))
+             for d in docs]
+    return render_items(items, root, backends, size, env=env)
+
+
+def render_items(items, root: Path, backends: Sequence[str], size: int, *,
+                 env: dict[str, str] | None = None) -> tuple[list[Rendered], list[Diagnostic]]:
+    """`render_documents` for compile items (source, version, materials, diagnostics)."""
+    diags: list[Diagnostic] = []
+    wanted = []
+    for b in backends:
+        if b not in BACKENDS:
+            diags.append(make("error", "FXC222", f"unknown render backend {b!r} (known: "
+                              f"{', '.join(BACKENDS)})"))
+        elif b not in wanted:
+            wanted.append(b)
+    targets = sorted({TARGET_OF[b] for b in wanted})
+    out: list[Rendered] = []
+    with tempfile.TemporaryDirectory(prefix="fxc-preview-") as build:
+        manifest, cdiags = compile_materials(items, Path(build), targets)
+        diags += cdiags
+        procs = {b: BackendProcess(b, env) for b in wanted}
+        try:
+            for r in _render_manifest(manifest, build, Path(root), procs, size):
+                diags += r.diagnostics
+                out.append(r)
+        finally:
+            for proc in procs.values():
+                diags += proc.close()
+    return out, diags
+
+
+def _render_manifest(manifest: dict, build: str, root: Path, procs: dict[str, BackendProcess],
+                     size: int) -> Iterator[Rendered]:
+    for doc in manifest["documents"]:
+        source = doc["source"]
+        for index, mat in enumerate(doc["materials"]):
+            jobs: dict[str, RenderJob | None] = {}
+            label = mat.get("id") or f"effect {mat.get('effect')}"
+            for b, proc in procs.items():
+                target = TARGET_OF[b]
+                entry = (mat.get("targets") or {}).get(target)
+                if not entry or not entry.get("passes"):
+                    jobs[b] = None
+                    continue
+                jobs[b] = RenderJob(tuple(entry["passes"]), target, build, str(root), size,
+                                    size, source, label)
+                proc.submit(jobs[b])
+            for b, proc in procs.items():
+                job = jobs[b]
+                if job is None:
+                    why = (f"profile_{mat.get('profile')} is not compiled by fxc"
+                           if mat.get("profile") != "COMMON" else "the compile step made no "
+                           "program for it")
+                    d = make("warning", "FXC213", f"{b}: material {label}: nothing to render "
+                             f"for target {TARGET_OF[b]} ({why})", file=source)
+                    yield Rendered(source, mat.get("id"), mat.get("effect"), index, b, None,
+                                   (d,))
+                    continue
+                image, rdiags = proc.result(job)
+                yield Rendered(source, mat.get("id"), mat.get("effect"), index, b, image,
+                               tuple(rdiags))
+
+
+# --------------------------------------------------------------------------- files
+
+
+def png_bytes(image: np.ndarray) -> bytes:
+    """A deterministic RGB PNG of an RGBA (or RGB) image, row 0 = top."""
+    buf = io.BytesIO()
+    Image.fromarray(np.ascontiguousarray(image[..., :3])).save(buf, format="PNG")
+    return buf.getvalue()
+
+
+def _safe(text: str) -> str:
+    s = re.sub(r"[^A-Za-z0-9._-]+", "_", text).strip("._") or "x"
+    return s[:60]
+
+
+def stable_name(source: str, material: str | None, effect: str | None, backend: str) -> str:
+    """`<document stem>-<hash of its path>.<material>.<backend>`: readable and unique.
+
+    The hash tells apart documents with the same name in different folders (the
+    conformance suite has many); a material id that sanitising changed gets a hash too, so
+    that `a b` and `a_b` stay apart.
+    """
+    stem = _safe(Path(source).stem)
+    doc = hashlib.sha1(source.encode("utf-8")).hexdigest()[:8]
+    key = material if material is not None else f"effect-{effect}"
+    name = _safe(key)
+    if name != key:
+        name += "-" + hashlib.sha1(key.encode("utf-8")).hexdigest()[:6]
+    return f"{stem}-{doc}.{name}.{backend}"
+
+
+def _write(path: Path, data: bytes, diags: list[Diagnostic]) -> bool:
+    try:
+        write_atomic(path, data)
+        return True
+    except OSError as exc:
+        diags.append(make("error", "FXC220", f"could not write {path}: {exc.strerror or exc}"))
+        return False
+
+
+def preview_documents(paths: Sequence[Path | str], root: Path | str,
+                      backends: Sequence[str] = BACKENDS, size: int = DEFAULT_SIZE,
+                      out_dir: Path | str = "preview", *, env: dict[str, str] | None = None
+                      ) -> tuple[list[dict], list[Diagnostic]]:
+    """Preview every material of `paths` on every backend into `out_dir`.
+
+    Writes `out_dir/<stable_name>.png` per (document, material, backend) that rendered
+    and `out_dir/index.json`: a list, in document and material order and then `backends`
+    order, of `{"source", "material", "backend", "image", "diagnostics"}` with `image` the
+    PNG's path relative to `out_dir` (null when nothing was rendered) and `diagnostics`
+    that preview's render diagnostics (JSON). Returns that list and all diagnostics
+    (resolution, compilation and rendering).
+    """
+    out = Path(out_dir)
+    docs = resolve_files([Path(p) for p in paths], Path(root).resolve())
+    rendered, diags = render_documents(docs, Path(root).resolve(), backends, size, env=env)
+    index: list[dict] = []
+    taken: set[str] = set()
+    for r in rendered:
+        rel = None
+        if r.image is not None:
+            base = stable_name(r.source, r.material, r.effect, r.backend)
+            name, n = base, 2
+            while name in taken:  # same id twice in one document: keep document order
+                name, n = f"{base}-{n}", n + 1
+            taken.add(name)
+            if _write(out / f"{name}.png", png_bytes(r.image), diags):
+                rel = f"{name}.png"
+        index.append({"source": r.source, "material": r.material, "backend": r.backend,
+                      "image": rel, "diagnostics": [d.to_json() for d in r.diagnostics]})
+    text = json.dumps(index, indent=2, ensure_ascii=False) + "\n"
+    _write(out / "index.json", text.encode("utf-8"), diags)
+    return index, diags
+
+
+def preview_single(path: Path | str, material_id: str | None, backend: str = "gl",
+                   size: int = DEFAULT_SIZE, out_png: Path | str = "preview.png", *,
+                   root: Path | str | None = None, env: dict[str, str] | None = None
+                   ) -> list[Diagnostic]:
+    """One material of `path` (by id) into `out_png`, or with `material_id` None a contact
+    sheet of all its materials (tiles of `size`, the material id under each).
+
+    `root` is the asset root (default: the document's folder). Returns all diagnostics; an
+    unknown material id is an FXC221 error and writes nothing.
+    """
+    if backend not in BACKENDS:
+        return [make("error", "FXC222", f"unknown render backend {backend!r} (known: "
+                     f"{', '.join(BACKENDS)})")]
+    path = Path(path)
+    asset_root = Path(root).resolve() if root is not None else path.resolve().parent
+    docs = resolve_files([path], asset_root)
+    diags: list[Diagnostic] = []
+    if material_id is not None:
+        ids = [m.id for d in docs for m in d.materials]
+        if material_id not in ids:
+            known = ", ".join(i for i in ids if i) or "none"
+            return list(docs[0].diagnostics) + [make(
+                "error", "FXC221", f"no material {material_id!r} in {docs[0].source} "
+                f"(materials: {known})", file=docs[0].source)]
+        docs = [ResolvedDocument(d.source, d.collada_version,
+                                 tuple(m for m in d.materials if m.id == material_id),
+                                 d.effects, d.images, d.diagnostics) for d in docs]
+    rendered, rdiags = render_documents(docs, asset_root, [backend], size, env=env)
+    diags += rdiags
+    if material_id is not None:
+        image = next((r.image for r in rendered if r.image is not None), None)
+        if image is not None:
+            _write(Path(out_png), png_bytes(image), diags)
+        return diags
+    sheet = contact_sheet([(r.label, r.image) for r in rendered], size)
+    _write(Path(out_png), png_bytes(sheet), diags)
+    return diags
+
+
+def contact_sheet(tiles: list[tuple[str, np.ndarray | None]], size: int) -> np.ndarray:
+    """Tiles in a near-square grid, each labelled underneath; a missing image is grey."""
+    n = max(1, len(tiles))
+    cols = math.ceil(math.sqrt(n))
+    rows = math.ceil(n / cols)
+    cell_h = size + LABEL_HEIGHT
+    sheet = Image.new("RGB", (cols * size, rows * cell_h), SHEET_BACKGROUND)
+    draw = ImageDraw.Draw(sheet)
+    font = _font()
+    for i, (label, image) in enumerate(tiles):
+        x, y = (i % cols) * size, (i // cols) * cell_h
+        if image is not None:
+            sheet.paste(Image.fromarray(np.ascontiguousarray(image[..., :3])), (x, y))
+        else:
+            draw.rectangle([x, y, x + size - 1, y + size - 1], fill=MISSING_TILE)
+            _centred(draw, "not rendered", x, y + size // 2 - 6, size, font)
+        _centred(draw, _fit(draw, label, size - 4, font), x, y + size + 3, size, font)
+    return np.asarray(sheet)
+
+
+def _font():
+    try:
+        return ImageFont.load_default(size=12)
+    except TypeError:  # Pillow < 10.1: the bitmap font only
+        return ImageFont.load_default()
+
+
+def _width(draw: ImageDraw.ImageDraw, text: str, font) -> float:
+    return draw.textlength(text, font=font)
+
+
+def _fit(draw: ImageDraw.ImageDraw, text: str, width: int, font) -> str:
+    if _width(draw, text, font) <= width:
+        return text
+    while text and _width(draw, text + "…", font) > width:
+        text = text[:-1]
+    return text + "…"
+
+
+def _centred(draw: ImageDraw.ImageDraw, text: str, x: int, y: int, width: int, font) -> None:
+    w = _width(draw, text, font)
+    draw.text((x + max(0, (width - w) / 2), y), text, fill=LABEL_COLOR, font=font)
