@@ -3,7 +3,7 @@
 #   setup      Debian packages (scripts/setup-system.sh, only the missing ones) + .venv/
 #              with `pip install -e '.[test]'`, redone only when pyproject.toml or the
 #              interpreter changes (the stamp file's name is keyed on both)
-#   demo       fxc inspect and fxc compile on the example documents (out/demo/)
+#   demo       fxc inspect, compile and preview on the example documents (out/demo/)
 #   test       pytest, then ruff
 #   lint       ruff only
 #   clean      build outputs and caches; distclean also removes .venv/
@@ -19,7 +19,7 @@ STAMP     := $(VENV)/.fxc-setup-$(SETUP_KEY)
 
 export PIP_DISABLE_PIP_VERSION_CHECK := 1
 
-.PHONY: setup system-packages demo test lint clean distclean snapshots
+.PHONY: setup system-packages demo test lint clean distclean snapshots golden
 
 setup: $(STAMP)
 
@@ -41,6 +41,9 @@ demo: setup
 	$(VENV)/bin/fxc inspect examples/*.dae
 	$(VENV)/bin/fxc compile examples/*.dae -o out/demo
 	@echo "demo: shaders and manifest in out/demo/ (see out/demo/manifest.json)"
+	$(VENV)/bin/fxc preview examples/spheres-1.4.1.dae -o out/demo/contact-sheet-1.4.1.png
+	$(VENV)/bin/fxc preview examples/spheres-1.5.0.dae -o out/demo/contact-sheet-1.5.0.png
+	@echo "demo: contact sheets of the example materials: out/demo/contact-sheet-1.4.1.png out/demo/contact-sheet-1.5.0.png"
 
 test: setup
 	$(VPY) -m pytest
@@ -48,8 +51,13 @@ test: setup
 
 # Regenerate the shader snapshots under tests/snapshots/; read `git diff` before committing.
 snapshots: setup
-	FXC_UPDATE_SNAPSHOTS=1 $(VPY) -m pytest -q tests/test_generate.py
-	@git diff --stat -- tests/snapshots || true
+	FXC_UPDATE_SNAPSHOTS=1 $(VPY) -m pytest -q tests/test_generate.py tests/test_programmable.py
+	@git diff --stat -- tests/snapshots tests/data/programmable || true
+
+# Regenerate golden preview images that no longer match; look at them before committing.
+golden: setup
+	FXC_UPDATE_GOLDEN=1 $(VPY) -m pytest -q tests/test_render_golden.py
+	@git status --short -- golden_images || true
 
 lint: setup
 	$(VENV)/bin/ruff check .

@@ -17,7 +17,7 @@ import os
 import tempfile
 from pathlib import Path
 
-from . import __version__, glslang
+from . import __version__, glslang, programmable
 from .diagnostics import make
 from .generate import GeneratedProgram, generate
 from .model import Diagnostic, ResolvedMaterial
@@ -163,11 +163,16 @@ def compile_materials(
             all_diags.append(make("error", "FXC116", str(exc.args[0])))
     writer = _Writer(outdir)
     programs: dict[tuple[int, int, str], GeneratedProgram] = {}
+    hand_written = []  # profile_GLSL / profile_GLES2: fxc.programmable
     for i, (_source, _version, materials, _diags) in enumerate(items):
         for j, mat in enumerate(materials):
-            if mat.profile == "COMMON":
-                for t in resolved:
-                    programs[i, j, t.name] = generate(mat, t)
+            for t in resolved:  # each target compiles the technique it picks
+                tm = mat.for_target(t.name)
+                if tm.profile == "COMMON":
+                    programs[i, j, t.name] = generate(tm, t)
+                elif programmable.handles(tm):
+                    hand_written.append(((i, j, t.name), tm, t))
+    by_hand = programmable.compile_jobs(hand_written, writer._write)
     glslang.prefetch((text, stage, load_target(key[2]))
                      for key, prog in programs.items()
                      for stage, text in (("vertex", prog.vertex), ("fragment", prog.fragment)))
@@ -180,7 +185,9 @@ def compile_materials(
                      "profile": mat.profile, "technique": mat.technique,
                      "shading": mat.shading, "transparent_mode": mat.transparent_mode,
                      "targets": {}}
-            if mat.profile != "COMMON":
+            mine = [t for t in resolved if (i, j, t.name) in programs or (i, j, t.name) in
+                    by_hand]
+            if not mine:
                 doc_diags.append(make(
                     "info", "FXC115",
                     f"material {mat.id or mat.effect}: profile_{mat.profile} is not "
@@ -188,6 +195,18 @@ def compile_materials(
                 entries.append(entry)
                 continue
             for t in resolved:
+                if t not in mine:  # another target compiles it, this one has no technique
+                    doc_diags.append(make("warning", "FXC315", f"material {mat.id or mat.effect}"
+                                          f": {mat.for_target(t.name).technique_reason}; "
+                                          f"nothing compiled for {t.name}", mat.origin,
+                                          file=source))
+            for t in mine:
+                tm = mat.for_target(t.name)
+                if (i, j, t.name) in by_hand:
+                    entry["targets"][t.name], pdiags = by_hand[i, j, t.name]
+                    seen = set(doc_diags)  # a material's own text: reported once
+                    doc_diags += [d for d in _with_file(pdiags, source) if d not in seen]
+                    continue
                 prog = programs[i, j, t.name]
                 doc_diags += _with_file(prog.diagnostics, source)
                 stages = {}
@@ -197,7 +216,9 @@ def compile_materials(
                     doc_diags += writer.once(sdiags)
                 entry["values"] = prog.values
                 entry["targets"][t.name] = {
-                    "passes": [{"sid": None, "stages": stages, **prog.interface_json()}]}
+                    "passes": [{"sid": None, "stages": stages, **prog.interface_json()}],
+                    "technique": {"profile": tm.profile, "technique": tm.technique,
+                                  "reason": tm.technique_reason}}
             entries.append(entry)
         documents.append({"source": source, "collada_version": version, "materials": entries,
                           "diagnostics": [d.to_json() for d in doc_diags]})

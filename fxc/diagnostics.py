@@ -4,7 +4,7 @@ Codes are stable: tools grep for them, CI annotations link them, suppressions na
 Never renumber; retire a code by leaving it here with "(retired)" in its summary.
 Ranges: FXC00x loading, FXC01x URIs and archives, FXC02x reading, FXC03x resolution,
 FXC04x profiles and techniques, FXC1xx code generation and glslang, FXC2xx preview
-rendering.
+rendering, FXC3xx hand-written shaders (profile_GLSL, profile_GLES2: fxc.programmable).
 """
 
 from __future__ import annotations
@@ -63,6 +63,25 @@ CODES: dict[str, str] = {
     "FXC117": "output file could not be written",
     "FXC118": "float channel given as a texture; red component used",
     "FXC121": "sampler state needs an extension or device feature on the target",
+    # FXC3xx: hand-written shaders (fxc.read.includes, fxc.programmable)
+    "FXC300": "#include cycle: a file includes itself, directly or through others",
+    "FXC301": "shader source names no <code>/<include> of the profile",
+    "FXC302": "pass without a vertex or fragment shader, or with a stage fxc does not compile",
+    "FXC303": "shader entry point other than main (GLSL always starts at main)",
+    "FXC304": "shader source rejected by glslang in its own language (at the .dae line)",
+    "FXC305": "glslang warning on a shader source",
+    "FXC306": "binding names a symbol the program does not declare (or does not use)",
+    "FXC307": "bound param's type does not match the uniform's type",
+    "FXC308": "uniform used by the program has no binding and no known semantic",
+    "FXC309": "vertex attribute without a semantic fxc can feed",
+    "FXC310": "render state the target cannot express; not applied",
+    "FXC311": "render state or value unknown or malformed; schema default used",
+    "FXC312": "render state needs a device feature or extension on the target",
+    "FXC313": "shader construct that does not translate to the target's language",
+    "FXC314": "shader rewritten for the target rejected by glslang (at the .dae line)",
+    "FXC315": "no technique for the target (other targets compile the material)",
+    "FXC316": "identifier reserved in the target's language renamed c_<name>",
+    "FXC317": "symbol bound twice to different values; the first binding is used",
     # FXC2xx: preview rendering (fxc.render, fxc.preview) and image comparison
     "FXC200": "image file missing or unreadable; the preview shows a placeholder texture",
     "FXC201": "sampler without a readable image (none, or embedded data); placeholder shown",

@@ -182,6 +182,14 @@ class Document:
         self.loader.diagnostics.append(d)
         return d
 
+    def diag_at(self, severity: Severity, code: str, message: str, origin: Origin
+                ) -> Diagnostic:
+        """Record a finding at a place that is not an element of this document (a line of
+        an included shader file, a line inside an element's text)."""
+        d = make(severity, code, message, file=origin.file, line=origin.line)
+        self.loader.diagnostics.append(d)
+        return d
+
     def resolve_element(self, url: str, context: etree._Element | None = None,
                         ) -> tuple[Document, etree._Element] | None:
         """The element a URI names: `#id` here, `other.dae#id` in a document loaded once.

@@ -106,6 +106,32 @@ class _Message:
     severity: str  # error | warning
     line: int | None
     text: str
+    string: int | None = None  # source-string number: `#line N K` makes glslang print K:N
+
+
+@dataclass(frozen=True)
+class ShaderMessage:
+    """One glslang message on a shader whose text carries `#line N K` directives.
+
+    `string` is K (None when glslang named the file instead), `line` is N as glslang
+    counted it; the caller maps (K, N) back to the file and line the text came from.
+    """
+
+    severity: str  # error | warning
+    string: int | None
+    line: int | None
+    text: str
+
+
+@dataclass(frozen=True)
+class CompileOutcome:
+    """Everything one cached glslang run of a stage gave, as data (see `compile_stage`)."""
+
+    ok: bool
+    messages: tuple[ShaderMessage, ...]
+    reflection: Reflection | None
+    spirv: bytes | None
+    problems: tuple[Diagnostic, ...]  # tool missing or failing: not about the shader
 
 
 @dataclass(frozen=True)
@@ -194,7 +220,8 @@ def _parse_messages(out: str) -> tuple[_Message, ...]:
             continue
         sev = "error" if m.group(1) == "ERROR" else "warning"
         line = int(m.group(3)) if m.group(3) else None
-        msgs.append(_Message(sev, line, text))
+        string = int(m.group(2)) if m.group(2) and m.group(2).isdigit() else None
+        msgs.append(_Message(sev, line, text, string))
     return tuple(msgs)
 
 
@@ -399,6 +426,20 @@ def prefetch(jobs, workers: int | None = None) -> None:
         return
     with ThreadPoolExecutor(max_workers=workers or min(8, (os.cpu_count() or 1) * 2)) as pool:
         list(pool.map(lambda job: _compile(*job), todo))
+
+
+def compile_stage(text: str, stage: str, target) -> CompileOutcome:
+    """Compile one stage for `target` (a Target, a target name, or any object with `name`,
+    `glslang_args` and `spirv`, such as the effect's own source language) and return the
+    messages with their source-string numbers, for callers that map lines themselves.
+
+    The run is the cached one `check_glsl` and `reflect` use.
+    """
+    r = _compile(text, stage, target)
+    problems = tuple(p for p in (r.tool_problem, *r.extra) if p is not None)
+    return CompileOutcome(r.ok, tuple(ShaderMessage(m.severity, m.string, m.line, m.text)
+                                      for m in r.messages),
+                          r.reflection, r.spirv, problems)
 
 
 def check_glsl(text: str, stage: str, target, *, file: str | None = None

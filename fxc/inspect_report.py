@@ -17,6 +17,9 @@ def material_json(m: ResolvedMaterial) -> dict:
     if m.transparent_mode is not None:
         out["transparent_mode"] = m.transparent_mode
     out["params"] = {sid: p.to_json() for sid, p in m.params.items()}
+    if m.variants:  # what each output target compiles, and why (its own profile order)
+        out["targets"] = {t: {"profile": v.profile, "technique": v.technique,
+                              "reason": v.technique_reason} for t, v in m.variants.items()}
     if m.extras:
         out["extras"] = m.extras
     return out
@@ -103,6 +106,10 @@ def inspect_text(docs: list[ResolvedDocument]) -> str:
                 lines.append(f"    {name:<20} {_value_text(ch)}{where}")
             if m.transparent_mode:
                 lines.append(f"    {'opaque mode':<20} {m.transparent_mode}")
+            for t, v in m.variants.items():
+                if (v.profile, v.technique) != (m.profile, m.technique):
+                    what = f"profile_{v.profile}/{v.technique}" if v.profile else "nothing"
+                    lines.append(f"    target {t}: {what}  [{v.technique_reason}]")
             if m.shading is None and m.params:
                 lines.append(f"    params: {', '.join(m.params)}")
         for img in d.images:

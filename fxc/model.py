@@ -225,6 +225,20 @@ class CommonShading:
 
 
 @dataclass(frozen=True)
+class SourcePiece:
+    """A run of shader text and where its line 0 stands (file as displayed, 1-based line).
+
+    `#include "file"` directives inside code text are expanded when the document is read
+    (later stages never touch files), so one `<code>` or `<inline>` can become several
+    pieces: its own text up to the directive, the included file's pieces, then the rest.
+    Line k of `text` (0-based) is line `start.line + k` of `start.file`.
+    """
+
+    text: str
+    start: Origin
+
+
+@dataclass(frozen=True)
 class CodeBlock:
     """A profile's `<code sid>` text or `<include sid url>` reference.
 
@@ -239,6 +253,7 @@ class CodeBlock:
     path: str | None = None  # include: where it was looked for (relative to the asset root)
     exists: bool = False
     origin: Origin | None = None
+    pieces: tuple[SourcePiece, ...] = ()  # `text` with its #include directives expanded
 
     def text_start(self) -> Origin | None:
         """Where line 0 of `text` stands: the include file's first line, or the `<code>`
@@ -256,6 +271,7 @@ class SourceRef:
     text: str | None = None
     ref: str | None = None
     origin: Origin | None = None
+    pieces: tuple[SourcePiece, ...] = ()  # inline: `text` with #include directives expanded
 
 
 @dataclass(frozen=True)
@@ -304,6 +320,7 @@ class RenderState:
     params: dict[str, str] = field(default_factory=dict)
     index: int | None = None
     origin: Origin | None = None
+    sampler: Sampler | None = None  # texture1D..textureDEPTH: an inline <value> sampler
 
 
 @dataclass(frozen=True)
@@ -523,8 +540,35 @@ class ResolvedParam:
 
 
 @dataclass(frozen=True)
+class PassScope:
+    """What a programmable pass sees: its params (pass → technique → profile → effect, the
+    material's setparams applied) and the samplers its bindings and states use, resolved
+    to images. Sampler keys: the param sid; `bind:<symbol>` for a literal sampler in a
+    binding; `state:<name>:<index>` for a texture state's inline sampler."""
+
+    params: dict[str, ResolvedParam] = field(default_factory=dict)
+    samplers: dict[str, ResolvedSampler] = field(default_factory=dict)
+
+
+@dataclass(frozen=True)
+class ResolvedProgram:
+    """A chosen profile_GLSL / profile_GLES2 technique: the model objects the compiler
+    needs (code blocks, passes, shaders, states as read) and one PassScope per pass."""
+
+    profile: Profile
+    technique: Technique
+    passes: tuple[PassScope, ...] = ()
+
+
+@dataclass(frozen=True)
 class ResolvedMaterial:
-    """One material (or an effect no material uses, with `id` None), fully resolved."""
+    """One material (or an effect no material uses, with `id` None), fully resolved.
+
+    `profile`/`technique` are the target-independent choice (`fxc inspect`'s summary);
+    `variants` holds, per output target, the material resolved with the technique that
+    target picks (its own profile order, see `profiles/<target>.toml`), so a material can
+    be profile_GLSL on `glsl` and profile_COMMON on `gles2`. `for_target` reads it.
+    """
 
     id: str | None
     name: str | None
@@ -539,6 +583,14 @@ class ResolvedMaterial:
     extras: dict = field(default_factory=dict)
     instanced: bool = False  # some scene node binds this material (what a viewer would draw)
     origin: Origin | None = None
+    program: ResolvedProgram | None = None  # profile_GLSL / profile_GLES2 techniques
+    # bind_vertex_input of the instances: effect semantic → (input_semantic, input_set)
+    vertex_inputs: dict[str, tuple[str | None, int | None]] = field(default_factory=dict)
+    variants: dict[str, ResolvedMaterial] = field(default_factory=dict)
+
+    def for_target(self, target: str) -> ResolvedMaterial:
+        """The material as `target` compiles it (itself when no per-target choice exists)."""
+        return self.variants.get(target, self)
 
 
 @dataclass(frozen=True)

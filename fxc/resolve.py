@@ -6,6 +6,14 @@ profiles), a material's `<setparam>` overrides that value for that material only
 `technique_hint` picks the technique. Only the chosen profile's scopes are searched, so
 a same-sid param in profile_GLES or profile_CG never shadows profile_COMMON's.
 
+Each output target also gets its own choice (`ResolvedMaterial.variants`): a hint counts
+for a target when it names a profile the target compiles (or no profile), and without one
+the target takes the first technique of the first profile in its `technique_order`
+(`profiles/<target>.toml`: GLES2 then COMMON for gles2; GLSL, GLES2, COMMON for glsl and
+vulkan). A programmable technique's passes get their own scopes (pass → technique →
+profile → effect, setparams of technique, pass and material applied in that order) with
+the samplers their bindings and states name resolved to images (`ResolvedProgram`).
+
 This module never touches XML: it works on the model the readers built, and reports
 through the diagnostics list it is given.
 """
@@ -29,12 +37,14 @@ from .model import (
     Material,
     Origin,
     Param,
+    PassScope,
     Profile,
     ResolvedChannel,
     ResolvedDocument,
     ResolvedImage,
     ResolvedMaterial,
     ResolvedParam,
+    ResolvedProgram,
     ResolvedSampler,
     Sampler,
     SamplerStates,
@@ -43,10 +53,12 @@ from .model import (
     Technique,
     Value,
 )
+from .targets import TARGET_NAMES, load_target
 
 OPAQUE_MODES = {"A_ONE": "1.4.1", "RGB_ZERO": "1.4.1", "A_ZERO": "1.5.0", "RGB_ONE": "1.5.0"}
 #: Profiles fxc generates code for, in the order it prefers them without a hint.
 COMPILED_PROFILES = ("COMMON", "GLSL", "GLES2")
+PROGRAMMABLE_PROFILES = ("GLSL", "GLES2")
 
 EffectLookup = Callable[[str, Origin | None], Effect | None]
 
@@ -89,12 +101,18 @@ class _Resolver:
                 if img.id:
                     self.images.setdefault(img.id, img)
         self.effects = {fx.id: fx for fx in model.effects if fx.id}
+        self.seen: set[Diagnostic] = set(diagnostics)
+        self.listed: set[str] = set()  # effects whose uncompiled profiles were reported
+        self.fallback = False  # resolving a target's variant, not the main choice
 
     # ------------------------------------------------------------------ diagnostics
 
     def diag(self, severity, code, message, origin: Origin | None) -> None:
-        self.diags.append(make(severity, code, message, origin,
-                               file=None if origin else self.model.source))
+        d = make(severity, code, message, origin, file=None if origin else self.model.source)
+        # per-target variants and pass scopes look at the same declarations again: say once
+        if d not in self.seen:
+            self.seen.add(d)
+            self.diags.append(d)
 
     # ------------------------------------------------------------------ technique choice
 
@@ -128,24 +146,54 @@ class _Resolver:
                 return p, p.techniques[0], f"first technique of profile_{p.kind}"
         return None, None, "no technique"
 
+    def choose_for(self, effect: Effect, material: Material | None, target: str
+                   ) -> tuple[Profile | None, Technique | None, str]:
+        """The technique `target` compiles: its hints first, then its profile order."""
+        order = tuple(load_target(target).data["programmable"]["technique_order"])
+        for hint in material.hints if material else ():
+            kinds = [hint.profile.upper()] if hint.profile else list(order)
+            for kind in (k for k in kinds if k in order):
+                for profile in (p for p in effect.profiles if p.kind == kind):
+                    for tech in profile.techniques:
+                        if (hint.ref and tech.sid == hint.ref) or (
+                                not hint.ref and tech is profile.techniques[0]):
+                            what = f"ref={hint.ref!r}" if hint.ref else \
+                                f"profile={hint.profile!r}: first technique"
+                            where = f" platform={hint.platform!r}" if hint.platform else ""
+                            return profile, tech, f"technique_hint {what}{where}"
+        hinted = " (no technique_hint for it)" if material and material.hints else ""
+        for kind in order:
+            for profile in (p for p in effect.profiles if p.kind == kind):
+                if profile.techniques:
+                    why = (f"first technique of profile_{kind}, the first profile in "
+                           f"{target}'s order {' > '.join(order)}{hinted}")
+                    return profile, profile.techniques[0], why
+        return None, None, f"no technique for {target} (it compiles {', '.join(order)})"
+
     # ------------------------------------------------------------------ scopes
 
     def scope(self, effect: Effect, profile: Profile | None, tech: Technique | None,
-              material: Material | None) -> _Scope:
+              material: Material | None, pass_=None) -> _Scope:
         entries: dict[str, tuple[Param, object, Origin | None]] = {}
         layers = [effect.params]
         if profile is not None:
             layers.append(profile.params)
         if tech is not None:
             layers.append(tech.params)
+        if pass_ is not None:
+            layers.append(pass_.params)
         for layer in layers:  # outermost first, inner declarations replace outer ones
             for p in layer:
                 entries[p.sid] = (p, p.value, p.origin)
         overrides: list[SetParam] = list(tech.setparams) if tech is not None else []
+        if pass_ is not None:
+            overrides += pass_.setparams
         if material is not None:
             overrides += material.setparams
         for sp in overrides:
             hit = entries.get(sp.ref)
+            if hit is None and self.fallback and self.declared_anywhere(effect, sp.ref):
+                continue  # a target's fallback technique: the setparam is for another one
             if hit is None:
                 self.diag("warning", "FXC039",
                           f"setparam ref={sp.ref!r} names no newparam of effect {effect.id!r}",
@@ -317,7 +365,85 @@ class _Resolver:
         return fx
 
     def material(self, effect: Effect, material: Material | None) -> ResolvedMaterial:
-        profile, tech, why = self.choose(effect, material)
+        """The material with the target-independent choice, and a variant per target."""
+        main = self.resolved(effect, material, self.choose(effect, material))
+        variants: dict[str, ResolvedMaterial] = {}
+        for target in TARGET_NAMES:
+            profile, tech, why = self.choose_for(effect, material, target)
+            if profile is not None and (profile.kind, tech.sid) == (main.profile,
+                                                                      main.technique):
+                variants[target] = replace(main, technique_reason=why)
+            elif profile is None:  # nothing to compile: no scope, no setparam warnings
+                variants[target] = ResolvedMaterial(
+                    id=main.id, name=main.name, effect=main.effect, profile=None,
+                    technique=None, technique_reason=why, instanced=main.instanced,
+                    origin=main.origin)
+            else:
+                self.fallback = True
+                try:
+                    variants[target] = self.resolved(effect, material, (profile, tech, why))
+                finally:
+                    self.fallback = False
+        self.list_uncompiled(effect, variants)
+        return replace(main, variants=variants)
+
+    @staticmethod
+    def declared_anywhere(effect: Effect, sid: str) -> bool:
+        layers = [effect.params, *(p.params for p in effect.profiles),
+                  *(t.params for p in effect.profiles for t in p.techniques),
+                  *(ps.params for p in effect.profiles for t in p.techniques for ps in t.passes)]
+        return any(x.sid == sid for layer in layers for x in layer)
+
+    def list_uncompiled(self, effect: Effect, variants: dict[str, ResolvedMaterial]) -> None:
+        """profile_CG / GLES / BRIDGE techniques: named once per effect, with what is used."""
+        if effect.id in self.listed:
+            return
+        self.listed.add(effect.id or "")
+        used = ", ".join(f"{t}: " + (f"profile_{v.profile}/{v.technique}" if v.profile
+                                      else "nothing") for t, v in variants.items())
+        for p in effect.profiles:
+            if p.kind not in COMPILED_PROFILES and p.techniques:
+                sids = ", ".join(repr(t.sid) for t in p.techniques)
+                self.diag("info", "FXC041", f"effect {effect.id!r}: profile_{p.kind} "
+                          f"technique(s) {sids} are listed but not compiled ({used})",
+                          p.origin)
+
+    def program(self, effect: Effect, profile: Profile, tech: Technique,
+                material: Material | None) -> ResolvedProgram:
+        passes = []
+        for ps in tech.passes:
+            scope = self.scope(effect, profile, tech, material, ps)
+            params = {sid: ResolvedParam(sid, value, p.semantic, p.modifier, p.annotations, o)
+                      for sid, (p, value, o) in scope.entries.items()}
+            samplers: dict = {}
+            refs = [(b.param, b.value, f"bind:{b.symbol}", b.origin)
+                    for sh in ps.shaders for b in sh.bindings] + \
+                   [(b.param, b.value, f"bind:{b.symbol}", b.origin) for b in ps.bindings]
+            for st in ps.states:
+                refs += [(sid, None, "", st.origin) for sid in st.params.values()]
+                if st.sampler is not None:
+                    refs.append((None, st.sampler, f"state:{st.name}:{st.index}", st.origin))
+            for sid, literal, key, origin in refs:
+                if sid is not None and sid not in samplers:
+                    hit = scope.entries.get(sid)
+                    if hit is not None and isinstance(hit[1], Sampler):
+                        samplers[sid] = self.sampler(sid, hit[1], scope, hit[2])
+                elif isinstance(literal, Sampler) and key not in samplers:
+                    samplers[key] = self.sampler(key, literal, scope, origin)
+            passes.append(PassScope(params, samplers))
+        return ResolvedProgram(profile, tech, tuple(passes))
+
+    def vertex_inputs(self, material_id: str | None) -> dict:
+        out: dict[str, tuple[str | None, int | None]] = {}
+        for inst in self.model.instances:
+            if material_id is not None and _strip_fragment(inst.target) == material_id:
+                for b in inst.vertex_inputs:
+                    out.setdefault(b.semantic, (b.input_semantic, b.input_set))
+        return out
+
+    def resolved(self, effect: Effect, material: Material | None, choice
+                 ) -> ResolvedMaterial:
+        profile, tech, why = choice
         scope = self.scope(effect, profile, tech, material)
         params = {
             sid: ResolvedParam(sid, value, p.semantic, p.modifier, p.annotations, origin)
@@ -334,7 +460,11 @@ class _Resolver:
             origin=material.origin if material else effect.origin,
         )
         if tech is None or tech.common is None:
-            return ResolvedMaterial(**base)
+            program = None
+            if tech is not None and profile.kind in PROGRAMMABLE_PROFILES:
+                program = self.program(effect, profile, tech, material)
+            return ResolvedMaterial(**base, program=program,
+                                    vertex_inputs=self.vertex_inputs(mid))
         shading = tech.common
         input_sets = self.input_sets(mid)
         channels: dict[str, ResolvedChannel] = {}

@@ -89,7 +89,9 @@ def read_profile(doc: Document, el: etree._Element) -> Profile:
         kind=kind, id=el.get("id"), platform=el.get("platform") or el.get("platforms"),
         language=el.get("language"),
         params=read_params(doc, el, "profile"), techniques=tuple(techniques),
-        images=tuple(read_image(doc, i) for i in el.findall(doc.q("image"))),
+        # 1.4.1 programmable techniques may declare images too; ids are document-wide
+        images=tuple(read_image(doc, i) for i in [*el.findall(doc.q("image")), *(
+            i for t in el.findall(doc.q("technique")) for i in t.findall(doc.q("image")))]),
         code=read_code(doc, el) if kind != "COMMON" else (),
         extras=read_extras(doc, el), origin=doc.origin(el),
     )

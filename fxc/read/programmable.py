@@ -11,9 +11,15 @@ Both COLLADA versions are read into one model:
 profile_CG shares 1.4.1's pass shape, so it is read the same way (fxc lists it but does
 not compile it). Nothing inside these profiles may break reading the rest: unknown
 elements are kept as render states or ignored, never raised.
+
+Shader text (`<code>`, `<inline>`, `<include>`d files) is also split into `SourcePiece`s
+with `#include` directives expanded (`fxc.read.includes`), because later stages must not
+touch files. A texture state's inline `<value>` sampler is kept as `RenderState.sampler`.
 """
 
 from __future__ import annotations
+
+from dataclasses import replace
 
 from lxml import etree
 
@@ -21,6 +27,7 @@ from ..document import Document
 from ..model import (
     AttributeBinding,
     CodeBlock,
+    Origin,
     Pass,
     RenderState,
     Shader,
@@ -28,12 +35,14 @@ from ..model import (
     Technique,
     UniformBinding,
 )
+from .includes import expand
 from .values import (
     element_children,
     int_attr,
     read_annotations,
     read_extras,
     read_params,
+    read_sampler,
     read_setparams,
     read_value,
     text_of,
@@ -46,11 +55,14 @@ _NOT_STATES = frozenset({"annotate", "extra", "newparam", "setparam", "asset", "
                          "draw"})
 _EVALUATE = ("color_target", "depth_target", "stencil_target", "color_clear",
              "depth_clear", "stencil_clear", "draw")
+_TEXTURE_STATES = frozenset({"texture1D", "texture2D", "texture3D", "textureCUBE",
+                             "textureRECT", "textureDEPTH"})
 
 
 def read_state(doc: Document, el: etree._Element) -> RenderState:
     values: dict[str, str] = {}
     params: dict[str, str] = {}
+    sampler = None
     if el.get("value") is not None:
         values["value"] = el.get("value")
     if el.get("param") is not None:
@@ -60,6 +72,10 @@ def read_state(doc: Document, el: etree._Element) -> RenderState:
         if name == "param":  # 1.4.1 texture states hold <param>sampler</param>
             params["value"] = text_of(c) or c.get("ref") or ""
             continue
+        if name == "value" and doc.local(el) in _TEXTURE_STATES:  # an inline sampler
+            kind = "sampler" + doc.local(el)[len("texture"):]
+            sampler = replace(read_sampler(doc, c), type=kind)
+            continue
         if c.get("value") is not None:
             values[name] = c.get("value")
         elif text_of(c):
@@ -67,7 +83,7 @@ def read_state(doc: Document, el: etree._Element) -> RenderState:
         if c.get("param") is not None:
             params[name] = c.get("param")
     return RenderState(doc.local(el), values, params, int_attr(doc, el, "index"),
-                       doc.origin(el))
+                       doc.origin(el), sampler)
 
 
 def read_binding(doc: Document, el: etree._Element) -> UniformBinding | None:
@@ -101,8 +117,9 @@ def read_shader(doc: Document, el: etree._Element) -> Shader:
         for c in element_children(sources):
             t = doc.local(c)
             if t == "inline":
-                refs.append(SourceRef("inline", text=c.text or "",
-                                      origin=doc.origin(c)))
+                text = c.text or ""
+                refs.append(SourceRef("inline", text=text, origin=doc.origin(c),
+                                      pieces=expand(doc, text, doc.origin(c), c)))
             elif t == "import":
                 refs.append(SourceRef("import", ref=c.get("ref"), origin=doc.origin(c)))
         compiler = el.find(doc.q("compiler"))
@@ -179,8 +196,9 @@ def read_code(doc: Document, profile: etree._Element) -> tuple[CodeBlock, ...]:
         for c in element_children(holder):
             t = doc.local(c)
             if t == "code":
-                out.append(CodeBlock("code", c.get("sid"), text=c.text or "",
-                                     origin=doc.origin(c)))
+                text = c.text or ""
+                out.append(CodeBlock("code", c.get("sid"), text=text, origin=doc.origin(c),
+                                     pieces=expand(doc, text, doc.origin(c), c)))
             elif t == "include":
                 url = c.get("url") or ""
                 res = doc.resolve_resource(url, c) if url else None
@@ -196,8 +214,11 @@ def read_code(doc: Document, profile: etree._Element) -> tuple[CodeBlock, ...]:
                 elif res is not None and not res.refused:
                     doc.diag("error", "FXC024", f"include {c.get('sid')!r}: {url!r} "
                              "does not exist", c)
+                pieces = ()
+                if text is not None and res is not None and res.display:
+                    pieces = expand(doc, text, Origin(res.display, 1), c, url, (res.display,))
                 out.append(CodeBlock("include", c.get("sid"), text=text, url=url,
                                      path=res.display if res else None, exists=exists,
-                                     origin=doc.origin(c)))
+                                     origin=doc.origin(c), pieces=pieces))
     return tuple(out)
 

@@ -71,9 +71,21 @@ def expected_count(shape: str | None) -> int:
     return int(shape)
 
 
+# profile_GLES2 (1.5) spells its value elements as GLSL types; fxc keeps one vocabulary.
+_GLES2_ALIASES = {"bvec2": "bool2", "bvec3": "bool3", "bvec4": "bool4", "vec2": "float2",
+                  "vec3": "float3", "vec4": "float4", "ivec2": "int2", "ivec3": "int3",
+                  "ivec4": "int4", "mat2": "float2x2", "mat3": "float3x3",
+                  "mat4": "float4x4"}
+
+
 def read_value(doc: Document, el: etree._Element) -> ParamValue:
-    """Turn a value element (`<float3>`, `<sampler2D>`, `<surface>`, `<enum>`, ...) into data."""
+    """Turn a value element (`<float3>`, `<sampler2D>`, `<surface>`, `<enum>`, ...) into data.
+
+    profile_GLES2's GLSL-named elements (`<vec4>`, `<mat4>`, `<ivec2>`...) are read as the
+    COLLADA types they stand for (float4, float4x4, int2...).
+    """
     tag = doc.local(el)
+    tag = _GLES2_ALIASES.get(tag, tag)
     m = _NUMERIC.match(tag)
     if m:
         kind = m.group(1)

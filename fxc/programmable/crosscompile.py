@@ -1,0 +1,568 @@
+"""Hand-written GLSL (1.10–4.x, or GLSL ES 1.00) rewritten for the `glsl` and `vulkan` targets.
+
+The choice, and why: Debian's glslang (12) has `-R` (relaxed Vulkan rules: loose uniforms
+go to a `gl_DefaultUniformBlock`), `--amb` and `--aml` (automatic bindings and locations).
+fxc does not use them, because `--aml` numbers each stage's inputs and outputs in its own
+declaration order — a varying declared in a different order in the two stages gets
+different locations, a silently broken program — and because the default block of `-R`
+only gets one layout for both stages when both are linked in the same glslang call,
+which fxc's per-stage, per-text compile cache does not do. Instead fxc rewrites the text
+itself, so every number is chosen once per pass and written into both stages:
+
+- version line: the target's (`#version 330 core`, `#version 450`; a higher user version
+  is kept for Vulkan, refused for glsl), the user's `#extension`s after it;
+- `attribute`/`varying` become `in`/`out`; vertex inputs get explicit locations (fxc's
+  interface: fx_position 0, fx_normal 1, fx_texcoordN 2+N, other semantics by
+  `[attribute_locations]` of profiles/glsl_compat.toml), varyings get one location per
+  name shared by both stages where the target writes them (Vulkan), fragment outputs too;
+- loose uniforms: kept on `glsl` (set by name); on `vulkan`, which has none, they become
+  the members of one std140 block `FxParams` (set 1, binding 0) declared identically in
+  both stages, and samplers get `layout(set = 1, binding = 1 + i)`; user uniform blocks
+  get std140 and a binding;
+- compatibility built-ins (`ftransform()`, `gl_Vertex`, `gl_ModelViewMatrix`,
+  `gl_FragColor`, ...) become fxc's interface (fx_position, the FxTransforms block,
+  fx_frag_color ...), old texture functions the 1.30 names (profiles/glsl_compat.toml);
+  a built-in without an equivalent is FXC313;
+- identifiers of an old source that are reserved in the new language are renamed c_<name>
+  (FXC316), and so are user names that collide with fxc's own.
+
+Every replacement keeps the line structure, so the `#line` directives of the source
+still hold and glslang's messages on the rewritten text point at the `.dae` too.
+"""
+
+from __future__ import annotations
+
+import re
+from dataclasses import dataclass, field
+
+from ..diagnostics import make
+from ..model import Diagnostic
+from ..targets import Target, load_target
+from . import data
+from .bindings import Analysis, is_opaque
+from .glsl_text import (
+    Decl,
+    global_declarations,
+    identifiers,
+    location_slots,
+    mask_comments,
+    matching_paren,
+)
+from .sources import StageSource, origin_at, render
+
+PARAMS_BLOCK = "FxParams"
+ENGINE_BLOCK = "FxTransforms"
+_GLSL_TYPES = re.compile(r"^(?:[biud]?vec[234]|float|int|uint|bool|double|d?mat[234](?:x[234])?)$")
+
+
+@dataclass(frozen=True)
+class Translation:
+    """Both stages' text for one target, and every number fxc chose for them."""
+
+    texts: dict[str, str]
+    attributes: tuple[dict, ...]  # name, symbol, type, location, semantic, input_set
+    varyings: tuple[dict, ...]  # name, type, location (None where the target matches names)
+    outputs: tuple[dict, ...]  # name, location
+    params_block: dict | None  # {"name", "set", "binding", "members": [...]} (vulkan)
+    engine_block: dict | None  # FxTransforms when a built-in needs it
+    samplers: dict[str, dict]  # symbol → {"unit"|"set","binding"}
+    builtins: dict[str, dict[str, str]]  # stage → {built-in: what it became}
+    renamed: dict[str, str]  # user identifier → name in the text
+    blocked: frozenset[str] = frozenset()  # stages that cannot be compiled (FXC313 errors)
+    diagnostics: tuple[Diagnostic, ...] = ()
+
+
+@dataclass
+class _Stage:
+    src: StageSource
+    decls: list[Decl]
+    needs: list[str] = field(default_factory=list)
+    builtins: dict[str, str] = field(default_factory=dict)
+    arrays: dict[str, int] = field(default_factory=dict)  # array built-in → size
+
+
+def _vk(target: Target) -> bool:
+    return target.descriptor_sets
+
+
+def _max_version(target: Target) -> int:
+    return int(re.search(r"\d+", target.version_line).group(0))
+
+
+def _version_line(src: StageSource, target: Target, diags: list[Diagnostic]) -> str | None:
+    base = _max_version(target)
+    if src.es or src.version <= base:
+        return target.version_line
+    if _vk(target) and src.version <= 460:
+        return f"#version {src.version}"
+    diags.append(make("error", "FXC313", f"the {src.stage} shader needs GLSL {src.version}; "
+                      f"{target.description} has GLSL {base // 100}.{base % 100:02d}",
+                      src.origin))
+    return None
+
+
+def _legacy(src: StageSource) -> bool:
+    return src.es and src.version < 300 or (not src.es and src.version < 130)
+
+
+def _reserved(target: Target) -> frozenset[str]:
+    old = load_target("gles2")
+    legacy = old.reserved_words | frozenset(data.compat()["legacy"]["words"])
+    return target.reserved_words - legacy
+
+
+def _fx_names() -> frozenset[str]:
+    names = {PARAMS_BLOCK, ENGINE_BLOCK}
+    for k, v in data.compat()["interface"].items():
+        names.add(k.replace("{N}", ""))
+        for m in v.get("members", []):
+            names.add(m["name"])
+    return frozenset(names)
+
+
+def _builtin_entry(stage: str, name: str) -> tuple[dict, str] | None:
+    """(table entry, N or "") for a built-in name in `stage`."""
+    table = data.compat()["builtins"]
+    for section in (stage, "any"):
+        entries = table.get(section, {})
+        if name in entries:
+            return entries[name], ""
+        for key, entry in entries.items():
+            if "{N}" in key:
+                m = re.fullmatch(re.escape(key).replace(r"\{N\}", r"(\d)"), name)
+                if m:
+                    return entry, m.group(1)
+    return None
+
+
+def _rewrite_identifiers(st: _Stage, masked: str, spans: list[tuple[int, int]],
+                         target: Target, renames: dict[str, str], diags: list[Diagnostic]
+                         ) -> list[tuple[int, int, str]]:
+    """Edits (start, end, text) for built-ins, functions and renamed identifiers."""
+    edits = []
+    functions = data.compat()["functions"]
+    unsupported = frozenset(data.compat()["unsupported"]["names"])
+    reported: set[str] = set()
+    covered = sorted(spans)
+
+    def inside(pos: int) -> bool:
+        return any(a <= pos < b for a, b in covered)
+
+    for ident in identifiers(masked):
+        name = ident.name
+        if inside(ident.start):
+            continue
+        hit = _builtin_entry(st.src.stage, name)
+        if hit is not None:
+            entry, n = hit
+            text = entry["text"].replace("{N}", n)
+            end = ident.end
+            if entry.get("call"):
+                m = re.match(r"\s*\(", masked[end:])
+                close = matching_paren(masked, end + m.end() - 1) if m else -1
+                if close < 0:
+                    continue
+                end = close + 1
+            if entry.get("array"):
+                m = re.match(r"\s*\[\s*(\d+)\s*\]", masked[end:])
+                size = int(m.group(1)) + 1 if m else 8
+                if not m and name not in reported:
+                    diags.append(make("warning", "FXC313", f"{name} is indexed by a "
+                                      f"non-constant expression; {text}[8] declared",
+                                      origin_at(st.src, ident.start)))
+                    reported.add(name)
+                st.arrays[text] = max(st.arrays.get(text, 0), size)
+            for need in entry.get("needs", []):
+                need = need.replace("{N}", n)
+                if need not in st.needs:
+                    st.needs.append(need)
+            st.builtins[name + ("()" if entry.get("call") else "")] = text
+            edits.append((ident.start, end, text))
+        elif name in unsupported:
+            if name not in reported:
+                reported.add(name)
+                diags.append(make("error", "FXC313", f"{name} (a compatibility built-in) has "
+                                  f"no equivalent in fxc's shader interface on "
+                                  f"{target.name}; rewrite the shader without it",
+                                  origin_at(st.src, ident.start)))
+        elif name in functions:
+            fn = functions[name]
+            st.builtins[name] = fn["to"]
+            if fn.get("wrap"):
+                m = re.match(r"\s*\(", masked[ident.end:])
+                close = matching_paren(masked, ident.end + m.end() - 1) if m else -1
+                if close >= 0:
+                    edits.append((ident.start, ident.end, f"{fn['wrap']}({fn['to']}"))
+                    edits.append((close, close + 1, "))"))
+                    continue
+            edits.append((ident.start, ident.end, fn["to"]))
+        elif name in renames:
+            edits.append((ident.start, ident.end, renames[name]))
+    return edits
+
+
+def _apply(text: str, edits: list[tuple[int, int, str]]) -> str:
+    out = []
+    pos = 0
+    for start, end, new in sorted(edits, key=lambda e: (e[0], e[1])):
+        if start < pos:
+            continue
+        out.append(text[pos:start])
+        out.append(new)
+        pos = end
+    out.append(text[pos:])
+    return "".join(out)
+
+
+def _pad(new: str, old: str) -> str:
+    """`new` with as many line breaks as `old`, so later lines keep their numbers."""
+    lines = old.count("\n")
+    new = new.replace("\n", " ")
+    return new + "\n" * lines
+
+
+def _words(text: str, renames: dict[str, str]) -> str:
+    return re.sub(r"[A-Za-z_]\w*", lambda m: renames.get(m.group(0), m.group(0)), text)
+
+
+def _qualifiers(d: Decl, storage: str) -> str:
+    order = ["invariant", "precise", "flat", "smooth", "noperspective", "centroid", "sample",
+             "patch"]
+    quals = [q for q in order if q in d.qualifiers]
+    prec = [q for q in d.qualifiers if q in ("highp", "mediump", "lowp")]
+    return " ".join([*quals, storage, *prec])
+
+
+def translate(srcs: dict[str, StageSource], analysis: Analysis, target: Target | str,
+              rewrite: bool = True) -> Translation:
+    """Both stages of a pass rewritten for `target` (see the module doc).
+
+    With `rewrite` False (profile_GLES2 on gles2) the text is carried over as written and
+    only the numbers the engine needs (attribute locations, texture units) are chosen.
+    """
+    t = load_target(target) if isinstance(target, str) else target
+    diags: list[Diagnostic] = []
+    blocked: set[str] = set()
+    stages = {s: _Stage(src, global_declarations(src.body)) for s, src in srcs.items()}
+    vk = _vk(t)
+    b = t.data["binding"]
+
+    # ---- names: user identifiers reserved in the target language, or fxc's own
+    renames: dict[str, str] = {}
+    fx_names = _fx_names()
+    reserved = _reserved(t)
+    for st in stages.values() if rewrite else ():
+        legacy = _legacy(st.src)
+        for ident in identifiers(mask_comments(st.src.body)):
+            n = ident.name
+            if n in renames or n.startswith("gl_") or _builtin_entry(st.src.stage, n):
+                continue
+            if n in fx_names or (legacy and n in reserved and n not in
+                                 data.compat()["functions"]):
+                renames[n] = f"c_{n}"
+                diags.append(make("info", "FXC316", f"identifier {n!r} is reserved in "
+                                  f"{t.description} (or is fxc's own); written as c_{n}",
+                                  origin_at(st.src, ident.start)))
+
+    # ---- the user's declarations, per stage
+    vertex_inputs: list[tuple[Decl, str, str, str]] = []  # decl, name, type, array
+    varyings: dict[str, tuple[str, str]] = {}  # name → (type, array), vertex order first
+    for stage in ("vertex", "fragment"):
+        st = stages.get(stage)
+        if st is None:
+            continue
+        for d in st.decls:
+            if d.kind != "variable":
+                continue
+            for dec in d.declarators:
+                if stage == "vertex" and d.storage in ("attribute", "in"):
+                    vertex_inputs.append((d, dec.name, d.type, dec.array))
+                elif (stage == "vertex" and d.storage in ("varying", "out")) or (
+                        stage == "fragment" and d.storage in ("varying", "in")):
+                    varyings.setdefault(dec.name, (d.type, dec.array))
+
+    # ---- identifiers (built-ins first: they decide what the prelude declares)
+    decl_spans = {s: [(d.start, d.end) for d in st.decls if _rewritten(d, s, vk)]
+                  for s, st in stages.items()}
+    ident_edits: dict[str, list] = {s: [] for s in stages}
+    for s, st in stages.items() if rewrite else ():
+        masked = mask_comments(st.src.body)
+        before = len(diags)
+        ident_edits[s] = _rewrite_identifiers(st, masked, decl_spans[s], t, renames, diags)
+        if any(d.severity == "error" for d in diags[before:]):
+            blocked.add(s)
+    for st in stages.values():  # the other stage must see varyings the first one writes
+        for need in st.needs:
+            entry = data.compat()["interface"].get(need)
+            if entry and entry["kind"] == "varying":
+                for other in stages.values():
+                    if need not in other.needs:
+                        other.needs.append(need)
+                    if need in st.arrays:
+                        other.arrays[need] = max(other.arrays.get(need, 0), st.arrays[need])
+
+    # ---- attribute locations: fxc's interface ones, then by semantic, then lowest free
+    limit = t.max_vertex_attribs
+    taken: dict[int, str] = {}
+    attributes: list[dict] = []
+    vst = stages.get("vertex")
+    for need in (vst.needs if vst else []):
+        entry, n = _interface(need)
+        if entry is not None and entry["kind"] == "attribute":
+            loc = entry["location"] + (int(n) if n else 0)
+            taken[loc] = need
+            attributes.append({"name": need, "symbol": None, "type": entry["type"],
+                               "location": loc, "semantic": entry["semantic"],
+                               "input_set": int(n) if n else 0})
+    bound = {a.symbol: a for a in analysis.attributes}
+    prefer = data.compat()["attribute_locations"]
+    user_locations: dict[str, int] = {}
+    for d, name, typ, array in vertex_inputs:
+        a = bound.get(name)
+        slots = location_slots(typ, array)
+        m = re.search(r"location\s*=\s*(\d+)", d.layout or "")
+        loc = int(m.group(1)) if m else None
+        if loc is None and a is not None and a.semantic in prefer:
+            want = prefer[a.semantic] + a.input_set
+            if all(want + i not in taken for i in range(slots)) and want + slots <= limit:
+                loc = want
+        if loc is None:
+            loc = next(i for i in range(0, 1 << 12)
+                       if all(i + j not in taken for j in range(slots)))
+        if loc + slots > limit:
+            diags.append(make("error", "FXC313", f"attribute {name} needs location {loc}, "
+                              f"beyond {t.name}'s {limit} vertex attributes",
+                              origin_at(srcs["vertex"], d.start)))
+        for j in range(slots):
+            taken[loc + j] = name
+        user_locations[name] = loc
+        attributes.append({"name": renames.get(name, name), "symbol": name, "type": typ,
+                           "location": loc, "semantic": a.semantic if a else None,
+                           "input_set": a.input_set if a else 0})
+    attributes.sort(key=lambda x: x["location"])
+
+    # ---- varying locations (by name, shared by the stages), fragment outputs
+    explicit_varyings = bool(b["explicit_varying_locations"])
+    var_list: list[tuple[str, str, str]] = [(n, ty, ar) for n, (ty, ar) in varyings.items()]
+    for st in stages.values():
+        for need in st.needs:
+            entry, _ = _interface(need)
+            if entry and entry["kind"] == "varying" and all(v[0] != need for v in var_list):
+                size = st.arrays.get(need)
+                var_list.append((need, entry["type"], f"[{size}]" if size else ""))
+    var_loc: dict[str, int] = {}
+    nxt = 0
+    for name, typ, array in var_list:
+        var_loc[name] = nxt
+        nxt += location_slots(typ, array)
+    out_varyings = tuple({"name": renames.get(n, n), "type": ty,
+                          "location": var_loc[n] if explicit_varyings else None}
+                         for n, ty, _ in var_list)
+
+    outputs: list[dict] = []
+    fst = stages.get("fragment")
+    out_loc: dict[str, int] = {}
+    if fst is not None:
+        nxt = 0
+        for need in fst.needs:
+            entry, _ = _interface(need)
+            if entry and entry["kind"] == "output":
+                out_loc[need] = 0
+                outputs.append({"name": need, "location": 0})
+                nxt = max(nxt, fst.arrays.get(need, 1))
+        for d in fst.decls:
+            if d.kind == "variable" and d.storage == "out":
+                for dec in d.declarators:
+                    m = re.search(r"location\s*=\s*(\d+)", d.layout or "")
+                    loc = int(m.group(1)) if m else nxt
+                    out_loc[dec.name] = loc
+                    nxt = loc + location_slots(d.type, dec.array)
+                    outputs.append({"name": renames.get(dec.name, dec.name), "location": loc})
+
+    # ---- uniforms: FxParams (vulkan), samplers' units or bindings
+    loose = [u for u in analysis.uniforms if u.block is None and not u.opaque]
+    params_block = None
+    if vk and loose:
+        members = []
+        for u in loose:
+            if not _GLSL_TYPES.match(re.sub(r"\[.*", "", u.type)):
+                diags.append(make("error", "FXC313", f"uniform {u.type} {u.symbol}: a struct "
+                                  f"uniform cannot be moved into the {PARAMS_BLOCK} block "
+                                  "fxc writes for Vulkan; use basic types", u.origin))
+                blocked.update(u.stages)
+                continue
+            if u.init is not None:
+                diags.append(make("warning", "FXC313", f"uniform {u.symbol}'s initialiser "
+                                  f"({u.init}) cannot stay in the {PARAMS_BLOCK} block; "
+                                  "the manifest carries the value instead", u.origin))
+            members.append(u)
+        pb = t.data.get("programmable", {}).get("params_block", {"set": 1, "binding": 0})
+        params_block = {"name": PARAMS_BLOCK, "set": pb["set"], "binding": pb["binding"],
+                        "members": [u.symbol for u in members]}
+    samplers: dict[str, dict] = {}
+    opaque = [u for u in analysis.uniforms if u.opaque]
+    used_units = {analysis.units[u.param] for u in opaque
+                  if u.param in analysis.units}
+    next_unit = 0
+    for i, u in enumerate(opaque):
+        if vk:
+            samplers[u.symbol] = {"set": b["sampler_set"],
+                                  "binding": b["first_sampler_binding"] + i}
+        else:
+            unit = analysis.units.get(u.param or "")
+            if unit is None:
+                while next_unit in used_units:
+                    next_unit += 1
+                unit = next_unit
+                used_units.add(unit)
+            samplers[u.symbol] = {"unit": unit}
+    user_blocks = sorted({u.block for u in analysis.uniforms if u.block})
+    # user blocks: after the samplers in set 1 (vulkan); glsl sets binding points by API
+    block_binding = {name: (b["sampler_set"], b["first_sampler_binding"] + len(opaque) + i)
+                     if vk else (None, None) for i, name in enumerate(user_blocks)}
+
+    engine_block = None
+    if any(ENGINE_BLOCK in st.needs for st in stages.values()):
+        s_, b_ = t.block_binding(ENGINE_BLOCK)
+        engine_block = {"name": ENGINE_BLOCK, "set": s_, "binding": b_,
+                        "stages": [s for s, st in stages.items() if ENGINE_BLOCK in st.needs]}
+
+    # ---- texts
+    texts: dict[str, str] = {}
+    if not rewrite:
+        texts = {s: render(st.src, st.src.version_line()) for s, st in stages.items()}
+        if "fragment" in stages:
+            outputs = [{"name": "gl_FragColor", "location": 0}]
+    for s, st in stages.items() if rewrite else ():
+        version = _version_line(st.src, t, diags)
+        if version is None:
+            blocked.add(s)
+            continue
+        edits = list(ident_edits[s])
+        for d in st.decls:
+            if _rewritten(d, s, vk):
+                new = _declaration(d, st.src.body[d.start:d.end], s, t, renames,
+                                   user_locations, var_loc, explicit_varyings, out_loc,
+                                   samplers, params_block, block_binding)
+                edits.append((d.start, d.end, _pad(new, st.src.body[d.start:d.end])))
+        body = _apply(st.src.body, edits)
+        prelude = _prelude(st, t, var_loc if explicit_varyings else None, params_block,
+                           analysis, renames)
+        texts[s] = render(st.src, version, prelude, body)
+    return Translation(texts, tuple(attributes), out_varyings, tuple(outputs), params_block,
+                       engine_block, samplers, {s: st.builtins for s, st in stages.items()},
+                       renames, frozenset(blocked), tuple(diags))
+
+
+def _interface(need: str) -> tuple[dict | None, str]:
+    table = data.compat()["interface"]
+    if need in table:
+        return table[need], ""
+    m = re.fullmatch(r"(.*?)(\d+)", need)
+    if m and f"{m.group(1)}{{N}}" in table:
+        return table[f"{m.group(1)}{{N}}"], m.group(2)
+    return None, ""
+
+
+def _rewritten(d: Decl, stage: str, vk: bool) -> bool:
+    """Whether fxc rewrites this global declaration for a core/Vulkan target."""
+    if d.kind == "block":
+        return d.storage == "uniform"
+    if d.kind != "variable":
+        return False
+    if d.storage in ("attribute", "varying", "in", "out"):
+        return True
+    return d.storage == "uniform" and vk  # loose uniforms move into FxParams
+
+
+def _declaration(d: Decl, text: str, stage: str, t: Target, renames: dict[str, str],
+                 attr_loc: dict[str, int], var_loc: dict[str, int], explicit_varyings: bool,
+                 out_loc: dict[str, int], samplers: dict[str, dict],
+                 params_block: dict | None, block_binding: dict) -> str:
+    typ = _words(d.type, renames)
+    if d.kind == "block":
+        s_, b_ = block_binding.get(d.name, (None, None))
+        parts = ["std140"]
+        if t.descriptor_sets:
+            parts += [f"set = {s_}", f"binding = {b_}"]
+        old = d.layout[len("layout("):-1] if d.layout else ""
+        keep = [p.strip() for p in old.split(",") if p.strip() and
+                p.strip().split("=")[0].strip() not in ("std140", "shared", "packed", "set",
+                                                        "binding", "std430")]
+        rest = re.sub(r"^\s*layout\s*\([^)]*\)\s*", "", mask_comments(text))
+        return f"layout({', '.join([*parts, *keep])}) " + _words(rest, renames)
+    out = []
+    for dec in d.declarators:
+        name = renames.get(dec.name, dec.name)
+        tail = f"{name}{dec.array}"
+        if d.storage == "uniform":
+            if d.type and is_opaque(d.type):
+                sb = samplers.get(dec.name, {})
+                lay = f"layout(set = {sb.get('set')}, binding = {sb.get('binding')}) " \
+                    if "binding" in sb else ""
+                out.append(f"{lay}{_qualifiers(d, 'uniform')} {typ} {tail};")
+            elif params_block is None or dec.name not in params_block["members"]:
+                init = f" = {_words(dec.init, renames)}" if dec.init else ""
+                out.append(f"{_qualifiers(d, 'uniform')} {typ} {tail}{init};")
+            # else: a member of FxParams now (declared in the prelude)
+            continue
+        if stage == "vertex" and d.storage in ("attribute", "in"):
+            lay = f"layout(location = {attr_loc[dec.name]}) " \
+                if t.data["binding"]["explicit_attribute_locations"] else ""
+            out.append(f"{lay}{_qualifiers(d, 'in')} {typ} {tail};")
+        elif d.storage in ("varying", "in", "out") and not (stage == "fragment" and
+                                                           d.storage == "out"):
+            storage = "out" if stage == "vertex" else "in"
+            lay = f"layout(location = {var_loc[dec.name]}) " \
+                if explicit_varyings and dec.name in var_loc else ""
+            out.append(f"{lay}{_qualifiers(d, storage)} {typ} {tail};")
+        else:  # fragment outputs
+            lay = f"layout(location = {out_loc[dec.name]}) " \
+                if t.data["binding"]["explicit_output_locations"] else ""
+            out.append(f"{lay}{_qualifiers(d, 'out')} {typ} {tail};")
+    return " ".join(out)
+
+
+def _prelude(st: _Stage, t: Target, var_loc: dict[str, int] | None,
+             params_block: dict | None, analysis: Analysis, renames: dict[str, str]
+             ) -> list[str]:
+    """fxc's declarations for one stage: interface pieces the built-ins need, FxParams."""
+    lines: list[str] = []
+    stage = st.src.stage
+    for need in st.needs:
+        entry, n = _interface(need)
+        if entry is None:
+            continue
+        kind = entry["kind"]
+        if kind == "attribute" and stage == "vertex":
+            loc = entry["location"] + (int(n) if n else 0)
+            lay = f"layout(location = {loc}) " \
+                if t.data["binding"]["explicit_attribute_locations"] else ""
+            lines.append(f"{lay}in {entry['type']} {need};")
+        elif kind == "block":
+            members = " ".join(f"{m['type']} {m['name']};" for m in entry["members"])
+            if t.uniform_blocks:
+                lines.append(f"{t.stage(stage).block_qualifier(need)}uniform {need} "
+                             f"{{ {members} }};")
+            else:
+                lines += [f"uniform {m['type']} {m['name']};" for m in entry["members"]]
+        elif kind == "output" and stage == "fragment":
+            size = st.arrays.get(need)
+            lay = "layout(location = 0) " if t.data["binding"]["explicit_output_locations"] \
+                else ""
+            lines.append(f"{lay}out {entry['type']} {need}{f'[{size}]' if size else ''};")
+        elif kind == "varying":
+            size = st.arrays.get(need)
+            storage = "out" if stage == "vertex" else "in"
+            lay = f"layout(location = {var_loc[need]}) " if var_loc and need in var_loc else ""
+            lines.append(f"{lay}{storage} {entry['type']} {need}{f'[{size}]' if size else ''};")
+    if params_block is not None and params_block["members"]:
+        by = {u.symbol: u for u in analysis.uniforms}
+        members = " ".join(
+            f"{_words(by[m].type, renames)} {renames.get(m, m)}"
+            f"{'[' + str(by[m].array_size) + ']' if by[m].array_size else ''};"
+            for m in params_block["members"])
+        lines.append(f"layout(std140, set = {params_block['set']}, binding = "
+                     f"{params_block['binding']}) uniform {PARAMS_BLOCK} {{ {members} }};")
+    return lines
+

@@ -1,0 +1,181 @@
+"""A shader stage's source, assembled from its COLLADA pieces with `#line` directives.
+
+A stage's text is the `<import>`ed `<code>`/`<include>` blocks and `<inline>` texts of its
+`<sources>` (1.5) or the `<code>` its `<name source>` names (1.4.1), each already split into
+pieces by the reader (`#include` expanded). Every piece is preceded by `#line L K`: K is a
+source-string number standing for the piece's file (1, 2, ... in order of first use; 0 is
+text fxc writes itself) and L its first line, so glslang's messages (`ERROR: K:L: ...`)
+name the `.dae` (or included file) and line directly, and so does any GL driver that
+compiles the emitted file later.
+
+`#line L` means "the next line is L" in GLSL ES (every version) and from GLSL 3.30 on, and
+"the next line is L + 1" in desktop GLSL before 3.30 — glslang's rule
+(`lineDirectiveShouldSetNextLine`), measured in tests — so the number written depends on
+the version line of the text it ends up in: `render` writes it for that version.
+
+The `#version` line of the user's text is taken out (its line left empty), and so are
+`#extension` lines outside conditionals: they are put back after the version line of
+whatever text is rendered, each after its own `#line`, because they must come before
+any code fxc adds.
+"""
+
+from __future__ import annotations
+
+import re
+from dataclasses import dataclass
+
+from ..diagnostics import make
+from ..model import CodeBlock, Diagnostic, Origin, Shader, SourcePiece
+
+_VERSION = re.compile(r"^[ \t]*#[ \t]*version[ \t]+(\d+)(?:[ \t]+(\w+))?[ \t]*(?://.*)?$")
+_EXTENSION = re.compile(r"^[ \t]*#[ \t]*extension\b.*$")
+_IF = re.compile(r"^[ \t]*#[ \t]*(if|ifdef|ifndef)\b")
+_ENDIF = re.compile(r"^[ \t]*#[ \t]*endif\b")
+_LINE = re.compile(r"^#line (\d+) (\d+)$", re.M)
+STAGE_NAMES = {"VERTEX": "vertex", "VERTEXPROGRAM": "vertex", "FRAGMENT": "fragment",
+               "FRAGMENTPROGRAM": "fragment"}
+
+
+@dataclass(frozen=True)
+class StageSource:
+    """One stage's user text, ready to be compiled as written or rewritten for a target.
+
+    `body` holds the pieces, each after a `#line L K` in "next line is L" form; `files[K-1]`
+    is string K's file. `version`/`es`/`profile` come from the text's `#version` (or the
+    profile's default: 110 for profile_GLSL, 100 for profile_GLES2).
+    """
+
+    stage: str  # vertex | fragment
+    body: str
+    files: tuple[str, ...]
+    version: int
+    es: bool
+    profile: str | None  # core | compatibility | es | None, as the #version line says
+    extensions: tuple[tuple[str, Origin], ...]
+    origin: Origin | None  # the <shader> element
+
+    def version_line(self) -> str:
+        if self.es and self.version >= 300:
+            return f"#version {self.version} es"
+        suffix = f" {self.profile}" if self.profile and self.profile != "es" else ""
+        return f"#version {self.version}{suffix}"
+
+
+def next_line_is_n(version: int, es: bool) -> bool:
+    """Whether `#line N` makes the next line N (GLSL ES, GLSL 3.30+) rather than N + 1."""
+    return es or version >= 330
+
+
+def _pieces(shader: Shader, code: dict[str, CodeBlock], diags: list[Diagnostic]
+            ) -> list[SourcePiece]:
+    out: list[SourcePiece] = []
+    for ref in shader.sources:
+        if ref.kind == "inline":
+            if ref.pieces:
+                out += ref.pieces
+            elif ref.text:
+                out.append(SourcePiece(ref.text, ref.origin or Origin("", 1)))
+            continue
+        block = code.get(ref.ref or "")
+        if block is None:
+            diags.append(make("error", "FXC301", f"<{shader.stage}> source {ref.ref!r} names "
+                              "no <code> or <include> of the profile", ref.origin))
+            continue
+        if block.pieces:
+            out += block.pieces
+        elif block.kind == "code" and block.text:
+            out.append(SourcePiece(block.text, block.text_start() or Origin("", 1)))
+        # a missing include was reported when it was read (FXC024)
+    return out
+
+
+def assemble(shader: Shader, code: tuple[CodeBlock, ...], profile_kind: str,
+             diags: list[Diagnostic]) -> StageSource | None:
+    """Join a shader's pieces; None (with a diagnostic) when it has no text at all."""
+    stage = STAGE_NAMES.get(shader.stage.upper())
+    by_sid = {c.sid: c for c in code if c.sid}
+    pieces = _pieces(shader, by_sid, diags)
+    if not pieces:
+        diags.append(make("error", "FXC302", f"<shader stage={shader.stage!r}> has no source "
+                          "text", shader.origin))
+        return None
+    files: list[str] = []
+    lines: list[str] = []
+    version = None
+    extensions: list[tuple[str, Origin]] = []
+    depth = 0
+    for piece in pieces:
+        if piece.start.file not in files:
+            files.append(piece.start.file)
+        k = files.index(piece.start.file) + 1
+        lines.append(f"#line {piece.start.line or 1} {k}")
+        text = piece.text[:-1] if piece.text.endswith("\n") else piece.text
+        for n, line in enumerate(text.split("\n")):
+            where = Origin(piece.start.file, (piece.start.line or 1) + n)
+            m = _VERSION.match(line)
+            if m and version is None:
+                version = (int(m.group(1)), (m.group(2) or "").lower() or None, where)
+                line = ""
+            elif _EXTENSION.match(line) and depth == 0:
+                extensions.append((line.strip(), where))
+                line = ""
+            elif _IF.match(line):
+                depth += 1
+            elif _ENDIF.match(line):
+                depth = max(0, depth - 1)
+            lines.append(line)
+    es = profile_kind == "GLES2"
+    if version is None:
+        number, prof = (100, None) if es else (110, None)
+    else:
+        number, prof, where = version
+        es = prof == "es" or (number == 100)
+        if profile_kind == "GLES2" and not es:
+            diags.append(make("warning", "FXC313", f"profile_GLES2 shader declares "
+                              f"#version {number} {prof or ''}".rstrip() + "; compiled as "
+                              "desktop GLSL", where))
+    return StageSource(stage or shader.stage.lower(), "\n".join(lines) + "\n", tuple(files),
+                       number, es, prof, tuple(extensions), shader.origin)
+
+
+def render(src: StageSource, version_line: str, prelude: list[str] | None = None,
+           body: str | None = None) -> str:
+    """The text to compile: `version_line`, the hoisted `#extension`s, fxc's `prelude`
+    (source string 0) and the body, with `#line` numbers for that version's rule."""
+    m = re.match(r"#version (\d+)(?: (\w+))?", version_line)
+    version = int(m.group(1)) if m else src.version
+    es = (m.group(2) == "es" or version == 100) if m else src.es
+    shift = 0 if next_line_is_n(version, es) else -1
+    out = [version_line]
+    for text, where in src.extensions:
+        k = src.files.index(where.file) + 1 if where.file in src.files else 0
+        out.append(f"#line {(where.line or 1) + shift} {k}")
+        out.append(text)
+    if prelude:
+        out.append(f"#line {len(out) + 2 + shift} 0")
+        out += prelude
+    text = body if body is not None else src.body
+    if shift:
+        text = _LINE.sub(lambda mm: f"#line {int(mm.group(1)) + shift} {mm.group(2)}", text)
+    return "\n".join(out) + "\n" + text
+
+
+def where(src: StageSource, string: int | None, line: int | None, generated: str
+          ) -> Origin:
+    """The file and line a glslang message (string K, line N) is about."""
+    if string is not None and 1 <= string <= len(src.files):
+        return Origin(src.files[string - 1], line)
+    return Origin(generated, line)
+
+
+def origin_at(src: StageSource, offset: int) -> Origin | None:
+    """The file and line of the body character at `offset` (through the `#line`s)."""
+    head = src.body[:offset]
+    marks = list(_LINE.finditer(head))
+    if not marks:
+        return src.origin
+    last = marks[-1]
+    k = int(last.group(2))
+    n = head.count("\n", last.end() + 1)
+    file = src.files[k - 1] if 1 <= k <= len(src.files) else ""
+    return Origin(file, int(last.group(1)) + n)
