@@ -82,6 +82,7 @@ CODES: dict[str, str] = {
     "FXC315": "no technique for the target (other targets compile the material)",
     "FXC316": "identifier reserved in the target's language renamed c_<name>",
     "FXC317": "symbol bound twice to different values; the first binding is used",
+    "FXC318": "varying declared by the fragment stage only; it reads an undefined value",
     # FXC2xx: preview rendering (fxc.render, fxc.preview) and image comparison
     "FXC200": "image file missing or unreadable; the preview shows a placeholder texture",
     "FXC201": "sampler without a readable image (none, or embedded data); placeholder shown",

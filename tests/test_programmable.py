@@ -625,3 +625,70 @@ def test_reader_gaps_found_against_the_schema(tmp_path):
     (state,) = p1.techniques[0].passes[0].states
     assert (state.name, state.index, state.sampler.type, state.sampler.source,
             state.sampler.states.wrap_s) == ("texture2D", 1, "sampler2D", "surf", "CLAMP")
+
+
+ONE_SIDED = """
+<library_effects><effect id="fx"><profile_GLSL>
+  <code sid="vs">
+varying vec2 v_written_only;
+varying vec3 v_shared;
+void main()
+{
+    v_written_only = gl_MultiTexCoord0.st;
+    v_shared = gl_Normal;
+    gl_Position = ftransform();
+}
+</code>
+  <code sid="fs">
+varying vec3 v_shared;
+varying float v_read_only;
+void main()
+{
+    gl_FragColor = vec4(v_shared, 1.0);
+}
+</code>
+  <technique sid="t"><pass sid="p">
+    <shader stage="VERTEXPROGRAM"><name source="vs">main</name></shader>
+    <shader stage="FRAGMENTPROGRAM"><name source="fs">main</name></shader>
+  </pass></technique>
+</profile_GLSL></effect></library_effects>"""
+
+
+def test_varyings_declared_by_one_stage_become_private(tmp_path):
+    """Legal GLSL (a fragment stage that ignores a varying) must not become a Vulkan
+    interface mismatch: the validation layer reports OutputNotConsumed for it."""
+    doc = write(tmp_path, ONE_SIDED)
+    out = tmp_path / "out"
+    manifest, diags = compile_docs(tmp_path, [doc.name], out, ["glsl", "vulkan"])
+    assert [d.format() for d in diags if d.severity == "error"] == []
+    (warn,) = [d for d in diags if d.code == "FXC318"]
+    assert "v_read_only" in warn.message and warn.line == line_of(doc, "float v_read_only")
+    (mat,) = manifest["documents"][0]["materials"]
+    for tname in ("glsl", "vulkan"):
+        p = mat["targets"][tname]["passes"][0]
+        assert [v["name"] for v in p["varyings"]] == ["v_shared"]
+        vert = (out / p["stages"]["vertex"]["source"]).read_text()
+        frag = (out / p["stages"]["fragment"]["source"]).read_text()
+        assert re.search(r"^vec2 v_written_only;", vert, re.M), vert
+        assert re.search(r"^float v_read_only;", frag, re.M), frag
+        assert re.search(r"\bout vec3 v_shared;", vert) and re.search(r"\bin vec3 v_shared;",
+                                                                      frag)
+        linked(out, p, tname)
+
+
+def test_suite_renders_clean_under_vulkan_validation(tmp_path):
+    """Our programmable suite, and the one-sided varyings, on lavapipe with
+    VK_LAYER_KHRONOS_validation: no validation message, no backend failure."""
+    from fxc.preview import render_items
+
+    write(tmp_path, ONE_SIDED, name="one_sided.dae")
+    items = []
+    for root, names in ((DATA, POSITIVE), (tmp_path, ("one_sided.dae",))):
+        docs = resolve_files([root / n for n in names], root)
+        items += [(d.source, d.collada_version, list(d.materials), list(d.diagnostics))
+                  for d in docs]
+    env = {**os.environ, "VK_INSTANCE_LAYERS": "VK_LAYER_KHRONOS_validation"}
+    rendered, diags = render_items(items, DATA, ["vulkan"], 32, env=env)
+    bad = [d.format() for d in diags if d.code in ("FXC210", "FXC211", "FXC212")]
+    assert not bad, bad
+    assert len([r for r in rendered if r.image is not None]) >= len(POSITIVE)

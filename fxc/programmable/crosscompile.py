@@ -267,6 +267,7 @@ def translate(srcs: dict[str, StageSource], analysis: Analysis, target: Target |
     # ---- the user's declarations, per stage
     vertex_inputs: list[tuple[Decl, str, str, str]] = []  # decl, name, type, array
     varyings: dict[str, tuple[str, str]] = {}  # name → (type, array), vertex order first
+    declared: dict[str, dict[str, Decl]] = {s: {} for s in stages}  # each stage's varyings
     for stage in ("vertex", "fragment"):
         st = stages.get(stage)
         if st is None:
@@ -280,6 +281,22 @@ def translate(srcs: dict[str, StageSource], analysis: Analysis, target: Target |
                 elif (stage == "vertex" and d.storage in ("varying", "out")) or (
                         stage == "fragment" and d.storage in ("varying", "in")):
                     varyings.setdefault(dec.name, (d.type, dec.array))
+                    declared[stage][dec.name] = d
+    # A varying only one stage declares is legal GLSL when the fragment stage does not read
+    # it, but a Vulkan interface mismatch (the validation layer's OutputNotConsumed /
+    # InputNotProduced): it becomes a private variable of its stage on every rewritten
+    # target, so the text means the same everywhere.
+    private: dict[str, set[str]] = {s: set() for s in stages}
+    if rewrite and "vertex" in stages and "fragment" in stages:
+        private["vertex"] = set(declared["vertex"]) - set(declared["fragment"])
+        private["fragment"] = set(declared["fragment"]) - set(declared["vertex"])
+        for name, d in declared["fragment"].items():
+            if name in private["fragment"]:
+                diags.append(make("warning", "FXC318", f"the fragment stage declares varying "
+                                  f"{name}, which the vertex stage does not write; it reads "
+                                  f"an undefined value", origin_at(srcs["fragment"], d.start)))
+        for name in private["vertex"] | private["fragment"]:
+            varyings.pop(name, None)
 
     # ---- identifiers (built-ins first: they decide what the prelude declares)
     decl_spans = {s: [(d.start, d.end) for d in st.decls if _rewritten(d, s, vk)]
@@ -443,7 +460,7 @@ def translate(srcs: dict[str, StageSource], analysis: Analysis, target: Target |
             if _rewritten(d, s, vk):
                 new = _declaration(d, st.src.body[d.start:d.end], s, t, renames,
                                    user_locations, var_loc, explicit_varyings, out_loc,
-                                   samplers, params_block, block_binding)
+                                   samplers, params_block, block_binding, private[s])
                 edits.append((d.start, d.end, _pad(new, st.src.body[d.start:d.end])))
         body = _apply(st.src.body, edits)
         prelude = _prelude(st, t, var_loc if explicit_varyings else None, params_block,
@@ -478,7 +495,7 @@ def _rewritten(d: Decl, stage: str, vk: bool) -> bool:
 def _declaration(d: Decl, text: str, stage: str, t: Target, renames: dict[str, str],
                  attr_loc: dict[str, int], var_loc: dict[str, int], explicit_varyings: bool,
                  out_loc: dict[str, int], samplers: dict[str, dict],
-                 params_block: dict | None, block_binding: dict) -> str:
+                 params_block: dict | None, block_binding: dict, private: set[str]) -> str:
     typ = _words(d.type, renames)
     if d.kind == "block":
         s_, b_ = block_binding.get(d.name, (None, None))
@@ -512,6 +529,10 @@ def _declaration(d: Decl, text: str, stage: str, t: Target, renames: dict[str, s
             out.append(f"{lay}{_qualifiers(d, 'in')} {typ} {tail};")
         elif d.storage in ("varying", "in", "out") and not (stage == "fragment" and
                                                            d.storage == "out"):
+            if dec.name in private:  # the other stage does not declare it
+                prec = [q for q in d.qualifiers if q in ("highp", "mediump", "lowp")]
+                out.append(" ".join([*prec, f"{typ} {tail};"]))
+                continue
             storage = "out" if stage == "vertex" else "in"
             lay = f"layout(location = {var_loc[dec.name]}) " \
                 if explicit_varyings and dec.name in var_loc else ""
