@@ -692,3 +692,18 @@ def test_suite_renders_clean_under_vulkan_validation(tmp_path):
     bad = [d.format() for d in diags if d.code in ("FXC210", "FXC211", "FXC212")]
     assert not bad, bad
     assert len([r for r in rendered if r.image is not None]) >= len(POSITIVE)
+
+
+def test_non_finite_state_values_are_diagnosed(tmp_path):
+    """`1e999` or `nan` in a state is malformed (FXC311, schema default), not a crash."""
+    doc = write(tmp_path, ONE_SIDED.replace(
+        '<technique sid="t"><pass sid="p">',
+        '<technique sid="t"><pass sid="p"><stencil_mask value="1e999"/>'
+        '<line_width value="inf"/><polygon_offset value="nan 1"/>'))
+    manifest, diags = compile_docs(tmp_path, [doc.name], tmp_path / "out", ["glsl"])
+    bad = [d for d in diags if d.code == "FXC311"]
+    assert sorted(m for d in bad for m in ("stencil_mask", "line_width", "polygon_offset")
+                  if m in d.message) == ["line_width", "polygon_offset", "stencil_mask"]
+    assert all(d.line == line_of(doc, "stencil_mask") for d in bad), [d.format() for d in bad]
+    (mat,) = manifest["documents"][0]["materials"]
+    assert mat["targets"]["glsl"]["passes"][0]["stages"]["fragment"]["source"]

@@ -23,6 +23,7 @@ device feature FXC312.
 from __future__ import annotations
 
 import copy
+import math
 import re
 from dataclasses import dataclass
 
@@ -108,9 +109,12 @@ def _parse(ftype: str, text: str, name: str, field: str) -> tuple[object, str | 
     if ftype in _NUMERIC:
         conv, want = _NUMERIC[ftype]
         try:
-            vals = [conv(float(w)) if conv is int else conv(w) for w in words]
+            floats = [float(w) for w in words]
+            if not all(math.isfinite(v) for v in floats):
+                raise ValueError(text)
+            vals = [conv(v) for v in floats] if conv is int else [conv(w) for w in words]
         except ValueError:
-            return None, f"{text!r} is not {want} number(s)"
+            return None, f"{text!r} is not {want} finite number(s)"
         if len(vals) != want:
             return None, f"{text!r} holds {len(vals)} value(s), {ftype} takes {want}"
         return (vals[0] if want == 1 else vals), None
