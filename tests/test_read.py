@@ -80,6 +80,22 @@ def test_bad_numbers_are_diagnostics_not_crashes(tmp_path):
     assert ("FXC037", "warning") in found  # two values are no colour
 
 
+def test_non_finite_numbers_are_refused(tmp_path):
+    """xs:double spells INF and NaN, and 1e999 overflows to INF: none is a shader value,
+    and none may reach the manifest (strict JSON has no Infinity or NaN)."""
+    body = """<library_effects><effect id="fx"><profile_COMMON><technique sid="t"><phong>
+      <diffuse><color>1e999 0 0 1</color></diffuse>
+      <shininess><float>NaN</float></shininess>
+      <transparency><float>-INF</float></transparency></phong></technique></profile_COMMON>
+      </effect></library_effects>"""
+    (doc,) = resolve_files([write(tmp_path, body)], tmp_path)
+    bad = [d for d in doc.diagnostics if d.code == "FXC020"]
+    assert [(d.severity, d.line) for d in bad] == [("error", 5), ("error", 6), ("error", 7)]
+    (mat,) = doc.materials
+    values = json.dumps(inspect_json([doc]), allow_nan=False)  # raises on inf/nan
+    assert "1e999" in values and "diffuse" not in mat.channels  # dropped: its default holds
+
+
 PROFILES = """
 <library_effects><effect id="fx">
   <extra><technique profile="GOOGLEEARTH"><double_sided>1</double_sided></technique></extra>

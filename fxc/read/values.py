@@ -6,6 +6,7 @@ readers only decide *where* such declarations may stand.
 
 from __future__ import annotations
 
+import math
 import re
 
 from lxml import etree
@@ -55,11 +56,16 @@ def parse_numbers(doc: Document, el: etree._Element, kind: str) -> tuple | None:
             return tuple(out)
         if kind == "int":
             return tuple(int(w) for w in words)
-        return tuple(float(w) for w in words)
+        out = tuple(float(w) for w in words)
     except ValueError:
         doc.diag("error", "FXC020", f"<{doc.local(el)}> holds {' '.join(words)[:60]!r}, "
                  f"which is not a list of {kind} values", el)
         return None
+    if not all(math.isfinite(v) for v in out):  # xs:double's INF/NaN: no shader value
+        doc.diag("error", "FXC020", f"<{doc.local(el)}> holds {' '.join(words)[:60]!r}: "
+                 f"INF and NaN (or numbers beyond a double) are no usable value", el)
+        return None
+    return out
 
 
 def expected_count(shape: str | None) -> int:
