@@ -218,6 +218,9 @@ def _parse_messages(out: str) -> tuple[_Message, ...]:
         text = m.group(4)
         if _SUMMARY.match(text):
             continue
+        # glslang writes `'token' :  message`, and `'' :  message` when it has no token
+        text = re.sub(r"^'' :\s+", "", text)
+        text = re.sub(r"^('(?:[^']|'(?! :))*') :\s+", r"\1: ", text)
         sev = "error" if m.group(1) == "ERROR" else "warning"
         line = int(m.group(3)) if m.group(3) else None
         string = int(m.group(2)) if m.group(2) and m.group(2).isdigit() else None
