@@ -41,9 +41,11 @@ demo: setup
 	$(VENV)/bin/fxc inspect examples/*.dae
 	$(VENV)/bin/fxc compile examples/*.dae -o out/demo
 	@echo "demo: shaders and manifest in out/demo/ (see out/demo/manifest.json)"
-	$(VENV)/bin/fxc preview examples/spheres-1.4.1.dae -o out/demo/contact-sheet-1.4.1.png
-	$(VENV)/bin/fxc preview examples/spheres-1.5.0.dae -o out/demo/contact-sheet-1.5.0.png
-	@echo "demo: contact sheets of the example materials: out/demo/contact-sheet-1.4.1.png out/demo/contact-sheet-1.5.0.png"
+	@for f in examples/*.dae; do \
+	    echo "$(VENV)/bin/fxc preview $$f -o out/demo/contact-sheet-$$(basename $$f .dae).png"; \
+	    $(VENV)/bin/fxc preview $$f -o out/demo/contact-sheet-$$(basename $$f .dae).png || exit 1; \
+	done
+	@echo "demo: contact sheets of the example materials:" out/demo/contact-sheet-*.png
 
 test: setup
 	$(VPY) -m pytest

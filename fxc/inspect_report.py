@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from .model import Effect, Pass, ResolvedDocument, ResolvedMaterial
+from .model import Effect, Pass, ResolvedDocument, ResolvedMaterial, Sampler, Surface, Value
 
 
 def material_json(m: ResolvedMaterial) -> dict:
@@ -91,6 +91,27 @@ def _value_text(ch) -> str:
     return f"{ch.kind} {vals}" + (f" (param {ch.param})" if ch.param else "")
 
 
+def _params_text(params: dict) -> list[str]:
+    out = []
+    for sid, p in params.items():
+        v = p.value
+        if isinstance(v, Value) and p.semantic:
+            text = f"{v.type} from the engine"
+        elif isinstance(v, Value):
+            text = f"{v.type} " + " ".join(f"{x:g}" if isinstance(x, float) else str(x)
+                                           for x in v.data)
+        elif isinstance(v, Sampler):
+            text = f"{v.type} {v.image_url or v.source or '<no image>'}"
+        elif isinstance(v, Surface):
+            text = f"surface {v.type} {v.init_from or ''}".rstrip()
+        else:
+            text = "?"
+        sem = f" ({p.semantic})" if p.semantic else ""
+        where = f"  @{p.origin.line}" if p.origin and p.origin.line else ""
+        out.append(f"      {sid:<18} {text}{sem}{where}")
+    return out
+
+
 def inspect_text(docs: list[ResolvedDocument]) -> str:
     lines: list[str] = []
     for d in docs:
@@ -106,10 +127,15 @@ def inspect_text(docs: list[ResolvedDocument]) -> str:
                 lines.append(f"    {name:<20} {_value_text(ch)}{where}")
             if m.transparent_mode:
                 lines.append(f"    {'opaque mode':<20} {m.transparent_mode}")
+            shown = set()
             for t, v in m.variants.items():
                 if (v.profile, v.technique) != (m.profile, m.technique):
                     what = f"profile_{v.profile}/{v.technique}" if v.profile else "nothing"
                     lines.append(f"    target {t}: {what}  [{v.technique_reason}]")
+                    params = _params_text(v.params) if v.profile != "COMMON" else []
+                    if params and tuple(params) not in shown:  # a hand-written technique's
+                        shown.add(tuple(params))  # values (what setparam changed), once
+                        lines += params
             if m.shading is None and m.params:
                 lines.append(f"    params: {', '.join(m.params)}")
         for img in d.images:

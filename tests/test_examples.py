@@ -20,6 +20,7 @@ SCHEMA_FOR = {NS_141: "collada_schema_1_4_1.xsd", NS_150: "collada_schema_1_5.xs
 EXPECTED = {
     "spheres-1.4.1.dae": (NS_141, "1.4.1"),
     "spheres-1.5.0.dae": (NS_150, "1.5.0"),
+    "hand-written-1.5.0.dae": (NS_150, "1.5.0"),
 }
 DOCS = sorted(EXAMPLES.glob("*.dae"))
 

@@ -30,7 +30,7 @@ from docs import write
 from fxc import glslang
 from fxc.compile import compile_materials
 from fxc.document import Loader
-from fxc.inspect_report import inspect_json
+from fxc.inspect_report import inspect_json, inspect_text
 from fxc.model import Diagnostic, Origin, SourcePiece
 from fxc.pipeline import resolve_files
 from fxc.programmable import data
@@ -347,6 +347,20 @@ def test_inspect_says_what_each_target_picks():
     assert red["targets"]["gles2"]["profile"] == "COMMON"
     assert red["targets"]["glsl"] == {"profile": "GLSL", "technique": "toon",
                                       "reason": "technique_hint ref='toon' platform='PC-OGL'"}
+
+
+def test_inspect_text_shows_hand_written_values():
+    """The text report lists a hand-written technique's params once per material, with the
+    setparam's value and line, and engine-fed params without their placeholder value."""
+    root = HERE.parent
+    text = inspect_text(resolve_files([root / "examples/hand-written-1.5.0.dae"], root))
+    teal = text[text.index("material mat-rim-teal"):text.index("material mat-rim-common")]
+    assert "target gles2: profile_GLES2/gles2-rim" in teal
+    doc = root / "examples/hand-written-1.5.0.dae"
+    setparam = line_of(doc, "<float4>0.3 0.85 0.8 1</float4>") - 1
+    assert re.search(rf"^ +tint +float4 0.3 0.85 0.8 1  @{setparam}$", teal, re.M), teal
+    assert re.search(r"^ +mvp +float4x4 from the engine \(WORLDVIEWPROJECTION\)", teal, re.M)
+    assert teal.count(" tint ") == 1  # GLSL and GLES2 bind the same values: listed once
 
 
 # --------------------------------------------------------------------------- negatives
@@ -707,3 +721,24 @@ def test_non_finite_state_values_are_diagnosed(tmp_path):
     assert all(d.line == line_of(doc, "stencil_mask") for d in bad), [d.format() for d in bad]
     (mat,) = manifest["documents"][0]["materials"]
     assert mat["targets"]["glsl"]["passes"][0]["stages"]["fragment"]["source"]
+
+
+def test_hand_written_example(tmp_path):
+    """examples/hand-written-1.5.0.dae: each target picks its own technique, the setparam
+    material shares the text and differs in values, the hint forces profile_COMMON, and a
+    clean example has no warning at all."""
+    root = HERE.parent
+    manifest, diags = compile_docs(root, ["examples/hand-written-1.5.0.dae"], tmp_path)
+    assert [d.format() for d in diags if d.severity != "info"] == []
+    rim, teal, common = manifest["documents"][0]["materials"]
+    picked = {t: v["technique"]["technique"] for t, v in rim["targets"].items()}
+    assert picked == {"glsl": "glsl-rim", "gles2": "gles2-rim", "vulkan": "glsl-rim"}
+    assert {v["technique"]["profile"] for v in common["targets"].values()} == {"COMMON"}
+    for t in ALL:
+        a, b = rim["targets"][t]["passes"][0], teal["targets"][t]["passes"][0]
+        assert a["stages"] == b["stages"]  # one text, compiled once
+        values = {u["name"]: u.get("value") for u in b["uniforms"]}
+        assert values["tint"] == [0.3, 0.85, 0.8, 1.0] and values["rimPower"] == [1.5]
+        attrs = by(a["attributes"])
+        assert (attrs["uv"]["semantic"], attrs["uv"]["input_set"]) == ("TEXCOORD", 1)
+        linked(tmp_path, a, t)
