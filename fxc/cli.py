@@ -23,6 +23,32 @@ class _Parser(argparse.ArgumentParser):
         self.exit(2, f"{self.prog}: error: {message}\n")
 
 
+DOCUMENT_SUFFIXES = (".dae", ".zae")
+INPUTS_HELP = ".dae or .zae files, or folders of them"
+
+
+def _inputs(given: list[str]) -> list[Path]:
+    """The input paths, a folder standing for the .dae/.zae files below it.
+
+    An asset build points fxc at its asset folder; the files are taken in sorted path order
+    (hidden folders skipped) so that output and diagnostics keep a stable order.
+    """
+    out: list[Path] = []
+    for g in given:
+        p = Path(g)
+        if not p.is_dir():
+            out.append(p)
+            continue
+        found = sorted(f for f in p.rglob("*") if f.suffix.lower() in DOCUMENT_SUFFIXES
+                       and f.is_file() and not any(part.startswith(".") for part in
+                                                   f.relative_to(p).parts))
+        if not found:
+            sys.stderr.write(f"fxc: error: {g}: a folder without .dae or .zae files\n")
+            raise SystemExit(2)
+        out += found
+    return out
+
+
 def _root(args: argparse.Namespace, inputs: list[Path]) -> Path:
     if args.root:
         root = Path(args.root)
@@ -30,14 +56,14 @@ def _root(args: argparse.Namespace, inputs: list[Path]) -> Path:
             sys.stderr.write(f"fxc: error: --root {args.root}: not a directory\n")
             raise SystemExit(2)
         return root.resolve()
-    return default_root(inputs, Path.cwd())
+    return default_root([Path(g) for g in args.inputs], Path.cwd())  # folders as given
 
 
 def cmd_inspect(args: argparse.Namespace) -> int:
     from .inspect_report import inspect_json, inspect_text
     from .pipeline import resolve_files
 
-    inputs = [Path(p) for p in args.inputs]
+    inputs = _inputs(args.inputs)
     docs = resolve_files(inputs, _root(args, inputs))
     if args.json:
         sys.stdout.write(json.dumps(inspect_json(docs), indent=2) + "\n")
@@ -50,7 +76,7 @@ def cmd_compile(args: argparse.Namespace) -> int:
     from .compile import compile_materials
     from .pipeline import resolve_files
 
-    inputs = [Path(p) for p in args.inputs]
+    inputs = _inputs(args.inputs)
     docs = resolve_files(inputs, _root(args, inputs))
     items = [(d.source, d.collada_version, list(d.materials), list(d.diagnostics)) for d in docs]
     targets = args.target or list(TARGETS)
@@ -80,7 +106,7 @@ def _usage_error(message: str) -> int:
 def cmd_preview(args: argparse.Namespace) -> int:
     from .preview import preview_documents, preview_single
 
-    inputs = [Path(p) for p in args.inputs]
+    inputs = _inputs(args.inputs)
     if (args.output is None) == (args.out_dir is None):
         return _usage_error("give either -o OUT.png (one document) or --out-dir DIR (batch)")
     if args.size < 8 or args.size > 4096:
@@ -116,13 +142,13 @@ def build_parser() -> argparse.ArgumentParser:
 
     ins = sub.add_parser("inspect", parents=[common],
                          help="show the resolved materials of COLLADA documents")
-    ins.add_argument("inputs", nargs="+", metavar="FILE", help=".dae or .zae files")
+    ins.add_argument("inputs", nargs="+", metavar="FILE", help=INPUTS_HELP)
     ins.add_argument("--json", action="store_true", help="print one JSON object")
     ins.set_defaults(func=cmd_inspect)
 
     comp = sub.add_parser("compile", parents=[common],
                           help="generate and check shaders; write OUTDIR/manifest.json")
-    comp.add_argument("inputs", nargs="+", metavar="INPUT", help=".dae or .zae files")
+    comp.add_argument("inputs", nargs="+", metavar="INPUT", help=INPUTS_HELP)
     comp.add_argument("-o", "--output", required=True, metavar="OUTDIR")
     comp.add_argument("--target", action="append", choices=TARGETS,
                       help="a target to generate for (repeatable; default: all three)")
@@ -135,7 +161,7 @@ def build_parser() -> argparse.ArgumentParser:
         description="One material, or a labelled contact sheet of all of a document's "
                     "materials (-o OUT.png); or every material of every input on each "
                     "backend, with DIR/index.json (--out-dir DIR).")
-    prev.add_argument("inputs", nargs="+", metavar="INPUT", help=".dae or .zae files")
+    prev.add_argument("inputs", nargs="+", metavar="INPUT", help=INPUTS_HELP)
     prev.add_argument("-o", "--output", metavar="OUT.png", help="one image (or contact sheet)")
     prev.add_argument("--out-dir", metavar="DIR", help="batch: images and index.json")
     prev.add_argument("--material", metavar="ID", help="with -o: just this material")

@@ -275,7 +275,9 @@ class Loader:
                        "(name a wider --root to allow it)", given)
             return None
         if status != "ok" or loc is None:
-            self._diag("error", "FXC003", "input file does not exist", display or given)
+            what = ("is a folder, not a .dae or .zae file" if os.path.isdir(absolute)
+                    else "input file does not exist")
+            self._diag("error", "FXC003", what, display or given)
             return None
         return self._load_loc(loc)
 
@@ -656,7 +658,7 @@ def default_root(inputs: list[Path], cwd: Path) -> Path:
         if r == cwd or r.is_relative_to(cwd):
             inside = True
             continue
-        folder = r.parent
+        folder = r if r.is_dir() else r.parent  # a folder input is its own root
         while not folder.is_dir() and folder != folder.parent:  # a member path in a .zae
             folder = folder.parent
         folders.append(str(folder))

@@ -88,3 +88,42 @@ def test_every_corpus_document_inspects_without_error():
     from fxc.inspect_report import inspect_json
 
     json.dumps(inspect_json(results))  # every value is JSON-serialisable
+
+
+def test_folder_inputs(tmp_path):
+    """A folder stands for its .dae/.zae files (sorted, hidden folders skipped) and, when it
+    lies outside the cwd, is the asset root: a sibling ../textures/ of a document in a
+    subfolder is reachable, as it is when fxc runs inside the project."""
+    assets = tmp_path / "assets"
+    for sub in ("b", "a", ".hidden", "textures"):
+        (assets / sub).mkdir(parents=True)
+    (assets / "textures" / "t.png").write_bytes((REPO / "examples/textures/checker.png")
+                                                .read_bytes())
+    image = ('<library_images><image id="i"><init_from>../textures/t.png</init_from>'
+             '</image></library_images>')
+    write(assets / "a", image, name="one.DAE")
+    write(assets / "b", "", name="two.dae")
+    write(assets / ".hidden", "", name="skip.dae")
+    (assets / "notes.txt").write_text("not a document")
+    elsewhere = tmp_path / "elsewhere"
+    elsewhere.mkdir()
+    r = fxc("inspect", "--json", str(assets), cwd=elsewhere)
+    assert r.returncode == 0, r.stdout + r.stderr
+    docs = json.loads(r.stdout)["documents"]
+    assert [d["source"] for d in docs] == ["a/one.DAE", "b/two.dae"]
+    assert docs[0]["images"] == [{"id": "i", "path": "textures/t.png", "exists": True}]
+    assert not [x for d in docs for x in d["diagnostics"]]
+
+    (tmp_path / "empty").mkdir()
+    r = fxc("inspect", str(tmp_path / "empty"), cwd=elsewhere)
+    assert r.returncode == 2 and "without .dae or .zae" in r.stderr, r.stderr
+
+
+def test_a_folder_given_to_the_loader_is_named_as_such(tmp_path):
+    from fxc.document import Loader
+
+    loader = Loader(tmp_path)
+    (tmp_path / "sub").mkdir()
+    assert loader.load(tmp_path / "sub") is None
+    (d,) = loader.diagnostics
+    assert d.code == "FXC003" and "is a folder" in d.message
