@@ -194,6 +194,8 @@ def test_gles2_sampler_state_fallbacks() -> None:
     assert st["GL_TEXTURE_WRAP_S"] == "GL_CLAMP_TO_EDGE"
     assert st["GL_TEXTURE_WRAP_T"] == "GL_MIRRORED_REPEAT"
     assert "GL_TEXTURE_LOD_BIAS" not in st
+    assert "GL_TEXTURE_WRAP_R" not in st  # not an ES 2.0 enum: GL_INVALID_ENUM if set
+    assert gl.samplers[0].states["GL_TEXTURE_WRAP_R"] == "GL_REPEAT"
     msgs = [d.message for d in es.diagnostics if d.code == "FXC111"]
     assert len(msgs) == 3 and any("BORDER" in m for m in msgs)
     vk = generate(m, "vulkan")

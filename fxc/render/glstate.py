@@ -38,7 +38,8 @@ GLES2_TEXTURE_DEFAULTS: dict[str, object] = {
 }
 _ANISOTROPY = "GL_TEXTURE_MAX_ANISOTROPY_EXT"
 #: Parameters that mean nothing to a 2D texture: skipped quietly where the API lacks them
-#: (ES 2.0 has no GL_TEXTURE_WRAP_R; the manifest writes all three wrap axes).
+#: (ES 2.0 has no GL_TEXTURE_WRAP_R; the gles2 manifest leaves it out, but a hand-edited or
+#: older manifest may still carry it).
 _IRRELEVANT_2D = frozenset({"GL_TEXTURE_WRAP_R"})
 
 

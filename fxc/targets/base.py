@@ -13,6 +13,8 @@ from typing import Any
 
 # GL enum names for the COLLADA filter vocabulary. 1.4.1 also writes the combined GL names
 # (LINEAR_MIPMAP_LINEAR...) in <minfilter>; those are taken as written.
+_GL_WRAP_AXES = {"wrap_s": "GL_TEXTURE_WRAP_S", "wrap_t": "GL_TEXTURE_WRAP_T",
+                 "wrap_p": "GL_TEXTURE_WRAP_R"}
 _GL_COMBINED_MIN = {
     "NEAREST_MIPMAP_NEAREST", "LINEAR_MIPMAP_NEAREST", "NEAREST_MIPMAP_LINEAR",
     "LINEAR_MIPMAP_LINEAR",
@@ -137,9 +139,10 @@ class Target:
         """
         issues: list[SamplerIssue] = []
         wraps = {}
-        for axis, gl in (("wrap_s", "GL_TEXTURE_WRAP_S"), ("wrap_t", "GL_TEXTURE_WRAP_T"),
-                         ("wrap_p", "GL_TEXTURE_WRAP_R")):
-            wraps[gl] = self._wrap(getattr(states, axis) or "WRAP", axis, issues)
+        axes = self.data["sampler"].get("wrap_axes", list(_GL_WRAP_AXES))
+        for axis in axes:  # ES 2.0 has no GL_TEXTURE_WRAP_R (no 3D textures)
+            wraps[_GL_WRAP_AXES[axis]] = self._wrap(getattr(states, axis) or "WRAP", axis,
+                                                    issues)
         base_min, mip = _filters(states.minfilter, states.mipfilter)
         if states.minfilter in _GL_COMBINED_MIN:
             min_gl = "GL_" + states.minfilter
