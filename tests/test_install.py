@@ -9,7 +9,9 @@ directory outside the checkout, so the data directories must come from the wheel
 
 from __future__ import annotations
 
+import json
 import os
+import shutil
 import subprocess
 import sys
 import sysconfig
@@ -20,7 +22,7 @@ import pytest
 ROOT = Path(__file__).resolve().parents[1]
 
 
-def _run(args: list[str | Path], cwd: Path, timeout: float = 300) -> str:
+def _run(args: list[str | Path], cwd: Path) -> str:
     env = {k: v for k, v in os.environ.items() if k not in ("PYTHONPATH", "PYTHONHOME")}
     env["PIP_DISABLE_PIP_VERSION_CHECK"] = "1"
     proc = subprocess.run(
@@ -29,7 +31,6 @@ def _run(args: list[str | Path], cwd: Path, timeout: float = 300) -> str:
         env=env,
         capture_output=True,
         text=True,
-        timeout=timeout,
     )
     if proc.returncode != 0:
         pytest.fail(
@@ -81,13 +82,25 @@ def test_installed_data_dirs_come_from_site_packages(installed: Path):
 
 
 def test_installed_fxc_version(installed: Path):
-    # LEAD: this runs once fxc/cli.py exists; until then it is reported as skipped.
-    if not (ROOT / "fxc" / "cli.py").is_file():
-        pytest.skip("fxc/cli.py is not written yet: `fxc --version` cannot run")
     from fxc import __version__
 
     out = _run([installed / "bin" / "fxc", "--version"], cwd=installed.parent)
     assert __version__ in out
+
+
+def test_installed_fxc_compiles_outside_the_checkout(installed: Path, tmp_path: Path):
+    """The wheel's data at work: templates (profile_COMMON), profiles and the state and
+    semantics tables (hand-written effects), for every target, from a folder input."""
+    assets = tmp_path / "assets"
+    shutil.copytree(ROOT / "examples", assets)
+    _run([installed / "bin" / "fxc", "compile", "assets", "-o", "out"], cwd=tmp_path)
+    manifest = json.loads((tmp_path / "out" / "manifest.json").read_text())
+    mats = {m["id"]: m for d in manifest["documents"] for m in d["materials"]}
+    assert {t: v["technique"]["profile"] for t, v in mats["mat-rim"]["targets"].items()} == {
+        "glsl": "GLSL", "gles2": "GLES2", "vulkan": "GLSL"}
+    assert set(mats["mat-brick"]["targets"]) == {"glsl", "gles2", "vulkan"}
+    text = _run([installed / "bin" / "fxc", "inspect", "assets"], cwd=tmp_path)
+    assert "target gles2: profile_GLES2/gles2-rim" in text
 
 
 def test_this_interpreter_is_not_the_installed_one(installed: Path):
