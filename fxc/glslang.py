@@ -222,6 +222,8 @@ def _parse_messages(out: str) -> tuple[_Message, ...]:
         text = re.sub(r"^'' :\s+", "", text)
         text = re.sub(r"^('(?:[^']|'(?! :))*') :\s+", r"\1: ", text)
         sev = "error" if m.group(1) == "ERROR" else "warning"
+        if text == "compilation terminated" and any(x.severity == "error" for x in msgs):
+            continue  # glslang's epilogue to the error just reported, not another problem
         line = int(m.group(3)) if m.group(3) else None
         string = int(m.group(2)) if m.group(2) and m.group(2).isdigit() else None
         msgs.append(_Message(sev, line, text, string))

@@ -742,3 +742,24 @@ def test_hand_written_example(tmp_path):
         attrs = by(a["attributes"])
         assert (attrs["uv"]["semantic"], attrs["uv"]["input_set"]) == ("TEXCOORD", 1)
         linked(tmp_path, a, t)
+
+
+def test_crlf_shader_files(tmp_path):
+    """Shader files saved on Windows (CRLF, or old Mac CR) keep their #version and #include
+    directives, and errors in them keep their line numbers."""
+    (tmp_path / "common.glsl").write_bytes(b"vec4 tint() { return vec4(1.0); }\r\n")
+    (tmp_path / "shader.vert").write_bytes(
+        b"#version 120\r\n#include \"common.glsl\"\r\nvoid main() { gl_Position = tint(); }\r\n")
+    (tmp_path / "shader.frag").write_bytes(b"#version 120\rvoid main()\r{\r  oops;\r}\r")
+    doc = write(tmp_path, """
+<library_effects><effect id="fx"><profile_GLSL>
+  <include sid="vs" url="shader.vert"/>
+  <include sid="fs" url="shader.frag"/>
+  <technique sid="t"><pass sid="p">
+    <shader stage="VERTEXPROGRAM"><name source="vs">main</name></shader>
+    <shader stage="FRAGMENTPROGRAM"><name source="fs">main</name></shader>
+  </pass></technique>
+</profile_GLSL></effect></library_effects>""")
+    _, diags = compile_docs(tmp_path, [doc.name], tmp_path / "out", ["glsl"])
+    errors = [(d.code, d.file, d.line) for d in diags if d.severity == "error"]
+    assert errors == [("FXC304", "shader.frag", 4)], [d.format() for d in diags]

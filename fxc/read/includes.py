@@ -33,6 +33,16 @@ _DIRECTIVE = re.compile(r'^[ \t]*#[ \t]*include[ \t]*(?:"([^"\n]*)"|<([^>\n]*)>)
                         r'(?://.*|/\*.*\*/[ \t]*)?$')
 
 
+def shader_file_text(data: bytes) -> str:
+    """A shader file's text: UTF-8 (BOM dropped), CRLF and CR line ends made LF.
+
+    XML already normalises the line ends of `<code>`/`<inline>` text; files written on
+    Windows would otherwise keep a `\r` that hides `#version` and `#include` directives.
+    """
+    text = data.decode("utf-8-sig", errors="replace")
+    return text.replace("\r\n", "\n").replace("\r", "\n")
+
+
 def _comment_state(line: str, in_comment: bool) -> bool:
     """Whether a block comment is open at the end of `line`, given the state at its start."""
     i = 0
@@ -105,7 +115,7 @@ def _include(doc: Document, path: str, where: Origin, context: etree._Element | 
                     "directive ignored", where)
         return ()
     try:
-        data = res.read_bytes().decode("utf-8-sig", errors="replace")
+        data = shader_file_text(res.read_bytes())
     except OSError as exc:
         doc.diag_at("error", "FXC024", f'#include "{path}": {shown} cannot be read ({exc})',
                     where)

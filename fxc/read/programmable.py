@@ -35,7 +35,7 @@ from ..model import (
     Technique,
     UniformBinding,
 )
-from .includes import expand
+from .includes import expand, shader_file_text
 from .values import (
     element_children,
     int_attr,
@@ -206,7 +206,7 @@ def read_code(doc: Document, profile: etree._Element) -> tuple[CodeBlock, ...]:
                 text = None
                 if res is not None and exists:
                     try:
-                        text = res.read_bytes().decode("utf-8-sig", errors="replace")
+                        text = shader_file_text(res.read_bytes())
                     except OSError as exc:
                         doc.diag("error", "FXC024", f"include {c.get('sid')!r}: {url!r} "
                                  f"cannot be read ({exc})", c)
