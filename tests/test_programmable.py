@@ -763,3 +763,61 @@ def test_crlf_shader_files(tmp_path):
     _, diags = compile_docs(tmp_path, [doc.name], tmp_path / "out", ["glsl"])
     errors = [(d.code, d.file, d.line) for d in diags if d.severity == "error"]
     assert errors == [("FXC304", "shader.frag", 4)], [d.format() for d in diags]
+
+
+PORTABLE = """
+<library_effects><effect id="fx"><profile_GLSL>
+  <code sid="vs">
+#ifdef GL_ES
+#define LOWP lowp
+#else
+#define LOWP
+#endif
+#define N 2
+const int M = N * 2;
+uniform vec4 weights[M];
+varying vec4 gl_TexCoord[N];
+varying LOWP vec4 v_color;
+void main()
+{
+    gl_TexCoord[1] = gl_MultiTexCoord1;
+    v_color = weights[0] + weights[3];
+    gl_Position = ftransform();
+}
+</code>
+  <code sid="fs">
+#define LOWP
+varying LOWP vec4 v_color;
+varying vec4 gl_TexCoord[2];
+void main() { gl_FragColor = v_color * gl_TexCoord[1]; }
+</code>
+  <newparam sid="w"><float4>1 2 3 4</float4></newparam>
+  <technique sid="t"><pass sid="p">
+    <shader stage="VERTEXPROGRAM"><name source="vs">main</name></shader>
+    <shader stage="FRAGMENTPROGRAM"><name source="fs">main</name></shader>
+  </pass></technique>
+</profile_GLSL></effect></library_effects>"""
+
+
+def test_portable_legacy_idioms(tmp_path):
+    """What cross-platform GLSL 1.10 does: qualifier macros, array sizes from #define and
+    const, redeclared gl_TexCoord. Each once broke the rewrite: a macro deleted the
+    declaration, `[M]` lost its array in FxParams (silently reading a vec4 component),
+    and the redeclaration was taken for a user varying named gl_*."""
+    doc = write(tmp_path, PORTABLE)
+    out = tmp_path / "out"
+    manifest, diags = compile_docs(tmp_path, [doc.name], out, ["glsl", "vulkan"])
+    assert [d.format() for d in diags if d.severity == "error"] == []
+    assert not [d for d in diags if d.code in ("FXC313", "FXC318")], diags
+    unbound = next(d for d in diags if d.code == "FXC308")
+    assert unbound.line == line_of(doc, "uniform vec4 weights[M];")
+    (mat,) = manifest["documents"][0]["materials"]
+    vk = mat["targets"]["vulkan"]["passes"][0]
+    weights = by(vk["uniforms"])["weights"]
+    assert (weights["array_size"], weights["block"]) == (4, "FxParams")
+    vert = (out / vk["stages"]["vertex"]["source"]).read_text()
+    assert "FxParams { vec4 weights[4]; }" in vert
+    assert [v["name"] for v in vk["varyings"]] == ["v_color", "fxv_tex_coord"]
+    assert "gl_TexCoord" not in vert
+    for tname in ("glsl", "vulkan"):
+        linked(out, mat["targets"][tname]["passes"][0], tname)

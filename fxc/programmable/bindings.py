@@ -24,7 +24,7 @@ attribute. The per-target placement (block offsets, units, locations) happens la
 from __future__ import annotations
 
 import re
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 from ..diagnostics import make
 from ..glslang import Reflection
@@ -190,6 +190,9 @@ def _value_type(value) -> str:
     return "nothing"
 
 
+_LITERAL_ARRAY = re.compile(r"(?:\[\d+\])+")
+
+
 def _symbol_key(symbol: str) -> str:
     return re.sub(r"\[0\]$", "", symbol)
 
@@ -212,6 +215,21 @@ def analyse(ps: Pass, scope: PassScope, srcs: dict[str, StageSource],
         for s in refl.samplers:
             active.add(_symbol_key(s.name))
             reflected_type.setdefault(_symbol_key(s.name), (s.type, 1))
+
+    for name, u in list(declared.items()):  # a size glsl_text could not evaluate
+        if u.array and not _LITERAL_ARRAY.fullmatch(u.array):
+            size = reflected_type.get(name, (None, 0))[1]
+            if size > 0 and u.array.count("[") == 1:
+                declared[name] = replace(u, array=f"[{size}]")
+                diags.append(make("warning", "FXC313", f"uniform {u.type} {name}{u.array}: "
+                                  f"fxc cannot evaluate the array size; it uses glslang's "
+                                  f"reflection, {size}, which leaves out unused trailing "
+                                  "elements; write the size as a number", u.origin))
+            else:
+                diags.append(make("error", "FXC313", f"uniform {u.type} {name}{u.array}: fxc "
+                                  "cannot evaluate the array size (and glslang reports none "
+                                  "for an unused uniform); write the size as a number",
+                                  u.origin))
 
     # bindings: shader-level (1.4.1 <bind>, 1.5 per-shader) then program-level (1.5)
     bindings: dict[str, UniformBinding] = {}
@@ -263,7 +281,8 @@ def analyse(ps: Pass, scope: PassScope, srcs: dict[str, StageSource],
                                   "initial value (zero unless the shader initialises it)",
                                   decl.origin or where))
         uniforms.append(BoundUniform(name, decl.type, array_length(decl.array), decl.stages,
-                                     is_active, src, block=decl.block, init=decl.init))
+                                     is_active, src, block=decl.block, init=decl.init,
+                                     origin=decl.origin))
     order = {name: k for k, name in enumerate(declared)}  # declaration order, vertex first
     uniforms.sort(key=lambda u: order.get(u.symbol, len(order)))
     attributes = _attributes(ps, srcs, decls, reflections, vertex_inputs, diags)

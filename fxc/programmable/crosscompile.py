@@ -278,6 +278,8 @@ def translate(srcs: dict[str, StageSource], analysis: Analysis, target: Target |
             for dec in d.declarators:
                 if stage == "vertex" and d.storage in ("attribute", "in"):
                     vertex_inputs.append((d, dec.name, d.type, dec.array))
+                elif dec.name.startswith("gl_"):
+                    continue  # a redeclared built-in: no user varying
                 elif (stage == "vertex" and d.storage in ("varying", "out")) or (
                         stage == "fragment" and d.storage in ("varying", "in")):
                     varyings.setdefault(dec.name, (d.type, dec.array))
@@ -297,6 +299,15 @@ def translate(srcs: dict[str, StageSource], analysis: Analysis, target: Target |
                                   f"an undefined value", origin_at(srcs["fragment"], d.start)))
         for name in private["vertex"] | private["fragment"]:
             varyings.pop(name, None)
+
+    for st in stages.values():
+        for d in st.decls:
+            if d.kind == "variable" and not d.declarators and d.storage in (
+                    "uniform", "attribute", "varying", "in", "out"):
+                diags.append(make("warning", "FXC313", f"a {d.storage} declaration fxc cannot "
+                                  "read (a macro in its type or qualifiers?) is left as "
+                                  f"written for {t.name}: no location, binding or block "
+                                  "member is given to it", origin_at(st.src, d.start)))
 
     # ---- identifiers (built-ins first: they decide what the prelude declares)
     decl_spans = {s: [(d.start, d.end) for d in st.decls if _rewritten(d, s, vk)]
@@ -485,7 +496,7 @@ def _rewritten(d: Decl, stage: str, vk: bool) -> bool:
     """Whether fxc rewrites this global declaration for a core/Vulkan target."""
     if d.kind == "block":
         return d.storage == "uniform"
-    if d.kind != "variable":
+    if d.kind != "variable" or not d.declarators:  # unparsed (a macro in it): as written
         return False
     if d.storage in ("attribute", "varying", "in", "out"):
         return True
@@ -527,6 +538,13 @@ def _declaration(d: Decl, text: str, stage: str, t: Target, renames: dict[str, s
             lay = f"layout(location = {attr_loc[dec.name]}) " \
                 if t.data["binding"]["explicit_attribute_locations"] else ""
             out.append(f"{lay}{_qualifiers(d, 'in')} {typ} {tail};")
+        elif dec.name.startswith("gl_"):  # a redeclared built-in (1.10's gl_TexCoord[n])
+            if dec.name in data.compat()["builtins"][stage]:
+                continue  # fxc's own interface replaces it (sized by its uses)
+            storage = d.storage if d.storage in ("in", "out") else (
+                "out" if stage == "vertex" else "in")
+            lay = f"{d.layout} " if d.layout else ""
+            out.append(f"{lay}{_qualifiers(d, storage)} {typ} {tail};")
         elif d.storage in ("varying", "in", "out") and not (stage == "fragment" and
                                                            d.storage == "out"):
             if dec.name in private:  # the other stage does not declare it

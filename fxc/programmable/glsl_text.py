@@ -12,7 +12,7 @@ every span indexes the original text, so a rewrite can keep each line where it w
 from __future__ import annotations
 
 import re
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 _IDENT = re.compile(r"[A-Za-z_]\w*")
 _TOKEN = re.compile(r"[A-Za-z_]\w*|\d[\w.]*|\S")
@@ -267,9 +267,73 @@ def parse_statement(code: str, start: int, end: int, has_body: bool) -> Decl:
 
 
 def global_declarations(text: str) -> list[Decl]:
-    """The global statements of a shader text, in order (comments and directives skipped)."""
-    code = mask_directives(mask_comments(text))
-    return [parse_statement(code, s, e, b) for s, e, b in _statements(code)]
+    """The global statements of a shader text, in order (comments and directives skipped).
+
+    Array sizes written with a `#define`d name or a global `const int` (`[N]`, `[N * 2]`)
+    are evaluated, so that locations and block members get their real size: fxc moves
+    declarations (into FxParams, say) where those names are not defined.
+    """
+    masked = mask_comments(text)
+    code = mask_directives(masked)
+    # `#define LOWP lowp` / `#define LOWP` (per #if branch): qualifiers to the scanner, which
+    # blanks their uses; rewritten declarations then carry the qualifiers they parsed
+    quals = {m.group(1) for m in _DEFINE_ANY.finditer(masked)
+             if all(w in QUALIFIERS for w in m.group(2).split())}
+    if quals:
+        code = re.sub(r"\b(" + "|".join(map(re.escape, sorted(quals))) + r")\b",
+                      lambda m: " " * len(m.group(0)), code)
+    decls = [parse_statement(code, s, e, b) for s, e, b in _statements(code)]
+    consts = _integer_constants(masked, decls)
+    return [_sized(d, consts) for d in decls] if consts else decls
+
+
+_DEFINE = re.compile(r"^[ \t]*#[ \t]*define[ \t]+([A-Za-z_]\w*)[ \t]+(.+?)[ \t]*$", re.M)
+_DEFINE_ANY = re.compile(r"^[ \t]*#[ \t]*define[ \t]+([A-Za-z_]\w*)(?![\w(])[ \t]*(.*?)[ \t]*$",
+                         re.M)
+_ARITHMETIC = re.compile(r"[\d\s+\-*/()]+")
+
+
+def _integer_constants(masked: str, decls: list[Decl]) -> dict[str, int]:
+    raw = {m.group(1): m.group(2) for m in _DEFINE.finditer(masked)}
+    raw.update({dec.name: dec.init for d in decls if d.kind == "variable" and
+                d.storage == "const" and d.type in ("int", "uint") for dec in d.declarators
+                if dec.init})
+    out: dict[str, int] = {}
+    for _ in range(4):  # names defined through other names
+        for name, expr in raw.items():
+            value = _evaluate(expr, out)
+            if value is not None:
+                out[name] = value
+    return out
+
+
+def _evaluate(expr: str, consts: dict[str, int]) -> int | None:
+    expr = re.sub(r"\b(\d+)[uU]\b", r"\1", expr)  # 4u
+    expr = re.sub(r"\b([A-Za-z_]\w*)\b", lambda m: str(consts.get(m.group(1), m.group(1))),
+                  expr)
+    if not _ARITHMETIC.fullmatch(expr) or "**" in expr or "//" in expr or len(expr) > 64:
+        return None  # only integer + - * / ( ): nothing eval could do harm with
+    try:
+        value = eval(expr.replace("/", "//"), {"__builtins__": {}}, {})  # digits and + - * / ()
+    except (ArithmeticError, SyntaxError):
+        return None
+    return value if isinstance(value, int) and value >= 0 else None
+
+
+def _sized_array(array: str, consts: dict[str, int]) -> str:
+    def one(m: re.Match) -> str:
+        inner = m.group(1)
+        if not inner or inner.isdigit():
+            return m.group(0)
+        value = _evaluate(inner, consts)
+        return f"[{value}]" if value is not None else m.group(0)
+    return re.sub(r"\[([^\]]*)\]", one, array)
+
+
+def _sized(d: Decl, consts: dict[str, int]) -> Decl:
+    decls = tuple(replace(x, array=_sized_array(x.array, consts)) for x in d.declarators)
+    members = tuple(_sized(m, consts) for m in d.members)
+    return replace(d, type=_sized_array(d.type, consts), declarators=decls, members=members)
 
 
 # --------------------------------------------------------------------------- sizes
