@@ -88,6 +88,7 @@ CODES: dict[str, str] = {
     "FXC201": "sampler without a readable image (none, or embedded data); placeholder shown",
     "FXC202": "image cannot be decoded; the preview shows a placeholder texture",
     "FXC203": "image resampled to a power-of-two size for the preview",
+    "FXC204": "image with 16-bit or float samples scaled to 8 bits for the preview",
     "FXC210": "render backend unavailable (a driver or library is missing); install it",
     "FXC211": "render backend failed (context, program, pipeline, or its worker process)",
     "FXC212": "Vulkan validation layer message (a bug in fxc's renderer or shaders)",
@@ -97,6 +98,7 @@ CODES: dict[str, str] = {
     "FXC220": "preview output could not be written",
     "FXC221": "no such material in the document",
     "FXC222": "unknown render backend",
+    "FXC223": "the requested preview has no image to write (nothing rendered)",
 }
 
 

@@ -123,9 +123,12 @@ def _render_manifest(manifest: dict, build: str, root: Path, procs: dict[str, Ba
             for b, proc in procs.items():
                 job = jobs[b]
                 if job is None:
-                    why = (f"profile_{mat.get('profile')} is not compiled by fxc"
-                           if mat.get("profile") != "COMMON" else "the compile step made no "
-                           "program for it")
+                    if mat.get("profile") in ("GLSL", "GLES2"):  # per-target choice
+                        why = "the effect has no technique for it, see FXC315"
+                    elif mat.get("profile") != "COMMON":
+                        why = f"profile_{mat.get('profile')} is not compiled by fxc"
+                    else:
+                        why = "the compile step made no program for it"
                     d = make("warning", "FXC213", f"{b}: material {label}: nothing to render "
                              f"for target {TARGET_OF[b]} ({why})", file=source)
                     yield Rendered(source, mat.get("id"), mat.get("effect"), index, b, None,
@@ -244,6 +247,13 @@ def preview_single(path: Path | str, material_id: str | None, backend: str = "gl
         image = next((r.image for r in rendered if r.image is not None), None)
         if image is not None:
             _write(Path(out_png), png_bytes(image), diags)
+        else:
+            diags.append(make("error", "FXC223", f"material {material_id!r} did not render on "
+                              f"{backend} (see above); {out_png} not written", file=docs[0].source))
+        return diags
+    if not any(r.image is not None for r in rendered):
+        diags.append(make("error", "FXC223", f"no material of {docs[0].source} rendered on "
+                          f"{backend}; {out_png} not written", file=docs[0].source))
         return diags
     sheet = contact_sheet([(r.label, r.image) for r in rendered], size)
     _write(Path(out_png), png_bytes(sheet), diags)

@@ -281,3 +281,37 @@ def test_textures_power_of_two_bottom_up_and_archives(tmp_path: Path) -> None:
         level0 = np.frombuffer(tex.levels[0], dtype=np.uint8).reshape(2, 4, 4)
         assert tuple(level0[1, 0]) == (255, 0, 0, 255), "first row in memory = image bottom"
         assert tex.sizes[-1] == (1, 1)
+
+
+def test_textures_deep_samples_and_undecodable_files(tmp_path: Path) -> None:
+    """16-bit and float images are scaled, not clipped (Pillow's convert turns a 16-bit
+    grey PNG white); any decoder failure, a header claiming billions of pixels included,
+    is the placeholder with a message that holds no memory address."""
+    from PIL import Image
+
+    from fxc.render.textures import MAX_PIXELS, TextureLoader
+
+    ramp8 = np.tile(np.arange(0, 256, 16, dtype=np.uint8), (4, 1))  # 16 x 4
+    Image.fromarray(ramp8, "L").save(tmp_path / "g8.png")
+    Image.fromarray(ramp8.astype(np.uint16) * 257).save(tmp_path / "g16.png")
+    Image.fromarray(ramp8.astype(np.float32) / 255.0, "F").save(tmp_path / "f.tif")
+    (tmp_path / "junk.png").write_bytes(b"\x89PNG\r\n\x1a\n" + bytes(range(200)))
+    big = Image.new("L", (1, 1))
+    big.save(tmp_path / "big.png")
+    data = bytearray((tmp_path / "big.png").read_bytes())  # IHDR: claim 65536 x 65536
+    data[16:24] = (65536).to_bytes(4, "big") * 2
+    (tmp_path / "big.png").write_bytes(bytes(data))
+    assert 65536 * 65536 > MAX_PIXELS
+    loader = TextureLoader()
+    levels = {}
+    for name in ("g8.png", "g16.png", "f.tif"):
+        tex, diags = loader.load({"id": name, "path": name}, tmp_path)
+        assert not tex.placeholder
+        assert [d.code for d in diags] == ([] if name == "g8.png" else ["FXC204"])
+        levels[name] = np.frombuffer(tex.levels[0], dtype=np.uint8)
+    assert np.array_equal(levels["g16.png"], levels["g8.png"])
+    assert np.abs(levels["f.tif"].astype(int) - levels["g8.png"]).max() <= 1
+    for name in ("junk.png", "big.png"):
+        tex, diags = loader.load({"id": name, "path": name}, tmp_path)
+        (d,) = diags
+        assert tex.placeholder and d.code == "FXC202" and " at 0x" not in d.message, d.message

@@ -21,10 +21,12 @@ from __future__ import annotations
 
 import hashlib
 import io
+import re
 import zipfile
 from dataclasses import dataclass
 from pathlib import Path, PurePosixPath
 
+import numpy as np
 from PIL import Image, UnidentifiedImageError
 
 from ..diagnostics import make
@@ -170,14 +172,24 @@ class TextureLoader:
                 f"cannot be read ({exc})"
             return placeholder(), (make("warning", "FXC200", f"image {label} ({path}) {reason}; "
                                         "the preview shows the magenta/black placeholder"),)
+        diags: list[Diagnostic] = []
         try:
             with Image.open(io.BytesIO(data)) as im:
+                w, h = im.size
+                if w * h > MAX_PIXELS:
+                    raise ValueError(f"{w}x{h} is larger than the preview reads "
+                                     f"({MAX_PIXELS} pixels)")
                 im.load()
-                rgba = im.convert("RGBA")
-        except (UnidentifiedImageError, OSError, ValueError, SyntaxError) as exc:
+                rgba, deep = to_rgba(im)
+        except Exception as exc:  # a decoder may raise anything: the batch goes on
+            why = "not an image format Pillow reads" if isinstance(
+                exc, UnidentifiedImageError) else re.sub(r" at 0x[0-9a-fA-F]+", "",
+                                                         f"{type(exc).__name__}: {exc}")
             return placeholder(), (make("warning", "FXC202", f"image {label} ({path}) cannot be "
-                                        f"decoded ({exc}); placeholder shown"),)
-        diags: list[Diagnostic] = []
+                                        f"decoded ({why}); placeholder shown"),)
+        if deep:
+            diags.append(make("info", "FXC204", f"image {label} ({path}) has {deep} samples; "
+                              "the preview scales them to 8 bits per channel"))
         w, h = rgba.size
         pw, ph = nearest_power_of_two(w), nearest_power_of_two(h)
         if square:
@@ -190,6 +202,29 @@ class TextureLoader:
         levels, sizes = mip_chain(rgba)
         digest = hashlib.sha256(levels[0]).hexdigest()[:16]
         return TextureData(f"{digest}-{pw}x{ph}", levels, sizes, path), tuple(diags)
+
+
+MAX_PIXELS = 8192 * 8192  # 256 MB as RGBA: beyond it a preview texture is a decompression bomb
+
+
+def to_rgba(im: Image.Image) -> tuple[Image.Image, str | None]:
+    """`im` as 8-bit RGBA, and the sample format it was scaled from, if any.
+
+    Pillow's `convert` clips 16-bit and float samples instead of scaling them (a 16-bit
+    grey PNG turns white), so they are scaled here first.
+    """
+    mode = im.mode
+    if mode.startswith("I;16") or mode == "I":
+        a = np.asarray(im).astype(np.int64)
+        if mode == "I" and a.max(initial=0) <= 255:
+            return Image.fromarray(a.clip(0, 255).astype(np.uint8), "L").convert("RGBA"), None
+        a8 = (a.clip(0, 65535) >> 8).astype(np.uint8)
+        return Image.fromarray(a8, "L").convert("RGBA"), "16-bit"
+    if mode == "F":
+        a = np.nan_to_num(np.asarray(im, dtype=np.float64), nan=0.0, posinf=1.0, neginf=0.0)
+        a8 = (a.clip(0.0, 1.0) * 255.0 + 0.5).astype(np.uint8)
+        return Image.fromarray(a8, "L").convert("RGBA"), "floating-point"
+    return im.convert("RGBA"), None
 
 
 def _named(d: Diagnostic, who: str, file: str | None) -> Diagnostic:
