@@ -187,7 +187,7 @@ def compile_materials(
                      "targets": {}}
             mine = [t for t in resolved if (i, j, t.name) in programs or (i, j, t.name) in
                     by_hand]
-            if not mine and mat.profile not in programmable.PROGRAMMABLE:
+            if not mine and not (mat.variants and mat.profile in programmable.PROGRAMMABLE):
                 doc_diags.append(make(
                     "info", "FXC115",
                     f"material {mat.id or mat.effect}: profile_{mat.profile} is not "
