@@ -29,7 +29,9 @@ from fxc.render.textures import PLACEHOLDER_COLORS
 from fxc.render.worker import PACKAGES
 
 ROOT = Path(__file__).resolve().parents[1]
-VALIDATION = {**os.environ, "VK_INSTANCE_LAYERS": "VK_LAYER_KHRONOS_validation"}
+VALIDATION = {**os.environ, "VK_INSTANCE_LAYERS": "VK_LAYER_KHRONOS_validation",
+              # synchronization validation too: it found an upload/readback hazard once
+              "VK_LAYER_ENABLES": "VK_VALIDATION_FEATURE_ENABLE_SYNCHRONIZATION_VALIDATION_EXT"}
 SIZE = 64
 
 # --------------------------------------------------------------------------- own shaders
@@ -225,6 +227,8 @@ def test_worker_death_is_a_diagnostic_and_the_next_frame_recovers(tmp_path: Path
         proc._proc.wait()
         img, diags = proc.render(job)
         assert img is None and [d.code for d in diags] == ["FXC211"], diags
+        assert "exit status -9" in diags[0].message, diags[0].message
+        assert "RuntimeWarning" not in diags[0].message  # the worker starts cleanly
         img, diags = proc.render(job)
         assert img is not None and not diags
 
@@ -315,3 +319,15 @@ def test_textures_deep_samples_and_undecodable_files(tmp_path: Path) -> None:
         tex, diags = loader.load({"id": name, "path": name}, tmp_path)
         (d,) = diags
         assert tex.placeholder and d.code == "FXC202" and " at 0x" not in d.message, d.message
+
+
+def test_engine_matrix_fed_to_smaller_matrices() -> None:
+    """A 4x4 engine value bound to a mat2/mat3 uniform is its upper-left corner, column-major
+    (16 values divide into 2x2 blocks too: that once took four mat2s' worth of it)."""
+    from fxc.render.engine import _as_floats
+
+    m = np.arange(16.0).reshape(4, 4)  # row-major, as COLLADA and the engine write it
+    assert list(_as_floats(m, "mat2", 1)) == [0, 4, 1, 5]
+    assert list(_as_floats(m, "mat3", 1)) == [0, 4, 8, 1, 5, 9, 2, 6, 10]
+    two = np.array([[1.0, 2.0], [3.0, 4.0]] * 4)  # four mat2 values of a mat2[4]
+    assert list(_as_floats(two, "mat2", 4)[:4]) == [1, 3, 2, 4]

@@ -229,10 +229,10 @@ def _as_floats(value, typ: str, count: int) -> np.ndarray:
     a = np.asarray(value, dtype=np.float64)
     n = _MATRIX_SIZE.get(typ)
     if n is not None:
-        if a.size % (n * n) == 0 and a.size >= n * n:
+        if n < 4 and a.size == 16 * count:  # an engine 4x4 fed to a smaller matrix
+            a = a.reshape(-1, 4, 4)[:, :n, :n].transpose(0, 2, 1)  # (16 divides by 2x2 too)
+        elif a.size % (n * n) == 0 and a.size >= n * n:
             a = a.reshape(-1, n, n).transpose(0, 2, 1)
-        elif n < 4 and a.size % 16 == 0 and a.size:  # an engine 4x4 fed to a smaller matrix
-            a = a.reshape(-1, 4, 4)[:, :n, :n].transpose(0, 2, 1)
     flat = a.reshape(-1)
     want = comps * count
     if flat.size < want:

@@ -223,6 +223,8 @@ class GLRenderer:
                     continue
                 ubo = self._ubos.get(b.name)
                 if ubo is None or ubo.size != len(b.data):
+                    if ubo is not None:
+                        ubo.release()  # moderngl frees nothing on garbage collection
                     ubo = self.ctx.buffer(reserve=len(b.data))
                     self._ubos[b.name] = ubo
                 ubo.write(b.data)

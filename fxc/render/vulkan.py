@@ -681,12 +681,30 @@ class VulkanRenderer:
             vk.vkCmdBindIndexBuffer(cmd, ibuf, 0, vk.VK_INDEX_TYPE_UINT16)
             vk.vkCmdDrawIndexed(cmd, int(p.indices.size), 1, 0, 0, 0)
         vk.vkCmdEndRenderPass(cmd)
+        # the staging buffer fed the background upload: its read must finish before the
+        # readback writes it, and that write must be visible to the host
+        self._buffer_barrier(cmd, staging[0], w * h * 4, vk.VK_PIPELINE_STAGE_TRANSFER_BIT,
+                             vk.VK_ACCESS_TRANSFER_READ_BIT, vk.VK_PIPELINE_STAGE_TRANSFER_BIT,
+                             vk.VK_ACCESS_TRANSFER_WRITE_BIT)
         vk.vkCmdCopyImageToBuffer(cmd, color_img, vk.VK_IMAGE_LAYOUT_TRANSFER_SRC_OPTIMAL,
                                   staging[0], 1, [region])
+        self._buffer_barrier(cmd, staging[0], w * h * 4, vk.VK_PIPELINE_STAGE_TRANSFER_BIT,
+                             vk.VK_ACCESS_TRANSFER_WRITE_BIT, vk.VK_PIPELINE_STAGE_HOST_BIT,
+                             vk.VK_ACCESS_HOST_READ_BIT)
         vk.vkEndCommandBuffer(cmd)
         self._submit()
         data = bytes(staging[2][0:w * h * 4])
         return np.frombuffer(data, dtype=np.uint8).reshape(h, w, 4).copy()
+
+    def _buffer_barrier(self, cmd, buffer, size: int, src_stage: int, src_access: int,
+                        dst_stage: int, dst_access: int) -> None:
+        vk = self.vk
+        vk.vkCmdPipelineBarrier(cmd, src_stage, dst_stage, 0, 0, None, 1, [
+            vk.VkBufferMemoryBarrier(
+                srcAccessMask=src_access, dstAccessMask=dst_access,
+                srcQueueFamilyIndex=vk.VK_QUEUE_FAMILY_IGNORED,
+                dstQueueFamilyIndex=vk.VK_QUEUE_FAMILY_IGNORED, buffer=buffer, offset=0,
+                size=size)], 0, None)
 
     # ------------------------------------------------------------------ teardown
 

@@ -19,7 +19,7 @@ is quoted when a worker dies. Messages:
     parent -> ("render", RenderJob) ; worker -> ("frame", rgba | None, shape, diagnostics)
     parent -> ("close",)            ; worker -> ("closed", diagnostics)
 
-Run as `python -m fxc.render.worker BACKEND`.
+Run as `python -m fxc.render BACKEND` (fxc/render/__main__.py).
 """
 
 from __future__ import annotations
@@ -126,7 +126,7 @@ class BackendProcess:
     def _start(self) -> None:
         self._log = tempfile.TemporaryFile()
         self._proc = subprocess.Popen(
-            [sys.executable, "-m", "fxc.render.worker", self.backend],
+            [sys.executable, "-m", "fxc.render", self.backend],
             stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=self._log, env=self._env)
         msg = _recv(self._proc.stdout)
         if msg is None:
@@ -195,7 +195,12 @@ class BackendProcess:
         self._pending = False
         msg = _recv(self._proc.stdout) if self._proc is not None else None
         if msg is None or msg[0] != "frame":
-            code = self._proc.poll() if self._proc is not None else None
+            code = None
+            if self._proc is not None:
+                try:  # reaped, so that the exit status is known
+                    code = self._proc.wait(timeout=5)
+                except subprocess.TimeoutExpired:
+                    code = None
             tail = self._stderr_tail()
             self._stop()
             return None, [make("error", "FXC211", f"{self.backend}: the worker process died "
@@ -283,7 +288,7 @@ def _serve(backend: str, proto_in: BinaryIO, proto_out: BinaryIO) -> int:
 def main(argv: list[str] | None = None) -> int:
     args = sys.argv[1:] if argv is None else argv
     if len(args) != 1 or args[0] not in BACKENDS:
-        sys.stderr.write(f"usage: python -m fxc.render.worker {{{','.join(BACKENDS)}}}\n")
+        sys.stderr.write(f"usage: python -m fxc.render {{{','.join(BACKENDS)}}}\n")
         return 2
     proto_out = os.fdopen(os.dup(1), "wb")
     os.dup2(2, 1)  # anything a driver prints goes to stderr, never into the protocol
