@@ -821,3 +821,32 @@ def test_portable_legacy_idioms(tmp_path):
     assert "gl_TexCoord" not in vert
     for tname in ("glsl", "vulkan"):
         linked(out, mat["targets"][tname]["passes"][0], tname)
+
+
+def test_dual_source_outputs_keep_their_index(tmp_path):
+    doc = write(tmp_path, """
+<library_effects><effect id="fx"><profile_GLSL>
+  <code sid="vs">#version 330
+in vec3 POSITION;
+void main() { gl_Position = vec4(POSITION, 1.0); }
+</code>
+  <code sid="fs">#version 330
+layout(location = 0, index = 0) out vec4 color;
+layout(location = 0, index = 1) out vec4 factor;
+void main() { color = vec4(1.0); factor = vec4(0.5); }
+</code>
+  <technique sid="t"><pass sid="p">
+    <shader stage="VERTEXPROGRAM"><name source="vs">main</name></shader>
+    <shader stage="FRAGMENTPROGRAM"><name source="fs">main</name></shader>
+  </pass></technique>
+</profile_GLSL></effect></library_effects>""")
+    out = tmp_path / "out"
+    manifest, diags = compile_docs(tmp_path, [doc.name], out, ["glsl", "vulkan"])
+    assert [d.format() for d in diags if d.severity == "error"] == []
+    (mat,) = manifest["documents"][0]["materials"]
+    for tname in ("glsl", "vulkan"):
+        p = mat["targets"][tname]["passes"][0]
+        assert [(o["name"], o["location"], o.get("index")) for o in p["outputs"]] == [
+            ("color", 0, 0), ("factor", 0, 1)]
+        frag = (out / p["stages"]["fragment"]["source"]).read_text()
+        assert "layout(location = 0, index = 1) out vec4 factor;" in frag

@@ -403,9 +403,11 @@ def translate(srcs: dict[str, StageSource], analysis: Analysis, target: Target |
                 for dec in d.declarators:
                     m = re.search(r"location\s*=\s*(\d+)", d.layout or "")
                     loc = int(m.group(1)) if m else nxt
+                    mi = re.search(r"\bindex\s*=\s*(\d+)", d.layout or "")
                     out_loc[dec.name] = loc
-                    nxt = loc + location_slots(d.type, dec.array)
-                    outputs.append({"name": renames.get(dec.name, dec.name), "location": loc})
+                    nxt = max(nxt, loc + location_slots(d.type, dec.array))
+                    outputs.append({"name": renames.get(dec.name, dec.name), "location": loc,
+                                    **({"index": int(mi.group(1))} if mi else {})})
 
     # ---- uniforms: FxParams (vulkan), samplers' units or bindings
     loose = [u for u in analysis.uniforms if u.block is None and not u.opaque]
@@ -555,8 +557,10 @@ def _declaration(d: Decl, text: str, stage: str, t: Target, renames: dict[str, s
             lay = f"layout(location = {var_loc[dec.name]}) " \
                 if explicit_varyings and dec.name in var_loc else ""
             out.append(f"{lay}{_qualifiers(d, storage)} {typ} {tail};")
-        else:  # fragment outputs
-            lay = f"layout(location = {out_loc[dec.name]}) " \
+        else:  # fragment outputs (a dual-source `index` kept)
+            mi = re.search(r"\bindex\s*=\s*(\d+)", d.layout or "")
+            index = f", index = {mi.group(1)}" if mi else ""
+            lay = f"layout(location = {out_loc[dec.name]}{index}) " \
                 if t.data["binding"]["explicit_output_locations"] else ""
             out.append(f"{lay}{_qualifiers(d, 'out')} {typ} {tail};")
     return " ".join(out)
