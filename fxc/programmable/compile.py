@@ -380,8 +380,9 @@ def _pass_entry(p: _Pass, m: ResolvedMaterial, t: Target, tr: crosscompile.Trans
                         "semantic": a["semantic"], "input_set": a["input_set"],
                         **({"symbol": a["symbol"]} if a["symbol"] else {})}
                        for a in tr.attributes],
-        "outputs": [{"name": o["name"], "location": o["location"], "index": None,
-                     "role": "color"} for o in tr.outputs],
+        "outputs": [{"name": o["name"], "location": o["location"], "index": o.get("index"),
+                     "role": "blend_factor" if o.get("index") == 1 else "color"}
+                    for o in tr.outputs],
         "varyings": list(tr.varyings), "states": block.manifest(t), "requires": requires,
         "bindings": bindings, "builtins": {s: b for s, b in tr.builtins.items() if b},
         "renamed": tr.renamed,
