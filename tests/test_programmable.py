@@ -850,3 +850,29 @@ void main() { color = vec4(1.0); factor = vec4(0.5); }
             ("color", 0, 0), ("factor", 0, 1)]
         frag = (out / p["stages"]["fragment"]["source"]).read_text()
         assert "layout(location = 0, index = 1) out vec4 factor;" in frag
+
+
+def test_renamed_struct_members_and_odd_include_names(tmp_path):
+    """A struct member named like a 4.50 built-in is renamed where it is used too; an
+    #include names a file, so '#' and ' ' in it are part of the name, not a URI fragment."""
+    (tmp_path / "sub").mkdir()
+    (tmp_path / "sub" / "a#b c.glsl").write_text("vec4 half_of(vec4 v) { return v * 0.5; }\n")
+    doc = write(tmp_path, """
+<library_effects><effect id="fx"><profile_GLSL>
+  <code sid="vs">void main() { gl_Position = ftransform(); }</code>
+  <code sid="fs">#include "sub/a#b c.glsl"
+struct Layer { vec4 texture; float weight; };
+void main() { Layer l; l.texture = vec4(1.0); l.weight = 0.5;
+  gl_FragColor = half_of(l.texture * l.weight); }</code>
+  <technique sid="t"><pass sid="p">
+    <shader stage="VERTEXPROGRAM"><name source="vs">main</name></shader>
+    <shader stage="FRAGMENTPROGRAM"><name source="fs">main</name></shader>
+  </pass></technique>
+</profile_GLSL></effect></library_effects>""")
+    out = tmp_path / "out"
+    manifest, diags = compile_docs(tmp_path, [doc.name], out, ["glsl", "vulkan"])
+    assert [d.format() for d in diags if d.severity == "error"] == []
+    (mat,) = manifest["documents"][0]["materials"]
+    frag = (out / mat["targets"]["vulkan"]["passes"][0]["stages"]["fragment"]["source"]
+            ).read_text()
+    assert "l.c_texture = vec4(1.0)" in frag and "half_of(l.c_texture * l.weight)" in frag

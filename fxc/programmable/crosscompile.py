@@ -198,6 +198,10 @@ def _rewrite_identifiers(st: _Stage, masked: str, spans: list[tuple[int, int]],
             edits.append((ident.start, ident.end, fn["to"]))
         elif name in renames:
             edits.append((ident.start, ident.end, renames[name]))
+    for m in re.finditer(r"\.\s*([A-Za-z_]\w*)", masked):  # a renamed struct member's uses
+        if m.group(1) in renames and not inside(m.start(1)) and not (
+                m.start() and (masked[m.start() - 1].isdigit())):
+            edits.append((m.start(1), m.end(1), renames[m.group(1)]))
     return edits
 
 

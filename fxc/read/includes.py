@@ -21,7 +21,7 @@ Rules:
 from __future__ import annotations
 
 import re
-from urllib.parse import urljoin
+from urllib.parse import quote, urljoin
 
 from lxml import etree
 
@@ -95,7 +95,8 @@ def expand(doc: Document, text: str, start: Origin, context: etree._Element | No
 
 def _include(doc: Document, path: str, where: Origin, context: etree._Element | None,
              base: str | None, stack: tuple[str, ...]) -> tuple[SourcePiece, ...]:
-    uri = urljoin(base, path) if base else path
+    ref = quote(path, safe="/\\:")  # a file path, not a URI: '#', '?', '%' are its own
+    uri = urljoin(base, ref) if base else ref
     mark = len(doc.loader.diagnostics)
     res = doc.resolve_resource(uri, context)
     # what resolving said (FXC007 leaving the root, FXC009 odd URIs) belongs to the directive
