@@ -876,3 +876,42 @@ void main() { Layer l; l.texture = vec4(1.0); l.weight = 0.5;
     frag = (out / mat["targets"]["vulkan"]["passes"][0]["stages"]["fragment"]["source"]
             ).read_text()
     assert "l.c_texture = vec4(1.0)" in frag and "half_of(l.c_texture * l.weight)" in frag
+
+
+def test_uniform_blocks_with_an_instance_name(tmp_path):
+    """`uniform Scene { ... } scene;` reflects as Scene.member: the members are active,
+    with offsets and the FXC308 check, and the block's set/binding is what fxc wrote."""
+    doc = write(tmp_path, """
+<library_effects><effect id="fx"><profile_GLSL>
+  <code sid="vs">#version 140
+in vec4 POSITION;
+layout(std140) uniform Scene { mat4 mvp; vec4 tint; } scene;
+out vec4 c;
+void main() { c = scene.tint; gl_Position = scene.mvp * POSITION; }
+</code>
+  <code sid="fs">#version 140
+in vec4 c;
+out vec4 color;
+void main() { color = c; }
+</code>
+  <technique sid="t"><pass sid="p">
+    <shader stage="VERTEXPROGRAM"><name source="vs">main</name></shader>
+    <shader stage="FRAGMENTPROGRAM"><name source="fs">main</name></shader>
+  </pass></technique>
+</profile_GLSL></effect></library_effects>""")
+    out = tmp_path / "out"
+    manifest, diags = compile_docs(tmp_path, [doc.name], out, ["glsl", "vulkan"])
+    assert [d.format() for d in diags if d.severity == "error"] == []
+    assert [d.message.split(" is ")[0] for d in diags if d.code == "FXC308"] == [
+        "uniform vec4 tint"]
+    (mat,) = manifest["documents"][0]["materials"]
+    for tname in ("glsl", "vulkan"):
+        p = mat["targets"][tname]["passes"][0]
+        assert [(u["name"], u["block"], u["offset"], u["active"]) for u in p["uniforms"]] == [
+            ("mvp", "Scene", 0, True), ("tint", "Scene", 64, True)]
+        (scene,) = [b for b in p["blocks"] if b["name"] == "Scene"]
+        vert = (out / p["stages"]["vertex"]["source"]).read_text()
+        if tname == "vulkan":
+            assert f"set = {scene['set']}, binding = {scene['binding']}" in vert
+            assert scene["set"] is not None and scene["binding"] is not None
+        linked(out, p, tname)

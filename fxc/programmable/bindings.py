@@ -210,8 +210,12 @@ def analyse(ps: Pass, scope: PassScope, srcs: dict[str, StageSource],
         if refl is None:
             continue
         for u in refl.uniforms:
-            active.add(_symbol_key(u.name))
-            reflected_type.setdefault(_symbol_key(u.name), (u.type, u.array_size))
+            keys = [_symbol_key(u.name)]
+            if u.block and keys[0].startswith(f"{u.block}."):  # Block.member (an instance
+                keys.append(keys[0][len(u.block) + 1:])  # name): the member as declared
+            for key in keys:
+                active.add(key)
+                reflected_type.setdefault(key, (u.type, u.array_size))
         for s in refl.samplers:
             active.add(_symbol_key(s.name))
             reflected_type.setdefault(_symbol_key(s.name), (s.type, 1))

@@ -263,10 +263,12 @@ def _pass_entry(p: _Pass, m: ResolvedMaterial, t: Target, tr: crosscompile.Trans
     diags += list(block.diagnostics)
     requires = list(block.requires)
 
-    def member(name: str):
-        for r in refl.values():
-            if r is not None and r.uniform(name) is not None:
-                return r.uniform(name)
+    def member(name: str, block: str | None = None):
+        # a block with an instance name reflects its members as Block.member
+        for key in (name, f"{block}.{name}") if block else (name,):
+            for r in refl.values():
+                if r is not None and r.uniform(key) is not None:
+                    return r.uniform(key)
         return None
 
     def block_info(name: str):
@@ -335,7 +337,7 @@ def _pass_entry(p: _Pass, m: ResolvedMaterial, t: Target, tr: crosscompile.Trans
             continue
         in_params = pb is not None and u.symbol in pb["members"]
         blk = pb["name"] if in_params else u.block
-        r = member(name) if blk else None
+        r = member(name, u.block) if blk else None
         entry = {"name": name, "symbol": u.symbol, "type": u.type, "source": u.source,
                  "stages": list(u.stages), "active": u.active}
         if blk:
@@ -354,11 +356,14 @@ def _pass_entry(p: _Pass, m: ResolvedMaterial, t: Target, tr: crosscompile.Trans
         uniforms.append(entry)
         if u.block and u.block not in user_blocks:
             info = block_info(u.block)
+            chosen = tr.block_bindings.get(u.block, (None, None))  # what fxc wrote
             user_blocks[u.block] = {"name": u.block, "stage": u.stages[0],
                                     "stages": list(u.stages),
                                     "size": info.size if info else None,
-                                    "set": info.set if info else None,
-                                    "binding": info.binding if info else None,
+                                    "set": info.set if info and info.set is not None
+                                    else chosen[0],
+                                    "binding": info.binding if info and info.binding
+                                    is not None else chosen[1],
                                     "layout": "std140"}
         if u.param is not None or "literal" in u.source:
             bindings.append({"symbol": u.symbol, "name": name, "kind": "uniform",

@@ -70,6 +70,7 @@ class Translation:
     renamed: dict[str, str]  # user identifier → name in the text
     blocked: frozenset[str] = frozenset()  # stages that cannot be compiled (FXC313 errors)
     diagnostics: tuple[Diagnostic, ...] = ()
+    block_bindings: dict[str, tuple[int | None, int | None]] = field(default_factory=dict)
 
 
 @dataclass
@@ -485,7 +486,7 @@ def translate(srcs: dict[str, StageSource], analysis: Analysis, target: Target |
         texts[s] = render(st.src, version, prelude, body)
     return Translation(texts, tuple(attributes), out_varyings, tuple(outputs), params_block,
                        engine_block, samplers, {s: st.builtins for s, st in stages.items()},
-                       renames, frozenset(blocked), tuple(diags))
+                       renames, frozenset(blocked), tuple(diags), block_binding)
 
 
 def _interface(need: str) -> tuple[dict | None, str]:
