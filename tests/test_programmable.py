@@ -915,3 +915,43 @@ void main() { color = c; }
             assert f"set = {scene['set']}, binding = {scene['binding']}" in vert
             assert scene["set"] is not None and scene["binding"] is not None
         linked(out, p, tname)
+
+
+@pytest.mark.parametrize("fragment,renamed_on_vulkan", [
+    # version-portable legacy code: `texture` in a directive is the built-in, not a name
+    ("""#if __VERSION__ >= 130
+#define TEX2D texture
+#else
+#define TEX2D texture2D
+#endif
+uniform sampler2D tex;
+varying vec2 uv;
+void main() { gl_FragColor = TEX2D(tex, uv); }""", {}),
+    # GLSL 1.30 code naming variables after keywords of GLSL 4.00
+    ("""#version 130
+uniform sampler2D tex;
+in vec2 uv;
+out vec4 color;
+void main() { vec4 sample = texture(tex, uv); float patch = 1.0; color = sample * patch; }""",
+     {"sample": "c_sample", "patch": "c_patch"}),
+])
+def test_reserved_words_by_version(tmp_path, fragment, renamed_on_vulkan):
+    version = "#version 130\n" if fragment.startswith("#version") else ""
+    vertex = (f"{version}{'in' if version else 'attribute'} vec4 POSITION;\n"
+              f"{'out' if version else 'varying'} vec2 uv;\n"
+              "void main() { uv = POSITION.xy; gl_Position = POSITION; }")
+    doc = write(tmp_path, f"""
+<library_effects><effect id="fx"><profile_GLSL>
+  <code sid="vs">{vertex}</code>
+  <code sid="fs">{fragment}</code>
+  <technique sid="t"><pass sid="p">
+    <shader stage="VERTEXPROGRAM"><name source="vs">main</name></shader>
+    <shader stage="FRAGMENTPROGRAM"><name source="fs">main</name></shader>
+  </pass></technique>
+</profile_GLSL></effect></library_effects>""")
+    out = tmp_path / "out"
+    manifest, diags = compile_docs(tmp_path, [doc.name], out, ["glsl", "vulkan"])
+    assert [d.format() for d in diags if d.severity == "error"] == []
+    (mat,) = manifest["documents"][0]["materials"]
+    assert mat["targets"]["vulkan"]["passes"][0]["renamed"] == renamed_on_vulkan
+    assert mat["targets"]["glsl"]["passes"][0]["renamed"] == {}  # 3.30 has neither keyword

@@ -46,6 +46,7 @@ from .glsl_text import (
     identifiers,
     location_slots,
     mask_comments,
+    mask_directives,
     matching_paren,
 )
 from .sources import StageSource, origin_at, render
@@ -256,14 +257,20 @@ def translate(srcs: dict[str, StageSource], analysis: Analysis, target: Target |
     renames: dict[str, str] = {}
     fx_names = _fx_names()
     reserved = _reserved(t)
+    since = data.compat().get("reserved_since", {})
     for st in stages.values() if rewrite else ():
         legacy = _legacy(st.src)
-        for ident in identifiers(mask_comments(st.src.body)):
+        out_version = max(_max_version(t), st.src.version)
+        newer = {n for n, v in since.items() if not st.src.es and st.src.version < v <=
+                 out_version}
+        # what the code names outside directives: `#define TEX2D texture` beside
+        # `#if __VERSION__ >= 130` means the built-in, not a user identifier
+        for ident in identifiers(mask_directives(mask_comments(st.src.body))):
             n = ident.name
             if n in renames or n.startswith("gl_") or _builtin_entry(st.src.stage, n):
                 continue
-            if n in fx_names or (legacy and n in reserved and n not in
-                                 data.compat()["functions"]):
+            if n in fx_names or n in newer or (legacy and n in reserved and n not in
+                                               data.compat()["functions"]):
                 renames[n] = f"c_{n}"
                 diags.append(make("info", "FXC316", f"identifier {n!r} is reserved in "
                                   f"{t.description} (or is fxc's own); written as c_{n}",
