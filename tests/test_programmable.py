@@ -955,3 +955,42 @@ def test_reserved_words_by_version(tmp_path, fragment, renamed_on_vulkan):
     (mat,) = manifest["documents"][0]["materials"]
     assert mat["targets"]["vulkan"]["passes"][0]["renamed"] == renamed_on_vulkan
     assert mat["targets"]["glsl"]["passes"][0]["renamed"] == {}  # 3.30 has neither keyword
+
+
+def test_interface_blocks_and_vertex_index_on_vulkan(tmp_path):
+    """GLSL 1.50 interface blocks get one location run per block name on vulkan, and
+    gl_VertexID/gl_InstanceID become gl_VertexIndex/gl_InstanceIndex there."""
+    doc = write(tmp_path, """
+<library_effects><effect id="fx"><profile_GLSL>
+  <code sid="vs">#version 150
+in vec4 POSITION;
+out float id;
+out VS_OUT { vec2 uv; vec3 n; } vs_out;
+void main() { vs_out.uv = POSITION.xy; vs_out.n = POSITION.xyz;
+  id = float(gl_VertexID + gl_InstanceID); gl_Position = POSITION; }
+</code>
+  <code sid="fs">#version 150
+in VS_OUT { vec2 uv; vec3 n; } fs_in;
+in float id;
+out vec4 color;
+void main() { color = vec4(fs_in.uv, fs_in.n.x, id); }
+</code>
+  <technique sid="t"><pass sid="p">
+    <shader stage="VERTEXPROGRAM"><name source="vs">main</name></shader>
+    <shader stage="FRAGMENTPROGRAM"><name source="fs">main</name></shader>
+  </pass></technique>
+</profile_GLSL></effect></library_effects>""")
+    out = tmp_path / "out"
+    manifest, diags = compile_docs(tmp_path, [doc.name], out, ["glsl", "vulkan"])
+    assert [d.format() for d in diags if d.severity == "error"] == []
+    (mat,) = manifest["documents"][0]["materials"]
+    vk = mat["targets"]["vulkan"]["passes"][0]
+    assert [(v["name"], v["location"]) for v in vk["varyings"]] == [("id", 0), ("VS_OUT", 1)]
+    vert = (out / vk["stages"]["vertex"]["source"]).read_text()
+    assert "layout(location = 1) out VS_OUT" in vert and "gl_VertexIndex + gl_InstanceIndex" in vert
+    assert vk["builtins"]["vertex"]["gl_VertexID"] == "gl_VertexIndex"
+    glsl_vert = (out / mat["targets"]["glsl"]["passes"][0]["stages"]["vertex"]["source"]
+                 ).read_text()
+    assert "gl_VertexID" in glsl_vert
+    for tname in ("glsl", "vulkan"):
+        linked(out, mat["targets"][tname]["passes"][0], tname)

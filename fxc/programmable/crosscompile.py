@@ -150,9 +150,14 @@ def _rewrite_identifiers(st: _Stage, masked: str, spans: list[tuple[int, int]],
     def inside(pos: int) -> bool:
         return any(a <= pos < b for a, b in covered)
 
+    spelled = target.data.get("programmable", {}).get("builtin_names", {})
     for ident in identifiers(masked):
         name = ident.name
         if inside(ident.start):
+            continue
+        if name in spelled:  # the target's own name for the same built-in
+            st.builtins[name] = spelled[name]
+            edits.append((ident.start, ident.end, spelled[name]))
             continue
         hit = _builtin_entry(st.src.stage, name)
         if hit is not None:
@@ -398,6 +403,20 @@ def translate(srcs: dict[str, StageSource], analysis: Analysis, target: Target |
     out_varyings = tuple({"name": renames.get(n, n), "type": ty,
                           "location": var_loc[n] if explicit_varyings else None}
                          for n, ty, _ in var_list)
+    # interface blocks (`out VS_OUT { ... } vs_out;`, GLSL 1.50): one location run per block
+    # name, shared by the stages; members take consecutive locations
+    io_blocks: dict[str, int] = {}
+    for stage, storage in (("vertex", "out"), ("fragment", "in")):
+        for d in stages[stage].decls if stage in stages else ():
+            if d.kind == "block" and d.storage == storage and d.name and \
+                    f"block:{d.name}" not in var_loc:
+                slots = sum(location_slots(m.type, dec.array) for m in d.members
+                            for dec in m.declarators)
+                var_loc[f"block:{d.name}"] = nxt
+                io_blocks[d.name] = nxt
+                nxt += max(1, slots)
+    out_varyings += tuple({"name": n, "type": "block", "location": loc if explicit_varyings
+                           else None} for n, loc in io_blocks.items())
 
     outputs: list[dict] = []
     fst = stages.get("fragment")
@@ -509,7 +528,7 @@ def _interface(need: str) -> tuple[dict | None, str]:
 def _rewritten(d: Decl, stage: str, vk: bool) -> bool:
     """Whether fxc rewrites this global declaration for a core/Vulkan target."""
     if d.kind == "block":
-        return d.storage == "uniform"
+        return d.storage == "uniform" or (vk and d.storage in ("in", "out") and bool(d.name))
     if d.kind != "variable" or not d.declarators:  # unparsed (a macro in it): as written
         return False
     if d.storage in ("attribute", "varying", "in", "out"):
@@ -522,6 +541,11 @@ def _declaration(d: Decl, text: str, stage: str, t: Target, renames: dict[str, s
                  out_loc: dict[str, int], samplers: dict[str, dict],
                  params_block: dict | None, block_binding: dict, private: set[str]) -> str:
     typ = _words(d.type, renames)
+    if d.kind == "block" and d.storage in ("in", "out"):  # an interface block (vulkan)
+        loc = var_loc.get(f"block:{d.name}")
+        rest = re.sub(r"^\s*layout\s*\([^)]*\)\s*", "", mask_comments(text))
+        lay = f"layout(location = {loc}) " if loc is not None and explicit_varyings else ""
+        return lay + _words(rest, renames)
     if d.kind == "block":
         s_, b_ = block_binding.get(d.name, (None, None))
         parts = ["std140"]
