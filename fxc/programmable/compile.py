@@ -293,7 +293,9 @@ def _pass_entry(p: _Pass, m: ResolvedMaterial, t: Target, tr: crosscompile.Trans
     pb = tr.params_block
     if pb is not None and pb["members"]:
         info = block_info(pb["name"])
-        used = [s for s in ("vertex", "fragment") if s in p.srcs]
+        declared_in = {s for u in p.analysis.uniforms if u.symbol in pb["members"]
+                       for s in u.stages}
+        used = [s for s in ("vertex", "fragment") if s in p.srcs and s in declared_in]
         blocks.append({"name": pb["name"], "stage": used[0], "stages": used,
                        "size": info.size if info else None, "set": pb["set"],
                        "binding": pb["binding"], "layout": "std140"})

@@ -635,8 +635,10 @@ def _prelude(st: _Stage, t: Target, var_loc: dict[str, int] | None,
             storage = "out" if stage == "vertex" else "in"
             lay = f"layout(location = {var_loc[need]}) " if var_loc and need in var_loc else ""
             lines.append(f"{lay}{storage} {entry['type']} {need}{f'[{size}]' if size else ''};")
-    if params_block is not None and params_block["members"]:
-        by = {u.symbol: u for u in analysis.uniforms}
+    by = {u.symbol: u for u in analysis.uniforms}
+    if params_block is not None and any(stage in by[m].stages for m in params_block["members"]):
+        # only where the stage declares one of its uniforms: another stage's globals may be
+        # named like the uniforms of this one
         members = " ".join(
             f"{_words(by[m].type, renames)} {renames.get(m, m)}"
             f"{'[' + str(by[m].array_size) + ']' if by[m].array_size else ''};"

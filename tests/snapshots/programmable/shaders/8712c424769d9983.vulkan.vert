@@ -2,7 +2,6 @@
 #line 3 0
 layout(std140, set = 0, binding = 0) uniform FxTransforms { mat4 fx_world_view; mat4 fx_projection; mat4 fx_world_view_it; };
 layout(location = 0) in vec3 fx_position;
-layout(std140, set = 1, binding = 0) uniform FxParams { vec4 flatColor; };
 #line 85 1
 
 void main()
