@@ -281,14 +281,7 @@ def _float_value(name: str, ch: ResolvedChannel | None) -> float:
 
 
 def _states_json(states: SamplerStates) -> dict:
-    return {
-        "wrap_s": states.wrap_s, "wrap_t": states.wrap_t, "wrap_p": states.wrap_p,
-        "minfilter": states.minfilter, "magfilter": states.magfilter,
-        "mipfilter": states.mipfilter,
-        "border_color": list(states.border_color) if states.border_color is not None else None,
-        "mipmap_maxlevel": states.mipmap_maxlevel, "mipmap_bias": states.mipmap_bias,
-        "max_anisotropy": states.max_anisotropy,
-    }
+    return states.to_json()
 
 
 def _filled(states: SamplerStates | None) -> SamplerStates:
@@ -329,7 +322,12 @@ class _Builder:
         s = ch.input_set if ch.input_set is not None else 0
         if s not in self.texcoord_locations:
             loc = FIRST_TEXCOORD_LOCATION + s
-            used = set(self.texcoord_locations.values()) | {POSITION_LOCATION, NORMAL_LOCATION}
+            # sets that fit keep 2 + N: a relocated one takes none of their slots
+            fitting = {FIRST_TEXCOORD_LOCATION + (c.input_set or 0)
+                       for c in self.m.channels.values() if c.kind == "texture" and
+                       FIRST_TEXCOORD_LOCATION + (c.input_set or 0) < self.t.max_vertex_attribs}
+            used = set(self.texcoord_locations.values()) | fitting | {POSITION_LOCATION,
+                                                                     NORMAL_LOCATION}
             if loc >= self.t.max_vertex_attribs:
                 loc = next(i for i in range(FIRST_TEXCOORD_LOCATION, 1 << 16) if i not in used)
                 self.warn("FXC114",

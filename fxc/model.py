@@ -98,6 +98,16 @@ class SamplerStates:
     mipmap_maxlevel: int | None = None
     mipmap_bias: float | None = None
     max_anisotropy: int | None = None
+    mipmap_minlevel: int | None = None  # 1.5's <mip_min_level>
+
+    def to_json(self) -> dict:
+        return {"wrap_s": self.wrap_s, "wrap_t": self.wrap_t, "wrap_p": self.wrap_p,
+                "minfilter": self.minfilter, "magfilter": self.magfilter,
+                "mipfilter": self.mipfilter,
+                "border_color": list(self.border_color) if self.border_color is not None
+                else None,
+                "mipmap_maxlevel": self.mipmap_maxlevel, "mipmap_minlevel": self.mipmap_minlevel,
+                "mipmap_bias": self.mipmap_bias, "max_anisotropy": self.max_anisotropy}
 
 
 @dataclass(frozen=True)
@@ -455,12 +465,12 @@ class ResolvedImage:
 DEFAULT_SAMPLER_STATES = SamplerStates(
     wrap_s="WRAP", wrap_t="WRAP", wrap_p="WRAP", minfilter="LINEAR", magfilter="LINEAR",
     mipfilter="LINEAR", border_color=(0.0, 0.0, 0.0, 0.0), mipmap_maxlevel=0,
-    mipmap_bias=0.0, max_anisotropy=1,
+    mipmap_bias=0.0, max_anisotropy=1, mipmap_minlevel=0,
 )
 DEFAULT_SAMPLER_STATES_141 = SamplerStates(
     wrap_s="WRAP", wrap_t="WRAP", wrap_p="WRAP", minfilter="NONE", magfilter="NONE",
     mipfilter="NONE", border_color=(0.0, 0.0, 0.0, 0.0), mipmap_maxlevel=255,
-    mipmap_bias=0.0, max_anisotropy=1,
+    mipmap_bias=0.0, max_anisotropy=1, mipmap_minlevel=0,
 )
 
 

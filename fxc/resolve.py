@@ -298,7 +298,9 @@ class _Resolver:
         elif len(vals) != 4:
             self.diag("warning", "FXC037",
                       f"<{name}> needs an RGBA colour, got {len(vals)} value(s)", origin)
-            vals = (vals + (0.0, 0.0, 0.0, 1.0))[:4]
+            # one value is a grey (as a float channel would be); missing ones black, alpha 1
+            vals = (vals * 3 + (1.0,)) if len(vals) == 1 else \
+                (vals + (0.0, 0.0, 0.0, 1.0)[len(vals):])[:4]
         return ResolvedChannel(name, "color", value=vals, param=param, origin=origin)
 
     def channel(self, name: str, src: ChannelSource, scope: _Scope,

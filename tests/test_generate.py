@@ -245,3 +245,35 @@ def test_no_shading_model_is_an_error_not_a_crash() -> None:
     prog = generate(m, "gles2")
     assert [d.code for d in prog.diagnostics] == ["FXC115"]
     assert "gl_FragColor" in prog.fragment
+
+
+def test_relocated_texcoord_sets_take_no_fitting_sets_slot() -> None:
+    """Set 14 does not fit (2 + 14 >= 16 attributes): it moves to a free location, never to
+    the 2 + N of a set that does fit and is handled later (set 0 here)."""
+    m = material("lambert", extra={"emission": texture("emission", input_set=14),
+                                   "diffuse": texture("diffuse", input_set=0)})
+    for tname in TARGET_NAMES:
+        prog = generate(m, tname)
+        locs = [a.location for a in prog.attributes]
+        assert len(locs) == len(set(locs)), (tname, [(a.name, a.location)
+                                                     for a in prog.attributes])
+        assert {a.name: a.location for a in prog.attributes}["fx_texcoord0"] == 2
+
+
+def test_predefined_macros_are_not_identifiers() -> None:
+    """GL_KHR_vulkan_glsl defines VULKAN as 100: a sampler sid `VULKAN` would be a number."""
+    m = material("lambert", extra={"diffuse": texture("diffuse", sampler("VULKAN"))})
+    prog = generate(m, "vulkan")
+    assert "sampler2D c_VULKAN;" in prog.fragment
+    ok, diags = glslang.check_glsl(prog.fragment, "fragment", "vulkan")
+    assert ok, [d.format() for d in diags]
+
+
+def test_mip_min_level_reaches_every_target() -> None:
+    states = replace(DEFAULT_SAMPLER_STATES, mipmap_minlevel=2)
+    m = material("lambert", extra={"diffuse": texture("diffuse", sampler("s", states=states))})
+    assert generate(m, "glsl").samplers[0].states["GL_TEXTURE_MIN_LOD"] == 2.0
+    assert generate(m, "vulkan").samplers[0].states["minLod"] == 2.0
+    es = generate(m, "gles2")
+    assert "GL_TEXTURE_MIN_LOD" not in es.samplers[0].states
+    assert any("mipmap_minlevel" in d.message for d in es.diagnostics if d.code == "FXC111")

@@ -238,3 +238,26 @@ def test_embedded_hex_image(tmp_path):
     doc = resolve(write(tmp_path, body, "1.5.0"))
     (img,) = doc.images
     assert img.embedded and img.exists and img.path is None
+
+
+def test_short_colours_are_opaque_and_mip_min_level_is_kept(tmp_path):
+    """A one-value colour is a grey and a short one is padded black, alpha 1 either way
+    (padding (v, 0, 0, 0) made the material invisible); 1.5's <mip_min_level> is read."""
+    path = write(tmp_path, """
+<library_images><image id="img"><init_from><ref>t.png</ref></init_from></image></library_images>
+<library_effects><effect id="fx"><profile_COMMON>
+  <newparam sid="f"><float>0.5</float></newparam>
+  <newparam sid="s"><sampler2D><instance_image url="#img"/><mip_min_level>3</mip_min_level>
+  </sampler2D></newparam>
+  <technique sid="t"><lambert>
+    <emission><color>0.2 0.4</color></emission>
+    <ambient><texture texture="s" texcoord="UV"/></ambient>
+    <diffuse><param ref="f"/></diffuse>
+  </lambert></technique></profile_COMMON></effect></library_effects>
+<library_materials><material id="m"><instance_effect url="#fx"/></material></library_materials>""",
+                 "1.5.0")
+    (doc,) = resolve_files([path], tmp_path)
+    (m,) = doc.materials
+    assert m.channels["diffuse"].value == (0.5, 0.5, 0.5, 1.0)
+    assert m.channels["emission"].value == (0.2, 0.4, 0.0, 1.0)
+    assert m.channels["ambient"].texture.states.mipmap_minlevel == 3

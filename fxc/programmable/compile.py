@@ -244,11 +244,7 @@ def _stage_files(p: _Pass, t: Target, tr: crosscompile.Translation, emit: Emit,
 
 
 def _states_json(s: SamplerStates) -> dict:
-    return {"wrap_s": s.wrap_s, "wrap_t": s.wrap_t, "wrap_p": s.wrap_p,
-            "minfilter": s.minfilter, "magfilter": s.magfilter, "mipfilter": s.mipfilter,
-            "border_color": list(s.border_color) if s.border_color is not None else None,
-            "mipmap_maxlevel": s.mipmap_maxlevel, "mipmap_bias": s.mipmap_bias,
-            "max_anisotropy": s.max_anisotropy}
+    return s.to_json()
 
 
 def _pass_entry(p: _Pass, m: ResolvedMaterial, t: Target, tr: crosscompile.Translation,

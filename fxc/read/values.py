@@ -137,6 +137,8 @@ def read_sampler(doc: Document, el: etree._Element) -> Sampler:
                 states["border_color"] = tuple(nums) + (0.0,) * max(0, 4 - len(nums))
         elif t in ("mipmap_maxlevel", "mip_max_level"):
             states["mipmap_maxlevel"] = _int_or_none(doc, c)
+        elif t == "mip_min_level":
+            states["mipmap_minlevel"] = _int_or_none(doc, c)
         elif t in ("mipmap_bias", "mip_bias"):
             nums = parse_numbers(doc, c, "float")
             states["mipmap_bias"] = nums[0] if nums else None

@@ -95,7 +95,8 @@ class Target:
     @property
     def reserved_words(self) -> frozenset[str]:
         ids = self.data["identifiers"]
-        return frozenset(ids["keywords"]) | frozenset(ids["builtins"])
+        return frozenset(ids["keywords"]) | frozenset(ids["builtins"]) | frozenset(
+            ids.get("macros", ()))
 
     def stage(self, stage: str) -> StageSpelling:
         """The spelling helper the templates get as `t` for one stage."""
@@ -188,6 +189,12 @@ class Target:
                 out[level_key] = level
             else:
                 issues.append(SamplerIssue("mipmap_maxlevel", str(level), "no limit"))
+        low = int(states.mipmap_minlevel or 0)
+        if low > 0:
+            if s.get("min_lod"):
+                out["GL_TEXTURE_MIN_LOD"] = float(low)  # clamps the level, as Vulkan's minLod
+            else:
+                issues.append(SamplerIssue("mipmap_minlevel", str(low), "0"))
 
     def _anisotropy(self, states, out: dict, issues: list[SamplerIssue], *, key: str) -> None:
         s = self.data["sampler"]

@@ -104,6 +104,8 @@ class VulkanTarget(Target):
         level = _max_level(states.mipmap_maxlevel)
         if level is not None and mip is not None:
             out["maxLod"] = float(level)
+        if states.mipmap_minlevel and mip is not None:
+            out["minLod"] = float(states.mipmap_minlevel)
         out["mipLodBias"] = float(states.mipmap_bias or 0.0)
         extra: dict = {}
         self._anisotropy(states, extra, issues, key="maxAnisotropy")
