@@ -56,7 +56,11 @@ def _root(args: argparse.Namespace, inputs: list[Path]) -> Path:
             sys.stderr.write(f"fxc: error: --root {args.root}: not a directory\n")
             raise SystemExit(2)
         return root.resolve()
-    return default_root([Path(g) for g in args.inputs], Path.cwd())  # folders as given
+    try:
+        return default_root([Path(g) for g in args.inputs], Path.cwd())  # folders as given
+    except ValueError as exc:
+        sys.stderr.write(f"fxc: error: {exc}\n")
+        raise SystemExit(2) from None
 
 
 def cmd_inspect(args: argparse.Namespace) -> int:

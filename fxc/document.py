@@ -257,6 +257,7 @@ class Loader:
         self.root = Path(root).resolve()
         self.diagnostics: list[Diagnostic] = []
         self._docs: dict[_Loc, Document | None] = {}
+        self._load_diags: dict[_Loc, tuple[Diagnostic, ...]] = {}  # replayed on a reload
         self._archives: dict[_Loc, _Archive | None] = {}
 
     # ------------------------------------------------------------------ public
@@ -441,8 +442,18 @@ class Loader:
     def _load_loc(self, loc: _Loc) -> Document | None:
         """Load the document (or archive root document) at `loc`, once per location."""
         if loc in self._docs:
+            # loaded before (an earlier input, or a reference): whoever asks again gets the
+            # diagnostics of that load again, so that each input's report is whole
+            self.diagnostics.extend(self._load_diags.get(loc, ()))
             return self._docs[loc]
         self._docs[loc] = None  # a failure is remembered, and so are its diagnostics
+        mark = len(self.diagnostics)
+        try:
+            return self._load_new(loc)
+        finally:
+            self._load_diags[loc] = tuple(self.diagnostics[mark:])
+
+    def _load_new(self, loc: _Loc) -> Document | None:
         display = self._display(loc)
         try:
             data = self._read_loc(loc)
@@ -575,8 +586,10 @@ class _RefusingResolver(etree.Resolver):
         return self.resolve_string("", context)
 
 
-_DOCTYPE_MARKS = tuple("<!DOCTYPE".encode(e) for e in ("utf-8", "utf-16-le", "utf-16-be"))
+_DOCTYPE_MARKS = tuple("<!DOCTYPE".encode(e) for e in ("utf-8", "utf-16-le", "utf-16-be",
+                                                        "utf-32-le", "utf-32-be"))
 _EXTERNAL_ID = re.compile(r"<!DOCTYPE\s+[^\s\[>]+\s+(SYSTEM|PUBLIC)\b")
+_INTERNAL_SUBSET = re.compile(r"<!DOCTYPE\s+[^\s\[>]+\s*\[")
 
 
 def _doctype_refusal(data: bytes) -> str | None:
@@ -587,7 +600,13 @@ def _doctype_refusal(data: bytes) -> str | None:
     """
     if not any(mark in data for mark in _DOCTYPE_MARKS):
         return None
-    if data.startswith((b"\xff\xfe", b"\xfe\xff")):
+    if data.startswith((b"\xff\xfe\x00\x00", b"\x00\x00\xfe\xff")):
+        text = data.decode("utf-32", errors="replace")
+    elif data.startswith(b"<\x00\x00\x00"):
+        text = data.decode("utf-32-le", errors="replace")
+    elif data.startswith(b"\x00\x00\x00<"):
+        text = data.decode("utf-32-be", errors="replace")
+    elif data.startswith((b"\xff\xfe", b"\xfe\xff")):
         text = data.decode("utf-16", errors="replace")
     elif data.startswith(b"<\x00"):
         text = data.decode("utf-16-le", errors="replace")
@@ -602,6 +621,8 @@ def _doctype_refusal(data: bytes) -> str | None:
         return "DOCTYPE names an external DTD; refused"
     if "<!ENTITY" in text[at:]:
         return "DOCTYPE declares entities; refused"
+    if _INTERNAL_SUBSET.match(text, at):  # ATTLIST defaults would change what it says
+        return "DOCTYPE has an internal subset (declarations that change the document); refused"
     return None
 
 
@@ -666,7 +687,11 @@ def default_root(inputs: list[Path], cwd: Path) -> Path:
         return cwd
     if inside:
         folders.append(str(cwd))
-    return Path(os.path.commonpath(folders))
+    root = Path(os.path.commonpath(folders))
+    if root == root.parent:  # unrelated places: '/' would let any reference read anything
+        raise ValueError("the inputs share no folder below the file system's root; give "
+                         "--root DIR (the asset root every input lies in)")
+    return root
 
 
 # --------------------------------------------------------------------------- SID paths

@@ -81,7 +81,8 @@ class Value:
         return tuple(float(x) for x in self.data)
 
     def to_json(self) -> dict:
-        return {"type": self.type, "value": list(self.data)}
+        return {"type": self.type, "value": [param_value_json(x) if not isinstance(
+            x, (bool, int, float, str)) else x for x in self.data]}
 
 
 @dataclass(frozen=True)
@@ -528,25 +529,30 @@ class ResolvedParam:
     origin: Origin | None  # the declaration or override that won
 
     def to_json(self) -> dict:
-        v = self.value
-        if isinstance(v, Value):
-            value: object = v.to_json()
-        elif isinstance(v, Sampler):
-            value = {"type": v.type, "source": v.source, "image_url": v.image_url}
-        elif isinstance(v, Surface):
-            value = {"type": "surface", "surface_type": v.type, "init_from": v.init_from}
-        else:
-            value = None
-        out = {"value": value, "origin": self.origin.to_json() if self.origin else None}
+        out = {"value": param_value_json(self.value),
+               "origin": self.origin.to_json() if self.origin else None}
         if self.semantic:
             out["semantic"] = self.semantic
         if self.modifier:
             out["modifier"] = self.modifier
         if self.annotations:
-            out["annotations"] = {
-                a.name: (a.value.to_json() if a.value else None) for a in self.annotations
-            }
+            out["annotations"] = {  # several of one name: a list, in document order
+                a.name: [param_value_json(x.value) for x in self.annotations
+                         if x.name == a.name] if sum(x.name == a.name for x in
+                                                     self.annotations) > 1
+                else param_value_json(a.value) for a in self.annotations}
         return out
+
+
+def param_value_json(v: object) -> object:
+    """Any value a param, an annotation or an array element can hold, as JSON."""
+    if isinstance(v, Value):
+        return v.to_json()
+    if isinstance(v, Sampler):
+        return {"type": v.type, "source": v.source, "image_url": v.image_url}
+    if isinstance(v, Surface):
+        return {"type": "surface", "surface_type": v.type, "init_from": v.init_from}
+    return None
 
 
 @dataclass(frozen=True)

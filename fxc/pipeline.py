@@ -40,7 +40,8 @@ def resolve_file(loader: Loader, path: Path) -> ResolvedDocument:
     diags: list[Diagnostic] = list(loader.diagnostics[start:])
     mark = len(loader.diagnostics)
     resolved = resolve_document(model, diags, find_effect)
-    extra = loader.diagnostics[mark:]  # from documents loaded while resolving
+    seen = set(resolved.diagnostics)  # from documents loaded (or met again) while resolving
+    extra = [d for d in dict.fromkeys(loader.diagnostics[mark:]) if d not in seen]
     if extra:
         resolved = ResolvedDocument(resolved.source, resolved.collada_version,
                                     resolved.materials, resolved.effects, resolved.images,

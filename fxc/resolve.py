@@ -100,7 +100,10 @@ class _Resolver:
             for img in fx.images + tuple(i for p in fx.profiles for i in p.images):
                 if img.id:
                     self.images.setdefault(img.id, img)
-        self.effects = {fx.id: fx for fx in model.effects if fx.id}
+        self.effects: dict[str, Effect] = {}
+        for fx in model.effects:  # a duplicate id: the first one, as FXC012 says
+            if fx.id:
+                self.effects.setdefault(fx.id, fx)
         self.seen: set[Diagnostic] = set(diagnostics)
         self.listed: set[str] = set()  # effects whose uncompiled profiles were reported
         self.fallback = False  # resolving a target's variant, not the main choice
@@ -175,31 +178,37 @@ class _Resolver:
     def scope(self, effect: Effect, profile: Profile | None, tech: Technique | None,
               material: Material | None, pass_=None) -> _Scope:
         entries: dict[str, tuple[Param, object, Origin | None]] = {}
-        layers = [effect.params]
-        if profile is not None:
-            layers.append(profile.params)
-        if tech is not None:
-            layers.append(tech.params)
-        if pass_ is not None:
-            layers.append(pass_.params)
-        for layer in layers:  # outermost first, inner declarations replace outer ones
+
+        def declare(layer) -> None:  # inner declarations replace outer ones
             for p in layer:
                 entries[p.sid] = (p, p.value, p.origin)
-        overrides: list[SetParam] = list(tech.setparams) if tech is not None else []
+
+        def override(setparams) -> None:
+            for sp in setparams:
+                hit = entries.get(sp.ref)
+                if hit is None and self.fallback and self.declared_anywhere(effect, sp.ref):
+                    continue  # a target's fallback technique: the setparam is for another one
+                if hit is None:
+                    self.diag("warning", "FXC039", f"setparam ref={sp.ref!r} names no "
+                              f"newparam of effect {effect.id!r}", sp.origin)
+                    continue
+                if sp.value is None:  # unreadable (FXC020 said so): the declaration holds
+                    continue
+                entries[sp.ref] = (hit[0], self.coerce_override(hit[0], sp), sp.origin)
+
+        # outermost first; a technique's setparams retarget what is declared out to it, so
+        # a pass's own newparam of the same sid still shadows them (collada-fx.md §3)
+        declare(effect.params)
+        if profile is not None:
+            declare(profile.params)
+        if tech is not None:
+            declare(tech.params)
+            override(tech.setparams)
         if pass_ is not None:
-            overrides += pass_.setparams
+            declare(pass_.params)
+            override(pass_.setparams)
         if material is not None:
-            overrides += material.setparams
-        for sp in overrides:
-            hit = entries.get(sp.ref)
-            if hit is None and self.fallback and self.declared_anywhere(effect, sp.ref):
-                continue  # a target's fallback technique: the setparam is for another one
-            if hit is None:
-                self.diag("warning", "FXC039",
-                          f"setparam ref={sp.ref!r} names no newparam of effect {effect.id!r}",
-                          sp.origin)
-                continue
-            entries[sp.ref] = (hit[0], self.coerce_override(hit[0], sp), sp.origin)
+            override(material.setparams)
         return _Scope(entries)
 
     def coerce_override(self, param: Param, sp: SetParam) -> object:

@@ -127,3 +127,19 @@ def test_a_folder_given_to_the_loader_is_named_as_such(tmp_path):
     assert loader.load(tmp_path / "sub") is None
     (d,) = loader.diagnostics
     assert d.code == "FXC003" and "is a folder" in d.message
+
+
+def test_unrelated_inputs_need_a_root(tmp_path):
+    """Inputs whose only common folder is '/' would make '/' the asset root (and let any
+    reference read anything): fxc asks for --root instead."""
+    import pytest
+
+    from fxc.document import default_root
+
+    with pytest.raises(ValueError, match="--root"):
+        default_root([Path("/usr/share/a.dae"), Path("/etc/b.dae")], Path("/var"))
+    assert default_root([tmp_path / "a" / "x.dae", tmp_path / "b" / "y.dae"],
+                        Path("/var")) == tmp_path.resolve()
+    r = fxc("inspect", "/usr/share/a.dae", str(tmp_path / "x.dae"), cwd=tmp_path / ".." / "..")
+    if Path("/usr/share").resolve().parts[1] != tmp_path.resolve().parts[1]:
+        assert r.returncode == 2 and "--root" in r.stderr, r.stderr

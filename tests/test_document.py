@@ -540,8 +540,9 @@ def test_external_document_failures(tmp_path: Path, root: Path) -> None:
     assert doc.resolve_element("../outside.dae#x") is None
     assert codes(loader) == ["FXC010", "FXC007"]
     assert doc.resolve_element("broken.dae#x") is None
-    assert doc.resolve_element("broken.dae#y") is None  # failure remembered, parsed once
-    assert codes(loader) == ["FXC010", "FXC007", "FXC001", "FXC010", "FXC010"]
+    assert doc.resolve_element("broken.dae#y") is None  # failure remembered, parsed once,
+    # its FXC001 said again to whoever asks again (the pipeline keeps one per input)
+    assert codes(loader) == ["FXC010", "FXC007", "FXC001", "FXC010", "FXC001", "FXC010"]
     assert doc.resolve_element("C:/lib/x.dae#fx") is None
     assert codes(loader)[-2:] == ["FXC009", "FXC010"]
 
@@ -916,3 +917,27 @@ def test_every_corpus_document_loads() -> None:
                     assert not res.refused, (doc.display, init.text)
     errors = [d.format() for d in loader.diagnostics if d.severity == "error"]
     assert not failures and not errors, (failures, errors)
+
+
+def test_doctype_internal_subset_and_utf32_entities_are_refused(root: Path) -> None:
+    """An internal subset can give attributes defaults (xml:base, version) that change what
+    the document says; UTF-32 text hid its entities from the pre-parse check."""
+    attl = dae("", head='<!DOCTYPE COLLADA [<!ATTLIST image xml:base CDATA "sub/">]>\n')
+    loader = Loader(root)
+    assert loader.load(write(root / "attl.dae", attl)) is None
+    lol = dae("<asset>&a;</asset>", head='<!DOCTYPE COLLADA [<!ENTITY a "aaaa">]>\n')
+    assert loader.load(write(root / "u32.dae", lol.encode("utf-32"))) is None
+    assert codes(loader) == ["FXC002", "FXC002"]
+    assert "internal subset" in loader.diagnostics[0].message
+    assert loader.load(write(root / "plain.dae", dae("", head="<!DOCTYPE COLLADA>\n")))
+
+
+def test_a_document_met_again_reports_its_load_diagnostics_again(root: Path) -> None:
+    """Each input's report is whole, whatever was loaded before it."""
+    from fxc.pipeline import resolve_files
+
+    write(root / "bad.dae", "<COLLADA")
+    a = write(root / "a.dae", dae('<asset id="x"/><asset id="x"/>'))
+    docs = resolve_files([a, root / "bad.dae", a, root / "bad.dae"], root)
+    assert [[d.code for d in doc.diagnostics] for doc in docs] == [
+        ["FXC012"], ["FXC001"], ["FXC012"], ["FXC001"]]

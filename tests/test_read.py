@@ -264,3 +264,42 @@ def test_gles2_15_full_reading(tmp_path):
     assert [(b.symbol, b.param) for b in ps.bindings][0] == ("u_tint", "tint")
     assert ps.bindings[1].value == Value("float", (2.0,))
     assert ps.evaluate["color_clear"][0]["index"] == "0"
+
+
+def test_arrays_sampler_annotations_and_comments_in_code(tmp_path):
+    """`inspect --json` crashed (exit 3) on a newparam <array> and on a sampler annotation;
+    an XML comment inside <code> cut the shader text short."""
+    body = """<library_effects><effect id="fx"><profile_GLSL>
+  <code sid="x">uniform vec4 c;
+<!-- exporter note
+     over two lines -->
+void main() { gl_FragColor = c; }</code>
+  <newparam sid="arr"><array length="2"><float>1</float><float>2</float></array></newparam>
+  <newparam sid="s">
+    <annotate name="preview"><string>a</string></annotate>
+    <annotate name="preview"><string>b</string></annotate>
+    <float>1</float></newparam>
+  <technique sid="t"><pass sid="p"/></technique>
+</profile_GLSL></effect></library_effects>
+<library_materials><material id="m"><instance_effect url="#fx"/></material></library_materials>"""
+    (doc,) = resolve_files([write(tmp_path, body, "1.5.0")], tmp_path)
+    data = json.loads(json.dumps(inspect_json([doc])))
+    params = data["documents"][0]["materials"][0]["params"]
+    assert params["s"]["annotations"]["preview"] == [
+        {"type": "string", "value": ["a"]}, {"type": "string", "value": ["b"]}]
+    arr = """<library_effects><effect id="fx"><profile_COMMON>
+  <newparam sid="a"><array length="2"><float>1</float><float>2</float></array></newparam>
+  <newparam sid="b"><float><annotate name="s"><sampler2D><source>x</source></sampler2D>
+  </annotate>1</float></newparam>
+  <technique sid="t"><constant/></technique></profile_COMMON></effect></library_effects>
+<library_materials><material id="m"><instance_effect url="#fx"/></material></library_materials>"""
+    (doc,) = resolve_files([write(tmp_path, arr, name="arr.dae")], tmp_path)
+    params = json.loads(json.dumps(inspect_json([doc])))["documents"][0]["materials"][0][
+        "params"]
+    assert params["a"]["value"] == {"type": "array", "value": [
+        {"type": "float", "value": [1.0]}, {"type": "float", "value": [2.0]}]}
+    loader = Loader(tmp_path)
+    (profile,) = read_document(loader.load(tmp_path / "doc.dae")).effects[0].profiles
+    code = profile.code[0].text
+    assert code.endswith("void main() { gl_FragColor = c; }")
+    assert code.count("\n") == 3  # the comment's lines kept: the shader's lines are the .dae's

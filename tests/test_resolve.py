@@ -261,3 +261,38 @@ def test_short_colours_are_opaque_and_mip_min_level_is_kept(tmp_path):
     assert m.channels["diffuse"].value == (0.5, 0.5, 0.5, 1.0)
     assert m.channels["emission"].value == (0.2, 0.4, 0.0, 1.0)
     assert m.channels["ambient"].texture.states.mipmap_minlevel == 3
+
+
+def test_scope_order_unreadable_setparams_and_duplicate_effects(tmp_path):
+    """A technique's setparam retargets what is declared out to it, so a pass's own newparam
+    still shadows it; an unreadable setparam keeps the declaration; of two effects with one
+    id the first is used, as FXC012 says."""
+    path = write(tmp_path, """
+<library_effects>
+ <effect id="fx"><profile_GLSL>
+  <newparam sid="c"><float4>1 1 1 1</float4></newparam>
+  <technique sid="t">
+   <setparam ref="c"><float4>0 1 0 1</float4></setparam>
+   <pass sid="p"><newparam sid="c"><float4>0 0 1 1</float4></newparam></pass>
+   <pass sid="q"/>
+  </technique></profile_GLSL></effect>
+ <effect id="fx2"><profile_COMMON>
+  <newparam sid="d"><float4>0.1 0.2 0.3 1</float4></newparam>
+  <technique sid="t"><lambert><diffuse><param ref="d"/></diffuse></lambert></technique>
+ </profile_COMMON></effect>
+ <effect id="fx2"><profile_COMMON><technique sid="second"><constant/></technique>
+ </profile_COMMON></effect>
+</library_effects>
+<library_materials>
+ <material id="m"><instance_effect url="#fx"/></material>
+ <material id="m2"><instance_effect url="#fx2">
+  <setparam ref="d"><float4>0 1 x 1</float4></setparam></instance_effect></material>
+</library_materials>""")
+    doc = resolve(path)
+    program = by_id(doc, "m").for_target("glsl").program
+    (p, q) = program.passes
+    assert p.params["c"].value.data == (0.0, 0.0, 1.0, 1.0)  # the pass's own
+    assert q.params["c"].value.data == (0.0, 1.0, 0.0, 1.0)  # the technique's setparam
+    m2 = by_id(doc, "m2")
+    assert m2.technique == "t" and m2.channels["diffuse"].value == (0.1, 0.2, 0.3, 1.0)
+    assert "FXC020" in codes(doc)

@@ -59,6 +59,19 @@ _TEXTURE_STATES = frozenset({"texture1D", "texture2D", "texture3D", "textureCUBE
                              "textureRECT", "textureDEPTH"})
 
 
+def code_text(el: etree._Element) -> str:
+    """The shader text of a `<code>`/`<inline>`: an XML comment inside it is dropped but its
+    line breaks kept (`.text` alone stopped at the comment and lost the rest)."""
+    parts = [el.text or ""]
+    for child in el:
+        if isinstance(child.tag, str):
+            parts.append("".join(child.itertext()))
+        else:  # a comment or processing instruction
+            parts.append("\n" * (child.text or "").count("\n"))
+        parts.append(child.tail or "")
+    return "".join(parts)
+
+
 def read_state(doc: Document, el: etree._Element) -> RenderState:
     values: dict[str, str] = {}
     params: dict[str, str] = {}
@@ -117,7 +130,7 @@ def read_shader(doc: Document, el: etree._Element) -> Shader:
         for c in element_children(sources):
             t = doc.local(c)
             if t == "inline":
-                text = c.text or ""
+                text = code_text(c)
                 refs.append(SourceRef("inline", text=text, origin=doc.origin(c),
                                       pieces=expand(doc, text, doc.origin(c), c)))
             elif t == "import":
@@ -196,7 +209,7 @@ def read_code(doc: Document, profile: etree._Element) -> tuple[CodeBlock, ...]:
         for c in element_children(holder):
             t = doc.local(c)
             if t == "code":
-                text = c.text or ""
+                text = code_text(c)
                 out.append(CodeBlock("code", c.get("sid"), text=text, origin=doc.origin(c),
                                      pieces=expand(doc, text, doc.origin(c), c)))
             elif t == "include":
