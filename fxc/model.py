@@ -388,6 +388,10 @@ class Effect:
     images: tuple[Image, ...] = ()
     extras: dict = field(default_factory=dict)
     origin: Origin | None = None
+    # an effect of another document (`other.dae#fx`): that document's library images and
+    # version, which its image ids and sampler defaults refer to; None for a local effect
+    home_images: tuple[Image, ...] | None = None
+    home_version: str | None = None
 
 
 # --------------------------------------------------------------------------- materials

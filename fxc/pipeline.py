@@ -6,11 +6,13 @@ batch goes on and the output keeps one entry per input, in input order.
 
 from __future__ import annotations
 
+from dataclasses import replace
 from pathlib import Path
 
+from .diagnostics import make
 from .document import Loader
 from .model import Diagnostic, Effect, Origin, ResolvedDocument
-from .read import read_document, read_effect
+from .read import read_document, read_effect, read_image
 from .resolve import resolve_document
 
 
@@ -34,7 +36,18 @@ def resolve_file(loader: Loader, path: Path) -> ResolvedDocument:
     def find_effect(url: str, origin: Origin | None) -> Effect | None:
         if url not in effect_cache:
             hit = doc.resolve_element(url)
-            effect_cache[url] = read_effect(hit[0], hit[1]) if hit else None
+            if hit and hit[0].local(hit[1]) != "effect":
+                loader.diagnostics.append(make("error", "FXC040", f"instance_effect url={url!r}"
+                                               f" names a <{hit[0].local(hit[1])}>, not an "
+                                               "effect", origin))
+                hit = None
+            fx = read_effect(hit[0], hit[1]) if hit else None
+            if fx is not None and hit[0] is not doc:  # resolved against its own document
+                root = hit[0].root
+                images = tuple(read_image(hit[0], i) for lib in root.iter(
+                    hit[0].q("library_images")) for i in lib.findall(hit[0].q("image")))
+                fx = replace(fx, home_images=images, home_version=hit[0].version)
+            effect_cache[url] = fx
         return effect_cache[url]
 
     diags: list[Diagnostic] = list(loader.diagnostics[start:])

@@ -377,6 +377,21 @@ class _Resolver:
 
     def material(self, effect: Effect, material: Material | None) -> ResolvedMaterial:
         """The material with the target-independent choice, and a variant per target."""
+        if effect.home_images is None:
+            return self._material(effect, material)
+        saved = self.images, self.v15  # another document's effect: its ids, its defaults
+        self.images = {}
+        for img in (*effect.images, *(i for p in effect.profiles for i in p.images),
+                    *effect.home_images):
+            if img.id:
+                self.images.setdefault(img.id, img)
+        self.v15 = (effect.home_version or "").startswith("1.5")
+        try:
+            return self._material(effect, material)
+        finally:
+            self.images, self.v15 = saved
+
+    def _material(self, effect: Effect, material: Material | None) -> ResolvedMaterial:
         main = self.resolved(effect, material, self.choose(effect, material))
         variants: dict[str, ResolvedMaterial] = {}
         for target in TARGET_NAMES:

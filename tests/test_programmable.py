@@ -994,3 +994,23 @@ void main() { color = vec4(fs_in.uv, fs_in.n.x, id); }
     assert "gl_VertexID" in glsl_vert
     for tname in ("glsl", "vulkan"):
         linked(out, mat["targets"][tname]["passes"][0], tname)
+
+
+def test_backslash_include_url_resolves_nested_includes(tmp_path):
+    """`<include url="shaders\\a.h">` (a Windows exporter): a.h's own #include "b.h" is next
+    to it, not next to the document."""
+    (tmp_path / "shaders").mkdir()
+    (tmp_path / "shaders" / "a.h").write_text(
+        '#include "b.h"\nvoid main() { gl_FragColor = f(); }\n')
+    (tmp_path / "shaders" / "b.h").write_text("vec4 f() { return vec4(1.0); }\n")
+    doc = write(tmp_path, """
+<library_effects><effect id="fx"><profile_GLSL>
+  <code sid="vs">void main() { gl_Position = ftransform(); }</code>
+  <include sid="fs" url="shaders\\a.h"/>
+  <technique sid="t"><pass sid="p">
+    <shader stage="VERTEXPROGRAM"><name source="vs">main</name></shader>
+    <shader stage="FRAGMENTPROGRAM"><name source="fs">main</name></shader>
+  </pass></technique>
+</profile_GLSL></effect></library_effects>""")
+    _, diags = compile_docs(tmp_path, [doc.name], tmp_path / "out", ["glsl"])
+    assert [d.format() for d in diags if d.severity == "error"] == []

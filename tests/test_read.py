@@ -303,3 +303,26 @@ void main() { gl_FragColor = c; }</code>
     code = profile.code[0].text
     assert code.endswith("void main() { gl_FragColor = c; }")
     assert code.count("\n") == 3  # the comment's lines kept: the shader's lines are the .dae's
+
+
+def test_planar_surfaces_strict_numbers_and_missing_urls(tmp_path):
+    """1.4.1 <init_planar><all ref="img"/> names the image; numbers follow xs:double
+    (Python's float() also takes '1_0' and Arabic digits); <instance_effect> without url
+    is an error, not a silent 'effect not found'."""
+    body = """<library_images><image id="img"><init_from>t.png</init_from></image></library_images>
+<library_effects><effect id="fx"><profile_COMMON>
+  <newparam sid="surf"><surface type="2D"><init_planar><all ref="img"/></init_planar></surface>
+  </newparam>
+  <newparam sid="samp"><sampler2D><source>surf</source></sampler2D></newparam>
+  <technique sid="t"><lambert>
+    <emission><color>1_0 \u0661 0 1</color></emission>
+    <diffuse><texture texture="samp" texcoord="UV"/></diffuse></lambert></technique>
+</profile_COMMON></effect></library_effects>
+<library_materials><material id="m"><instance_effect url="#fx"/></material>
+<material id="n"><instance_effect/></material></library_materials>"""
+    (doc,) = resolve_files([write(tmp_path, body)], tmp_path)
+    m = doc.materials[0]
+    assert m.channels["diffuse"].texture.image.id == "img"
+    assert "emission" not in m.channels
+    found = [(d.code, d.line) for d in doc.diagnostics if d.severity == "error"]
+    assert found == [("FXC020", 10), ("FXC040", 14)], found  # collada() adds 3 lines

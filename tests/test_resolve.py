@@ -296,3 +296,29 @@ def test_scope_order_unreadable_setparams_and_duplicate_effects(tmp_path):
     m2 = by_id(doc, "m2")
     assert m2.technique == "t" and m2.channels["diffuse"].value == (0.1, 0.2, 0.3, 1.0)
     assert "FXC020" in codes(doc)
+
+
+def test_effects_of_other_documents(tmp_path):
+    """`sub/fx.dae#fx` resolves its image ids in sub/fx.dae (not in the referencing
+    document), honours the xml:base in force, and a URL naming no effect is FXC040."""
+    (tmp_path / "sub").mkdir()
+    write(tmp_path / "sub", """
+<library_images><image id="img"><init_from><ref>red.png</ref></init_from></image></library_images>
+<library_effects><effect id="fx"><profile_COMMON>
+  <newparam sid="s"><sampler2D><instance_image url="#img"/></sampler2D></newparam>
+  <technique sid="t"><lambert><diffuse><texture texture="s" texcoord="UV"/></diffuse></lambert>
+  </technique></profile_COMMON></effect></library_effects>""", "1.5.0", name="fx.dae")
+    main = write(tmp_path, """
+<library_images><image id="img"><init_from><ref>blue.png</ref></init_from></image></library_images>
+<library_materials>
+  <material id="m"><instance_effect url="sub/fx.dae#fx"/></material>
+  <material id="nofx"><instance_effect url="sub/fx.dae#img"/></material>
+</library_materials>
+<library_materials xml:base="sub/">
+  <material id="m2"><instance_effect url="fx.dae#fx"/></material>
+</library_materials>""", "1.5.0", name="main.dae")
+    doc = resolve(main)
+    for mid in ("m", "m2"):
+        assert by_id(doc, mid).channels["diffuse"].texture.image.path == "sub/red.png", mid
+    assert by_id(doc, "nofx").profile is None
+    assert any(d.code == "FXC040" and "<image>" in d.message for d in doc.diagnostics)

@@ -5,6 +5,8 @@ Values stay as written; `fxc.resolve` applies COLLADA's scoping and override rul
 
 from __future__ import annotations
 
+from urllib.parse import urljoin
+
 from lxml import etree
 
 from ..document import Document
@@ -123,8 +125,15 @@ def read_material(doc: Document, el: etree._Element) -> Material:
         TechniqueHint(h.get("platform"), h.get("profile"), h.get("ref"), doc.origin(h))
         for h in ie.findall(doc.q("technique_hint"))
     )
+    url = ie.get("url")
+    if not url:
+        doc.diag("error", "FXC040", f"material {el.get('id')!r}: <instance_effect> has no url",
+                 ie)
+    elif not url.startswith("#"):  # another document: relative to the xml:base in force
+        for base in reversed(doc._bases(ie)):
+            url = urljoin(base, url)
     return Material(
-        id=el.get("id"), name=el.get("name"), effect_url=ie.get("url"),
+        id=el.get("id"), name=el.get("name"), effect_url=url,
         setparams=read_setparams(doc, ie), hints=hints, origin=doc.origin(el),
     )
 

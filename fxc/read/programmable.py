@@ -229,7 +229,8 @@ def read_code(doc: Document, profile: etree._Element) -> tuple[CodeBlock, ...]:
                              "does not exist", c)
                 pieces = ()
                 if text is not None and res is not None and res.display:
-                    pieces = expand(doc, text, Origin(res.display, 1), c, url, (res.display,))
+                    base = url.replace("\\", "/")  # a Windows path: nested includes resolve too
+                    pieces = expand(doc, text, Origin(res.display, 1), c, base, (res.display,))
                 out.append(CodeBlock("include", c.get("sid"), text=text, url=url,
                                      path=res.display if res else None, exists=exists,
                                      origin=doc.origin(c), pieces=pieces))

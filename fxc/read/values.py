@@ -42,6 +42,10 @@ def int_attr(doc: Document, el: etree._Element, name: str) -> int | None:
         return None
 
 
+_XS_INT = re.compile(r"[+-]?[0-9]+")
+_XS_DOUBLE = re.compile(r"[+-]?(?:[0-9]+(?:\.[0-9]*)?|\.[0-9]+)(?:[eE][+-]?[0-9]+)?|[+-]?INF|NaN")
+
+
 def parse_numbers(doc: Document, el: etree._Element, kind: str) -> tuple | None:
     """The whitespace-separated list in `el`, as bools, ints or floats; None on bad text."""
     words = (el.text or "").split()
@@ -55,7 +59,11 @@ def parse_numbers(doc: Document, el: etree._Element, kind: str) -> tuple | None:
                 out.append(lw in ("true", "1"))
             return tuple(out)
         if kind == "int":
+            if not all(_XS_INT.fullmatch(w) for w in words):
+                raise ValueError(words)
             return tuple(int(w) for w in words)
+        if not all(_XS_DOUBLE.fullmatch(w) for w in words):  # Python's float() takes more:
+            raise ValueError(words)  # '1_0', Arabic digits, 'infinity'
         out = tuple(float(w) for w in words)
     except ValueError:
         doc.diag("error", "FXC020", f"<{doc.local(el)}> holds {' '.join(words)[:60]!r}, "
@@ -162,10 +170,13 @@ def read_surface(doc: Document, el: etree._Element) -> Surface:
             init = text_of(c)
         elif t in ("init_as_null", "init_as_target"):
             init = None
-        elif t in ("init_planar", "init_cube", "init_volume"):
-            inner = c.find(".//" + doc.q("init_from"))
-            if inner is not None and init is None:
+        elif t in ("init_planar", "init_cube", "init_volume") and init is None:
+            # <init_from> (some exporters), or the schema's <all|primary|face ref="img"/>
+            for inner in c.iter(doc.q("init_from"), doc.q("all"), doc.q("primary"),
+                                doc.q("face")):
                 init = text_of(inner) or inner.get("ref")
+                if init:
+                    break
         elif t == "format":
             fmt = text_of(c)
     return Surface(type=el.get("type") or "2D", init_from=init, format=fmt,
