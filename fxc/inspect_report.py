@@ -139,7 +139,9 @@ def inspect_text(docs: list[ResolvedDocument]) -> str:
             if m.shading is None and m.params:
                 lines.append(f"    params: {', '.join(m.params)}")
         for img in d.images:
-            lines.append(f"  image {img.id}: {img.path or '(embedded)'}"
+            where = img.path or ("(embedded)" if img.embedded else
+                                 f"{img.uri!r} (refused or unreadable)" if img.uri else "(none)")
+            lines.append(f"  image {img.id}: {where}"
                          f"{'' if img.exists else '  MISSING'}")
         for x in d.diagnostics:
             lines.append(f"  {x.format()}")

@@ -326,3 +326,18 @@ def test_planar_surfaces_strict_numbers_and_missing_urls(tmp_path):
     assert "emission" not in m.channels
     found = [(d.code, d.line) for d in doc.diagnostics if d.severity == "error"]
     assert found == [("FXC020", 10), ("FXC040", 14)], found  # collada() adds 3 lines
+
+
+def test_image_uri_context(tmp_path):
+    """xml:base on <init_from> counts; '#frag' names no file (it was the document itself)."""
+    (tmp_path / "sub").mkdir()
+    (tmp_path / "sub" / "t.png").write_bytes(b"not read here, only found")
+    body = """<library_images>
+  <image id="a"><init_from xml:base="sub/"><ref>t.png</ref></init_from></image>
+  <image id="b"><init_from><ref>#frag</ref></init_from></image>
+</library_images>"""
+    (doc,) = resolve_files([write(tmp_path, body, "1.5.0")], tmp_path)
+    images = {i.id: i for i in doc.images}
+    assert (images["a"].path, images["a"].exists) == ("sub/t.png", True)
+    assert images["b"].exists is False
+    assert any(d.code == "FXC033" and "names no file" in d.message for d in doc.diagnostics)

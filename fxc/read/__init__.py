@@ -39,12 +39,15 @@ def read_image(doc: Document, el: etree._Element) -> Image:
     uri = None
     hex_format = None
     hex_data = None
+    context = el  # the element whose xml:base chain the URI is relative to
     init = el.find(doc.q("init_from"))
     if init is not None:
         ref = init.find(doc.q("ref"))
         hexel = init.find(doc.q("hex"))
+        context = init
         if ref is not None:
             uri = text_of(ref)
+            context = ref
         elif hexel is not None:
             hex_format = hexel.get("format")
             hex_data = _hex(doc, hexel)
@@ -57,8 +60,12 @@ def read_image(doc: Document, el: etree._Element) -> Image:
             hex_data = _hex(doc, data)
     path = None
     exists = hex_data is not None
-    if uri:
-        res = doc.resolve_resource(uri, el)
+    if uri and uri.split("#", 1)[0].strip() == "":  # '#frag': the document itself, no image
+        doc.diag("warning", "FXC033", f"image {el.get('id')!r}: {uri!r} names no file",
+                 init)
+        exists = False
+    elif uri:
+        res = doc.resolve_resource(uri, context)
         path, exists = res.display, res.exists and not res.refused
         if not exists and not res.refused:
             doc.diag("warning", "FXC033",
