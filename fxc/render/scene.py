@@ -212,7 +212,7 @@ class Light:
     constant_attenuation: float = 1.0
     linear_attenuation: float = 0.0
     quadratic_attenuation: float = 0.0
-    falloff_angle: float = 180.0  # degrees, spot only: the cone's full angle
+    falloff_angle: float = 180.0  # degrees, spot only: the half angle (GL_SPOT_CUTOFF)
     falloff_exponent: float = 0.0
 
 
