@@ -55,6 +55,19 @@ def compile_docs(root: Path, names, out: Path, targets=ALL
     return compile_materials(items, out, targets)
 
 
+def one_pass_effect(code: str) -> str:
+    """A 1.4.1 profile_GLSL effect `fx` whose code blocks (`<code>`/`<include>` with sids
+    vs and fs, and any newparams) feed one pass of technique t."""
+    return f"""
+<library_effects><effect id="fx"><profile_GLSL>
+{code}
+  <technique sid="t"><pass sid="p">
+    <shader stage="VERTEXPROGRAM"><name source="vs">main</name></shader>
+    <shader stage="FRAGMENTPROGRAM"><name source="fs">main</name></shader>
+  </pass></technique>
+</profile_GLSL></effect></library_effects>"""
+
+
 def material(manifest: dict, mid: str) -> dict:
     return next(m for d in manifest["documents"] for m in d["materials"] if m["id"] == mid)
 
@@ -641,8 +654,7 @@ def test_reader_gaps_found_against_the_schema(tmp_path):
             state.sampler.states.wrap_s) == ("texture2D", 1, "sampler2D", "surf", "CLAMP")
 
 
-ONE_SIDED = """
-<library_effects><effect id="fx"><profile_GLSL>
+ONE_SIDED = one_pass_effect("""
   <code sid="vs">
 varying vec2 v_written_only;
 varying vec3 v_shared;
@@ -660,12 +672,7 @@ void main()
 {
     gl_FragColor = vec4(v_shared, 1.0);
 }
-</code>
-  <technique sid="t"><pass sid="p">
-    <shader stage="VERTEXPROGRAM"><name source="vs">main</name></shader>
-    <shader stage="FRAGMENTPROGRAM"><name source="fs">main</name></shader>
-  </pass></technique>
-</profile_GLSL></effect></library_effects>"""
+</code>""")
 
 
 def test_varyings_declared_by_one_stage_become_private(tmp_path):
@@ -751,22 +758,15 @@ def test_crlf_shader_files(tmp_path):
     (tmp_path / "shader.vert").write_bytes(
         b"#version 120\r\n#include \"common.glsl\"\r\nvoid main() { gl_Position = tint(); }\r\n")
     (tmp_path / "shader.frag").write_bytes(b"#version 120\rvoid main()\r{\r  oops;\r}\r")
-    doc = write(tmp_path, """
-<library_effects><effect id="fx"><profile_GLSL>
+    doc = write(tmp_path, one_pass_effect("""
   <include sid="vs" url="shader.vert"/>
-  <include sid="fs" url="shader.frag"/>
-  <technique sid="t"><pass sid="p">
-    <shader stage="VERTEXPROGRAM"><name source="vs">main</name></shader>
-    <shader stage="FRAGMENTPROGRAM"><name source="fs">main</name></shader>
-  </pass></technique>
-</profile_GLSL></effect></library_effects>""")
+  <include sid="fs" url="shader.frag"/>"""))
     _, diags = compile_docs(tmp_path, [doc.name], tmp_path / "out", ["glsl"])
     errors = [(d.code, d.file, d.line) for d in diags if d.severity == "error"]
     assert errors == [("FXC304", "shader.frag", 4)], [d.format() for d in diags]
 
 
-PORTABLE = """
-<library_effects><effect id="fx"><profile_GLSL>
+PORTABLE = one_pass_effect("""
   <code sid="vs">
 #ifdef GL_ES
 #define LOWP lowp
@@ -791,12 +791,7 @@ varying LOWP vec4 v_color;
 varying vec4 gl_TexCoord[2];
 void main() { gl_FragColor = v_color * gl_TexCoord[1]; }
 </code>
-  <newparam sid="w"><float4>1 2 3 4</float4></newparam>
-  <technique sid="t"><pass sid="p">
-    <shader stage="VERTEXPROGRAM"><name source="vs">main</name></shader>
-    <shader stage="FRAGMENTPROGRAM"><name source="fs">main</name></shader>
-  </pass></technique>
-</profile_GLSL></effect></library_effects>"""
+  <newparam sid="w"><float4>1 2 3 4</float4></newparam>""")
 
 
 def test_portable_legacy_idioms(tmp_path):
@@ -824,8 +819,7 @@ def test_portable_legacy_idioms(tmp_path):
 
 
 def test_dual_source_outputs_keep_their_index(tmp_path):
-    doc = write(tmp_path, """
-<library_effects><effect id="fx"><profile_GLSL>
+    doc = write(tmp_path, one_pass_effect("""
   <code sid="vs">#version 330
 in vec3 POSITION;
 void main() { gl_Position = vec4(POSITION, 1.0); }
@@ -834,12 +828,7 @@ void main() { gl_Position = vec4(POSITION, 1.0); }
 layout(location = 0, index = 0) out vec4 color;
 layout(location = 0, index = 1) out vec4 factor;
 void main() { color = vec4(1.0); factor = vec4(0.5); }
-</code>
-  <technique sid="t"><pass sid="p">
-    <shader stage="VERTEXPROGRAM"><name source="vs">main</name></shader>
-    <shader stage="FRAGMENTPROGRAM"><name source="fs">main</name></shader>
-  </pass></technique>
-</profile_GLSL></effect></library_effects>""")
+</code>"""))
     out = tmp_path / "out"
     manifest, diags = compile_docs(tmp_path, [doc.name], out, ["glsl", "vulkan"])
     assert [d.format() for d in diags if d.severity == "error"] == []
@@ -857,18 +846,12 @@ def test_renamed_struct_members_and_odd_include_names(tmp_path):
     #include names a file, so '#' and ' ' in it are part of the name, not a URI fragment."""
     (tmp_path / "sub").mkdir()
     (tmp_path / "sub" / "a#b c.glsl").write_text("vec4 half_of(vec4 v) { return v * 0.5; }\n")
-    doc = write(tmp_path, """
-<library_effects><effect id="fx"><profile_GLSL>
+    doc = write(tmp_path, one_pass_effect("""
   <code sid="vs">void main() { gl_Position = ftransform(); }</code>
   <code sid="fs">#include "sub/a#b c.glsl"
 struct Layer { vec4 texture; float weight; };
 void main() { Layer l; l.texture = vec4(1.0); l.weight = 0.5;
-  gl_FragColor = half_of(l.texture * l.weight); }</code>
-  <technique sid="t"><pass sid="p">
-    <shader stage="VERTEXPROGRAM"><name source="vs">main</name></shader>
-    <shader stage="FRAGMENTPROGRAM"><name source="fs">main</name></shader>
-  </pass></technique>
-</profile_GLSL></effect></library_effects>""")
+  gl_FragColor = half_of(l.texture * l.weight); }</code>"""))
     out = tmp_path / "out"
     manifest, diags = compile_docs(tmp_path, [doc.name], out, ["glsl", "vulkan"])
     assert [d.format() for d in diags if d.severity == "error"] == []
@@ -881,8 +864,7 @@ void main() { Layer l; l.texture = vec4(1.0); l.weight = 0.5;
 def test_uniform_blocks_with_an_instance_name(tmp_path):
     """`uniform Scene { ... } scene;` reflects as Scene.member: the members are active,
     with offsets and the FXC308 check, and the block's set/binding is what fxc wrote."""
-    doc = write(tmp_path, """
-<library_effects><effect id="fx"><profile_GLSL>
+    doc = write(tmp_path, one_pass_effect("""
   <code sid="vs">#version 140
 in vec4 POSITION;
 layout(std140) uniform Scene { mat4 mvp; vec4 tint; } scene;
@@ -893,12 +875,7 @@ void main() { c = scene.tint; gl_Position = scene.mvp * POSITION; }
 in vec4 c;
 out vec4 color;
 void main() { color = c; }
-</code>
-  <technique sid="t"><pass sid="p">
-    <shader stage="VERTEXPROGRAM"><name source="vs">main</name></shader>
-    <shader stage="FRAGMENTPROGRAM"><name source="fs">main</name></shader>
-  </pass></technique>
-</profile_GLSL></effect></library_effects>""")
+</code>"""))
     out = tmp_path / "out"
     manifest, diags = compile_docs(tmp_path, [doc.name], out, ["glsl", "vulkan"])
     assert [d.format() for d in diags if d.severity == "error"] == []
@@ -940,15 +917,9 @@ def test_reserved_words_by_version(tmp_path, fragment, renamed_on_vulkan):
     vertex = (f"{version}{'in' if version else 'attribute'} vec4 POSITION;\n"
               f"{'out' if version else 'varying'} vec2 uv;\n"
               "void main() { uv = POSITION.xy; gl_Position = POSITION; }")
-    doc = write(tmp_path, f"""
-<library_effects><effect id="fx"><profile_GLSL>
+    doc = write(tmp_path, one_pass_effect(f"""
   <code sid="vs">{vertex}</code>
-  <code sid="fs">{fragment}</code>
-  <technique sid="t"><pass sid="p">
-    <shader stage="VERTEXPROGRAM"><name source="vs">main</name></shader>
-    <shader stage="FRAGMENTPROGRAM"><name source="fs">main</name></shader>
-  </pass></technique>
-</profile_GLSL></effect></library_effects>""")
+  <code sid="fs">{fragment}</code>"""))
     out = tmp_path / "out"
     manifest, diags = compile_docs(tmp_path, [doc.name], out, ["glsl", "vulkan"])
     assert [d.format() for d in diags if d.severity == "error"] == []
@@ -960,8 +931,7 @@ def test_reserved_words_by_version(tmp_path, fragment, renamed_on_vulkan):
 def test_interface_blocks_and_vertex_index_on_vulkan(tmp_path):
     """GLSL 1.50 interface blocks get one location run per block name on vulkan, and
     gl_VertexID/gl_InstanceID become gl_VertexIndex/gl_InstanceIndex there."""
-    doc = write(tmp_path, """
-<library_effects><effect id="fx"><profile_GLSL>
+    doc = write(tmp_path, one_pass_effect("""
   <code sid="vs">#version 150
 in vec4 POSITION;
 out float id;
@@ -974,12 +944,7 @@ in VS_OUT { vec2 uv; vec3 n; } fs_in;
 in float id;
 out vec4 color;
 void main() { color = vec4(fs_in.uv, fs_in.n.x, id); }
-</code>
-  <technique sid="t"><pass sid="p">
-    <shader stage="VERTEXPROGRAM"><name source="vs">main</name></shader>
-    <shader stage="FRAGMENTPROGRAM"><name source="fs">main</name></shader>
-  </pass></technique>
-</profile_GLSL></effect></library_effects>""")
+</code>"""))
     out = tmp_path / "out"
     manifest, diags = compile_docs(tmp_path, [doc.name], out, ["glsl", "vulkan"])
     assert [d.format() for d in diags if d.severity == "error"] == []
@@ -1003,14 +968,8 @@ def test_backslash_include_url_resolves_nested_includes(tmp_path):
     (tmp_path / "shaders" / "a.h").write_text(
         '#include "b.h"\nvoid main() { gl_FragColor = f(); }\n')
     (tmp_path / "shaders" / "b.h").write_text("vec4 f() { return vec4(1.0); }\n")
-    doc = write(tmp_path, """
-<library_effects><effect id="fx"><profile_GLSL>
+    doc = write(tmp_path, one_pass_effect("""
   <code sid="vs">void main() { gl_Position = ftransform(); }</code>
-  <include sid="fs" url="shaders\\a.h"/>
-  <technique sid="t"><pass sid="p">
-    <shader stage="VERTEXPROGRAM"><name source="vs">main</name></shader>
-    <shader stage="FRAGMENTPROGRAM"><name source="fs">main</name></shader>
-  </pass></technique>
-</profile_GLSL></effect></library_effects>""")
+  <include sid="fs" url="shaders\\a.h"/>"""))
     _, diags = compile_docs(tmp_path, [doc.name], tmp_path / "out", ["glsl"])
     assert [d.format() for d in diags if d.severity == "error"] == []
