@@ -589,6 +589,11 @@ class _RefusingResolver(etree.Resolver):
 _DOCTYPE_MARKS = tuple("<!DOCTYPE".encode(e) for e in ("utf-8", "utf-16-le", "utf-16-be",
                                                         "utf-32-le", "utf-32-be"))
 _EXTERNAL_ID = re.compile(r"<!DOCTYPE\s+[^\s\[>]+\s+(SYSTEM|PUBLIC)\b")
+#: How the first bytes tell the encoding, UTF-32 before UTF-16 (their BOMs share a prefix).
+_SNIFF = (((b"\xff\xfe\x00\x00", b"\x00\x00\xfe\xff"), "utf-32"),
+          ((b"<\x00\x00\x00",), "utf-32-le"), ((b"\x00\x00\x00<",), "utf-32-be"),
+          ((b"\xff\xfe", b"\xfe\xff"), "utf-16"), ((b"<\x00",), "utf-16-le"),
+          ((b"\x00<",), "utf-16-be"))
 _INTERNAL_SUBSET = re.compile(r"<!DOCTYPE\s+[^\s\[>]+\s*\[")
 
 
@@ -600,20 +605,8 @@ def _doctype_refusal(data: bytes) -> str | None:
     """
     if not any(mark in data for mark in _DOCTYPE_MARKS):
         return None
-    if data.startswith((b"\xff\xfe\x00\x00", b"\x00\x00\xfe\xff")):
-        text = data.decode("utf-32", errors="replace")
-    elif data.startswith(b"<\x00\x00\x00"):
-        text = data.decode("utf-32-le", errors="replace")
-    elif data.startswith(b"\x00\x00\x00<"):
-        text = data.decode("utf-32-be", errors="replace")
-    elif data.startswith((b"\xff\xfe", b"\xfe\xff")):
-        text = data.decode("utf-16", errors="replace")
-    elif data.startswith(b"<\x00"):
-        text = data.decode("utf-16-le", errors="replace")
-    elif data.startswith(b"\x00<"):
-        text = data.decode("utf-16-be", errors="replace")
-    else:
-        text = data.decode("utf-8", errors="replace")
+    encoding = next((enc for marks, enc in _SNIFF if data.startswith(marks)), "utf-8")
+    text = data.decode(encoding, errors="replace")
     at = text.find("<!DOCTYPE")
     if at < 0:
         return None
