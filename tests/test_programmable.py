@@ -973,3 +973,26 @@ def test_backslash_include_url_resolves_nested_includes(tmp_path):
   <include sid="fs" url="shaders\\a.h"/>"""))
     _, diags = compile_docs(tmp_path, [doc.name], tmp_path / "out", ["glsl"])
     assert [d.format() for d in diags if d.severity == "error"] == []
+
+
+def test_alternative_declarations_take_the_active_type(tmp_path):
+    """`#ifdef A uniform vec4 tint; #else uniform vec3 tint; #endif`: the scan sees both,
+    glslang's reflection knows which one is compiled; the binding is checked against it."""
+    doc = write(tmp_path, one_pass_effect("""
+  <code sid="vs">void main() { gl_Position = ftransform(); }</code>
+  <code sid="fs">#ifdef USE_RGBA
+uniform vec4 tint;
+#else
+uniform vec3 tint;
+#endif
+void main() { gl_FragColor = vec4(tint, 1.0); }</code>
+  <newparam sid="tintp"><float3>1 0 0</float3></newparam>""").replace(
+        '<name source="fs">main</name>',
+        '<name source="fs">main</name><bind symbol="tint"><param ref="tintp"/></bind>'))
+    out = tmp_path / "out"
+    manifest, diags = compile_docs(tmp_path, [doc.name], out, ["glsl", "vulkan"])
+    assert [d.format() for d in diags if d.severity == "error"] == []
+    (mat,) = manifest["documents"][0]["materials"]
+    for tname in ("glsl", "vulkan"):
+        tint = by(mat["targets"][tname]["passes"][0]["uniforms"])["tint"]
+        assert (tint["type"], tint["value"]) == ("vec3", [1.0, 0.0, 0.0])

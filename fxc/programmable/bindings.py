@@ -220,6 +220,10 @@ def analyse(ps: Pass, scope: PassScope, srcs: dict[str, StageSource],
             active.add(_symbol_key(s.name))
             reflected_type.setdefault(_symbol_key(s.name), (s.type, 1))
 
+    for name, u in list(declared.items()):  # `#if`/`#else` alternatives: the scan saw all
+        rtype = reflected_type.get(name, ("", 0))[0]  # of them, glslang the active one
+        if rtype[:1].isalpha() and u.block is None and rtype != u.type:
+            declared[name] = replace(u, type=rtype)
     for name, u in list(declared.items()):  # a size glsl_text could not evaluate
         if u.array and not _LITERAL_ARRAY.fullmatch(u.array):
             size = reflected_type.get(name, (None, 0))[1]
