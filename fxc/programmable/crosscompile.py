@@ -206,8 +206,7 @@ def _rewrite_identifiers(st: _Stage, masked: str, spans: list[tuple[int, int]],
         elif name in renames:
             edits.append((ident.start, ident.end, renames[name]))
     for m in re.finditer(r"\.\s*([A-Za-z_]\w*)", masked):  # a renamed struct member's uses
-        if m.group(1) in renames and not inside(m.start(1)) and not (
-                m.start() and (masked[m.start() - 1].isdigit())):
+        if m.group(1) in renames and not inside(m.start(1)):
             edits.append((m.start(1), m.end(1), renames[m.group(1)]))
     return edits
 
@@ -365,8 +364,7 @@ def translate(srcs: dict[str, StageSource], analysis: Analysis, target: Target |
     for d, name, typ, array in vertex_inputs:
         a = bound.get(name)
         slots = location_slots(typ, array)
-        m = re.search(r"location\s*=\s*(\d+)", d.layout or "")
-        loc = int(m.group(1)) if m else None
+        loc = _layout_number(d, "location")
         if loc is None and a is not None and a.semantic in prefer:
             want = prefer[a.semantic] + a.input_set
             if all(want + i not in taken for i in range(slots)) and want + slots <= limit:
@@ -432,13 +430,13 @@ def translate(srcs: dict[str, StageSource], analysis: Analysis, target: Target |
         for d in fst.decls:
             if d.kind == "variable" and d.storage == "out":
                 for dec in d.declarators:
-                    m = re.search(r"location\s*=\s*(\d+)", d.layout or "")
-                    loc = int(m.group(1)) if m else nxt
-                    mi = re.search(r"\bindex\s*=\s*(\d+)", d.layout or "")
+                    loc = _layout_number(d, "location")
+                    loc = nxt if loc is None else loc
+                    index = _layout_number(d, "index")
                     out_loc[dec.name] = loc
                     nxt = max(nxt, loc + location_slots(d.type, dec.array))
                     outputs.append({"name": renames.get(dec.name, dec.name), "location": loc,
-                                    **({"index": int(mi.group(1))} if mi else {})})
+                                    **({"index": index} if index is not None else {})})
 
     # ---- uniforms: FxParams (vulkan), samplers' units or bindings
     loose = [u for u in analysis.uniforms if u.block is None and not u.opaque]
@@ -525,6 +523,12 @@ def _interface(need: str) -> tuple[dict | None, str]:
     return None, ""
 
 
+def _layout_number(d: Decl, key: str) -> int | None:
+    """`location = 3` / `index = 1` of a declaration's own layout qualifier."""
+    m = re.search(rf"\b{key}\s*=\s*(\d+)", d.layout or "")
+    return int(m.group(1)) if m else None
+
+
 def _rewritten(d: Decl, stage: str, vk: bool) -> bool:
     """Whether fxc rewrites this global declaration for a core/Vulkan target."""
     if d.kind == "block":
@@ -594,8 +598,8 @@ def _declaration(d: Decl, text: str, stage: str, t: Target, renames: dict[str, s
                 if explicit_varyings and dec.name in var_loc else ""
             out.append(f"{lay}{_qualifiers(d, storage)} {typ} {tail};")
         else:  # fragment outputs (a dual-source `index` kept)
-            mi = re.search(r"\bindex\s*=\s*(\d+)", d.layout or "")
-            index = f", index = {mi.group(1)}" if mi else ""
+            n = _layout_number(d, "index")
+            index = f", index = {n}" if n is not None else ""
             lay = f"layout(location = {out_loc[dec.name]}{index}) " \
                 if t.data["binding"]["explicit_output_locations"] else ""
             out.append(f"{lay}{_qualifiers(d, 'out')} {typ} {tail};")
