@@ -11,6 +11,9 @@ every span indexes the original text, so a rewrite can keep each line where it w
 
 from __future__ import annotations
 
+import ast
+import functools
+import operator
 import re
 from dataclasses import dataclass, replace
 
@@ -271,26 +274,33 @@ def global_declarations(text: str) -> list[Decl]:
 
     Array sizes written with a `#define`d name or a global `const int` (`[N]`, `[N * 2]`)
     are evaluated, so that locations and block members get their real size: fxc moves
-    declarations (into FxParams, say) where those names are not defined.
+    declarations (into FxParams, say) where those names are not defined. A text is scanned
+    once per run, however many targets rewrite it.
     """
+    return list(_declarations(text))
+
+
+@functools.lru_cache(maxsize=512)
+def _declarations(text: str) -> tuple[Decl, ...]:
     masked = mask_comments(text)
     code = mask_directives(masked)
     # `#define LOWP lowp` / `#define LOWP` (per #if branch): qualifiers to the scanner, which
     # blanks their uses; rewritten declarations then carry the qualifiers they parsed
-    quals = {m.group(1) for m in _DEFINE_ANY.finditer(masked)
+    quals = {m.group(1) for m in _DEFINE.finditer(masked)
              if all(w in QUALIFIERS for w in m.group(2).split())}
     if quals:
         code = re.sub(r"\b(" + "|".join(map(re.escape, sorted(quals))) + r")\b",
                       lambda m: " " * len(m.group(0)), code)
     decls = [parse_statement(code, s, e, b) for s, e, b in _statements(code)]
     consts = _integer_constants(masked, decls)
-    return [_sized(d, consts) for d in decls] if consts else decls
+    return tuple(_sized(d, consts) for d in decls) if consts else tuple(decls)
 
 
-_DEFINE = re.compile(r"^[ \t]*#[ \t]*define[ \t]+([A-Za-z_]\w*)[ \t]+(.+?)[ \t]*$", re.M)
-_DEFINE_ANY = re.compile(r"^[ \t]*#[ \t]*define[ \t]+([A-Za-z_]\w*)(?![\w(])[ \t]*(.*?)[ \t]*$",
-                         re.M)
-_ARITHMETIC = re.compile(r"[\d\s+\-*/()]+")
+#: An object-like macro (a function-like one, `F(x)`, is not matched) and its body.
+_DEFINE = re.compile(r"^[ \t]*#[ \t]*define[ \t]+([A-Za-z_]\w*)(?![\w(])[ \t]*(.*?)[ \t]*$",
+                     re.M)
+_ARITHMETIC = {ast.Add: operator.add, ast.Sub: operator.sub, ast.Mult: operator.mul,
+               ast.Div: operator.floordiv, ast.FloorDiv: operator.floordiv}
 
 
 def _integer_constants(masked: str, decls: list[Decl]) -> dict[str, int]:
@@ -308,16 +318,29 @@ def _integer_constants(masked: str, decls: list[Decl]) -> dict[str, int]:
 
 
 def _evaluate(expr: str, consts: dict[str, int]) -> int | None:
+    """An integer constant expression of literals, known names and + - * / ( ), or None."""
     expr = re.sub(r"\b(\d+)[uU]\b", r"\1", expr)  # 4u
-    expr = re.sub(r"\b([A-Za-z_]\w*)\b", lambda m: str(consts.get(m.group(1), m.group(1))),
-                  expr)
-    if not _ARITHMETIC.fullmatch(expr) or "**" in expr or "//" in expr or len(expr) > 64:
-        return None  # only integer + - * / ( ): nothing eval could do harm with
-    try:
-        value = eval(expr.replace("/", "//"), {"__builtins__": {}}, {})  # digits and + - * / ()
-    except (ArithmeticError, SyntaxError):
+    if len(expr) > 64:
         return None
-    return value if isinstance(value, int) and value >= 0 else None
+    try:
+        value = _integer(ast.parse(expr.strip(), mode="eval").body, consts)
+    except (SyntaxError, ValueError, ArithmeticError):
+        return None
+    return value if value >= 0 else None
+
+
+def _integer(node: ast.expr, consts: dict[str, int]) -> int:
+    if isinstance(node, ast.Constant) and type(node.value) is int:
+        return node.value
+    if isinstance(node, ast.Name) and node.id in consts:
+        return consts[node.id]
+    if isinstance(node, ast.UnaryOp) and isinstance(node.op, (ast.USub, ast.UAdd)):
+        v = _integer(node.operand, consts)
+        return -v if isinstance(node.op, ast.USub) else v
+    if isinstance(node, ast.BinOp) and type(node.op) in _ARITHMETIC:
+        return _ARITHMETIC[type(node.op)](_integer(node.left, consts),
+                                          _integer(node.right, consts))
+    raise ValueError(node)
 
 
 def _sized_array(array: str, consts: dict[str, int]) -> str:
