@@ -240,7 +240,7 @@ class Document:
         return Resource(uri, t.display, exists, refused=False, _loader=self.loader,
                         _loc=t.loc if exists else None)
 
-    def _bases(self, context: etree._Element | None) -> list[str]:
+    def xml_bases(self, context: etree._Element | None) -> list[str]:
         """xml:base values on context and its ancestors, outermost first."""
         if context is None:
             return []
@@ -395,7 +395,7 @@ class Loader:
         """Join a URI with the document's URI and xml:base, leniently; emits FXC007/FXC009."""
         line = doc.line(context)
         base = doc._uri
-        for b in doc._bases(context):
+        for b in doc.xml_bases(context):
             base = urljoin(base, self._lenient(doc, b, line))
         text = self._lenient(doc, uri.strip(), line)
         if not text:

@@ -12,7 +12,7 @@ from pathlib import Path
 from .diagnostics import make
 from .document import Loader
 from .model import Diagnostic, Effect, Origin, ResolvedDocument
-from .read import read_document, read_effect, read_image
+from .read import read_document, read_effect, read_library_images
 from .resolve import resolve_document
 
 
@@ -43,10 +43,8 @@ def resolve_file(loader: Loader, path: Path) -> ResolvedDocument:
                 hit = None
             fx = read_effect(hit[0], hit[1]) if hit else None
             if fx is not None and hit[0] is not doc:  # resolved against its own document
-                root = hit[0].root
-                images = tuple(read_image(hit[0], i) for lib in root.iter(
-                    hit[0].q("library_images")) for i in lib.findall(hit[0].q("image")))
-                fx = replace(fx, home_images=images, home_version=hit[0].version)
+                fx = replace(fx, home_images=read_library_images(hit[0]),
+                             home_version=hit[0].version)
             effect_cache[url] = fx
         return effect_cache[url]
 

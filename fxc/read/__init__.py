@@ -137,7 +137,7 @@ def read_material(doc: Document, el: etree._Element) -> Material:
         doc.diag("error", "FXC040", f"material {el.get('id')!r}: <instance_effect> has no url",
                  ie)
     elif not url.startswith("#"):  # another document: relative to the xml:base in force
-        for base in reversed(doc._bases(ie)):
+        for base in reversed(doc.xml_bases(ie)):
             url = urljoin(base, url)
     return Material(
         id=el.get("id"), name=el.get("name"), effect_url=url,
@@ -156,11 +156,16 @@ def read_instance(doc: Document, el: etree._Element) -> MaterialInstance:
                             doc.origin(el))
 
 
+def read_library_images(doc: Document) -> tuple[Image, ...]:
+    """The images of every <library_images>, in document order."""
+    return tuple(read_image(doc, i) for lib in doc.root.iter(doc.q("library_images"))
+                 for i in lib.findall(doc.q("image")))
+
+
 def read_document(doc: Document) -> DocumentModel:
     """Read every effect, image, material and material instance, in document order."""
     root = doc.root
-    images = [read_image(doc, i)
-              for lib in root.iter(doc.q("library_images")) for i in lib.findall(doc.q("image"))]
+    images = read_library_images(doc)
     effects = [read_effect(doc, e)
                for lib in root.iter(doc.q("library_effects")) for e in lib.findall(doc.q("effect"))]
     materials = [read_material(doc, m) for lib in root.iter(doc.q("library_materials"))
@@ -169,6 +174,6 @@ def read_document(doc: Document) -> DocumentModel:
     instances = [read_instance(doc, i) for i in root.iter(doc.q("instance_material"))
                  if not any(a.tag == extra for a in i.iterancestors())]  # extras are not scene
     return DocumentModel(
-        source=doc.display, collada_version=doc.version, images=tuple(images),
+        source=doc.display, collada_version=doc.version, images=images,
         effects=tuple(effects), materials=tuple(materials), instances=tuple(instances),
     )
