@@ -540,11 +540,11 @@ class ResolvedParam:
         if self.modifier:
             out["modifier"] = self.modifier
         if self.annotations:
-            out["annotations"] = {  # several of one name: a list, in document order
-                a.name: [param_value_json(x.value) for x in self.annotations
-                         if x.name == a.name] if sum(x.name == a.name for x in
-                                                     self.annotations) > 1
-                else param_value_json(a.value) for a in self.annotations}
+            by_name: dict[str, list] = {}
+            for a in self.annotations:
+                by_name.setdefault(a.name, []).append(param_value_json(a.value))
+            # several of one name: a list, in document order
+            out["annotations"] = {k: v[0] if len(v) == 1 else v for k, v in by_name.items()}
         return out
 
 

@@ -85,6 +85,17 @@ def _merge_extras(*holders) -> dict:
     return out
 
 
+def _image_index(library: tuple[Image, ...], *effects: Effect) -> dict[str, Image]:
+    """Image ids of a document: its libraries' first, then those declared in effects and
+    profiles (ids are document-wide; the first declaration of an id wins)."""
+    out: dict[str, Image] = {}
+    for img in (*library, *(i for fx in effects
+                            for i in (*fx.images, *(j for p in fx.profiles for j in p.images)))):
+        if img.id:
+            out.setdefault(img.id, img)
+    return out
+
+
 class _Resolver:
     def __init__(self, model: DocumentModel, diagnostics: list[Diagnostic],
                  find_effect: EffectLookup | None) -> None:
@@ -92,14 +103,7 @@ class _Resolver:
         self.diags = diagnostics
         self.find_effect = find_effect
         self.v15 = model.collada_version.startswith("1.5")
-        self.images: dict[str, Image] = {}
-        for img in model.images:
-            if img.id:
-                self.images.setdefault(img.id, img)
-        for fx in model.effects:
-            for img in fx.images + tuple(i for p in fx.profiles for i in p.images):
-                if img.id:
-                    self.images.setdefault(img.id, img)
+        self.images = _image_index(model.images, *model.effects)
         self.effects: dict[str, Effect] = {}
         for fx in model.effects:  # a duplicate id: the first one, as FXC012 says
             if fx.id:
@@ -380,11 +384,7 @@ class _Resolver:
         if effect.home_images is None:
             return self._material(effect, material)
         saved = self.images, self.v15  # another document's effect: its ids, its defaults
-        self.images = {}
-        for img in (*effect.images, *(i for p in effect.profiles for i in p.images),
-                    *effect.home_images):
-            if img.id:
-                self.images.setdefault(img.id, img)
+        self.images = _image_index(effect.home_images, effect)
         self.v15 = (effect.home_version or "").startswith("1.5")
         try:
             return self._material(effect, material)
