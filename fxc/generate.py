@@ -280,10 +280,6 @@ def _float_value(name: str, ch: ResolvedChannel | None) -> float:
     return float(ch.value[0])
 
 
-def _states_json(states: SamplerStates) -> dict:
-    return states.to_json()
-
-
 def _filled(states: SamplerStates | None) -> SamplerStates:
     """Defaults for any field left None (the resolver fills them; be safe anyway)."""
     if states is None:
@@ -383,7 +379,7 @@ class _Builder:
         info = SamplerInfo(name=name, type="sampler2D", collada_type=rs.type, unit=unit,
                            set=set_, binding=binding, sid=rs.sid, channels=(ch.name,),
                            texcoord_sets=(s,), image=image,
-                           collada_states=_states_json(states), states=mapped)
+                           collada_states=states.to_json(), states=mapped)
         self._sampler_by_key[key] = index
         self.samplers.append(info)
         return info
@@ -624,7 +620,7 @@ def _values(material: ResolvedMaterial, applied: list[str], b: _Builder) -> dict
                 entry["image"] = None if img is None else {
                     "id": img.id, "uri": img.uri, "path": img.path, "exists": img.exists}
                 entry["sampler_sid"] = rs.sid
-                entry["collada_states"] = _states_json(_filled(rs.states))
+                entry["collada_states"] = _filled(rs.states).to_json()
         if ch is not None and ch.param and ch.param in material.params:
             entry["semantic"] = material.params[ch.param].semantic
         out[name] = entry

@@ -34,7 +34,6 @@ from ..model import (
     Origin,
     Pass,
     ResolvedMaterial,
-    SamplerStates,
 )
 from ..targets import Target
 from . import crosscompile, sources
@@ -243,10 +242,6 @@ def _stage_files(p: _Pass, t: Target, tr: crosscompile.Translation, emit: Emit,
     return stages, reflections
 
 
-def _states_json(s: SamplerStates) -> dict:
-    return s.to_json()
-
-
 def _pass_entry(p: _Pass, m: ResolvedMaterial, t: Target, tr: crosscompile.Translation,
                 emit: Emit) -> tuple[dict | None, list[Diagnostic]]:
     assert p.analysis is not None and m.program is not None
@@ -324,7 +319,7 @@ def _pass_entry(p: _Pass, m: ResolvedMaterial, t: Target, tr: crosscompile.Trans
                      "collada_type": rs.type if rs else None, "unit": where.get("unit"),
                      "set": where.get("set"), "binding": where.get("binding"),
                      "sid": rs.sid if rs else None, "param": u.param, "image": image,
-                     "collada_states": _states_json(states), "states": mapped,
+                     "collada_states": states.to_json(), "states": mapped,
                      "stages": list(u.stages), "active": u.active, "source": u.source}
             samplers.append(entry)
             sampler_index += 1

@@ -131,6 +131,9 @@ def _read_member(data: bytes, rest: list[str], rel: str) -> bytes:
     raise FileNotFoundError(f"{rel}: no such archive member")
 
 
+MAX_PIXELS = 8192 * 8192  # 256 MB as RGBA: beyond it a preview texture is a decompression bomb
+
+
 class TextureLoader:
     """Loads each image once per process (backends keep one loader for a whole run)."""
 
@@ -202,9 +205,6 @@ class TextureLoader:
         levels, sizes = mip_chain(rgba)
         digest = hashlib.sha256(levels[0]).hexdigest()[:16]
         return TextureData(f"{digest}-{pw}x{ph}", levels, sizes, path), tuple(diags)
-
-
-MAX_PIXELS = 8192 * 8192  # 256 MB as RGBA: beyond it a preview texture is a decompression bomb
 
 
 def to_rgba(im: Image.Image) -> tuple[Image.Image, str | None]:

@@ -11,10 +11,11 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Any
 
-# GL enum names for the COLLADA filter vocabulary. 1.4.1 also writes the combined GL names
-# (LINEAR_MIPMAP_LINEAR...) in <minfilter>; those are taken as written.
+# The GL texture parameter of each COLLADA wrap axis (a target lists the axes it has).
 _GL_WRAP_AXES = {"wrap_s": "GL_TEXTURE_WRAP_S", "wrap_t": "GL_TEXTURE_WRAP_T",
                  "wrap_p": "GL_TEXTURE_WRAP_R"}
+# GL enum names for the COLLADA filter vocabulary. 1.4.1 also writes the combined GL names
+# (LINEAR_MIPMAP_LINEAR...) in <minfilter>; those are taken as written.
 _GL_COMBINED_MIN = {
     "NEAREST_MIPMAP_NEAREST", "LINEAR_MIPMAP_NEAREST", "NEAREST_MIPMAP_LINEAR",
     "LINEAR_MIPMAP_LINEAR",
