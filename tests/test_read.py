@@ -289,8 +289,8 @@ void main() { gl_FragColor = c; }</code>
         {"type": "string", "value": ["a"]}, {"type": "string", "value": ["b"]}]
     arr = """<library_effects><effect id="fx"><profile_COMMON>
   <newparam sid="a"><array length="2"><float>1</float><float>2</float></array></newparam>
-  <newparam sid="b"><float><annotate name="s"><sampler2D><source>x</source></sampler2D>
-  </annotate>1</float></newparam>
+  <newparam sid="b"><annotate name="s"><sampler2D><source>x</source></sampler2D></annotate>
+    <float>1</float></newparam>
   <technique sid="t"><constant/></technique></profile_COMMON></effect></library_effects>
 <library_materials><material id="m"><instance_effect url="#fx"/></material></library_materials>"""
     (doc,) = resolve_files([write(tmp_path, arr, name="arr.dae")], tmp_path)
@@ -298,6 +298,8 @@ void main() { gl_FragColor = c; }</code>
         "params"]
     assert params["a"]["value"] == {"type": "array", "value": [
         {"type": "float", "value": [1.0]}, {"type": "float", "value": [2.0]}]}
+    assert params["b"]["annotations"]["s"] == {"type": "sampler2D", "source": "x",
+                                               "image_url": None}
     loader = Loader(tmp_path)
     (profile,) = read_document(loader.load(tmp_path / "doc.dae")).effects[0].profiles
     code = profile.code[0].text
