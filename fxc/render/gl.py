@@ -144,12 +144,7 @@ class GLRenderer:
         gl.glDepthMask(True)
         fbo.clear(0.0, 0.0, 0.0, 0.0, depth=1.0)
         color.write(np.ascontiguousarray(frame.background[::-1]).tobytes(), alignment=1)
-        for p in frame.passes:
-            try:
-                self._draw(p, frame, diags)
-            except BackendError as exc:
-                diags.append(make("error", "FXC211", f"{self.name}: {frame.label}: {exc}",
-                                  file=frame.source))
+        glstate.draw_passes(frame, self._draw, self.name, diags)
         err = gl.glGetError()
         if err:
             diags.append(make("error", "FXC211", f"{self.name}: {frame.label}: GL error "

@@ -123,17 +123,7 @@ class GLES2Renderer:
         GL.glTexSubImage2D(GL.GL_TEXTURE_2D, 0, 0, 0, frame.width, frame.height, GL.GL_RGBA,
                            GL.GL_UNSIGNED_BYTE,
                            np.ascontiguousarray(frame.background[::-1]).tobytes())
-        for p in frame.passes:
-            try:
-                self._draw(p, frame, diags)
-            except BackendError as exc:
-                diags.append(make("error", "FXC211", f"gles2: {frame.label}: {exc}",
-                                  file=frame.source))
-            except Exception as exc:
-                if type(exc).__name__ != "GLError":
-                    raise
-                diags.append(make("error", "FXC211", f"gles2: {frame.label}: GL error {exc}",
-                                  file=frame.source))
+        glstate.draw_passes(frame, self._draw, "gles2", diags)
         GL.glPixelStorei(GL.GL_PACK_ALIGNMENT, 1)
         out = np.zeros((frame.height, frame.width, 4), dtype=np.uint8)
         GL.glReadPixels(0, 0, frame.width, frame.height, GL.GL_RGBA, GL.GL_UNSIGNED_BYTE, out)

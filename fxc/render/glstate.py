@@ -8,9 +8,12 @@ lacks (GL_SRC1_COLOR on ES 2.0) is a diagnostic and the default is kept.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from types import ModuleType
 
-from .engine import BlendState, DepthState, PreparedPass, RasterState
+from ..diagnostics import make
+from ..model import Diagnostic
+from .engine import BackendError, BlendState, DepthState, Frame, PreparedPass, RasterState
 
 # Extension enums PyOpenGL keeps in extension modules rather than the core namespace.
 _EXTRA_ENUMS = {
@@ -158,3 +161,20 @@ def upload_cube(gl: ModuleType, tex) -> int:
         for level, ((w, h), data) in enumerate(zip(tex.sizes, tex.levels)):
             gl.glTexImage2D(first + face, level, rgba, w, h, 0, rgba, ubyte, data)
     return name
+
+
+def draw_passes(frame: Frame, draw: Callable[[PreparedPass, Frame, list[Diagnostic]], None],
+                backend: str, diags: list[Diagnostic]) -> None:
+    """Every pass of `frame` through `draw`; a pass that fails is an FXC211 and the others
+    still draw (PyOpenGL's GLError included: the GL renderers share this)."""
+    for p in frame.passes:
+        try:
+            draw(p, frame, diags)
+        except BackendError as exc:
+            diags.append(make("error", "FXC211", f"{backend}: {frame.label}: {exc}",
+                              file=frame.source))
+        except Exception as exc:
+            if type(exc).__name__ != "GLError":
+                raise
+            diags.append(make("error", "FXC211", f"{backend}: {frame.label}: GL error {exc}",
+                              file=frame.source))
