@@ -20,7 +20,7 @@ from pathlib import Path
 from . import __version__, glslang, programmable
 from .diagnostics import make
 from .generate import GeneratedProgram, generate
-from .model import Diagnostic, ResolvedMaterial
+from .model import PROGRAMMABLE_PROFILES, Diagnostic, ResolvedMaterial
 from .targets import Target, load_target
 
 Item = tuple[str, str, list[ResolvedMaterial], list[Diagnostic]]
@@ -187,7 +187,7 @@ def compile_materials(
                      "targets": {}}
             mine = [t for t in resolved if (i, j, t.name) in programs or (i, j, t.name) in
                     by_hand]
-            if not mine and not (mat.variants and mat.profile in programmable.PROGRAMMABLE):
+            if not mine and not (mat.variants and mat.profile in PROGRAMMABLE_PROFILES):
                 doc_diags.append(make(
                     "info", "FXC115",
                     f"material {mat.id or mat.effect}: profile_{mat.profile} is not "

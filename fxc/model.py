@@ -361,6 +361,8 @@ class Technique:
 
 
 PROFILE_KINDS = ("COMMON", "GLSL", "GLES2", "GLES", "CG", "BRIDGE")
+#: The profiles whose shaders are written by hand (fxc.programmable compiles them).
+PROGRAMMABLE_PROFILES = ("GLSL", "GLES2")
 
 
 @dataclass(frozen=True)

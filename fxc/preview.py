@@ -35,7 +35,7 @@ from PIL import Image, ImageDraw, ImageFont
 
 from .compile import compile_materials, write_atomic
 from .diagnostics import make
-from .model import Diagnostic, ResolvedDocument
+from .model import PROGRAMMABLE_PROFILES, Diagnostic, ResolvedDocument
 from .pipeline import resolve_files
 from .render.engine import RenderJob
 from .render.worker import BACKENDS, TARGET_OF, BackendProcess
@@ -123,7 +123,7 @@ def _render_manifest(manifest: dict, build: str, root: Path, procs: dict[str, Ba
             for b, proc in procs.items():
                 job = jobs[b]
                 if job is None:
-                    if mat.get("profile") in ("GLSL", "GLES2"):  # per-target choice
+                    if mat.get("profile") in PROGRAMMABLE_PROFILES:  # per-target choice
                         why = "the effect has no technique for it, see FXC315"
                     elif mat.get("profile") != "COMMON":
                         why = f"profile_{mat.get('profile')} is not compiled by fxc"

@@ -28,6 +28,7 @@ from .model import (
     DEFAULT_SAMPLER_STATES,
     DEFAULT_SAMPLER_STATES_141,
     FLOAT_CHANNELS,
+    PROGRAMMABLE_PROFILES,
     SHADING_CHANNELS,
     ChannelSource,
     Diagnostic,
@@ -58,7 +59,6 @@ from .targets import TARGET_NAMES, load_target
 OPAQUE_MODES = {"A_ONE": "1.4.1", "RGB_ZERO": "1.4.1", "A_ZERO": "1.5.0", "RGB_ONE": "1.5.0"}
 #: Profiles fxc generates code for, in the order it prefers them without a hint.
 COMPILED_PROFILES = ("COMMON", "GLSL", "GLES2")
-PROGRAMMABLE_PROFILES = ("GLSL", "GLES2")
 
 EffectLookup = Callable[[str, Origin | None], Effect | None]
 

@@ -10,6 +10,6 @@ technique for a target is profile_GLSL or profile_GLES2. docs/programmable.md ha
 contract.
 """
 
-from .compile import PROGRAMMABLE, compile_jobs, handles
+from .compile import compile_jobs, handles
 
-__all__ = ["PROGRAMMABLE", "compile_jobs", "handles"]
+__all__ = ["compile_jobs", "handles"]

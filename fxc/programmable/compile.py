@@ -30,6 +30,7 @@ from .. import glslang
 from ..diagnostics import make
 from ..model import (
     DEFAULT_SAMPLER_STATES,
+    PROGRAMMABLE_PROFILES,
     Diagnostic,
     Origin,
     Pass,
@@ -41,13 +42,12 @@ from .bindings import Analysis, analyse
 from .glsl_text import global_declarations
 from .states import plan_states
 
-PROGRAMMABLE = ("GLSL", "GLES2")
 Emit = Callable[[str, bytes, list], None]  # (relative path, bytes, diagnostics) → written
 
 
 def handles(material: ResolvedMaterial) -> bool:
     """Whether a (target's variant of a) material goes through this path."""
-    return material.program is not None and material.profile in PROGRAMMABLE
+    return material.program is not None and material.profile in PROGRAMMABLE_PROFILES
 
 
 @dataclass(frozen=True)
