@@ -10,7 +10,6 @@ documented in docs/shader-interface.md; every name is the same on every target.
 
 from __future__ import annotations
 
-import hashlib
 import re
 from dataclasses import dataclass, field, replace
 from functools import lru_cache
@@ -31,7 +30,7 @@ from .model import (
     SamplerStates,
 )
 from .resources import data_dir
-from .targets import Target, load_target, reserved_identifiers, reserved_prefixes
+from .targets import Target, load_target
 
 # --------------------------------------------------------------------------- the interface
 
@@ -174,39 +173,6 @@ class GeneratedProgram:
         }
 
 
-# --------------------------------------------------------------------------- identifiers
-
-_MAX_IDENT = 60
-
-
-def make_identifier(raw: str | None, taken: set[str], *, fallback: str = "unnamed") -> str:
-    """A legal GLSL name for a COLLADA id/sid, the same on every target; adds it to `taken`.
-
-    Deterministic: characters outside [A-Za-z0-9_] become `_`, runs of `_` collapse (GLSL
-    reserves `__`), a leading digit gets `n`, a name that starts with a reserved prefix
-    (`gl_`, fxc's own `fx`) or is a keyword/built-in of any target gets `c_`, a long name is
-    cut and suffixed with a hash of the original, and a name already taken gets `_2`, `_3`...
-    in the order of the calls, so the same input always yields the same names.
-    """
-    text = raw if raw else fallback
-    s = re.sub(r"[^A-Za-z0-9_]", "_", text)
-    s = re.sub(r"_+", "_", s).strip("_") or fallback
-    if s[0].isdigit():
-        s = "n" + s
-    low = s.lower()
-    if any(low.startswith(p.lower()) for p in reserved_prefixes()) or s in reserved_identifiers():
-        s = "c_" + s
-    if len(s) > _MAX_IDENT:
-        digest = hashlib.sha1(text.encode("utf-8")).hexdigest()[:8]
-        s = s[: _MAX_IDENT - 9].rstrip("_") + "_" + digest
-    base, n = s, 2
-    while s in taken:
-        s = f"{base}_{n}"
-        n += 1
-    taken.add(s)
-    return s
-
-
 # --------------------------------------------------------------------------- std140
 
 
@@ -303,7 +269,6 @@ class _Builder:
         self.m = material
         self.t = target
         self.diags: list[Diagnostic] = []
-        self.taken: set[str] = set()
         self.samplers: list[SamplerInfo] = []
         self._sampler_by_key: dict[tuple, int] = {}
         self.texcoord_locations: dict[int, int] = {}
@@ -356,7 +321,9 @@ class _Builder:
                       "sampled with 2D texture coordinates, so it is bound as a sampler2D",
                       origin=ch.origin)
         index = len(self.samplers)
-        name = make_identifier(rs.sid, self.taken, fallback=f"{ch.name}_texture")
+        # Named by the first channel it feeds, never by the COLLADA sid: the program text
+        # then depends on features only, so materials that differ in sids share a program.
+        name = f"fx_{ch.name}_sampler"
         unit, set_, binding = self.t.sampler_binding(index)
         states = _filled(rs.states)
         mapped, issues = self.t.sampler_states(states)
@@ -365,12 +332,12 @@ class _Builder:
                 if issue.used not in self.requires:
                     self.requires.append(issue.used)
                 self.warn("FXC121",
-                          f"sampler {name}: {issue.state} {issue.wanted} needs "
+                          f"sampler {rs.sid or name}: {issue.state} {issue.wanted} needs "
                           f"{issue.used} on {self.t.name}", "info", origin=rs.origin)
             else:
                 self.warn("FXC111",
-                          f"sampler {name}: {issue.state} {issue.wanted} is not supported by "
-                          f"{self.t.description}; {issue.used} used instead",
+                          f"sampler {rs.sid or name}: {issue.state} {issue.wanted} is not "
+                          f"supported by {self.t.description}; {issue.used} used instead",
                           origin=rs.origin or ch.origin)
         img = rs.image
         image = None if img is None else {"id": img.id, "uri": img.uri, "path": img.path,

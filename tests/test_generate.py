@@ -15,9 +15,9 @@ from pathlib import Path
 
 import pytest
 
-from factories import material, number, sampler, snapshot_cases, texture
+from factories import image, material, number, sampler, snapshot_cases, texture
 from fxc import glslang
-from fxc.generate import generate, make_identifier, std140_offsets
+from fxc.generate import generate, std140_offsets
 from fxc.model import CHANNELS, DEFAULT_SAMPLER_STATES
 from fxc.resources import data_dir
 from fxc.targets import TARGET_NAMES, load_target, reserved_identifiers
@@ -94,25 +94,6 @@ def test_same_features_same_text_different_values() -> None:
 # --------------------------------------------------------------------------- identifiers
 
 
-def test_identifiers_are_legal_and_stable() -> None:
-    taken: set[str] = set()
-    names = [make_identifier(raw, taken) for raw in (
-        "file1-sampler", "gl_Position", "texture2D", "a__b", "a_-b", "2d", "", "é", "fxFoo",
-        "main", "max", "x" * 200, "sampler")]
-    assert names[:6] == ["file1_sampler", "c_gl_Position", "c_texture2D", "a_b", "a_b_2",
-                         "n2d"]
-    assert names[6] == "unnamed" and names[7] == "unnamed_2"
-    assert names[8] == "c_fxFoo" and names[9] == "c_main" and names[10] == "c_max"
-    assert len(names[11]) <= 60 and names[12] == "c_sampler"
-    reserved = reserved_identifiers()
-    for n in names:
-        assert re.fullmatch(r"[A-Za-z][A-Za-z0-9_]*", n)
-        assert "__" not in n and not n.startswith("gl_") and n not in reserved
-    taken2: set[str] = set()
-    assert [make_identifier(r, taken2) for r in ("file1-sampler", "a__b", "a_-b")] == \
-        ["file1_sampler", "a_b", "a_b_2"]
-
-
 def test_reserved_words_cover_every_language() -> None:
     r = reserved_identifiers()
     # one keyword only each language has: ES 1.00 `superp`, 3.30 `sampler2DMS`, Vulkan
@@ -120,12 +101,28 @@ def test_reserved_words_cover_every_language() -> None:
     assert {"superp", "sampler2DMS", "texture2D", "subpassInput", "texture", "pow"} <= r
 
 
-def test_sampler_names_sanitised_in_text() -> None:
+def test_sampler_names_come_from_channels_not_sids() -> None:
     prog = generate(CASES["lambert_reserved_names"], "vulkan")
     names = [s.name for s in prog.samplers]
-    assert names == ["c_fx_emission", "a_b_c", "c_texture2D"]
+    assert names == ["fx_emission_sampler", "fx_ambient_sampler", "fx_diffuse_sampler"]
+    assert [s.sid for s in prog.samplers] == ["fx_emission", "a__b-c", "texture2D"]
     for n in names:
         assert f"uniform sampler2D {n};" in prog.fragment
+    assert "texture2D;" not in prog.fragment and "a__b" not in prog.fragment
+
+
+def test_materials_differing_in_sids_and_values_share_one_program() -> None:
+    """Exporters give every material its own sampler sid: the text must not depend on it."""
+    a = material("phong", extra={"diffuse": texture("diffuse", sampler("samp624")),
+                                 "shininess": number("shininess", 7.0)})
+    b = material("phong", extra={"diffuse": texture("diffuse", sampler("file9-sampler",
+                                                                       img=image("w", "w.png"))),
+                                 "shininess": number("shininess", 40.0)})
+    for target in TARGET_NAMES:
+        pa, pb = generate(a, target), generate(b, target)
+        assert (pa.vertex, pa.fragment) == (pb.vertex, pb.fragment), target
+        assert pa.samplers[0].sid == "samp624" and pb.samplers[0].sid == "file9-sampler"
+        assert pa.values != pb.values
 
 
 # --------------------------------------------------------------------------- interface
@@ -165,8 +162,9 @@ def test_attributes_and_locations() -> None:
         ("fx_texcoord0", 2, "TEXCOORD", 0), ("fx_texcoord1", 3, "TEXCOORD", 1)]
     # samplers in channel order (emission, ambient, diffuse, ...), one per distinct sampler
     ambient, shared = prog.samplers
-    assert ambient.name == "c_gl_Ambient_map" and (ambient.set, ambient.binding) == (1, 1)
-    assert shared.name == "diffuse_sampler" and shared.channels == ("diffuse", "specular")
+    assert ambient.name == "fx_ambient_sampler" and (ambient.set, ambient.binding) == (1, 1)
+    assert ambient.sid == "gl_Ambient map"
+    assert shared.name == "fx_diffuse_sampler" and shared.channels == ("diffuse", "specular")
     assert shared.texcoord_sets == (0, 1) and (shared.set, shared.binding) == (1, 2)
     assert "layout(location = 3) in vec2 fx_texcoord1;" in prog.vertex
     constant = generate(material("constant"), "glsl")
@@ -228,7 +226,7 @@ def test_non_2d_sampler_and_float_texture() -> None:
     prog = generate(m, "glsl")
     codes = [d.code for d in prog.diagnostics]
     assert "FXC112" in codes and "FXC118" in codes
-    assert "texture(shine, fxv_texcoord0).r" in prog.fragment
+    assert "texture(fx_shininess_sampler, fxv_texcoord0).r" in prog.fragment
     ok, diags = glslang.check_glsl(prog.fragment, "fragment", "glsl")
     assert ok, diags
 
@@ -260,11 +258,11 @@ def test_relocated_texcoord_sets_take_no_fitting_sets_slot() -> None:
         assert {a.name: a.location for a in prog.attributes}["fx_texcoord0"] == 2
 
 
-def test_predefined_macros_are_not_identifiers() -> None:
-    """GL_KHR_vulkan_glsl defines VULKAN as 100: a sampler sid `VULKAN` would be a number."""
+def test_predefined_macros_never_reach_the_text() -> None:
+    """GL_KHR_vulkan_glsl defines VULKAN as 100: a sampler sid `VULKAN` must not be a name."""
     m = material("lambert", extra={"diffuse": texture("diffuse", sampler("VULKAN"))})
     prog = generate(m, "vulkan")
-    assert "sampler2D c_VULKAN;" in prog.fragment
+    assert "VULKAN" not in prog.fragment and "sampler2D fx_diffuse_sampler;" in prog.fragment
     ok, diags = glslang.check_glsl(prog.fragment, "fragment", "vulkan")
     assert ok, [d.format() for d in diags]
 

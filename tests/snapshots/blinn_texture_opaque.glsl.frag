@@ -23,7 +23,7 @@ layout(std140) uniform FxMaterial {
     float fx_index_of_refraction;
 };
 
-uniform sampler2D file1_sampler;
+uniform sampler2D fx_diffuse_sampler;
 
 in vec3 fxv_position;
 in vec3 fxv_normal;
@@ -48,7 +48,7 @@ void main()
 {
     vec4 fxEmission = fx_emission;
     vec4 fxAmbient = fx_ambient;
-    vec4 fxDiffuse = texture(file1_sampler, fxv_texcoord0);
+    vec4 fxDiffuse = texture(fx_diffuse_sampler, fxv_texcoord0);
     vec4 fxSpecular = fx_specular;
     float fxShininess = fx_shininess;
 

@@ -23,7 +23,7 @@ layout(std140, set = 1, binding = 0) uniform FxMaterial {
     float fx_index_of_refraction;
 };
 
-layout(set = 1, binding = 1) uniform sampler2D file1_sampler;
+layout(set = 1, binding = 1) uniform sampler2D fx_diffuse_sampler;
 
 layout(location = 0) in vec3 fxv_position;
 layout(location = 1) in vec3 fxv_normal;
@@ -48,7 +48,7 @@ void main()
 {
     vec4 fxEmission = fx_emission;
     vec4 fxAmbient = fx_ambient;
-    vec4 fxDiffuse = texture(file1_sampler, fxv_texcoord0);
+    vec4 fxDiffuse = texture(fx_diffuse_sampler, fxv_texcoord0);
     vec4 fxSpecular = fx_specular;
     float fxShininess = fx_shininess;
 

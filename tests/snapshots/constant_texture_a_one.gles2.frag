@@ -16,15 +16,15 @@ uniform float fx_reflectivity;
 uniform float fx_transparency;
 uniform float fx_index_of_refraction;
 
-uniform sampler2D file1_sampler;
-uniform sampler2D file2_sampler;
+uniform sampler2D fx_emission_sampler;
+uniform sampler2D fx_transparent_sampler;
 
 varying vec2 fxv_texcoord0;
 
 void main()
 {
-    vec4 fxEmission = texture2D(file1_sampler, fxv_texcoord0);
-    vec4 fxTransparent = texture2D(file2_sampler, fxv_texcoord0);
+    vec4 fxEmission = texture2D(fx_emission_sampler, fxv_texcoord0);
+    vec4 fxTransparent = texture2D(fx_transparent_sampler, fxv_texcoord0);
     float fxTransparency = fx_transparency;
 
     vec3 fxColor = fxEmission.rgb;

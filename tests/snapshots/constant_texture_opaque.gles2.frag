@@ -16,13 +16,13 @@ uniform float fx_reflectivity;
 uniform float fx_transparency;
 uniform float fx_index_of_refraction;
 
-uniform sampler2D file1_sampler;
+uniform sampler2D fx_emission_sampler;
 
 varying vec2 fxv_texcoord0;
 
 void main()
 {
-    vec4 fxEmission = texture2D(file1_sampler, fxv_texcoord0);
+    vec4 fxEmission = texture2D(fx_emission_sampler, fxv_texcoord0);
 
     vec3 fxColor = fxEmission.rgb;
 

@@ -13,7 +13,7 @@ layout(std140, set = 1, binding = 0) uniform FxMaterial {
     float fx_index_of_refraction;
 };
 
-layout(set = 1, binding = 1) uniform sampler2D file1_sampler;
+layout(set = 1, binding = 1) uniform sampler2D fx_emission_sampler;
 
 layout(location = 2) in vec2 fxv_texcoord0;
 
@@ -21,7 +21,7 @@ layout(location = 0) out vec4 fx_frag_color;
 
 void main()
 {
-    vec4 fxEmission = texture(file1_sampler, fxv_texcoord0);
+    vec4 fxEmission = texture(fx_emission_sampler, fxv_texcoord0);
 
     vec3 fxColor = fxEmission.rgb;
 

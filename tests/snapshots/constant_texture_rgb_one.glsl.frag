@@ -13,8 +13,8 @@ layout(std140) uniform FxMaterial {
     float fx_index_of_refraction;
 };
 
-uniform sampler2D file1_sampler;
-uniform sampler2D file2_sampler;
+uniform sampler2D fx_emission_sampler;
+uniform sampler2D fx_transparent_sampler;
 
 in vec2 fxv_texcoord0;
 
@@ -28,8 +28,8 @@ float fx_luminance(vec3 c)
 
 void main()
 {
-    vec4 fxEmission = texture(file1_sampler, fxv_texcoord0);
-    vec4 fxTransparent = texture(file2_sampler, fxv_texcoord0);
+    vec4 fxEmission = texture(fx_emission_sampler, fxv_texcoord0);
+    vec4 fxTransparent = texture(fx_transparent_sampler, fxv_texcoord0);
     float fxTransparency = fx_transparency;
 
     vec3 fxColor = fxEmission.rgb;

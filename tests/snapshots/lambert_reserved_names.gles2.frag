@@ -24,9 +24,9 @@ uniform float fx_reflectivity;
 uniform float fx_transparency;
 uniform float fx_index_of_refraction;
 
-uniform sampler2D c_fx_emission;
-uniform sampler2D a_b_c;
-uniform sampler2D c_texture2D;
+uniform sampler2D fx_emission_sampler;
+uniform sampler2D fx_ambient_sampler;
+uniform sampler2D fx_diffuse_sampler;
 
 varying vec3 fxv_position;
 varying vec3 fxv_normal;
@@ -48,9 +48,9 @@ float fx_pow(float x, float e)
 
 void main()
 {
-    vec4 fxEmission = texture2D(c_fx_emission, fxv_texcoord2);
-    vec4 fxAmbient = texture2D(a_b_c, fxv_texcoord0);
-    vec4 fxDiffuse = texture2D(c_texture2D, fxv_texcoord0);
+    vec4 fxEmission = texture2D(fx_emission_sampler, fxv_texcoord2);
+    vec4 fxAmbient = texture2D(fx_ambient_sampler, fxv_texcoord0);
+    vec4 fxDiffuse = texture2D(fx_diffuse_sampler, fxv_texcoord0);
 
     vec3 fxColor = fxEmission.rgb;
     vec3 fxN = normalize(fxv_normal);

@@ -23,9 +23,9 @@ layout(std140) uniform FxMaterial {
     float fx_index_of_refraction;
 };
 
-uniform sampler2D c_fx_emission;
-uniform sampler2D a_b_c;
-uniform sampler2D c_texture2D;
+uniform sampler2D fx_emission_sampler;
+uniform sampler2D fx_ambient_sampler;
+uniform sampler2D fx_diffuse_sampler;
 
 in vec3 fxv_position;
 in vec3 fxv_normal;
@@ -49,9 +49,9 @@ float fx_pow(float x, float e)
 
 void main()
 {
-    vec4 fxEmission = texture(c_fx_emission, fxv_texcoord2);
-    vec4 fxAmbient = texture(a_b_c, fxv_texcoord0);
-    vec4 fxDiffuse = texture(c_texture2D, fxv_texcoord0);
+    vec4 fxEmission = texture(fx_emission_sampler, fxv_texcoord2);
+    vec4 fxAmbient = texture(fx_ambient_sampler, fxv_texcoord0);
+    vec4 fxDiffuse = texture(fx_diffuse_sampler, fxv_texcoord0);
 
     vec3 fxColor = fxEmission.rgb;
     vec3 fxN = normalize(fxv_normal);

@@ -23,9 +23,9 @@ layout(std140, set = 1, binding = 0) uniform FxMaterial {
     float fx_index_of_refraction;
 };
 
-layout(set = 1, binding = 1) uniform sampler2D c_fx_emission;
-layout(set = 1, binding = 2) uniform sampler2D a_b_c;
-layout(set = 1, binding = 3) uniform sampler2D c_texture2D;
+layout(set = 1, binding = 1) uniform sampler2D fx_emission_sampler;
+layout(set = 1, binding = 2) uniform sampler2D fx_ambient_sampler;
+layout(set = 1, binding = 3) uniform sampler2D fx_diffuse_sampler;
 
 layout(location = 0) in vec3 fxv_position;
 layout(location = 1) in vec3 fxv_normal;
@@ -49,9 +49,9 @@ float fx_pow(float x, float e)
 
 void main()
 {
-    vec4 fxEmission = texture(c_fx_emission, fxv_texcoord2);
-    vec4 fxAmbient = texture(a_b_c, fxv_texcoord0);
-    vec4 fxDiffuse = texture(c_texture2D, fxv_texcoord0);
+    vec4 fxEmission = texture(fx_emission_sampler, fxv_texcoord2);
+    vec4 fxAmbient = texture(fx_ambient_sampler, fxv_texcoord0);
+    vec4 fxDiffuse = texture(fx_diffuse_sampler, fxv_texcoord0);
 
     vec3 fxColor = fxEmission.rgb;
     vec3 fxN = normalize(fxv_normal);

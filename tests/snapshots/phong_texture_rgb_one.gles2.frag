@@ -24,8 +24,8 @@ uniform float fx_reflectivity;
 uniform float fx_transparency;
 uniform float fx_index_of_refraction;
 
-uniform sampler2D file1_sampler;
-uniform sampler2D file2_sampler;
+uniform sampler2D fx_diffuse_sampler;
+uniform sampler2D fx_transparent_sampler;
 
 varying vec3 fxv_position;
 varying vec3 fxv_normal;
@@ -53,10 +53,10 @@ void main()
 {
     vec4 fxEmission = fx_emission;
     vec4 fxAmbient = fx_ambient;
-    vec4 fxDiffuse = texture2D(file1_sampler, fxv_texcoord0);
+    vec4 fxDiffuse = texture2D(fx_diffuse_sampler, fxv_texcoord0);
     vec4 fxSpecular = fx_specular;
     float fxShininess = fx_shininess;
-    vec4 fxTransparent = texture2D(file2_sampler, fxv_texcoord0);
+    vec4 fxTransparent = texture2D(fx_transparent_sampler, fxv_texcoord0);
     float fxTransparency = fx_transparency;
 
     vec3 fxColor = fxEmission.rgb;

@@ -23,8 +23,8 @@ layout(std140, set = 1, binding = 0) uniform FxMaterial {
     float fx_index_of_refraction;
 };
 
-layout(set = 1, binding = 1) uniform sampler2D file1_sampler;
-layout(set = 1, binding = 2) uniform sampler2D file2_sampler;
+layout(set = 1, binding = 1) uniform sampler2D fx_diffuse_sampler;
+layout(set = 1, binding = 2) uniform sampler2D fx_transparent_sampler;
 
 layout(location = 0) in vec3 fxv_position;
 layout(location = 1) in vec3 fxv_normal;
@@ -55,10 +55,10 @@ void main()
 {
     vec4 fxEmission = fx_emission;
     vec4 fxAmbient = fx_ambient;
-    vec4 fxDiffuse = texture(file1_sampler, fxv_texcoord0);
+    vec4 fxDiffuse = texture(fx_diffuse_sampler, fxv_texcoord0);
     vec4 fxSpecular = fx_specular;
     float fxShininess = fx_shininess;
-    vec4 fxTransparent = texture(file2_sampler, fxv_texcoord0);
+    vec4 fxTransparent = texture(fx_transparent_sampler, fxv_texcoord0);
     float fxTransparency = fx_transparency;
 
     vec3 fxColor = fxEmission.rgb;

@@ -24,8 +24,8 @@ uniform float fx_reflectivity;
 uniform float fx_transparency;
 uniform float fx_index_of_refraction;
 
-uniform sampler2D c_gl_Ambient_map;
-uniform sampler2D diffuse_sampler;
+uniform sampler2D fx_ambient_sampler;
+uniform sampler2D fx_diffuse_sampler;
 
 varying vec3 fxv_position;
 varying vec3 fxv_normal;
@@ -48,9 +48,9 @@ float fx_pow(float x, float e)
 void main()
 {
     vec4 fxEmission = fx_emission;
-    vec4 fxAmbient = texture2D(c_gl_Ambient_map, fxv_texcoord1);
-    vec4 fxDiffuse = texture2D(diffuse_sampler, fxv_texcoord0);
-    vec4 fxSpecular = texture2D(diffuse_sampler, fxv_texcoord1);
+    vec4 fxAmbient = texture2D(fx_ambient_sampler, fxv_texcoord1);
+    vec4 fxDiffuse = texture2D(fx_diffuse_sampler, fxv_texcoord0);
+    vec4 fxSpecular = texture2D(fx_diffuse_sampler, fxv_texcoord1);
     float fxShininess = fx_shininess;
 
     vec3 fxColor = fxEmission.rgb;

@@ -23,8 +23,8 @@ layout(std140) uniform FxMaterial {
     float fx_index_of_refraction;
 };
 
-uniform sampler2D c_gl_Ambient_map;
-uniform sampler2D diffuse_sampler;
+uniform sampler2D fx_ambient_sampler;
+uniform sampler2D fx_diffuse_sampler;
 
 in vec3 fxv_position;
 in vec3 fxv_normal;
@@ -49,9 +49,9 @@ float fx_pow(float x, float e)
 void main()
 {
     vec4 fxEmission = fx_emission;
-    vec4 fxAmbient = texture(c_gl_Ambient_map, fxv_texcoord1);
-    vec4 fxDiffuse = texture(diffuse_sampler, fxv_texcoord0);
-    vec4 fxSpecular = texture(diffuse_sampler, fxv_texcoord1);
+    vec4 fxAmbient = texture(fx_ambient_sampler, fxv_texcoord1);
+    vec4 fxDiffuse = texture(fx_diffuse_sampler, fxv_texcoord0);
+    vec4 fxSpecular = texture(fx_diffuse_sampler, fxv_texcoord1);
     float fxShininess = fx_shininess;
 
     vec3 fxColor = fxEmission.rgb;
