@@ -4,7 +4,8 @@ Codes are stable: tools grep for them, CI annotations link them, suppressions na
 Never renumber; retire a code by leaving it here with "(retired)" in its summary.
 Ranges: FXC00x loading, FXC01x URIs and archives, FXC02x reading, FXC03x resolution,
 FXC04x profiles and techniques, FXC1xx code generation and glslang, FXC2xx preview
-rendering, FXC3xx hand-written shaders (profile_GLSL, profile_GLES2: fxc.programmable).
+rendering, FXC09x fxc's own failures, FXC3xx hand-written shaders (profile_GLSL,
+profile_GLES2: fxc.programmable).
 """
 
 from __future__ import annotations
@@ -46,6 +47,8 @@ CODES: dict[str, str] = {
     "FXC043": "effect has no technique fxc can use",
     "FXC044": "opaque mode not defined in this COLLADA version",
     "FXC045": "unknown opaque mode",
+    # FXC09x: fxc itself
+    "FXC090": "internal error while processing this input (a bug in fxc: please report it)",
     # FXC1xx: code generation (fxc.generate, fxc.blend, fxc.compile) and tools (fxc.glslang)
     "FXC100": "generated shader rejected by glslang (a bug in fxc: please report it)",
     "FXC101": "glslang warning on a generated shader",

@@ -25,6 +25,7 @@ import posixpath
 import re
 import stat
 import zipfile
+import zlib
 from collections import deque
 from dataclasses import dataclass, field, replace
 from pathlib import Path
@@ -365,7 +366,8 @@ class Loader:
             with arch.zf.open(info) as f:
                 data = f.read(MAX_MEMBER_BYTES + 1)
         except (zipfile.BadZipFile, RuntimeError, NotImplementedError, EOFError, ValueError,
-                OSError) as exc:  # bad CRC, encrypted, unknown compression, truncated
+                OSError, zlib.error) as exc:  # bad CRC, encrypted, unknown compression,
+            # truncated, corrupt deflate data
             raise _Refuse(f"member cannot be read: {exc}") from None
         if len(data) > MAX_MEMBER_BYTES or len(data) > info.file_size:
             raise _Refuse("member is larger than its header says")

@@ -23,9 +23,29 @@ def _display(path: Path, root: Path) -> str:
         return path.as_posix()
 
 
+def internal_error(exc: BaseException, stage: str, file: str | None) -> Diagnostic:
+    """A bug met while handling one input, as that input's diagnostic (the batch goes on)."""
+    return make("error", "FXC090", f"internal error while {stage} ({type(exc).__name__}: "
+                f"{exc}); please report it with this input", file=file)
+
+
 def resolve_file(loader: Loader, path: Path) -> ResolvedDocument:
-    """Load, read and resolve one input; all diagnostics it caused are in the result."""
+    """Load, read and resolve one input; all diagnostics it caused are in the result.
+
+    An exception from a bug is caught here, per input, and becomes FXC090 for that input
+    alone: one document that trips a bug must not cost the rest of an asset build.
+    """
     start = len(loader.diagnostics)
+    try:
+        return _resolve_file(loader, path, start)
+    except Exception as exc:  # noqa: BLE001 - the per-input last line of defence
+        source = _display(path, loader.root)
+        diags = tuple(loader.diagnostics[start:]) + (
+            internal_error(exc, "reading and resolving", source),)
+        return ResolvedDocument(source, "", (), (), (), diags)
+
+
+def _resolve_file(loader: Loader, path: Path, start: int) -> ResolvedDocument:
     doc = loader.load(path)
     if doc is None:
         diags = tuple(loader.diagnostics[start:])
