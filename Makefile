@@ -2,7 +2,9 @@
 #
 #   setup      Debian packages (scripts/setup-system.sh, only the missing ones) + .venv/
 #              with `pip install -e '.[test]'`, redone only when pyproject.toml or the
-#              interpreter changes (the stamp file's name is keyed on both)
+#              interpreter changes (the stamp file's name is keyed on both), + the native
+#              glslang extension fxc/_glslang*.so (g++, from native/glslang_ext.cpp and
+#              Debian's static glslang / SPIRV-Tools; rebuilt when either changes)
 #   demo       fxc inspect, compile and preview on the example documents (out/demo/)
 #   test       pytest, then ruff
 #   lint       ruff only
@@ -19,9 +21,22 @@ STAMP     := $(VENV)/.fxc-setup-$(SETUP_KEY)
 
 export PIP_DISABLE_PIP_VERSION_CHECK := 1
 
-.PHONY: setup system-packages demo test lint clean distclean snapshots golden
+# The in-process glslang (fxc.glslang uses it when it imports, else the CLIs): a CPython
+# extension next to the package sources, so the editable install imports it as it is.
+CXX        ?= g++
+PY_EXT     := $(shell $(PYTHON) -c 'import sysconfig; print(sysconfig.get_config_var("EXT_SUFFIX"))' 2>/dev/null)
+PY_INC     := $(shell $(PYTHON) -c 'import sysconfig; print(sysconfig.get_paths()["include"])' 2>/dev/null)
+NATIVE     := fxc/_glslang$(PY_EXT)
+NATIVE_SRC := native/glslang_ext.cpp
+NATIVE_LIBS := glslang MachineIndependent GenericCodeGen OSDependent OGLCompiler SPIRV \
+               SPIRV-Tools-opt SPIRV-Tools glslang-default-resource-limits
+# rebuilt when Debian's libraries change too (an upgrade of glslang-dev or spirv-tools)
+NATIVE_DEPS := $(wildcard $(foreach l,glslang SPIRV SPIRV-Tools,$(shell $(CXX) -print-file-name=lib$(l).a 2>/dev/null)))
 
-setup: $(STAMP)
+.PHONY: setup system-packages demo test lint clean distclean snapshots golden \
+        diagnostic-goldens
+
+setup: $(STAMP) $(NATIVE)
 
 system-packages:
 	@scripts/setup-system.sh
@@ -36,6 +51,17 @@ $(STAMP): | system-packages
 	@rm -f $(VENV)/.fxc-setup-*
 	@touch $@
 	@echo "setup: $(VENV) ready"
+
+# -fvisibility=hidden and --exclude-libs: the module exports PyInit__glslang only, so its
+# copies of glslang and SPIRV-Tools never clash with another library's (Vulkan layers).
+$(NATIVE): $(NATIVE_SRC) $(NATIVE_DEPS) | system-packages
+	@test -n '$(PY_EXT)' || { echo "make: '$(PYTHON)' does not run; set PYTHON=/path/to/python3 (>= 3.10)" >&2; exit 1; }
+	@test -f '$(PY_INC)/Python.h' || { echo "make: no Python.h in $(PY_INC); install python3-dev for $(PYTHON)" >&2; exit 1; }
+	$(CXX) -std=c++17 -O2 -fPIC -shared -fvisibility=hidden -Wall -Wextra -I'$(PY_INC)' \
+	    $(NATIVE_SRC) -o $@.tmp -Wl,--start-group $(NATIVE_LIBS:%=-l%) -Wl,--end-group \
+	    -Wl,--exclude-libs,ALL -lpthread
+	@mv -f $@.tmp $@
+	@echo "setup: built $@ (in-process glslang)"
 
 demo: setup
 	$(VENV)/bin/fxc inspect examples/*.dae
@@ -56,6 +82,12 @@ snapshots: setup
 	FXC_UPDATE_SNAPSHOTS=1 $(VPY) -m pytest -q tests/test_generate.py tests/test_programmable.py
 	@git diff --stat -- tests/snapshots tests/data/programmable || true
 
+# Regenerate the diagnostic goldens (tests/data/diagnostics/*.expected.txt: what fxc compile
+# reports for each document there) and docs/diagnostics.md; read `git diff` before committing.
+diagnostic-goldens: setup
+	FXC_UPDATE_DIAGNOSTICS=1 $(VPY) -m pytest -q tests/test_diagnostic_goldens.py tests/test_diagnostic_catalogue.py
+	@git status --short -- tests/data/diagnostics docs/diagnostics.md || true
+
 # Regenerate golden preview images that no longer match; look at them before committing.
 golden: setup
 	FXC_UPDATE_GOLDEN=1 $(VPY) -m pytest -q tests/test_render_golden.py
@@ -66,6 +98,7 @@ lint: setup
 
 clean:
 	rm -rf build dist out tests/_output .pytest_cache .ruff_cache *.egg-info
+	rm -f fxc/_glslang*.so fxc/_glslang*.so.tmp
 	find . -path ./$(VENV) -prune -o -name __pycache__ -type d -prune -exec rm -rf {} +
 
 distclean: clean

@@ -1,10 +1,11 @@
-"""Benchmark: `fxc compile` over the shared corpus against bare glslangValidator.
+"""Benchmark: `fxc compile` over the test corpus against bare glslangValidator.
 
 Both sides are measured in this run, on this machine, so the ratio means something even
 on a shared, noisy box:
 
 - fxc: the whole job (load, read, resolve, generate, compile, validate, reflect, write)
-  for every document of ../shared/corpus, all three targets, in one process;
+  for every document of the carried test corpus (tests/data/corpus/, unpacked by
+  tests/corpus.py, the same copy the tests read), all three targets, in one process;
 - baseline: what a build would spend just running the tools once per distinct shader that
   fxc emitted — `glslangValidator FILE` for each GLSL / GLSL ES stage,
   `glslangValidator -V` for each Vulkan stage and `spirv-val` for each module — in
@@ -26,15 +27,16 @@ import time
 from pathlib import Path
 
 REPO = Path(__file__).resolve().parents[1]
-CORPUS = REPO.parent / "shared" / "corpus"
+sys.path.insert(0, str(REPO / "tests"))
+from corpus import all_documents, corpus_dir  # noqa: E402  (the tests' one unpacker)
 
 
 def run_fxc(out: Path) -> float:
-    docs = sorted(str(p.relative_to(CORPUS)) for p in CORPUS.rglob("*")
-                  if p.suffix.lower() == ".dae")
+    root = corpus_dir()
+    docs = [str(p.relative_to(root)) for p in all_documents()]
     t0 = time.perf_counter()
     subprocess.run([sys.executable, "-m", "fxc.cli", "compile", *docs, "-o", str(out)],
-                   cwd=CORPUS, check=True, capture_output=True)
+                   cwd=root, check=True, capture_output=True)
     return time.perf_counter() - t0
 
 
@@ -58,8 +60,6 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeat", type=int, default=3)
     args = ap.parse_args()
-    if not CORPUS.is_dir():
-        sys.exit(f"no corpus at {CORPUS}")
     fx, base = [], []
     n_tools = 0
     for _ in range(args.repeat):

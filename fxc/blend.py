@@ -32,13 +32,14 @@ the luminance factor as the table says.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 from .diagnostics import make
+from .interface import LUMINANCE
 from .model import Diagnostic, Origin
 from .targets import Target
 
-LUMINANCE = (0.212671, 0.715160, 0.072169)
 MODES = ("A_ONE", "RGB_ZERO", "A_ZERO", "RGB_ONE")
 
 OPAQUE_STATE = {
@@ -71,6 +72,26 @@ class BlendPlan:
 
 def luminance(rgb) -> float:
     return sum(c * w for c, w in zip(rgb, LUMINANCE))
+
+
+def blend_constant(transparent: tuple[float, ...], transparency: float, mode: str,
+                   origin: Origin | None) -> tuple[list[float], tuple[Diagnostic, ...]]:
+    """The constant blend colour (t.rgb*tr, luminance(t.rgb)*tr) of an RGB mode.
+
+    Each value is finite, but their product need not be: `<transparent>` 1e300 times
+    `<transparency>` 1e300 is inf, and JSON has no inf. Such a factor is an error, FXC119,
+    and is clamped to [0, 1] (what a fixed-point framebuffer does with any blend factor),
+    so that the manifest stays JSON and the other materials are written.
+    """
+    k = [float(c) * float(transparency) for c in transparent[:3]]
+    k.append(luminance(k))
+    if all(math.isfinite(x) for x in k):
+        return k, ()
+    clamped = [0.0 if math.isnan(x) else min(1.0, max(0.0, x)) for x in k]
+    diag = make("error", "FXC119", f"{mode}: the blend factors t.rgb*tr = <transparent> "
+                f"{tuple(transparent[:3])} x <transparency> {transparency} overflow a number "
+                f"(luminance {k[3]}); clamped to {clamped}", origin)
+    return clamped, (diag,)
 
 
 def _state(src_c: str, dst_c: str, src_a: str, dst_a: str, *, constant=None,
@@ -108,15 +129,14 @@ def plan_blend(
         return BlendPlan(mode, alpha, None, True, state, "alpha")
     zero = mode == "RGB_ZERO"
     if not per_pixel and target.constant_blend:
-        k = [float(c) * float(transparency) for c in transparent[:3]]
-        k.append(luminance(k))
+        k, problem = blend_constant(transparent, transparency, mode, origin)
         if zero:  # fb*k + mat*(1-k)
             state = _state("GL_ONE_MINUS_CONSTANT_COLOR", "GL_CONSTANT_COLOR",
                            "GL_ONE_MINUS_CONSTANT_ALPHA", "GL_CONSTANT_ALPHA", constant=k)
         else:  # fb*(1-k) + mat*k
             state = _state("GL_CONSTANT_COLOR", "GL_ONE_MINUS_CONSTANT_COLOR",
                            "GL_CONSTANT_ALPHA", "GL_ONE_MINUS_CONSTANT_ALPHA", constant=k)
-        return BlendPlan(mode, "one", None, False, state, "constant")
+        return BlendPlan(mode, "one", None, False, state, "constant", problem)
     if target.dual_source_blend:
         if zero:
             state = _state("GL_ONE_MINUS_SRC1_COLOR", "GL_SRC1_COLOR",

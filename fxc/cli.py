@@ -10,11 +10,12 @@ from __future__ import annotations
 import argparse
 import json
 import sys
+from dataclasses import replace
 from pathlib import Path
 
-from . import __version__
-from .diagnostics import has_errors
-from .document import default_root
+from . import __version__, limits
+from .diagnostics import has_errors, strict
+from .inputs import asset_root, find_inputs
 
 
 class _Parser(argparse.ArgumentParser):
@@ -23,41 +24,22 @@ class _Parser(argparse.ArgumentParser):
         self.exit(2, f"{self.prog}: error: {message}\n")
 
 
-DOCUMENT_SUFFIXES = (".dae", ".zae")
 INPUTS_HELP = ".dae or .zae files, or folders of them"
 
 
 def _inputs(given: list[str]) -> list[Path]:
-    """The input paths, a folder standing for the .dae/.zae files below it.
-
-    An asset build points fxc at its asset folder; the files are taken in sorted path order
-    (hidden folders skipped) so that output and diagnostics keep a stable order.
-    """
-    out: list[Path] = []
-    for g in given:
-        p = Path(g)
-        if not p.is_dir():
-            out.append(p)
-            continue
-        found = sorted(f for f in p.rglob("*") if f.suffix.lower() in DOCUMENT_SUFFIXES
-                       and f.is_file() and not any(part.startswith(".") for part in
-                                                   f.relative_to(p).parts))
-        if not found:
-            sys.stderr.write(f"fxc: error: {g}: a folder without .dae or .zae files\n")
-            raise SystemExit(2)
-        out += found
-    return out
+    """fxc.inputs.find_inputs, a folder without documents being a usage error (exit 2)."""
+    try:
+        return find_inputs(given)
+    except ValueError as exc:
+        sys.stderr.write(f"fxc: error: {exc}\n")
+        raise SystemExit(2) from None
 
 
 def _root(args: argparse.Namespace, inputs: list[Path]) -> Path:
-    if args.root:
-        root = Path(args.root)
-        if not root.is_dir():
-            sys.stderr.write(f"fxc: error: --root {args.root}: not a directory\n")
-            raise SystemExit(2)
-        return root.resolve()
+    """fxc.inputs.asset_root of the inputs as given (folders too), or a usage error."""
     try:
-        return default_root([Path(g) for g in args.inputs], Path.cwd())  # folders as given
+        return asset_root(args.inputs, args.root)
     except ValueError as exc:
         sys.stderr.write(f"fxc: error: {exc}\n")
         raise SystemExit(2) from None
@@ -69,6 +51,8 @@ def cmd_inspect(args: argparse.Namespace) -> int:
 
     inputs = _inputs(args.inputs)
     docs = resolve_files(inputs, _root(args, inputs))
+    if args.strict:
+        docs = [replace(d, diagnostics=tuple(strict(d.diagnostics))) for d in docs]
     if args.json:
         sys.stdout.write(json.dumps(inspect_json(docs), indent=2) + "\n")
     else:
@@ -78,13 +62,31 @@ def cmd_inspect(args: argparse.Namespace) -> int:
 
 def cmd_compile(args: argparse.Namespace) -> int:
     from .compile import compile_materials
-    from .pipeline import resolve_files
+    from .document import Loader
+    from .pipeline import resolve_file
 
     inputs = _inputs(args.inputs)
-    docs = resolve_files(inputs, _root(args, inputs))
+    loader = Loader(_root(args, inputs))  # what it found is what --depfile lists
+    docs = [resolve_file(loader, p) for p in inputs]
     items = [(d.source, d.collada_version, list(d.materials), list(d.diagnostics)) for d in docs]
     targets = args.target or list(TARGETS)
-    _, diags = compile_materials(items, Path(args.output), targets)
+    from . import cache, glslang
+    from .build.cli import cache_dir
+
+    glslang.set_workers(args.jobs)
+    with cache.using(cache_dir(args)):  # fxc/cache.py: results of earlier runs
+        _, diags = compile_materials(items, Path(args.output), targets)
+    if args.depfile:  # fxc/depfile.py: for Ninja's deps = gcc, Make, Bazel
+        from . import depfile
+
+        try:
+            depfile.write(Path(args.depfile), depfile.as_run(Path(args.output) /
+                                                             "manifest.json"), list(loader.found))
+        except (depfile.DepfileError, OSError) as exc:
+            diags.append(depfile.problem(args.depfile, exc))
+        depfile.touch(Path(args.output) / "manifest.json")
+    if args.strict:  # after compiling: a lenient reading changes the report, not the output
+        diags = strict(diags)
     _report(diags, args.verbose)
     n = sum(len(d.materials) for d in docs)
     sys.stderr.write(f"fxc: {n} material(s) of {len(docs)} document(s) for "
@@ -93,6 +95,19 @@ def cmd_compile(args: argparse.Namespace) -> int:
 
 
 TARGETS = ("glsl", "gles2", "vulkan")
+
+
+def _jobs(value: str) -> int:
+    """-j N: a whole number of jobs, at least 1 (compile, build and lint parse it so)."""
+    try:
+        n = int(value)
+    except ValueError:
+        n = 0
+    if n < 1:
+        raise argparse.ArgumentTypeError(f"expected a whole number of jobs >= 1, not {value!r}")
+    return n
+
+
 BACKENDS = ("gl", "osmesa", "gles2", "vulkan")  # fxc.render.BACKENDS, without importing it
 
 
@@ -143,21 +158,42 @@ def build_parser() -> argparse.ArgumentParser:
     common.add_argument("--root", metavar="DIR",
                         help="asset root: nothing outside it is read (default: the current "
                              "directory, or the input's folder when the input lies outside it)")
+    limits.add_arguments(common)
 
-    ins = sub.add_parser("inspect", parents=[common],
+    lenient = _Parser(add_help=False)
+    lenient.add_argument("--strict", action="store_true",
+                         help="make lenient readings errors (a document written as an exporter "
+                              "does, not as COLLADA says: decimal commas, Windows paths...); "
+                              "exit 1 if one happened (docs/lenient-readings.md)")
+
+    ins = sub.add_parser("inspect", parents=[common, lenient],
                          help="show the resolved materials of COLLADA documents")
     ins.add_argument("inputs", nargs="+", metavar="FILE", help=INPUTS_HELP)
     ins.add_argument("--json", action="store_true", help="print one JSON object")
     ins.set_defaults(func=cmd_inspect)
 
-    comp = sub.add_parser("compile", parents=[common],
+    comp = sub.add_parser("compile", parents=[common, lenient],
                           help="generate and check shaders; write OUTDIR/manifest.json")
     comp.add_argument("inputs", nargs="+", metavar="INPUT", help=INPUTS_HELP)
     comp.add_argument("-o", "--output", required=True, metavar="OUTDIR")
     comp.add_argument("--target", action="append", choices=TARGETS,
                       help="a target to generate for (repeatable; default: all three)")
     comp.add_argument("-v", "--verbose", action="store_true", help="also print info diagnostics")
+    comp.add_argument("-j", "--jobs", type=_jobs, metavar="N",
+                      help="compile N shaders at once (default: the number of CPUs); the "
+                           "output is the same for every N")
+    comp.add_argument("--depfile", metavar="FILE",
+                      help="also write a Make/Ninja depfile: every file the inputs read")
+    from .build.cli import add_cache_options
+    from .build.cli import add_parser as add_build
+
+    add_cache_options(comp)
     comp.set_defaults(func=cmd_compile)
+    add_build(sub, common, lenient, INPUTS_HELP, TARGETS)
+
+    from .lint.cli import add_parser as add_lint  # light: the linter loads when it runs
+
+    add_lint(sub, common, INPUTS_HELP, TARGETS)
 
     prev = sub.add_parser(
         "preview", parents=[common],
@@ -181,7 +217,13 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     try:
-        return args.func(args)
+        bounds = limits.from_args(args)
+    except ValueError as exc:
+        sys.stderr.write(f"fxc: error: {exc}\n")
+        return 2
+    try:
+        with limits.use(bounds):
+            return args.func(args)
     except SystemExit:
         raise
     except KeyboardInterrupt:

@@ -11,15 +11,18 @@ becomes diagnostics and the others still compile.
 
 from __future__ import annotations
 
+import errno
 import hashlib
 import json
 import os
+import stat
 import tempfile
 from pathlib import Path
 
 from . import __version__, glslang, programmable
 from .diagnostics import make
 from .generate import GeneratedProgram, generate
+from .manifest import ProgramTable
 from .model import PROGRAMMABLE_PROFILES, Diagnostic, ResolvedMaterial
 from .targets import Target, load_target
 
@@ -33,6 +36,14 @@ def write_atomic(path: Path, data: bytes) -> None:
     builds quiet.
     """
     path.parent.mkdir(parents=True, exist_ok=True)
+    try:
+        mode = os.lstat(path).st_mode
+    except FileNotFoundError:
+        mode = None
+    if mode is not None and not (stat.S_ISREG(mode) or stat.S_ISLNK(mode)):
+        # os.replace would swap a FIFO or a device node (as root: -o /dev/null) for a file
+        raise OSError(errno.EEXIST, "exists and is not a regular file (a device, FIFO, "
+                      "socket or folder); refused", str(path))
     try:
         if path.is_file() and path.read_bytes() == data:
             return
@@ -53,18 +64,23 @@ def write_atomic(path: Path, data: bytes) -> None:
 
 
 def manifest_bytes(manifest: dict) -> bytes:
-    return (json.dumps(manifest, sort_keys=True, indent=2, ensure_ascii=False) + "\n").encode()
+    """Sorted keys and no indentation: a tenth of the pretty form's bytes and encode time
+    at a library's scale, still deterministic (`python3 -m json.tool` shows it indented)."""
+    return (json.dumps(manifest, sort_keys=True, separators=(",", ":"), ensure_ascii=False)
+            + "\n").encode()
 
 
 class _Writer:
     """Writes each distinct shader once per run and checks it with the tools once."""
 
-    def __init__(self, outdir: Path) -> None:
-        self.outdir = outdir
+    def __init__(self, outdir: Path | None) -> None:
+        self.outdir = outdir  # None: check only (`fxc lint`), nothing is written
         self.done: dict[str, tuple[dict, list[Diagnostic]]] = {}
         self.reported: set[tuple[str, str]] = set()
 
     def _write(self, rel: str, data: bytes, diags: list[Diagnostic]) -> None:
+        if self.outdir is None:
+            return
         try:
             write_atomic(self.outdir / rel, data)
         except OSError as exc:
@@ -139,92 +155,173 @@ def _cross_check(prog: GeneratedProgram, stage: str, refl, target: Target, rel: 
     return [make("error", "FXC105", f"{target.name} {stage}: {p}", file=rel) for p in problems]
 
 
+def _own(owners: dict | None, key: tuple, diags: list[Diagnostic], mark: int) -> None:
+    """Note that diags[mark:] belong to `key` (a material and target), if asked to."""
+    if owners is not None:
+        owners.setdefault(key, []).extend(diags[mark:])
+
+
 def _with_file(diags, source: str) -> list[Diagnostic]:
     return [d if d.file else Diagnostic(d.severity, d.code, d.message, source, d.line, d.path)
             for d in diags]
 
 
+class _Compilation:
+    """One compile run's state, phase by phase: generate every program (and compile the
+    hand-written ones), check the distinct texts in parallel, then write each material's
+    entry, split into program and values as it goes (`ProgramTable`)."""
+
+    def __init__(self, targets: list[Target], writer: _Writer,
+                 owners: dict[tuple[int, int, str | None], list[Diagnostic]] | None) -> None:
+        self.targets = targets
+        self.writer = writer
+        self.owners = owners
+        self.programs: dict[tuple[int, int, str], GeneratedProgram | Diagnostic] = {}
+        self.by_hand: dict = {}
+        self.table = ProgramTable()
+
+    def generate_all(self, items: list[Item]) -> None:
+        hand_written = []  # profile_GLSL / profile_GLES2: fxc.programmable
+        for i, (source, _version, materials, _diags) in enumerate(items):
+            for j, mat in enumerate(materials):
+                for t in self.targets:  # each target compiles the technique it picks
+                    tm = mat.for_target(t.name)
+                    if tm.profile == "COMMON":
+                        self.programs[i, j, t.name] = _generate_one(tm, t, source)
+                    elif programmable.handles(tm):
+                        hand_written.append(((i, j, t.name), tm, t))
+        self.by_hand = self._hand_written(hand_written, items)
+        glslang.prefetch((text, stage, load_target(key[2]))
+                         for key, prog in self.programs.items()
+                         if isinstance(prog, GeneratedProgram)
+                         for stage, text in (("vertex", prog.vertex),
+                                             ("fragment", prog.fragment)))
+
+    def _hand_written(self, jobs: list, items: list[Item]) -> dict:
+        """programmable.compile_jobs, all at once (the prefetch runs in parallel); when it
+        meets a bug, again one job at a time, so the bug is FXC090 for its material alone."""
+        try:
+            return programmable.compile_jobs(jobs, self.writer._write)
+        except Exception:  # noqa: BLE001 - isolate below
+            pass
+        out: dict = {}
+        for job in jobs:
+            key, tm, t = job
+            try:
+                out.update(programmable.compile_jobs([job], self.writer._write))
+            except Exception as exc:  # noqa: BLE001 - per-material isolation
+                d = make("error", "FXC090", f"internal error while compiling material "
+                         f"{tm.id or tm.effect} for {t.name} ({type(exc).__name__}: {exc}); "
+                         "please report it with this input", tm.origin, file=items[key[0]][0])
+                out[key] = ({"passes": [], "technique": {
+                    "profile": tm.profile, "technique": tm.technique,
+                    "reason": tm.technique_reason}}, [d])
+        return out
+
+    def _own(self, key: tuple, diags: list[Diagnostic], mark: int) -> None:
+        _own(self.owners, key, diags, mark)
+
+    def material(self, i: int, j: int, mat: ResolvedMaterial, source: str,
+                 doc_diags: list[Diagnostic]) -> dict:
+        """The manifest entry of material j of document i (its diagnostics to doc_diags)."""
+        entry = {"id": mat.id, "name": mat.name, "effect": mat.effect,
+                 "profile": mat.profile, "technique": mat.technique,
+                 "shading": mat.shading, "transparent_mode": mat.transparent_mode,
+                 "targets": {}}
+        mine = [t for t in self.targets
+                if (i, j, t.name) in self.programs or (i, j, t.name) in self.by_hand]
+        mark = len(doc_diags)
+        if not mine and not (mat.variants and mat.profile in PROGRAMMABLE_PROFILES):
+            doc_diags.append(make(
+                "info", "FXC115", f"material {mat.id or mat.effect}: profile_{mat.profile} "
+                "is not generated by fxc's profile_COMMON generator", mat.origin, file=source))
+            self._own((i, j, None), doc_diags, mark)
+            return self.table.add(entry)
+        for t in self.targets:
+            if t not in mine:  # another target compiles it, this one has no technique
+                doc_diags.append(make("warning", "FXC315", f"material {mat.id or mat.effect}"
+                                      f": {mat.for_target(t.name).technique_reason}; "
+                                      f"nothing compiled for {t.name}", mat.origin,
+                                      file=source))
+                self._own((i, j, t.name), doc_diags, mark)
+                mark = len(doc_diags)
+        for t in mine:
+            mark = len(doc_diags)
+            if (i, j, t.name) in self.by_hand:
+                entry["targets"][t.name], pdiags = self.by_hand[i, j, t.name]
+                seen = set(doc_diags)  # a material's own text: reported once
+                doc_diags += [d for d in _with_file(pdiags, source) if d not in seen]
+            else:
+                self._generated(entry, mat.for_target(t.name), t,
+                                self.programs.pop((i, j, t.name)), source, doc_diags)
+            self._own((i, j, t.name), doc_diags, mark)
+        return self.table.add(entry)
+
+    def _generated(self, entry: dict, tm: ResolvedMaterial, t: Target,
+                   prog: GeneratedProgram | Diagnostic, source: str,
+                   doc_diags: list[Diagnostic]) -> None:
+        if isinstance(prog, Diagnostic):  # generating it met a bug: this material only
+            doc_diags.append(prog)
+            return
+        doc_diags += _with_file(prog.diagnostics, source)
+        stages = {}
+        for stage, text in (("vertex", prog.vertex), ("fragment", prog.fragment)):
+            st, sdiags = self.writer.stage(text, stage, t, prog)
+            stages[stage] = st
+            doc_diags += self.writer.once(sdiags)
+        entry["values"] = prog.values
+        entry["targets"][t.name] = {
+            "passes": [{"sid": None, "stages": stages, **prog.interface_json()}],
+            "technique": {"profile": tm.profile, "technique": tm.technique,
+                          "reason": tm.technique_reason}}
+
+
+def _generate_one(tm: ResolvedMaterial, t: Target, source: str
+                  ) -> GeneratedProgram | Diagnostic:
+    """generate(), a bug in it being FXC090 for this material alone (the batch goes on)."""
+    try:
+        return generate(tm, t)
+    except Exception as exc:  # noqa: BLE001 - per-material isolation
+        return make("error", "FXC090", f"internal error while generating material "
+                    f"{tm.id or tm.effect} for {t.name} ({type(exc).__name__}: {exc}); "
+                    "please report it with this input", tm.origin, file=source)
+
+
 def compile_materials(
-    items: list[Item], outdir: Path, targets: list[str]
+    items: list[Item], outdir: Path | None, targets: list[str],
+    owners: dict[tuple[int, int, str | None], list[Diagnostic]] | None = None,
 ) -> tuple[dict, list[Diagnostic]]:
     """Compile every profile_COMMON material of every document for every target.
 
     `items` are (source as displayed, COLLADA version, resolved materials, diagnostics so
     far). Writes `outdir/shaders/*` and `outdir/manifest.json`; returns the manifest and
-    all diagnostics (the input ones included, in document order).
+    all diagnostics (the input ones included, in document order). `outdir` None checks
+    without writing anything (`fxc lint`); `owners`, when given, receives the diagnostics
+    each (document index, material index, target or None) caused, for per-material reports.
     """
-    outdir = Path(outdir)
-    all_diags: list[Diagnostic] = []
+    outdir = Path(outdir) if outdir is not None else None
+    all_diags: list[Diagnostic] = glslang.backend_notes()  # FXC106: CLI fallback, once
     resolved: list[Target] = []
     for name in targets:
         try:
             resolved.append(load_target(name))
         except KeyError as exc:
             all_diags.append(make("error", "FXC116", str(exc.args[0])))
-    writer = _Writer(outdir)
-    programs: dict[tuple[int, int, str], GeneratedProgram] = {}
-    hand_written = []  # profile_GLSL / profile_GLES2: fxc.programmable
-    for i, (_source, _version, materials, _diags) in enumerate(items):
-        for j, mat in enumerate(materials):
-            for t in resolved:  # each target compiles the technique it picks
-                tm = mat.for_target(t.name)
-                if tm.profile == "COMMON":
-                    programs[i, j, t.name] = generate(tm, t)
-                elif programmable.handles(tm):
-                    hand_written.append(((i, j, t.name), tm, t))
-    by_hand = programmable.compile_jobs(hand_written, writer._write)
-    glslang.prefetch((text, stage, load_target(key[2]))
-                     for key, prog in programs.items()
-                     for stage, text in (("vertex", prog.vertex), ("fragment", prog.fragment)))
+    run = _Compilation(resolved, _Writer(outdir), owners)
+    run.generate_all(items)
     documents = []
     for i, (source, version, materials, diags) in enumerate(items):
         doc_diags = list(diags)
-        entries = []
-        for j, mat in enumerate(materials):
-            entry = {"id": mat.id, "name": mat.name, "effect": mat.effect,
-                     "profile": mat.profile, "technique": mat.technique,
-                     "shading": mat.shading, "transparent_mode": mat.transparent_mode,
-                     "targets": {}}
-            mine = [t for t in resolved if (i, j, t.name) in programs or (i, j, t.name) in
-                    by_hand]
-            if not mine and not (mat.variants and mat.profile in PROGRAMMABLE_PROFILES):
-                doc_diags.append(make(
-                    "info", "FXC115",
-                    f"material {mat.id or mat.effect}: profile_{mat.profile} is not "
-                    "generated by fxc's profile_COMMON generator", mat.origin, file=source))
-                entries.append(entry)
-                continue
-            for t in resolved:
-                if t not in mine:  # another target compiles it, this one has no technique
-                    doc_diags.append(make("warning", "FXC315", f"material {mat.id or mat.effect}"
-                                          f": {mat.for_target(t.name).technique_reason}; "
-                                          f"nothing compiled for {t.name}", mat.origin,
-                                          file=source))
-            for t in mine:
-                tm = mat.for_target(t.name)
-                if (i, j, t.name) in by_hand:
-                    entry["targets"][t.name], pdiags = by_hand[i, j, t.name]
-                    seen = set(doc_diags)  # a material's own text: reported once
-                    doc_diags += [d for d in _with_file(pdiags, source) if d not in seen]
-                    continue
-                prog = programs[i, j, t.name]
-                doc_diags += _with_file(prog.diagnostics, source)
-                stages = {}
-                for stage, text in (("vertex", prog.vertex), ("fragment", prog.fragment)):
-                    st, sdiags = writer.stage(text, stage, t, prog)
-                    stages[stage] = st
-                    doc_diags += writer.once(sdiags)
-                entry["values"] = prog.values
-                entry["targets"][t.name] = {
-                    "passes": [{"sid": None, "stages": stages, **prog.interface_json()}],
-                    "technique": {"profile": tm.profile, "technique": tm.technique,
-                                  "reason": tm.technique_reason}}
-            entries.append(entry)
+        entries = [run.material(i, j, mat, source, doc_diags) for j, mat in enumerate(materials)]
         documents.append({"source": source, "collada_version": version, "materials": entries,
                           "diagnostics": [d.to_json() for d in doc_diags]})
         all_diags += doc_diags
-    manifest = {"fxc": {"version": __version__}, "targets": [t.name for t in resolved],
-                "documents": documents}
+    table = run.table
+    # one shape whether written or not (the Python API returns it)
+    manifest = table.manifest({"fxc": {"version": __version__},
+                               "targets": [t.name for t in resolved]}, documents)
+    if outdir is None:  # check only (`fxc lint`, the API without an output folder)
+        return manifest, all_diags
     try:
         write_atomic(outdir / "manifest.json", manifest_bytes(manifest))
     except OSError as exc:

@@ -3,12 +3,16 @@
 Codes are stable: tools grep for them, CI annotations link them, suppressions name them.
 Never renumber; retire a code by leaving it here with "(retired)" in its summary.
 Ranges: FXC00x loading, FXC01x URIs and archives, FXC02x reading, FXC03x resolution,
-FXC04x profiles and techniques, FXC1xx code generation and glslang, FXC2xx preview
+FXC04x profiles and techniques, FXC05x lint, FXC1xx code generation and glslang, FXC2xx preview
 rendering, FXC09x fxc's own failures, FXC3xx hand-written shaders (profile_GLSL,
 profile_GLES2: fxc.programmable).
 """
 
 from __future__ import annotations
+
+import re
+from collections.abc import Iterable
+from dataclasses import replace
 
 from .model import Diagnostic, Origin, Severity
 
@@ -26,17 +30,27 @@ CODES: dict[str, str] = {
     "FXC011": "document is not UTF-8/UTF-16 or has an encoding error",
     "FXC012": "id used more than once in a document; the first one is used",
     "FXC013": "SID path is malformed or names no element",
+    "FXC014": "absolute path not found here; the file of that name in the document's "
+              "folder (or its textures/, images/) used",
+    "FXC015": "document larger than a resource limit (fxc.limits: --limit); not read",
     "FXC020": "number or value text could not be parsed",
     "FXC021": "element not allowed here; ignored",
     "FXC022": "unknown profile_COMMON shading element",
     "FXC023": "profile_COMMON technique without a shading element",
     "FXC024": "include file missing or unreadable",
+    "FXC025": "decimal commas (a comma-locale exporter) read as decimal points",
+    "FXC026": "<param> names its newparam as text instead of ref=; the text read as ref",
+    "FXC027": "pass without shaders in a technique no material uses; skipped",
+    "FXC028": "shader source beyond a resource limit (include depth, count or bytes); the "
+              "rest of it not expanded",
+    "FXC029": "number out of range for what it counts (a negative or huge input_set...)",
     "FXC030": "param ref names no newparam in any enclosing scope",
     "FXC031": "texture= names an image id instead of a sampler param",
     "FXC032": "image not declared",
     "FXC033": "image file does not exist",
     "FXC034": "<transparent> without opaque=; A_ONE assumed",
-    "FXC035": "texcoord has no bind_vertex_input; texcoord set 0 assumed",
+    "FXC035": "texcoord has no bind_vertex_input; the set its name ends with used if the "
+    "geometry has it, else set 0",
     "FXC036": "value coerced to the channel's type",
     "FXC037": "value type does not fit the channel",
     "FXC038": "sampler without an image",
@@ -47,6 +61,12 @@ CODES: dict[str, str] = {
     "FXC043": "effect has no technique fxc can use",
     "FXC044": "opaque mode not defined in this COLLADA version",
     "FXC045": "unknown opaque mode",
+    "FXC046": "bind_vertex_input names a texcoord set the bound geometry lacks; a set it "
+    "has used",
+    # FXC05x: fxc lint (fxc.lint): schema validation and suppressions
+    "FXC050": "document does not validate against the COLLADA XSD of its namespace",
+    "FXC051": "inline suppression names no diagnostic code; ignored",
+    "FXC052": "COLLADA XSD missing or not compilable; schema validation skipped",
     # FXC09x: fxc itself
     "FXC090": "internal error while processing this input (a bug in fxc: please report it)",
     # FXC1xx: code generation (fxc.generate, fxc.blend, fxc.compile) and tools (fxc.glslang)
@@ -56,6 +76,7 @@ CODES: dict[str, str] = {
     "FXC103": "SPIR-V failed spirv-val validation",
     "FXC104": "tool failed to run (crashed, timed out or printed something unexpected)",
     "FXC105": "shader reflection disagrees with the generated interface (a bug in fxc)",
+    "FXC106": "native glslang extension not built; glslangValidator/spirv-val used instead",
     "FXC110": "per-channel transparency approximated: target has no dual-source blending",
     "FXC111": "sampler state not supported by the target; nearest supported state used",
     "FXC112": "sampler type used by a profile_COMMON channel bound as sampler2D",
@@ -65,6 +86,7 @@ CODES: dict[str, str] = {
     "FXC116": "unknown target",
     "FXC117": "output file could not be written",
     "FXC118": "float channel given as a texture; red component used",
+    "FXC119": "blend factor or constant colour not finite (values overflow); clamped",
     "FXC121": "sampler state needs an extension or device feature on the target",
     # FXC3xx: hand-written shaders (fxc.read.includes, fxc.programmable)
     "FXC300": "#include cycle: a file includes itself, directly or through others",
@@ -86,12 +108,15 @@ CODES: dict[str, str] = {
     "FXC316": "identifier reserved in the target's language renamed c_<name>",
     "FXC317": "symbol bound twice to different values; the first binding is used",
     "FXC318": "varying declared by the fragment stage only; it reads an undefined value",
+    "FXC319": "array in a hand-written shader larger than the shader_array_elements limit",
+    "FXC320": "#line directive in a hand-written shader removed (fxc maps lines itself)",
     # FXC2xx: preview rendering (fxc.render, fxc.preview) and image comparison
     "FXC200": "image file missing or unreadable; the preview shows a placeholder texture",
     "FXC201": "sampler without a readable image (none, or embedded data); placeholder shown",
     "FXC202": "image cannot be decoded; the preview shows a placeholder texture",
     "FXC203": "image resampled to a power-of-two size for the preview",
     "FXC204": "image with 16-bit or float samples scaled to 8 bits for the preview",
+    "FXC205": "image larger than the image_bytes or image_pixels limit; not decoded",
     "FXC210": "render backend unavailable (a driver or library is missing); install it",
     "FXC211": "render backend failed (context, program, pipeline, or its worker process)",
     "FXC212": "Vulkan validation layer message (a bug in fxc's renderer or shaders)",
@@ -120,8 +145,52 @@ def make(
     if origin is not None:
         file = origin.file if file is None else file
         line = origin.line if line is None else line
-    return Diagnostic(severity, code, message, file, line)
+    return Diagnostic(severity, code, printable(message), file and printable(file), line)
+
+
+_CONTROL = re.compile(r"[\x00-\x08\x0b-\x1f\x7f-\x9f]")
+
+
+def printable(text: str) -> str:
+    """`text` with control characters written as \\xNN: a member name or path from an
+    archive may hold ESC sequences, which must not reach a terminal raw."""
+    return _CONTROL.sub(lambda m: f"\\x{ord(m.group(0)):02x}", text)
 
 
 def has_errors(diagnostics) -> bool:
     return any(d.severity == "error" for d in diagnostics)
+
+
+#: Codes whose warnings are lenient readings: the document is not written as COLLADA says,
+#: but what it means is plain (other importers read it so), and fxc read it that way.
+#: `--strict` turns exactly these warnings into errors; docs/lenient-readings.md lists them.
+#: Left out on purpose: warnings that something is missing or unusable and was dropped or
+#: defaulted (FXC020 counts, FXC021, FXC032/FXC033 missing images, FXC045 unknown opaque
+#: mode), FXC011 (a non-UTF-8 encoding is legal XML), and FXC034: the schema itself makes
+#: A_ONE the default of `opaque=`, so a `<transparent>` without it is valid COLLADA.
+LENIENT: frozenset[str] = frozenset({
+    "FXC005",  # version attribute disagrees with the namespace: the namespace is read
+    "FXC006",  # (warning only) a .zae without manifest.xml: its only .dae is the root
+    "FXC009",  # URI written as an OS path (backslashes, drive letters, file://name, no '#')
+    "FXC012",  # an id written twice (Illusoft's repeated <image>): the first is used
+    "FXC014",  # an absolute path from another machine: the same file name found here
+    "FXC025",  # decimal commas
+    "FXC026",  # <param>name</param> for <param ref="name"/>
+    "FXC027",  # a stub <pass/> no material uses
+    "FXC031",  # texture= names an image: read as a sampler with default states
+    "FXC035",  # texcoord without bind_vertex_input: a set assumed
+    "FXC036",  # a value of another shape coerced to the channel's (first float used)
+    "FXC044",  # a COLLADA 1.5 opaque mode in a 1.4 document, applied anyway
+    "FXC046",  # bind_vertex_input names a set the geometry lacks: another set used
+})
+
+
+def strict(diagnostics: Iterable[Diagnostic]) -> list[Diagnostic]:
+    """The diagnostics with every lenient-reading warning made an error (`--strict`).
+
+    A pipeline that must only accept documents as COLLADA writes them (an asset check in
+    CI) wants to fail where fxc guessed what an exporter meant; everything else, messages
+    and order included, stays as it was, so the report reads the same either way.
+    """
+    return [replace(d, severity="error") if d.severity == "warning" and d.code in LENIENT
+            else d for d in diagnostics]

@@ -34,6 +34,8 @@ from urllib.parse import quote, unquote, urljoin, urlsplit
 from lxml import etree
 
 from .diagnostics import make
+from .limits import Limits, MiB
+from .limits import current as current_limits
 from .model import Diagnostic, Origin, Severity
 
 NAMESPACES = {
@@ -43,19 +45,19 @@ NAMESPACES = {
 _VERSION_ATTRS = {"1.4.1": ("1.4.0", "1.4.1"), "1.5.0": ("1.5.0",)}
 _XML_BASE = "{http://www.w3.org/XML/1998/namespace}base"
 
-MAX_FILE_BYTES = 512 * 1024 * 1024  # a document or archive on disk
-MAX_MEMBER_BYTES = 256 * 1024 * 1024  # one archive member, uncompressed
-MAX_ARCHIVE_BYTES = 1024 * 1024 * 1024  # all members of one archive, uncompressed
-MAX_RATIO = 200  # uncompressed/compressed, checked for members over RATIO_MIN_BYTES
-RATIO_MIN_BYTES = 1024 * 1024
-MAX_MEMBERS = 10000
-MAX_NESTING = 4  # archives inside archives
+# The bounds themselves are fxc.limits.Limits (defaults there, `--limit` to change them).
+RATIO_MIN_BYTES = 1024 * 1024  # the compression ratio is checked above this size
 
 _ARCHIVE_SUFFIXES = (".zae", ".zip")
 _ZIP_MAGIC = (b"PK\x03\x04", b"PK\x05\x06")
 _DRIVE = re.compile(r"^[A-Za-z]:(/|$)")  # C:/x (after backslashes became slashes)
 _DRIVE_PATH = re.compile(r"^/[A-Za-z]:(/|$)")  # /C:/x, the path of file:///C:/x
 _DRIVE_NETLOC = re.compile(r"^[A-Za-z]:$")  # file://C:/x puts the drive in the netloc
+#: file://name.jpg, file://../textures/x.jpg: a relative path after "file://", which a URI
+#: parser takes for a host name (group 1) and a path (group 2)
+_FILE_RELATIVE = re.compile(r"^file://(\.\.?(?=$|/)|[^/?#]+(?=$|[?#]))(.*)$", re.IGNORECASE)
+#: where a file written with another machine's absolute path is looked for, by its name
+_BY_NAME_FOLDERS = ("", "textures", "images")
 _ENCODING_ERRORS = {
     etree.ErrorTypes.ERR_INVALID_ENCODING,
     etree.ErrorTypes.ERR_UNSUPPORTED_ENCODING,
@@ -79,10 +81,16 @@ class _Loc:
 
 @dataclass
 class _Archive:
-    """A validated zip held in memory: normalized member name -> ZipInfo (files only)."""
+    """A validated zip held in memory: normalized member name -> ZipInfo (files only).
+
+    `inflated` counts the bytes actually decompressed from it so far: the headers bound
+    each member, but a member read many times (an include used 2,000 times) is inflated
+    each time, and that total is bounded too (Limits.archive_bytes).
+    """
 
     zf: zipfile.ZipFile
     files: dict[str, zipfile.ZipInfo]
+    inflated: int = 0
 
 
 @dataclass(frozen=True)
@@ -110,6 +118,12 @@ class Resource:
     _loader: Loader | None = field(default=None, repr=False, compare=False)
     _loc: _Loc | None = field(default=None, repr=False, compare=False)
 
+    def size(self) -> int:
+        """The file's size in bytes, without reading it (a member's: its header's)."""
+        if not self.exists or self._loader is None or self._loc is None:
+            raise FileNotFoundError(f"{self.uri}: no such file")
+        return self._loader.size_of(self._loc)
+
     def read_bytes(self) -> bytes:
         """The file's bytes; refused and missing resources raise as open() would."""
         if self.refused:
@@ -136,8 +150,10 @@ class Document:
     """One parsed COLLADA document: its root element, version and id index."""
 
     def __init__(self, loader: Loader, display: str, root: etree._Element, loc: _Loc,
-                 namespace: str, version: str) -> None:
+                 namespace: str, version: str,
+                 lines: dict[etree._Element, int] | None = None) -> None:
         self.loader = loader
+        self._lines = lines or {}  # elements past line 65,535 (libxml2 keeps 16 bits)
         self.display = display
         self.root = root
         self.namespace = namespace
@@ -145,15 +161,37 @@ class Document:
         self._loc = loc
         self._uri = loader._uri(loc)
         self._ids: dict[str, etree._Element] = {}
-        for el in root.iter(etree.Element):
+        again: dict[str, list[etree._Element]] = {}
+        for el in self.elements():
             ident = el.get("id")
             if ident is None:
                 continue
             if ident in self._ids:
-                self.diag("warning", "FXC012", f"id {ident!r} is used again (first at line "
-                          f"{self._ids[ident].sourceline}); the first one is used", el)
+                again.setdefault(ident, []).append(el)
             else:
                 self._ids[ident] = el
+        for ident, els in again.items():  # once per id: Illusoft writes an <image> per use
+            lines = ", ".join(str(self.line(e)) for e in els[:5]) + (
+                ", ..." if len(els) > 5 else "")
+            times = "again at line" if len(els) == 1 else f"{len(els)} more times, lines"
+            self.diag("warning", "FXC012", f"id {ident!r} is used {times} {lines} (first at "
+                      f"line {self.line(self._ids[ident])}); the first one is used", els[0])
+
+    def elements(self) -> list[etree._Element]:
+        """The document's elements in document order, without the insides of `<extra>`.
+
+        An `<extra>` holds an application's private data, at times a whole copy of the
+        scene with the same ids: those are not ids of this document, so they may neither
+        collide with its own (FXC012) nor be found by a URI, and nothing in them is read.
+        """
+        extra = self.q("extra")
+        out: list[etree._Element] = []
+        stack = [self.root]
+        while stack:
+            el = stack.pop()
+            out.append(el)
+            stack.extend(c for c in reversed(el) if isinstance(c.tag, str) and c.tag != extra)
+        return out
 
     def __repr__(self) -> str:
         return f"<Document {self.display} COLLADA {self.version}>"
@@ -171,7 +209,10 @@ class Document:
         return self._ids.get(id)
 
     def line(self, el: etree._Element | None) -> int | None:
-        return None if el is None else el.sourceline
+        """The element's line; past 65,535 the one `_big_lines` counted."""
+        if el is None:
+            return None
+        return self._lines.get(el, el.sourceline) if self._lines else el.sourceline
 
     def origin(self, el: etree._Element | None) -> Origin:
         return Origin(self.display, self.line(el))
@@ -227,6 +268,8 @@ class Document:
         el = doc.by_id(ident)
         if el is None:
             where = "" if doc is self else f" in {doc.display}"
+            if any(e.get("id") == ident for e in doc.root.iter(etree.Element)):
+                where += " (only inside an <extra>, whose ids are an application's own)"
             self.diag("error", "FXC008", f"{url!r}: no element with id {ident!r}{where}",
                       context)
             return None
@@ -234,7 +277,7 @@ class Document:
 
     def resolve_resource(self, uri: str, context: etree._Element | None = None) -> Resource:
         """Where a file URI (an image path) points, honouring xml:base; never raises."""
-        t = self.loader._target(self, uri, context)
+        t = self.loader._target(self, uri, context, by_name=True)
         if t.kind == "refused":
             return Resource(uri, None, exists=False, refused=True)
         exists = t.kind == "ok" and t.loc is not None
@@ -254,12 +297,19 @@ class Loader:
     """Loads documents at most once each, refuses anything outside the asset root, and
     collects every diagnostic of loading and URI work in `diagnostics`, in order."""
 
-    def __init__(self, root: Path | str) -> None:
+    def __init__(self, root: Path | str, limits: Limits | None = None) -> None:
         self.root = Path(root).resolve()
+        self.limits = limits or current_limits()
+        self.include_bytes: dict[_Loc, int] = {}  # per document: included bytes read so far
+        self._big_lines: dict[etree._Element, int] = {}  # of the document parsed last
         self.diagnostics: list[Diagnostic] = []
         self._docs: dict[_Loc, Document | None] = {}
         self._load_diags: dict[_Loc, tuple[Diagnostic, ...]] = {}  # replayed on a reload
         self._archives: dict[_Loc, _Archive | None] = {}
+        # fxc build / --depfile (fxc/depfile.py): every file found inside the root (read or
+        # just checked for, as images are) and every path looked for and not found
+        self.found: dict[Path, None] = {}
+        self.missing: dict[Path, None] = {}
 
     # ------------------------------------------------------------------ public
 
@@ -323,8 +373,10 @@ class Loader:
             except (OSError, ValueError):
                 pass
             if cur == self.root:
+                self.missing[resolved] = None
                 return "missing", None, display
             cur = cur.parent
+        self.found[cur] = None  # a file, or the archive holding the member
         if cur == resolved:
             return "ok", _Loc(cur), display
         if not cur.name.lower().endswith(_ARCHIVE_SUFFIXES):
@@ -352,9 +404,11 @@ class Loader:
 
     def _read_loc(self, loc: _Loc) -> bytes:
         """The bytes at a location; raises OSError or _Refuse (callers turn that into data)."""
+        lim = self.limits
         if not loc.members:
-            if loc.disk.stat().st_size > MAX_FILE_BYTES:
-                raise _Refuse(f"larger than {MAX_FILE_BYTES >> 20} MiB")
+            size = loc.disk.stat().st_size
+            if size > lim.file_bytes:
+                raise _Refuse(over("file", size, "file_bytes", lim.file_bytes))
             return loc.disk.read_bytes()
         parent = _Loc(loc.disk, loc.members[:-1])
         arch = self._archive(parent)
@@ -362,16 +416,31 @@ class Loader:
         if arch is None or name not in arch.files:
             raise FileNotFoundError(self._display(loc))
         info = arch.files[name]
+        if arch.inflated + info.file_size > lim.archive_bytes:
+            raise _Refuse(over("reading this member, the archive's inflated bytes",
+                               arch.inflated + info.file_size, "archive_bytes",
+                               lim.archive_bytes))
         try:
             with arch.zf.open(info) as f:
-                data = f.read(MAX_MEMBER_BYTES + 1)
+                data = f.read(lim.member_bytes + 1)
         except (zipfile.BadZipFile, RuntimeError, NotImplementedError, EOFError, ValueError,
                 OSError, zlib.error) as exc:  # bad CRC, encrypted, unknown compression,
             # truncated, corrupt deflate data
             raise _Refuse(f"member cannot be read: {exc}") from None
-        if len(data) > MAX_MEMBER_BYTES or len(data) > info.file_size:
+        arch.inflated += len(data)
+        if len(data) > lim.member_bytes or len(data) > info.file_size:
             raise _Refuse("member is larger than its header says")
         return data
+
+    def size_of(self, loc: _Loc) -> int:
+        """The size of the file or member at `loc` without reading it (its header's, for a
+        member); raises OSError as stat does."""
+        if not loc.members:
+            return loc.disk.stat().st_size
+        arch = self._archive(_Loc(loc.disk, loc.members[:-1]))
+        if arch is None or loc.members[-1] not in arch.files:
+            raise FileNotFoundError(self._display(loc))
+        return arch.files[loc.members[-1]].file_size
 
     def _archive(self, loc: _Loc, data: bytes | None = None) -> _Archive | None:
         """The validated archive at `loc`, opened once; None (after FXC006) when unsafe."""
@@ -380,11 +449,12 @@ class Loader:
         display = self._display(loc)
         arch = None
         try:
-            if len(loc.members) >= MAX_NESTING:
-                raise _Refuse(f"archives nested more than {MAX_NESTING} deep")
+            if len(loc.members) >= self.limits.archive_nesting:
+                raise _Refuse(f"archives nested more than {self.limits.archive_nesting} deep "
+                              "(limit archive_nesting)")
             if data is None:
                 data = self._read_loc(loc)
-            arch = _open_zip(data)
+            arch = open_zip(data, self.limits)
         except _Refuse as exc:
             self._diag("error", "FXC006", f"archive refused: {exc}", display)
         except OSError as exc:
@@ -393,16 +463,23 @@ class Loader:
         self._archives[loc] = arch
         return arch
 
-    def _target(self, doc: Document, uri: str, context: etree._Element | None) -> _Target:
-        """Join a URI with the document's URI and xml:base, leniently; emits FXC007/FXC009."""
+    def _target(self, doc: Document, uri: str, context: etree._Element | None,
+                by_name: bool = False) -> _Target:
+        """Join a URI with the document's URI and xml:base, leniently; emits FXC007/FXC009.
+
+        With `by_name` (a file the document uses, not another document), an absolute path
+        that names nothing here is looked for by its file name beside the document (FXC014).
+        """
         line = doc.line(context)
         base = doc._uri
-        for b in doc.xml_bases(context):
-            base = urljoin(base, self._lenient(doc, b, line))
+        bases = [self._lenient(doc, b, line) for b in doc.xml_bases(context)]
+        for b in bases:
+            base = urljoin(base, b)
         text = self._lenient(doc, uri.strip(), line)
         if not text:
             doc.diag("warning", "FXC009", "empty URI", context)
             return _Target("bad")
+        absolute = any(t.startswith("/") or urlsplit(t).scheme for t in (*bases, text))
         parts = urlsplit(urljoin(base, text))
         fragment = unquote(parts.fragment)
         if parts.scheme.lower() != "file":
@@ -413,21 +490,58 @@ class Loader:
         if _DRIVE_NETLOC.match(netloc):
             netloc, path = "", f"/{netloc}{path}"
         if netloc and netloc.lower() != "localhost":
-            doc.diag("info", "FXC009", f"{uri!r} names a file on host {netloc!r}; "
-                     "it cannot exist here", context)
-            return _Target("foreign", display=f"//{netloc}{path}", fragment=fragment)
+            return self._foreign(doc, uri, f"//{netloc}{path}", f"names a file on host "
+                                 f"{netloc!r}", fragment, context, by_name)
         if _DRIVE_PATH.match(path):
-            doc.diag("info", "FXC009", f"{uri!r} is an absolute Windows path; "
-                     "it cannot exist here", context)
-            return _Target("foreign", display=path[1:], fragment=fragment)
+            return self._foreign(doc, uri, path[1:], "is an absolute Windows path", fragment,
+                                 context, by_name)
         if parts.query:
             doc.diag("info", "FXC009", f"{uri!r}: query '?{parts.query}' ignored", context)
         status, loc, display = self._locate(path)
+        if by_name and absolute and status in ("missing", "refused"):
+            why = ("is outside the asset root (not looked at)" if status == "refused"
+                   else "does not exist")
+            hit = self._by_name(doc, uri, path, why, context)
+            if hit is not None:
+                return replace(hit, fragment=fragment)
         if status == "refused":
             doc.diag("error", "FXC007", f"{uri!r} leaves the asset root; refused", context)
         elif status == "bad":
             doc.diag("warning", "FXC009", f"{uri!r} is not a usable path", context)
         return _Target(status, loc, display, fragment)
+
+    def _foreign(self, doc: Document, uri: str, display: str, what: str, fragment: str,
+                 context: etree._Element | None, by_name: bool) -> _Target:
+        """A path on another machine (a drive letter, a network host): not a file here, but
+        a file of the same name beside the document may be the one that was meant."""
+        if by_name:
+            hit = self._by_name(doc, uri, display, f"{what} (it cannot exist here)", context)
+            if hit is not None:
+                return replace(hit, fragment=fragment)
+        doc.diag("info", "FXC009", f"{uri!r} {what}; it cannot exist here", context)
+        return _Target("foreign", display=display, fragment=fragment)
+
+    def _by_name(self, doc: Document, uri: str, path: str, why: str,
+                 context: etree._Element | None) -> _Target | None:
+        """The file named like `path`'s last segment in the document's folder, or in its
+        `textures/` or `images/`, found and reported (FXC014); None when there is none.
+
+        Exporters write the absolute path of the machine they ran on while the project
+        ships the file beside the document. Only places inside the asset root can match:
+        the folder is the document's own and `_locate` refuses whatever a link leads out.
+        """
+        name = posixpath.basename(path)
+        if name in ("", ".", ".."):
+            return None
+        folder = posixpath.dirname(unquote(urlsplit(doc._uri).path))
+        for sub in _BY_NAME_FOLDERS:
+            status, loc, display = self._locate(posixpath.join(folder, sub, name))
+            if status == "ok" and loc is not None:
+                where = f"in the document's {sub}/ folder" if sub else "beside the document"
+                doc.diag("warning", "FXC014", f"{uri!r} {why}; using {display}, the file "
+                         f"of the same name {where}", context)
+                return _Target("ok", loc, display)
+        return None
 
     def _lenient(self, doc: Document, text: str, line: int | None) -> str:
         """Raw OS paths as exporters write them, turned into URIs, with a note that we did."""
@@ -435,6 +549,12 @@ class Loader:
             text = text.replace("\\", "/")
             self._diag("warning", "FXC009", f"backslashes in URI {text!r} read as '/'",
                        doc.display, line)
+        m = _FILE_RELATIVE.match(text)
+        if m and m.group(1).lower() != "localhost" and not _DRIVE_NETLOC.match(m.group(1)):
+            rel = m.group(1) + m.group(2)
+            self._diag("warning", "FXC009", f"{text!r} puts a relative path after 'file://';"
+                       f" read as {rel!r}", doc.display, line)
+            text = rel
         if _DRIVE.match(text):
             text = "file:///" + text
         return text
@@ -455,9 +575,27 @@ class Loader:
         finally:
             self._load_diags[loc] = tuple(self.diagnostics[mark:])
 
+    def _too_big(self, loc: _Loc) -> str | None:
+        """Why the document at `loc` is refused before it is read: XML text over the
+        document_bytes limit (an archive is bounded by its own limits instead)."""
+        limit = self.limits.document_bytes
+        name = (loc.members[-1] if loc.members else loc.disk.name).lower()
+        size = self.size_of(loc)
+        if size <= limit or name.endswith(_ARCHIVE_SUFFIXES):
+            return None
+        if not loc.members:
+            with open(loc.disk, "rb") as f:
+                if f.read(4).startswith(_ZIP_MAGIC):
+                    return None
+        return over("the document", size, "document_bytes", limit)
+
     def _load_new(self, loc: _Loc) -> Document | None:
         display = self._display(loc)
         try:
+            big = self._too_big(loc)
+            if big:
+                self._diag("error", "FXC015", big, display)
+                return None
             data = self._read_loc(loc)
         except _Refuse as exc:
             self._diag("error", "FXC006" if loc.members else "FXC003", str(exc), display)
@@ -532,13 +670,23 @@ class Loader:
         elif attr.strip() not in _VERSION_ATTRS[version]:
             self._diag("warning", "FXC005", f"version={attr!r} but the namespace is COLLADA "
                        f"{version}'s; read as {version}", display, root.sourceline)
-        return Document(self, display, root, loc, qn.namespace or "", version)
+        return Document(self, display, root, loc, qn.namespace or "", version,
+                        lines=self._big_lines)
 
     def _parse(self, data: bytes, display: str) -> etree._Element | None:
         """Parse XML bytes with no DTD, no entities and no network; None after a diagnostic."""
         refusal = _doctype_refusal(data)
         if refusal:
             self._diag("error", "FXC002", refusal, display)
+            return None
+        # start tags (with comments and PIs) and attributes (every '='): an upper bound of
+        # the nodes libxml2 would build, counted at C speed before it builds any
+        tags = data.count(b"<") - data.count(b"</") + data.count(b"=")
+        if tags > self.limits.document_nodes:
+            self._diag("error", "FXC015", f"the document has up to {tags} elements and "
+                       "attributes, more than "
+                       f"the limit document_nodes={self.limits.document_nodes} (raise "
+                       "it with --limit document_nodes=...)", display)
             return None
         attempts: list[str] = []
         parser = etree.XMLParser(resolve_entities=False, no_network=True, load_dtd=False,
@@ -561,19 +709,54 @@ class Loader:
         except (etree.LxmlError, ValueError) as exc:
             self._diag("error", "FXC001", f"malformed XML: {exc}", display)
             return None
+        self._big_lines = (_big_lines(root, data) if data.count(b"\n") >= _SHORT_LINE
+                           else {})
         info = root.getroottree().docinfo
-        dtd = info.internalDTD
-        entities = list(dtd.entities()) if dtd is not None else []
-        if (attempts or info.system_url or info.public_id or entities
-                or any(isinstance(n, etree._Entity) for n in root.iter())):
-            self._diag("error", "FXC002", "DOCTYPE with entities or an external DTD refused",
-                       display)
+        refusal = _dtd_refusal(info, root, attempts)
+        if refusal:
+            self._diag("error", "FXC002", refusal, display)
             return None
         encoding = (info.encoding or "UTF-8").upper()
         if encoding not in _UTF_NAMES:
             self._diag("warning", "FXC011", f"document is encoded as {info.encoding}; COLLADA "
                        "documents should be UTF-8", display)
         return root
+
+
+_SHORT_LINE = 65535  # libxml2 keeps a node's line in 16 bits: this value means "look it up"
+
+
+_TAG = re.compile(rb"<!--.*?-->|<!\[CDATA\[.*?\]\]>|<\?.*?\?>|<!DOCTYPE[^>]*>"
+                  rb"|<([A-Za-z_:][^\s/>]*)", re.S)
+
+
+def _big_lines(root: etree._Element, data: bytes) -> dict[etree._Element, int]:
+    """The real line of every element past line 65,535 (`Document.line` uses it).
+
+    libxml2 keeps a node's line in 16 bits; past that it guesses from the node's first
+    children, five levels deep at most and a line late, so `<library_effects><effect>
+    <profile_COMMON>...` written without whitespace all reported 65535 and every
+    diagnostic at them said so. The start tags of the raw bytes, in document order, are
+    the elements of `root.iter()`, in that order: the line of each is counted there
+    (comments, CDATA, PIs and the DOCTYPE skipped). UTF-8 (and ASCII) only: in UTF-16 a
+    byte scan cannot find the tags, and such documents keep libxml2's lines.
+    """
+    if data.startswith((b"\xff\xfe", b"\xfe\xff", b"<\x00", b"\x00<")):
+        return {}
+    out: dict[etree._Element, int] = {}
+    elements = (e for e in root.iter() if isinstance(e.tag, str))
+    line, pos = 1, 0
+    for m in _TAG.finditer(data):
+        if m.group(1) is None:
+            continue
+        el = next(elements, None)
+        if el is None:
+            return {}  # the scan and the tree disagree: keep libxml2's lines
+        line += data.count(b"\n", pos, m.start())
+        pos = m.start()
+        if line >= _SHORT_LINE:
+            out[el] = line
+    return out
 
 
 class _RefusingResolver(etree.Resolver):
@@ -588,71 +771,189 @@ class _RefusingResolver(etree.Resolver):
         return self.resolve_string("", context)
 
 
-_DOCTYPE_MARKS = tuple("<!DOCTYPE".encode(e) for e in ("utf-8", "utf-16-le", "utf-16-be",
-                                                        "utf-32-le", "utf-32-be"))
-_EXTERNAL_ID = re.compile(r"<!DOCTYPE\s+[^\s\[>]+\s+(SYSTEM|PUBLIC)\b")
 #: How the first bytes tell the encoding, UTF-32 before UTF-16 (their BOMs share a prefix).
 _SNIFF = (((b"\xff\xfe\x00\x00", b"\x00\x00\xfe\xff"), "utf-32"),
           ((b"<\x00\x00\x00",), "utf-32-le"), ((b"\x00\x00\x00<",), "utf-32-be"),
           ((b"\xff\xfe", b"\xfe\xff"), "utf-16"), ((b"<\x00",), "utf-16-le"),
           ((b"\x00<",), "utf-16-be"))
+_EXTERNAL_ID = re.compile(r"<!DOCTYPE\s+[^\s\[>]+\s+(SYSTEM|PUBLIC)\b")
 _INTERNAL_SUBSET = re.compile(r"<!DOCTYPE\s+[^\s\[>]+\s*\[")
+_PROLOG_FIRST = 64 * 1024  # bytes of a document decoded for the prolog scan, grown as needed
+_PROLOG_MAX = 16 * 1024 * 1024  # a prolog (comments, PIs) longer than this is refused
+
+
+def _prolog(data: bytes) -> tuple[str, str | None]:
+    """The DOCTYPE declaration of the document's prolog, or "" when it has none.
+
+    The prolog (XML declaration, comments, processing instructions, whitespace, at most one
+    DOCTYPE) is walked token by token, so a `<!DOCTYPE` inside a comment, a PI or a CDATA
+    section is no DOCTYPE, and the scan stops at the root element: only the first bytes are
+    decoded, never the whole document (a 500 MB document with one non-ASCII character would
+    otherwise cost gigabytes as a Python string). Returns (doctype text, problem).
+    """
+    encoding = next((enc for marks, enc in _SNIFF if data.startswith(marks)), "utf-8")
+    size = _PROLOG_FIRST
+    while True:
+        text = data[:size].decode(encoding, errors="replace")
+        whole = size >= len(data)
+        found = _scan_prolog(text.lstrip("\ufeff"), whole)
+        if found is not None:
+            return found
+        if size >= _PROLOG_MAX:
+            return "", "the prolog (comments and PIs before the root element) is longer " \
+                "than 16 MiB; refused"
+        size *= 4
+
+
+def _scan_prolog(text: str, whole: bool) -> tuple[str, str | None] | None:
+    """(doctype, problem) from a prefix of the document, or None when the prefix ends
+    before the prolog does (and is not the whole document)."""
+    i, n = 0, len(text)
+    ends = {"<?": "?>", "<!--": "-->"}
+    while True:
+        while i < n and text[i] in " \t\r\n":
+            i += 1
+        if i >= n:
+            return None if not whole else ("", None)
+        for start, end in ends.items():
+            if text.startswith(start, i):
+                j = text.find(end, i + len(start))
+                if j < 0:
+                    return None if not whole else ("", None)  # lxml reports the rest
+                i = j + len(end)
+                break
+        else:
+            break
+    if not text.startswith("<!DOCTYPE", i):
+        return "", None  # the root element (or text lxml will refuse): no DOCTYPE
+    j = _doctype_end(text, i)
+    if j < 0:
+        return None if not whole else (text[i:], None)
+    return text[i:j], None
+
+
+def _doctype_end(text: str, at: int) -> int:
+    """Index after the '>' that closes the DOCTYPE at `at` (quotes and [subset] skipped)."""
+    quote, depth = "", 0
+    for k in range(at + 2, len(text)):
+        c = text[k]
+        if quote:
+            quote = "" if c == quote else quote
+        elif c in "\"'":
+            quote = c
+        elif c == "[":
+            depth += 1
+        elif c == "]":
+            depth -= 1
+        elif c == ">" and depth <= 0:
+            return k + 1
+    return -1
 
 
 def _doctype_refusal(data: bytes) -> str | None:
     """Why a DOCTYPE must be refused before parsing (entities, external DTD), or None.
 
     Checked on the raw text so that libxml2 never sees an entity it could expand; a DOCTYPE
-    that only names the root element is harmless and allowed.
+    that only names the root element is harmless and allowed. An internal subset is refused
+    whatever it declares: an ATTLIST default would change the document (a material's name,
+    an image's xml:base) without a word in it. After parsing, lxml's own record of the DTD
+    is checked too (`_dtd_refusal`), in case this scan and libxml2 ever disagree.
     """
-    if not any(mark in data for mark in _DOCTYPE_MARKS):
-        return None
-    encoding = next((enc for marks, enc in _SNIFF if data.startswith(marks)), "utf-8")
-    text = data.decode(encoding, errors="replace")
-    at = text.find("<!DOCTYPE")
-    if at < 0:
-        return None
-    if _EXTERNAL_ID.match(text, at):
+    doctype, problem = _prolog(data)
+    if problem or not doctype:
+        return problem
+    if _EXTERNAL_ID.match(doctype):
         return "DOCTYPE names an external DTD; refused"
-    if "<!ENTITY" in text[at:]:
+    if "<!ENTITY" in doctype:
         return "DOCTYPE declares entities; refused"
-    if _INTERNAL_SUBSET.match(text, at):  # ATTLIST defaults would change what it says
+    if _INTERNAL_SUBSET.match(doctype) or "[" in doctype:
         return "DOCTYPE has an internal subset (declarations that change the document); refused"
     return None
 
 
-def _open_zip(data: bytes) -> _Archive:
-    """Open and vet a zip held in memory; raises _Refuse for anything unsafe."""
+def _dtd_refusal(info: etree.DocInfo, root: etree._Element, attempts: list[str]) -> str | None:
+    """What lxml recorded of a DTD that must not be used, or None: the second lock."""
+    dtd = info.internalDTD
+    declared = []
+    if dtd is not None:
+        declared = [*dtd.iterentities(), *dtd.iterelements()]
+    if attempts or info.system_url or info.public_id:
+        return "DOCTYPE with an external DTD refused"
+    if declared or any(isinstance(n, etree._Entity) for n in root.iter()):
+        return "DOCTYPE with declarations (entities, elements, attribute defaults) refused"
+    return None
+
+
+def over(what: str, size: int, name: str, limit: int) -> str:
+    """The words of a limit refusal: what, how big, which limit and how to raise it."""
+    def amount(n: int) -> str:
+        return f"{n / MiB:.1f} MiB" if n >= MiB else f"{n} bytes"
+    return (f"{what} is {amount(size)}, more than the limit {name}={amount(limit)} "
+            f"(raise it with --limit {name}=...)")
+
+
+def member_name(raw: str) -> str | None:
+    """The one normal form of an archive member name, or None for a folder entry.
+
+    Every reader of archives (this module, fxc.render.textures) goes through it, so that
+    `./tex/a.png`, `tex\\a.png` and `tex//a.png` all name `tex/a.png` everywhere: a preview
+    can never find another member than the one inspect reported. Raises _Refuse for a name
+    that is absolute or leaves the archive.
+    """
+    name = raw.replace("\\", "/")
+    if "\x00" in name or name.startswith("/") or re.match(r"^[A-Za-z]:", name):
+        raise _Refuse(f"member {raw!r} has an absolute name")
+    norm = posixpath.normpath(name)
+    if norm == ".." or norm.startswith("../"):
+        raise _Refuse(f"member {raw!r} leaves the archive")
+    return None if norm == "." or name.endswith("/") else norm
+
+
+def open_zip(data: bytes, limits: Limits | None = None) -> _Archive:
+    """Open and vet a zip held in memory; raises _Refuse for anything unsafe.
+
+    Two members whose names normalise to the same name (`tex\\a.png` and `tex/a.png`)
+    refuse the archive: which one a reader gets would depend on the reader.
+    """
+    lim = limits or current_limits()
     try:
         zf = zipfile.ZipFile(io.BytesIO(data))
         infos = zf.infolist()
-    except (zipfile.BadZipFile, zipfile.LargeZipFile, OSError, ValueError, EOFError) as exc:
+    except (zipfile.BadZipFile, zipfile.LargeZipFile, OSError, ValueError, EOFError,
+            NotImplementedError) as exc:  # "zip file version 10.9" (a header's version)
         raise _Refuse(f"not a zip archive ({exc})") from None
-    if len(infos) > MAX_MEMBERS:
-        raise _Refuse(f"{len(infos)} members (more than {MAX_MEMBERS})")
+    if len(infos) > lim.archive_members:
+        raise _Refuse(f"{len(infos)} members (more than the limit archive_members="
+                      f"{lim.archive_members})")
     files: dict[str, zipfile.ZipInfo] = {}
-    total = 0
+    total = packed = 0
     for info in infos:
         raw = info.filename
-        name = raw.replace("\\", "/")
-        if "\x00" in name or name.startswith("/") or re.match(r"^[A-Za-z]:", name):
-            raise _Refuse(f"member {raw!r} has an absolute name")
-        norm = posixpath.normpath(name)
-        if norm == ".." or norm.startswith("../"):
-            raise _Refuse(f"member {raw!r} leaves the archive")
+        norm = member_name(raw)
         if stat.S_ISLNK(info.external_attr >> 16):
             raise _Refuse(f"member {raw!r} is a symbolic link")
-        if info.file_size > MAX_MEMBER_BYTES:
-            raise _Refuse(f"member {raw!r} is {info.file_size >> 20} MiB uncompressed "
-                          f"(more than {MAX_MEMBER_BYTES >> 20} MiB)")
+        if info.file_size > lim.member_bytes:
+            raise _Refuse(over(f"member {raw!r}", info.file_size, "member_bytes",
+                               lim.member_bytes))
         if info.file_size > RATIO_MIN_BYTES and (
-                info.compress_size == 0 or info.file_size / info.compress_size > MAX_RATIO):
-            raise _Refuse(f"member {raw!r} is compressed more than {MAX_RATIO}:1 (zip bomb?)")
+                info.compress_size == 0 or info.file_size / info.compress_size >
+                lim.compression_ratio):
+            raise _Refuse(f"member {raw!r} is compressed more than {lim.compression_ratio}:1 "
+                          "(zip bomb?; limit compression_ratio)")
         total += info.file_size
-        if total > MAX_ARCHIVE_BYTES:
-            raise _Refuse(f"members add up to more than {MAX_ARCHIVE_BYTES >> 20} MiB")
-        if not info.is_dir() and norm != ".":
-            files.setdefault(norm, info)
+        packed += info.compress_size
+        if total > lim.archive_bytes:
+            raise _Refuse(over("the members together", total, "archive_bytes",
+                               lim.archive_bytes))
+        if norm is None or info.is_dir():
+            continue
+        if norm in files:
+            raise _Refuse(f"members {files[norm].filename!r} and {raw!r} are both {norm!r} "
+                          "once their names are normalised; which one is meant is ambiguous")
+        files[norm] = info
+    if total > RATIO_MIN_BYTES and (packed == 0 or total / packed > lim.compression_ratio):
+        raise _Refuse(f"its members are compressed more than {lim.compression_ratio}:1 "
+                      "together (many small zip bombs?; limit compression_ratio)")
     return _Archive(zf, files)
 
 
@@ -670,7 +971,11 @@ def default_root(inputs: list[Path], cwd: Path) -> Path:
     folders: list[str] = []
     inside = False
     for p in inputs:
-        r = (cwd / p).resolve()
+        # The path as given, not the file a symlink points at: a link inside the cwd to a
+        # document elsewhere must not move the root to the link target's folder (which
+        # would let that document read its neighbours); the loader then refuses the
+        # target itself (FXC007) unless --root names a wider root.
+        r = Path(os.path.normpath(cwd / p))
         if r == cwd or r.is_relative_to(cwd):
             inside = True
             continue
@@ -682,7 +987,7 @@ def default_root(inputs: list[Path], cwd: Path) -> Path:
         return cwd
     if inside:
         folders.append(str(cwd))
-    root = Path(os.path.commonpath(folders))
+    root = Path(os.path.commonpath(folders)).resolve()
     if root == root.parent:  # unrelated places: '/' would let any reference read anything
         raise ValueError("the inputs share no folder below the file system's root; give "
                          "--root DIR (the asset root every input lies in)")

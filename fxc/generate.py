@@ -18,6 +18,16 @@ import jinja2
 
 from .blend import MODES, BlendPlan, plan_blend
 from .diagnostics import make
+from .interface import (
+    LIGHT_TYPES,
+    LIGHTS,
+    MATERIAL_BLOCK,
+    NORMAL,
+    POSITION,
+    TEXCOORD,
+    TRANSFORMS,
+    Block,
+)
 from .model import (
     CHANNELS,
     DEFAULT_SAMPLER_STATES,
@@ -34,8 +44,6 @@ from .targets import Target, load_target
 
 # --------------------------------------------------------------------------- the interface
 
-LIGHT_TYPES = {"none": 0, "ambient": 1, "directional": 2, "point": 3, "spot": 4}
-
 # Channels the lighting equations use, per model; the others (reflective, reflectivity,
 # index_of_refraction) are kept as uniforms for a renderer with an environment.
 SHADED_CHANNELS = {
@@ -48,9 +56,9 @@ COLOR_DEFAULT = (0.0, 0.0, 0.0, 1.0)
 FLOAT_DEFAULTS = {"shininess": 0.0, "reflectivity": 0.0, "transparency": 1.0,
                   "index_of_refraction": 0.0}
 
-POSITION_LOCATION = 0
-NORMAL_LOCATION = 1
-FIRST_TEXCOORD_LOCATION = 2
+POSITION_LOCATION = POSITION.location
+NORMAL_LOCATION = NORMAL.location
+FIRST_TEXCOORD_LOCATION = TEXCOORD.location
 
 
 @dataclass(frozen=True)
@@ -213,16 +221,41 @@ class ChannelUse:
 
 
 @dataclass(frozen=True)
+class SamplerSlot:
+    """What the templates know of a sampler: its declaration, never its COLLADA values."""
+
+    name: str
+    type: str
+    set: int | None
+    binding: int | None
+
+
+@dataclass(frozen=True)
+class BlockDecl:
+    """What the templates know of a uniform block: its name and member declarations."""
+
+    name: str
+    decls: tuple[str, ...]
+
+
+@dataclass(frozen=True)
 class Features:
+    """Everything the templates read: a program's text is a function of this and the
+    target alone, so it is rendered once per distinct value (`_text`), not per material."""
+
     shading: str
     lit: bool
     specular: str | None  # phong | blinn | None
     channels: tuple[ChannelUse, ...]
     texcoord_sets: tuple[int, ...]
-    texcoord_locations: dict
-    samplers: tuple[SamplerInfo, ...]
+    texcoord_locations: tuple[tuple[int, int], ...]  # (set, location)
+    samplers: tuple[SamplerSlot, ...]
     alpha: str
     factor: str | None
+
+    def location(self, input_set: int) -> int:
+        """The attribute location of texcoord set `input_set` (templates ask this)."""
+        return dict(self.texcoord_locations)[input_set]
 
 
 def _local(channel: str) -> str:
@@ -367,6 +400,29 @@ def _environment() -> jinja2.Environment:
     )
 
 
+_TEXTS: dict[tuple, tuple[str, str]] = {}
+
+
+def _text(t: Target, fx: Features, vertex_blocks: tuple[BlockDecl, ...],
+          fragment_blocks: tuple[BlockDecl, ...]) -> tuple[str, str]:
+    """(vertex, fragment) text of a variant, rendered once per process.
+
+    A library of thousands of materials has a few dozen variants; rendering the Jinja
+    templates per material was 40% of a large compile. The templates see only these
+    hashable, value-free inputs, so a cached text can never carry another material's sid.
+    """
+    key = (t.name, fx, vertex_blocks, fragment_blocks)
+    hit = _TEXTS.get(key)
+    if hit is None:
+        vertex = _render("common.vert.j2", t=t.stage("vertex"), fx=fx,
+                         blocks=vertex_blocks)
+        fragment = _render("common.frag.j2", t=t.stage("fragment"), fx=fx,
+                           blocks=fragment_blocks, max_lights=t.max_lights,
+                           light_types=LIGHT_TYPES)
+        hit = _TEXTS[key] = (vertex, fragment)
+    return hit
+
+
 def _render(name: str, **context) -> str:
     text = _environment().get_template(name).render(**context)
     # One blank line at most, no trailing blanks: templates stay readable, output stays tidy.
@@ -378,23 +434,10 @@ def _render(name: str, **context) -> str:
 # --------------------------------------------------------------------------- blocks
 
 
-def _transform_members() -> list[tuple[str, str, int | None, dict, str | None]]:
-    return [
-        ("fx_world_view", "mat4", None, {"scene": "world_view"}, "WORLDVIEW"),
-        ("fx_projection", "mat4", None, {"scene": "projection"}, "PROJECTION"),
-        ("fx_world_view_it", "mat4", None, {"scene": "world_view_inverse_transpose"},
-         "WORLDVIEWINVERSETRANSPOSE"),
-    ]
-
-
-def _light_members(n: int) -> list[tuple[str, str, int | None, dict, str | None]]:
-    return [
-        ("fx_light_color", "vec4", n, {"scene": "light.color"}, None),
-        ("fx_light_position", "vec4", n, {"scene": "light.position"}, None),
-        ("fx_light_direction", "vec4", n, {"scene": "light.direction"}, None),
-        ("fx_light_attenuation", "vec4", n, {"scene": "light.attenuation"}, None),
-        ("fx_light_count", "int", None, {"scene": "light.count"}, None),
-    ]
+def _engine_members(block: Block, n_lights: int = 0
+                    ) -> list[tuple[str, str, int | None, dict, str | None]]:
+    return [(m.name, m.type, n_lights if m.per_light else None, {"scene": m.scene},
+             m.semantic) for m in block.members]
 
 
 def _material_members(m: ResolvedMaterial) -> list[tuple[str, str, int | None, dict, str | None]]:
@@ -420,9 +463,9 @@ class _Block:
     offsets: tuple[int, ...]
     size: int
 
-    def decls(self) -> list[str]:
-        return [f"{typ} {name}" + (f"[{arr}]" if arr else "")
-                for name, typ, arr, _src, _sem in self.members]
+    def declaration(self) -> BlockDecl:
+        return BlockDecl(self.name, tuple(f"{typ} {name}" + (f"[{arr}]" if arr else "")
+                                          for name, typ, arr, _src, _sem in self.members))
 
 
 def _block(name: str, stage: str, members) -> _Block:
@@ -495,17 +538,17 @@ def generate(material: ResolvedMaterial, target: Target | str) -> GeneratedProgr
     features = Features(
         shading=shading, lit=lit, specular=shading if shading in ("phong", "blinn") else None,
         channels=tuple(uses), texcoord_sets=texcoord_sets,
-        texcoord_locations=dict(b.texcoord_locations), samplers=tuple(b.samplers),
+        texcoord_locations=tuple(sorted(b.texcoord_locations.items())),
+        samplers=tuple(SamplerSlot(x.name, x.type, x.set, x.binding) for x in b.samplers),
         alpha=plan.alpha, factor=plan.factor)
 
-    transforms = _block("FxTransforms", "vertex", _transform_members())
-    lights = _block("FxLights", "fragment", _light_members(t.max_lights))
-    mat_block = _block("FxMaterial", "fragment", _material_members(material))
+    transforms = _block(TRANSFORMS.name, TRANSFORMS.stage, _engine_members(TRANSFORMS))
+    lights = _block(LIGHTS.name, LIGHTS.stage, _engine_members(LIGHTS, t.max_lights))
+    mat_block = _block(MATERIAL_BLOCK, "fragment", _material_members(material))
     frag_blocks = [lights, mat_block] if lit else [mat_block]
 
-    vertex = _render("common.vert.j2", t=t.stage("vertex"), fx=features, blocks=[transforms])
-    fragment = _render("common.frag.j2", t=t.stage("fragment"), fx=features,
-                       blocks=frag_blocks, max_lights=t.max_lights, light_types=LIGHT_TYPES)
+    vertex, fragment = _text(t, features, (transforms.declaration(),),
+                             tuple(blk.declaration() for blk in frag_blocks))
 
     # -- interface
     values = _values(material, applied, b)
@@ -526,9 +569,11 @@ def generate(material: ResolvedMaterial, target: Target | str) -> GeneratedProgr
             uniforms.append(UniformInfo(name, typ, blk.name if in_block else None,
                                         off if in_block else None, arr, src, sem, value, tex))
     samplers = tuple(b.samplers)
-    attributes = [AttributeInfo("fx_position", "vec3", POSITION_LOCATION, "POSITION", 0)]
+    attributes = [AttributeInfo(POSITION.name, POSITION.type, POSITION.location,
+                                POSITION.semantic, 0)]
     if lit:
-        attributes.append(AttributeInfo("fx_normal", "vec3", NORMAL_LOCATION, "NORMAL", 0))
+        attributes.append(AttributeInfo(NORMAL.name, NORMAL.type, NORMAL.location,
+                                        NORMAL.semantic, 0))
     for s in texcoord_sets:
         attributes.append(AttributeInfo(f"fx_texcoord{s}", "vec2", b.texcoord_locations[s],
                                         "TEXCOORD", s))

@@ -100,6 +100,38 @@ class SamplerStates:
     mipmap_bias: float | None = None
     max_anisotropy: int | None = None
     mipmap_minlevel: int | None = None  # 1.5's <mip_min_level>
+    # The COLLADA version whose vocabulary the filter words are in (the resolver fills it
+    # with the document's): 1.4.1's NONE is "the default", 1.5's mip NONE is "no mipmaps".
+    # Not part of to_json: the manifest's target states say what the words mean.
+    version: str | None = None
+
+    def filters_meant(self) -> tuple[str, str, str | None]:
+        """(min, mag, mip) filter as sampled: NEAREST or LINEAR each; mip None = no mipmaps.
+
+        Why NONE (and an absent filter) is read as linear: 1.4.1's schema default for all
+        three filters is NONE, which says nothing about how to minify or magnify, and the
+        conformance suite renders it like LINEAR_MIPMAP_LINEAR / LINEAR (its `singleImage`
+        case, which writes no filters, must look like `_reference_oneImage`, which writes
+        those). So min and mag NONE are LINEAR, and a 1.4.1 NONE or absent mip filter is
+        what a renderer does by default for a mipmapped image: linear between levels.
+        1.5 has no NONE for min and mag; its mip filter vocabulary is NONE / NEAREST /
+        LINEAR (Direct3D's MipFilter, default LINEAR), where NONE is chosen on purpose and
+        turns mipmapping off: level 0 only. 1.4.1's combined spellings
+        (LINEAR_MIPMAP_NEAREST...) carry their own mip filter and win over `mipfilter`.
+        The words stay as written in the fields (and in the manifest's `collada_states`);
+        the targets' sampler states (`Target.sampler_states`) say what they mean.
+        """
+        def base(word: str | None) -> str:
+            return "NEAREST" if (word or "").startswith("NEAREST") else "LINEAR"
+
+        mip: str | None = self.mipfilter or "LINEAR"
+        if mip == "NONE":
+            mip = None if (self.version or "").startswith("1.5") else "LINEAR"
+        if self.minfilter and "_MIPMAP_" in self.minfilter:
+            mip = self.minfilter.rsplit("_", 1)[1]
+        if mip not in (None, "NEAREST", "LINEAR"):
+            mip = "LINEAR"  # an unknown word: the default
+        return base(self.minfilter), base(self.magfilter), mip
 
     def to_json(self) -> dict:
         return {"wrap_s": self.wrap_s, "wrap_t": self.wrap_t, "wrap_p": self.wrap_p,
@@ -436,6 +468,12 @@ class MaterialInstance:
     vertex_inputs: tuple[VertexInputBinding, ...] = ()
     binds: tuple[tuple[str, str], ...] = ()  # (semantic, target SID path)
     origin: Origin | None = None
+    # The geometry this instance binds the material to (the instance_geometry url, or the
+    # geometry an instance_controller's skin/morph names) and the TEXCOORD sets its mesh
+    # primitives for `symbol` have (an input without `set` counts as set 0). None: not
+    # known (another document's geometry, no mesh), so the resolver cannot check sets.
+    geometry: str | None = None
+    texcoord_sets: tuple[int, ...] | None = None
 
 
 @dataclass(frozen=True)
@@ -468,16 +506,17 @@ class ResolvedImage:
 
 # The schemas' defaults differ by version: 1.5 says LINEAR filtering and no level cap
 # (mip_max_level 0); 1.4.1 says NONE for the filters and 255 for mipmap_maxlevel. NONE
-# is kept as written; the targets decide what sampling it means (see profiles/).
+# is kept as written; 1.4.1's is sampled as LINEAR_MIPMAP_LINEAR / LINEAR
+# (`SamplerStates.filters_meant` says why).
 DEFAULT_SAMPLER_STATES = SamplerStates(
     wrap_s="WRAP", wrap_t="WRAP", wrap_p="WRAP", minfilter="LINEAR", magfilter="LINEAR",
     mipfilter="LINEAR", border_color=(0.0, 0.0, 0.0, 0.0), mipmap_maxlevel=0,
-    mipmap_bias=0.0, max_anisotropy=1, mipmap_minlevel=0,
+    mipmap_bias=0.0, max_anisotropy=1, mipmap_minlevel=0, version="1.5.0",
 )
 DEFAULT_SAMPLER_STATES_141 = SamplerStates(
     wrap_s="WRAP", wrap_t="WRAP", wrap_p="WRAP", minfilter="NONE", magfilter="NONE",
     mipfilter="NONE", border_color=(0.0, 0.0, 0.0, 0.0), mipmap_maxlevel=255,
-    mipmap_bias=0.0, max_anisotropy=1, mipmap_minlevel=0,
+    mipmap_bias=0.0, max_anisotropy=1, mipmap_minlevel=0, version="1.4.1",
 )
 
 

@@ -35,6 +35,7 @@ from PIL import Image, ImageDraw, ImageFont
 
 from .compile import compile_materials, write_atomic
 from .diagnostics import make
+from .manifest import material_passes
 from .model import PROGRAMMABLE_PROFILES, Diagnostic, ResolvedDocument
 from .pipeline import resolve_files
 from .render.engine import RenderJob
@@ -113,11 +114,11 @@ def _render_manifest(manifest: dict, build: str, root: Path, procs: dict[str, Ba
             label = mat.get("id") or f"effect {mat.get('effect')}"
             for b, proc in procs.items():
                 target = TARGET_OF[b]
-                entry = (mat.get("targets") or {}).get(target)
-                if not entry or not entry.get("passes"):
+                passes = material_passes(manifest, mat, target)
+                if not passes:
                     jobs[b] = None
                     continue
-                jobs[b] = RenderJob(tuple(entry["passes"]), target, build, str(root), size,
+                jobs[b] = RenderJob(tuple(passes), target, build, str(root), size,
                                     size, source, label)
                 proc.submit(jobs[b])
             for b, proc in procs.items():
@@ -175,7 +176,8 @@ def _write(path: Path, data: bytes, diags: list[Diagnostic]) -> bool:
         write_atomic(path, data)
         return True
     except OSError as exc:
-        diags.append(make("error", "FXC220", f"could not write {path}: {exc.strerror or exc}"))
+        diags.append(make("error", "FXC220", f"could not write {path}: {exc.strerror or exc}",
+                          file=str(path)))
         return False
 
 

@@ -14,12 +14,18 @@ vulkan). A programmable technique's passes get their own scopes (pass → techni
 profile → effect, setparams of technique, pass and material applied in that order) with
 the samplers their bindings and states name resolved to images (`ResolvedProgram`).
 
+Texcoord sets: a `<texture texcoord="NAME">` reads the geometry set that a
+`<bind_vertex_input semantic="NAME">` of the material's instances names — checked against
+the TEXCOORD sets of the bound geometry (a set it lacks: the one it has, FXC046) — and
+without one the set NAME ends with when the geometry has it, else set 0 (FXC035).
+
 This module never touches XML: it works on the model the readers built, and reports
 through the diagnostics list it is given.
 """
 
 from __future__ import annotations
 
+import re
 from collections.abc import Callable
 from dataclasses import dataclass, replace
 
@@ -36,6 +42,7 @@ from .model import (
     Effect,
     Image,
     Material,
+    MaterialInstance,
     Origin,
     Param,
     PassScope,
@@ -53,6 +60,7 @@ from .model import (
     Surface,
     Technique,
     Value,
+    VertexInputBinding,
 )
 from .targets import TARGET_NAMES, load_target
 
@@ -68,6 +76,26 @@ class _Scope:
     """The params visible from a technique: sid → (Param, value, origin of the value)."""
 
     entries: dict[str, tuple[Param, object, Origin | None]]
+
+
+_TRAILING_NUMBER = re.compile(r"([0-9]+)$")
+
+
+def set_named_by(texcoord: str | None) -> int | None:
+    """The set number a texcoord name ends with (TEX1, UV1, CHANNEL1, TEXCOORD1 → 1), or
+    None when it ends in no number. Exporters number their texcoord names after the
+    geometry set they mean; the conformance suite relies on it (collada-fx.md §3)."""
+    m = _TRAILING_NUMBER.search(texcoord or "")
+    if not m:
+        return None
+    digits = m.group(1).lstrip("0") or "0"  # TEX999...9 (a million digits): int() refuses
+    return int(digits) if len(digits) <= 9 else None  # it, and no geometry has such a set
+
+
+def _fallback_set(sets: tuple[int, ...]) -> int:
+    """The set to use when the wanted one is missing from a geometry with `sets`: its only
+    set when it has exactly one (what an engine can feed), else set 0."""
+    return sets[0] if len(sets) == 1 else 0
 
 
 def _strip_fragment(url: str | None) -> str | None:
@@ -111,6 +139,15 @@ class _Resolver:
         self.seen: set[Diagnostic] = set(diagnostics)
         self.listed: set[str] = set()  # effects whose uncompiled profiles were reported
         self.fallback = False  # resolving a target's variant, not the main choice
+        # the instances binding the material being resolved (for unbound texcoord names)
+        self.bound: tuple[MaterialInstance, ...] = ()
+        # by material id, built once: a scan per material was quadratic in a library's
+        # size (10,000 materials instanced once each: 10^8 comparisons)
+        self._instances: dict[str, list[MaterialInstance]] = {}
+        for inst in model.instances:
+            target = _strip_fragment(inst.target)
+            if target is not None:
+                self._instances.setdefault(target, []).append(inst)
 
     # ------------------------------------------------------------------ diagnostics
 
@@ -288,12 +325,38 @@ class _Resolver:
                                   src.origin)
         input_set = input_sets.get(src.texcoord or "")
         if input_set is None:
+            input_set, why = self.unbound_set(src.texcoord)
             self.diag("warning", "FXC035",
                       f"<{name}> texcoord={src.texcoord!r} has no bind_vertex_input; "
-                      "texcoord set 0 assumed", src.origin)
-            input_set = 0
+                      f"texcoord set {input_set} used: {why}", src.origin)
         return ResolvedChannel(name, "texture", texture=tex, texcoord=src.texcoord,
                                input_set=input_set, origin=src.origin)
+
+    def unbound_set(self, texcoord: str | None) -> tuple[int, str]:
+        """(set, why) for a texcoord name that no bind_vertex_input binds.
+
+        The set the name ends with when every geometry the material is bound to (whose
+        sets are known) has it — the conformance suite's `twoImages` leaves TEX1 unbound
+        and expects set 1 — else the geometry's only set, else set 0 (collada-fx.md §3).
+        """
+        named = set_named_by(texcoord)
+        want = 0 if named is None else named
+        known = [(i.geometry, i.texcoord_sets) for i in self.bound
+                 if i.texcoord_sets is not None]
+        origin = (f"the name ends in {named}" if named is not None
+                  else "the name ends in no number")
+        if not known:
+            where = "no geometry is bound to the material" if not self.bound else \
+                "the bound geometry's TEXCOORD sets are not known"
+            return 0, f"{origin}, and {where}" if want else where
+        names = ", ".join(repr(g) for g, _sets in known)
+        if all(want in sets for _g, sets in known):
+            return want, f"{origin} and geometry {names} has set {want}"
+        sets = known[0][1]
+        have = ", ".join(str(x) for x in sets) or "none"
+        used = _fallback_set(sets)
+        return used, (f"{origin}, but geometry {names} has no set {want} (its sets: {have}"
+                      f"{'; the only one used' if len(sets) == 1 else ''})")
 
     def literal(self, name: str, nums: tuple, origin: Origin | None,
                 param: str | None = None) -> ResolvedChannel:
@@ -341,21 +404,47 @@ class _Resolver:
 
     # ------------------------------------------------------------------ materials
 
+    def instances_of(self, material_id: str | None) -> tuple[MaterialInstance, ...]:
+        if material_id is None:
+            return ()
+        return tuple(self._instances.get(material_id, ()))
+
+    def bound_set(self, material_id: str | None, inst: MaterialInstance,
+                  b: VertexInputBinding) -> int | None:
+        """The set a bind_vertex_input gives, checked against the bound geometry.
+
+        A set the geometry lacks (Blender binds CHANNEL1 to set 1 on meshes whose one
+        TEXCOORD input has no set number) cannot be fed by any engine: warning FXC046
+        (a lenient reading, an error under --strict), and the set that exists is used —
+        the geometry's only one, else set 0.
+        """
+        if b.input_set is None:
+            return None
+        sets = inst.texcoord_sets
+        if sets is None or b.input_set in sets or (
+                b.input_semantic not in (None, "TEXCOORD", "UV")):
+            return b.input_set
+        used = _fallback_set(sets)
+        have = ", ".join(str(x) for x in sets) or "none"
+        self.diag("warning", "FXC046",
+                  f"material {material_id!r}: bind_vertex_input semantic={b.semantic!r} "
+                  f"input_set={b.input_set} names a TEXCOORD set geometry "
+                  f"{inst.geometry!r} does not have (its sets: {have}); set {used} used",
+                  b.origin)
+        return used
+
     def input_sets(self, material_id: str | None) -> dict[str, int]:
         out: dict[str, int] = {}
-        if material_id is None:
-            return out
-        for inst in self.model.instances:
-            if _strip_fragment(inst.target) != material_id:
-                continue
+        for inst in self.instances_of(material_id):
             for b in inst.vertex_inputs:
-                if b.input_set is None:
+                input_set = self.bound_set(material_id, inst, b)
+                if input_set is None:
                     continue
-                prev = out.setdefault(b.semantic, b.input_set)
-                if prev != b.input_set:
+                prev = out.setdefault(b.semantic, input_set)
+                if prev != input_set:
                     self.diag("warning", "FXC035",
                               f"material {material_id!r}: instances bind {b.semantic!r} to "
-                              f"sets {prev} and {b.input_set}; set {prev} used", b.origin)
+                              f"sets {prev} and {input_set}; set {prev} used", b.origin)
         return out
 
     def effect_of(self, material: Material) -> Effect | None:
@@ -461,10 +550,10 @@ class _Resolver:
 
     def vertex_inputs(self, material_id: str | None) -> dict:
         out: dict[str, tuple[str | None, int | None]] = {}
-        for inst in self.model.instances:
-            if material_id is not None and _strip_fragment(inst.target) == material_id:
-                for b in inst.vertex_inputs:
-                    out.setdefault(b.semantic, (b.input_semantic, b.input_set))
+        for inst in self.instances_of(material_id):
+            for b in inst.vertex_inputs:
+                out.setdefault(b.semantic, (b.input_semantic,
+                                            self.bound_set(material_id, inst, b)))
         return out
 
     def resolved(self, effect: Effect, material: Material | None, choice
@@ -476,7 +565,7 @@ class _Resolver:
             for sid, (p, value, origin) in scope.entries.items()
         }
         mid = material.id if material else None
-        instanced = any(_strip_fragment(i.target) == mid for i in self.model.instances)
+        instanced = mid in self._instances
         base = dict(
             instanced=instanced and mid is not None,
             id=mid, name=material.name if material else None, effect=effect.id,
@@ -493,6 +582,7 @@ class _Resolver:
                                     vertex_inputs=self.vertex_inputs(mid))
         shading = tech.common
         input_sets = self.input_sets(mid)
+        self.bound = self.instances_of(mid)
         channels: dict[str, ResolvedChannel] = {}
         for name, src in shading.channels.items():
             if name not in SHADING_CHANNELS[shading.model]:

@@ -1,7 +1,9 @@
 #!/usr/bin/env bash
 # Install the Debian 12 packages fxc needs, and only those that are missing.
 #
-#   glslang-tools, spirv-tools       glslangValidator, spirv-val, spirv-dis
+#   glslang-tools, spirv-tools       glslangValidator, spirv-val, spirv-dis (and, in
+#                                    spirv-tools, SPIRV-Tools' headers and static libraries)
+#   glslang-dev, g++, python3-dev    to build fxc's in-process glslang (fxc/_glslang*.so)
 #   mesa-vulkan-drivers, libvulkan1  lavapipe (software Vulkan) and the Vulkan loader
 #   vulkan-validationlayers          VK_LAYER_KHRONOS_validation for render tests
 #   libosmesa6                       OSMesa off-screen GL (PyOpenGL, PYOPENGL_PLATFORM=osmesa)
@@ -21,6 +23,9 @@ set -euo pipefail
 PACKAGES=(
     glslang-tools
     spirv-tools
+    glslang-dev
+    g++
+    python3-dev
     mesa-vulkan-drivers
     libvulkan1
     vulkan-validationlayers

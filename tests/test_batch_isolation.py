@@ -95,4 +95,58 @@ def test_internal_error_exits_1_and_writes_the_rest(tmp_path, monkeypatch, capsy
         manifest = json.loads((tmp_path / "out" / "manifest.json").read_text())
         a, b = manifest["documents"]
         assert not a["materials"] and b["materials"]
-        assert all(m["targets"]["glsl"]["passes"] for m in b["materials"])
+        assert all(m["targets"]["glsl"]["program"] in manifest["programs"]
+                   for m in b["materials"])
+
+
+def test_a_bug_generating_one_material_costs_that_material_only(tmp_path, monkeypatch,
+                                                                 capsys) -> None:
+    """Fault injection in the generator: FXC090 for one material, every other written."""
+    import fxc.compile
+
+    (tmp_path / "a.dae").write_bytes(GOOD.read_bytes())
+    real = fxc.compile.generate
+
+    def flaky(material, target):
+        if material.id == "mat-glass" and getattr(target, "name", target) == "vulkan":
+            raise ZeroDivisionError("boom")
+        return real(material, target)
+
+    monkeypatch.setattr(fxc.compile, "generate", flaky)
+    out = tmp_path / "out"
+    assert main(["compile", "--root", str(tmp_path), str(tmp_path / "a.dae"), "-o",
+                 str(out)]) == 1
+    err = capsys.readouterr().err
+    assert "FXC090" in err and "mat-glass" in err and "ZeroDivisionError" in err
+    manifest = json.loads((out / "manifest.json").read_text())
+    mats = {m["id"]: m for m in manifest["documents"][0]["materials"]}
+    assert "vulkan" not in mats["mat-glass"]["targets"]
+    assert mats["mat-glass"]["targets"]["glsl"]["program"] in manifest["programs"]
+    others = [m for mid, m in mats.items() if mid != "mat-glass" and m["targets"]]
+    assert others and all(m["targets"]["vulkan"]["program"] for m in others)
+
+
+def test_a_bug_in_the_hand_written_analysis_costs_that_document_only(tmp_path, monkeypatch,
+                                                                     capsys) -> None:
+    import fxc.programmable.compile as pcompile
+
+    hand = REPO / "examples" / "hand-written-1.5.0.dae"
+    for name in ("a.dae", "b.dae"):
+        (tmp_path / name).write_bytes(hand.read_bytes())
+    real = pcompile._prepare
+
+    def flaky(m):
+        if m.origin is not None and m.origin.file == "b.dae":
+            raise IndexError("planted")
+        return real(m)
+
+    monkeypatch.setattr(pcompile, "_prepare", flaky)
+    out = tmp_path / "out"
+    assert main(["compile", "--root", str(tmp_path), str(tmp_path / "a.dae"),
+                 str(tmp_path / "b.dae"), "-o", str(out), "--target", "glsl"]) == 1
+    err = capsys.readouterr().err
+    assert "b.dae" in err and "FXC090" in err and "IndexError" in err
+    a, b = json.loads((out / "manifest.json").read_text())["documents"]
+    assert all(m["targets"]["glsl"]["program"] for m in a["materials"])
+    assert any(d["code"] == "FXC090" and d["file"] == "b.dae" for d in b["diagnostics"])
+    assert not any(d["code"] == "FXC090" for d in a["diagnostics"])

@@ -11,6 +11,7 @@ from pathlib import Path
 
 from factories import color, material
 from fxc.compile import compile_materials
+from fxc.manifest import compact, expand
 from fxc.targets import TARGET_NAMES
 
 
@@ -31,8 +32,11 @@ def _tree(root: Path) -> dict[str, bytes]:
 
 def test_manifest_shape_and_files(tmp_path: Path) -> None:
     out = tmp_path / "out"
-    manifest, diags = compile_materials(_items(), out, list(TARGET_NAMES))
-    assert json.loads((out / "manifest.json").read_text()) == manifest
+    written, diags = compile_materials(_items(), out, list(TARGET_NAMES))
+    assert json.loads((out / "manifest.json").read_text()) == written
+    assert (written["format"], written["version"]) == ("fxc-manifest", 2)
+    manifest = expand(written)
+    assert compact(manifest) == written  # the material/program split loses nothing
     assert manifest["fxc"]["version"] and manifest["targets"] == list(TARGET_NAMES)
     doc_a, doc_b = manifest["documents"]
     assert (doc_a["source"], doc_a["collada_version"]) == ("scenes/a.dae", "1.4.1")
@@ -51,7 +55,17 @@ def test_manifest_shape_and_files(tmp_path: Path) -> None:
                 assert ("spirv" in st) == (tname == "vulkan")
                 if "spirv" in st:
                     assert (out / st["spirv"]).read_bytes()[:4] == b"\x03\x02\x23\x07"
-    # materials of one effect (same features) share their files, values differ
+    # materials of one effect (same features) share one program, values differ
+    w_red, w_blue = written["documents"][0]["materials"][:2]
+    for tname in TARGET_NAMES:
+        pid = w_red["targets"][tname]["program"]
+        assert pid == w_blue["targets"][tname]["program"]
+        assert written["programs"][pid]["target"] == tname
+        own = w_red["targets"][tname]["passes"][0]
+        assert set(own) <= {"uniforms", "samplers", "states"}  # only values, no interface
+        assert all(set(v) <= {"value", "value_from", "source", "semantic"}
+                   for v in own.get("uniforms", {}).values())
+    assert w_red["targets"]["glsl"]["passes"] != w_blue["targets"]["glsl"]["passes"]
     assert red["targets"]["glsl"]["passes"][0]["stages"] == \
         blue["targets"]["glsl"]["passes"][0]["stages"]
     assert red["values"]["diffuse"]["value"] != blue["values"]["diffuse"]["value"]

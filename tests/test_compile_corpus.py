@@ -1,4 +1,4 @@
-"""`fxc compile` over the whole shared corpus, checked by the real tools from outside fxc.
+"""`fxc compile` over the whole test corpus, checked by the real tools from outside fxc.
 
 Every profile_COMMON material of the conformance suite must compile for all three targets
 without an error; every emitted GLSL / GLSL ES source must pass a plain
@@ -19,6 +19,7 @@ from pathlib import Path
 import pytest
 
 from corpus import all_documents, corpus_dir
+from fxc.manifest import expand
 
 REPO = Path(__file__).resolve().parents[1]
 
@@ -54,7 +55,7 @@ def tree(root: Path) -> dict[str, bytes]:
 def test_corpus_compiles_without_errors(corpus_builds):
     out, _, result = corpus_builds
     assert result.returncode == 0, result.stderr[-3000:]
-    manifest = json.loads((out / "manifest.json").read_text())
+    manifest = expand(json.loads((out / "manifest.json").read_text()))
     errors = [d for doc in manifest["documents"] for d in doc["diagnostics"]
               if d["severity"] == "error"]
     assert errors == []

@@ -6,8 +6,14 @@ library): their resolved materials must then be the same. We compare what a rend
 would draw: per shading model the channels it uses (missing = black/0), a texture by its
 pixels (a texture of one solid colour *is* that colour) and sampler states, and
 transparency by the per-channel weight the blend formula of collada-fx.md §4 gives the
-material colour. Rows whose answer depends on how geometry samples a texture (wrap vs
-clamp) are listed in RENDER_ONLY and left to the renderer tests.
+material colour. Sampler filters are compared by what they mean
+(`SamplerStates.filters_meant`: 1.4.1's NONE samples as LINEAR_MIPMAP_LINEAR / LINEAR),
+and a texture's texcoord set by the set fxc feeds it (an unbound name ending in 1 reads
+set 1 when the geometry has it). Rows whose answer depends on how geometry samples a
+texture (wrap vs clamp) are listed in RENDER_ONLY and left to the renderer tests.
+
+The suite rows fxc departs from (docs/conformance.md): the errata (ERRATA) and the
+diffuse-alpha rows (DIFFUSE_ALPHA).
 """
 
 from __future__ import annotations
@@ -27,29 +33,30 @@ UNLIT = frozenset({"reflective", "reflectivity", "index_of_refraction", "transpa
 TOL = 2.5 / 255
 
 WRAP = ("wrap", "wrap vs clamp only shows where texcoords leave [0,1]")
-FILTER = ("filter", "1.4.1's default filter NONE vs LINEAR_MIPMAP_LINEAR only shows under "
-          "magnification or minification")
 #: Rows that cannot be decided without rendering: the two sides differ only in the named
 #: sampler states. Keyed by the case's folder name and the reference name of pairs.tsv.
 RENDER_ONLY = {
     ("clamp", "_reference_wrap"): WRAP,
     ("wrap_clamp", "_reference_wrap"): WRAP,
     ("wrap_clamp", "clamp"): WRAP,
-    ("singleImage", "_reference_oneImage"): FILTER,
-    ("imageDiffDir", "_reference_oneImage"): FILTER,
-    ("2Images", "_reference_twoImages"): FILTER,
-    ("2ImagesDiffDir", "_reference_twoImages"): FILTER,
 }
 
-#: Rows where the rules fxc follows (collada-fx.md §3) and the suite disagree. These cases
-#: bind no vertex input for texcoord TEX1, so it reads set 0 (with warning FXC035); the
-#: reference binds TEX1 to set 1, whose texcoords differ on the suite's own cube.
+#: Rows that hold only because an unbound texcoord name ending in 1 reads set 1 when the
+#: bound geometry has it (collada-fx.md §3): the cases leave TEX1 unbound, the reference
+#: binds it to set 1. Checked below to really be unbound (FXC035 says which set and why).
 UNBOUND_TEXCOORD = {("twoImages", "_reference_twoImages"),
                     ("twoImagesDiffDir", "_reference_twoImages")}
+#: Rows that hold only because 1.4.1's absent filters (NONE) sample like
+#: LINEAR_MIPMAP_LINEAR / LINEAR, which the references write.
+DEFAULT_FILTER = {("singleImage", "_reference_oneImage"),
+                  ("imageDiffDir", "_reference_oneImage"),
+                  ("2Images", "_reference_twoImages"),
+                  ("2ImagesDiffDir", "_reference_twoImages")}
 
-#: Rows where the suite expects a diffuse colour's alpha to show. The formulas of
-#: collada-fx.md §4 take opacity from <transparent>/<transparency> only and never read the
-#: alpha of diffuse, so fxc resolves (and renders) these pairs the same.
+#: A departure from the suite (docs/conformance.md): it expects a diffuse colour's alpha
+#: to show. fxc never lets diffuse alpha affect opacity, <transparent> declared or not:
+#: real exporters write diffuse alpha 0 on opaque materials, and collada-fx.md §4's
+#: formulas never read it, so fxc resolves (and renders) these pairs the same.
 DIFFUSE_ALPHA = {("alpha", "_reference_alpha")}
 
 #: The suite's errata (corpus README): these documents declare another opaque mode than
@@ -98,7 +105,7 @@ def channel_look(ch: ResolvedChannel | None, default: tuple, rgb_only: bool = Fa
         return ("value", solid[keep])
     s = ch.texture.states
     return ("texture", data, {"input_set": ch.input_set, "wrap": (s.wrap_s, s.wrap_t),
-                              "filter": (s.minfilter, s.magfilter, s.mipfilter)})
+                              "filter": s.filters_meant()})
 
 
 def opacity(m: ResolvedMaterial) -> tuple:
@@ -176,8 +183,12 @@ def test_pair(row):
         return
     expected = row["compare"]
     if key in UNBOUND_TEXCOORD:
-        expected = "different"
-        assert looks_equal(a, b, ignore="input_set")
+        unbound = [ch for m in a for ch in m.channels.values() if ch.texcoord == "TEX1"]
+        assert unbound and all(ch.input_set == 1 for ch in unbound), unbound
+    if key in DEFAULT_FILTER:
+        written = {ch.texture.states.minfilter for m in a for ch in m.channels.values()
+                   if ch.texture is not None}
+        assert written == {"NONE"}, f"{case}: expected 1.4.1's default filter, got {written}"
     if key in DIFFUSE_ALPHA:
         expected = "equal"
         assert [m.channels["diffuse"].value[3] for m in a] != [

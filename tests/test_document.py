@@ -10,6 +10,7 @@ from pathlib import Path
 
 import pytest
 
+from corpus import corpus_dir
 from fxc import document
 from fxc.document import (
     Document,
@@ -21,11 +22,11 @@ from fxc.document import (
     parse_sid_path,
     resolve_sid_path,
 )
+from fxc.limits import Limits
 
 NS14 = "http://www.collada.org/2005/11/COLLADASchema"
 NS15 = "http://www.collada.org/2008/03/COLLADASchema"
 DATA = Path(__file__).resolve().parent / "data" / "document"
-CORPUS = Path(__file__).resolve().parents[2] / "shared" / "corpus"
 
 
 def dae(body: str = "", ns: str = NS14, version: str | None = "1.4.1", head: str = "") -> str:
@@ -702,10 +703,9 @@ def test_zip_bomb_ratio_refused(root: Path) -> None:
 
 
 def test_oversized_member_refused(root: Path, monkeypatch: pytest.MonkeyPatch) -> None:
-    monkeypatch.setattr(document, "MAX_MEMBER_BYTES", 4096)
     z = make_zip(root / "a.zae", {"manifest.xml": MANIFEST.format("a.dae"), "a.dae": dae(),
                                   "big.png": os.urandom(5000)}, zipfile.ZIP_STORED)
-    loader = Loader(root)
+    loader = Loader(root, Limits(member_bytes=4096))
     assert loader.load(z) is None
     assert codes(loader) == ["FXC006"]
 
@@ -733,10 +733,9 @@ def test_member_larger_than_its_header_is_refused(root: Path) -> None:
 
 
 def test_too_many_members_refused(root: Path, monkeypatch: pytest.MonkeyPatch) -> None:
-    monkeypatch.setattr(document, "MAX_MEMBERS", 5)
     members: dict[str, bytes | str] = {f"m{i}.png": b"x" for i in range(6)}
     members.update({"manifest.xml": MANIFEST.format("a.dae"), "a.dae": dae()})
-    loader = Loader(root)
+    loader = Loader(root, Limits(archive_members=5))
     assert loader.load(make_zip(root / "a.zae", members)) is None
     assert codes(loader) == ["FXC006"]
 
@@ -758,13 +757,12 @@ def test_nested_archive(root: Path) -> None:
 
 
 def test_archive_nesting_is_limited(root: Path, monkeypatch: pytest.MonkeyPatch) -> None:
-    monkeypatch.setattr(document, "MAX_NESTING", 1)
     inner = io.BytesIO()
     with zipfile.ZipFile(inner, "w") as zf:
         zf.writestr("doc.dae", dae())
     z = make_zip(root / "outer.zae", {"manifest.xml": MANIFEST.format("inner.zip/doc.dae"),
                                       "inner.zip": inner.getvalue()})
-    loader = Loader(root)
+    loader = Loader(root, Limits(archive_nesting=1))
     assert loader.load(z) is None
     assert "FXC006" in codes(loader, "error")
 
@@ -898,17 +896,15 @@ def test_default_root(tmp_path: Path) -> None:
 
 
 def test_every_corpus_document_loads() -> None:
-    if not CORPUS.is_dir():
-        pytest.fail(f"the shared corpus is missing: expected it at {CORPUS} "
-                    "(../shared/corpus beside the checkout)")
-    files = sorted(p for p in CORPUS.rglob("*") if p.suffix.lower() in (".dae", ".zae"))
-    assert files, f"no .dae files under {CORPUS}"
-    loader = Loader(CORPUS)
+    corpus = corpus_dir()
+    files = sorted(p for p in corpus.rglob("*") if p.suffix.lower() in (".dae", ".zae"))
+    assert files, f"no .dae files under {corpus}"
+    loader = Loader(corpus)
     failures = []
     for p in files:
         doc = loader.load(p)
         if doc is None or doc.version not in ("1.4.1", "1.5.0"):
-            failures.append(p.relative_to(CORPUS).as_posix())
+            failures.append(p.relative_to(corpus).as_posix())
             continue
         for image in doc.root.iter(doc.q("image")):
             for init in image.iter(doc.q("init_from"), doc.q("ref")):

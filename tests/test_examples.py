@@ -9,13 +9,14 @@ from pathlib import Path
 import pytest
 from lxml import etree
 
+from fxc.document import NAMESPACES
+from fxc.resources import collada_schema
+
 ROOT = Path(__file__).resolve().parents[1]
 EXAMPLES = ROOT / "examples"
-SCHEMAS = Path(__file__).resolve().parents[2] / "shared" / "schemas"
 
 NS_141 = "http://www.collada.org/2005/11/COLLADASchema"
 NS_150 = "http://www.collada.org/2008/03/COLLADASchema"
-SCHEMA_FOR = {NS_141: "collada_schema_1_4_1.xsd", NS_150: "collada_schema_1_5.xsd"}
 
 EXPECTED = {
     "spheres-1.4.1.dae": (NS_141, "1.4.1"),
@@ -27,14 +28,8 @@ DOCS = sorted(EXAMPLES.glob("*.dae"))
 
 @functools.cache
 def schema(namespace: str) -> etree.XMLSchema:
-    path = SCHEMAS / SCHEMA_FOR[namespace]
-    if not path.is_file():
-        pytest.fail(
-            f"COLLADA schema {path} is missing: the tests expect the shared/ folder "
-            f"(with shared/schemas/) beside the checkout, at {SCHEMAS.parent}",
-            pytrace=False,
-        )
-    return etree.XMLSchema(etree.parse(str(path)))
+    """The shipped XSD of the namespace (fxc's own copy: `schemas/`, the wheel's data)."""
+    return etree.XMLSchema(etree.parse(str(collada_schema(NAMESPACES[namespace]))))
 
 
 def test_the_expected_examples_exist():
@@ -50,7 +45,8 @@ def test_example_validates_against_its_namespace_schema(doc: Path):
     xsd = schema(namespace)
     if not xsd.validate(tree):
         errors = "\n".join(str(e) for e in xsd.error_log)
-        pytest.fail(f"{doc.name} is not valid against {SCHEMA_FOR[namespace]}:\n{errors}")
+        xsd_name = collada_schema(NAMESPACES[namespace]).name
+        pytest.fail(f"{doc.name} is not valid against {xsd_name}:\n{errors}")
 
 
 @pytest.mark.parametrize("doc", DOCS, ids=lambda p: p.name)

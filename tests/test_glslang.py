@@ -45,14 +45,18 @@ def test_spirv_errors_and_es_version() -> None:
 
 def test_each_text_compiled_once() -> None:
     text = BAD.replace("undeclared_thing", "0.25")
-    before = glslang.RUNS["glslangValidator"]
+
+    def runs() -> int:  # whichever backend compiles (glslangValidator or in process)
+        return glslang.RUNS["glslangValidator"] + glslang.RUNS["native glslang"]
+
+    before = runs()
     for _ in range(3):
         ok, _d = glslang.check_glsl(text, "fragment", "glsl")
         assert ok
         glslang.reflect(text, "fragment", "glsl")
-    assert glslang.RUNS["glslangValidator"] == before + 1
+    assert runs() == before + 1
     glslang.check_glsl(text, "fragment", "gles2")  # another target: another run
-    assert glslang.RUNS["glslangValidator"] == before + 2
+    assert runs() == before + 2
 
 
 def test_validate_spirv_rejects_garbage() -> None:
@@ -92,11 +96,13 @@ def test_reflection_matches_the_generated_interface(target: str) -> None:
 def _empty_path(tmp_path: Path) -> dict:
     env = dict(os.environ)
     env["PATH"] = str(tmp_path / "nothing-here")
+    env["FXC_GLSLANG"] = "cli"  # the CLI backend: the in-process one needs no tools
     env["PYTHONPATH"] = str(REPO) + os.pathsep + env.get("PYTHONPATH", "")
     return env
 
 
 def test_missing_glslang_is_one_clear_error(tmp_path: Path, monkeypatch) -> None:
+    monkeypatch.setenv("FXC_GLSLANG", "cli")
     monkeypatch.setenv("PATH", str(tmp_path))
     ok, diags = glslang.check_glsl("#version 100\nvoid main() {}\n", "vertex", "gles2")
     assert not ok and len(diags) == 1
@@ -139,6 +145,7 @@ def test_broken_tool_earlier_on_path_is_passed_over(tmp_path: Path, monkeypatch)
     tool = fake / "glslangValidator"
     tool.write_text("#!/bin/sh\nexit 127\n")
     tool.chmod(0o755)
+    monkeypatch.setenv("FXC_GLSLANG", "cli")
     monkeypatch.setenv("PATH", f"{fake}{os.pathsep}{os.environ['PATH']}")
     found, broken = glslang.find_tool("glslangValidator")
     assert found and found != str(tool) and broken == (str(tool),)

@@ -64,21 +64,36 @@ def test_installed_data_dirs_come_from_site_packages(installed: Path):
     site = _site_packages(installed)
     code = (
         "import fxc; from fxc.resources import data_dir; "
-        "print(fxc.__file__); print(data_dir('profiles')); print(data_dir('templates'))"
+        "print(fxc.__file__); print(data_dir('profiles')); print(data_dir('templates')); "
+        "print(data_dir('schemas'))"
     )
     out = _run([installed / "bin" / "python", "-c", code], cwd=installed.parent)
-    package, profiles, templates = (Path(line).resolve() for line in out.splitlines())
+    package, profiles, templates, schemas = (Path(line).resolve() for line in out.splitlines())
 
-    for path in (package, profiles, templates):
+    for path in (package, profiles, templates, schemas):
         assert path.is_relative_to(site), f"{path} is not inside {site}"
         assert not path.is_relative_to(ROOT), f"{path} comes from the checkout"
     assert profiles == site / "fxc" / "_data" / "profiles"
     assert templates == site / "fxc" / "_data" / "templates"
+    assert schemas == site / "fxc" / "_data" / "schemas"
     # every file of the checkout's data dirs made it into the wheel
-    for name, installed_dir in (("profiles", profiles), ("templates", templates)):
+    for name, installed_dir in (("profiles", profiles), ("templates", templates),
+                                ("schemas", schemas)):
         want = sorted(p.relative_to(ROOT / name) for p in (ROOT / name).rglob("*") if p.is_file())
         have = sorted(p.relative_to(installed_dir) for p in installed_dir.rglob("*") if p.is_file())
         assert have == want, name
+
+
+def test_installed_collada_schemas_validate_offline(installed: Path):
+    """The shipped XSDs import xml.xsd by a relative path: it must resolve inside the
+    wheel, with no network, for both versions."""
+    code = (
+        "from lxml import etree; from fxc.resources import collada_schema; "
+        "[print(etree.XMLSchema(etree.parse(str(collada_schema(v)))) is not None) "
+        "for v in ('1.4.1', '1.5.0')]"
+    )
+    out = _run([installed / "bin" / "python", "-c", code], cwd=installed.parent)
+    assert out.split() == ["True", "True"]
 
 
 def test_installed_fxc_version(installed: Path):

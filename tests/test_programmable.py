@@ -25,18 +25,20 @@ from pathlib import Path
 import pytest
 from lxml import etree
 
-from corpus import SHARED, corpus_dir
+from corpus import corpus_dir
 from docs import write
 from fxc import glslang
 from fxc.compile import compile_materials
-from fxc.document import Loader
+from fxc.document import NAMESPACES, Loader
 from fxc.inspect_report import inspect_json, inspect_text
+from fxc.manifest import expand
 from fxc.model import Diagnostic, Origin, SourcePiece
 from fxc.pipeline import resolve_files
 from fxc.programmable import data
 from fxc.programmable.glsl_text import global_declarations
 from fxc.programmable.sources import StageSource, render
 from fxc.read import read_document
+from fxc.resources import collada_schema, data_dir
 
 HERE = Path(__file__).resolve().parent
 DATA = HERE / "data" / "programmable"
@@ -52,7 +54,8 @@ def compile_docs(root: Path, names, out: Path, targets=ALL
     docs = resolve_files([root / n for n in names], root)
     items = [(d.source, d.collada_version, list(d.materials), list(d.diagnostics))
              for d in docs]
-    return compile_materials(items, out, targets)
+    manifest, diags = compile_materials(items, out, targets)
+    return expand(manifest), diags  # every material with its full passes
 
 
 def one_pass_effect(code: str) -> str:
@@ -515,7 +518,7 @@ def _schema_states(xsd: Path, group: str) -> dict[str, list[str]]:
     ("collada_schema_1_5.xsd", "gles2_pipeline_settings_group"),
 ])
 def test_state_table_has_every_schema_state(xsd, group):
-    schema = _schema_states(SHARED / "schemas" / xsd, group)
+    schema = _schema_states(data_dir("schemas") / xsd, group)
     table = data.states()["state"]
     assert sorted(set(schema) - set(table)) == []
     for name, fields in schema.items():
@@ -533,8 +536,7 @@ def test_test_documents_are_valid_collada():
         tree = etree.parse(str(p))
         ns = etree.QName(tree.getroot()).namespace
         if ns not in schemas:
-            name = "collada_schema_1_4_1.xsd" if "2005" in ns else "collada_schema_1_5.xsd"
-            schemas[ns] = etree.XMLSchema(etree.parse(str(SHARED / "schemas" / name)))
+            schemas[ns] = etree.XMLSchema(etree.parse(str(collada_schema(NAMESPACES[ns]))))
         assert schemas[ns].validate(tree), (p.name, str(schemas[ns].error_log)[:500])
 
 

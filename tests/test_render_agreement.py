@@ -1,5 +1,5 @@
 """gl, osmesa, gles2 and vulkan render every material alike: the examples and every
-document of the conformance suite (`../shared/corpus/cts/`).
+document of the conformance suite (`cts/` of the carried corpus, tests/corpus.py).
 
 Each backend draws its own target's compile output (glsl for gl and osmesa, gles2, vulkan
 SPIR-V), so this checks the three generated programs and the four engines against each

@@ -1,4 +1,4 @@
-"""The conformance suite's render equivalences (`../shared/corpus/pairs.tsv`), on the
+"""The conformance suite's render equivalences (the carried corpus's `pairs.tsv`), on the
 preview sphere, on every backend.
 
 For each row, the case and its reference are compared material by material — the
@@ -9,12 +9,17 @@ decides — on the same backend: `equal` rows must be the same under
 object beside the one it tests). The previews are the 64 x 64 ones of
 test_render_agreement.py, rendered once per session.
 
-Where the expected answer is not the suite's:
+Where the expected answer is not the suite's (docs/conformance.md lists and explains
+every such row), the test says so by name:
 
-- the suite's errata and the unbound-texcoord rows (test_corpus_pairs.ERRATA,
-  UNBOUND_TEXCOORD): the document's behaviour is asserted, as the static test does;
-- SPHERE rows, which cannot hold on fxc's sphere, each with the reason: the renders are
-  asserted to come out the way the reason says.
+- the suite's errata (test_corpus_pairs.ERRATA, 8 rows): the documents declare another
+  opaque mode than their names, and fxc follows the document, so these `equal` rows
+  render different — what the suite's own README says a correct reader does;
+- DEPARTURES (4 rows): the diffuse-alpha rows, which fxc renders equal by decision.
+
+Every other row (242 of 254) renders as pairs.tsv says, on every backend; with the
+errata that is 250 of 254 rows right. test_only_the_named_rows_depart_from_the_suite
+counts them.
 """
 
 from __future__ import annotations
@@ -22,33 +27,26 @@ from __future__ import annotations
 import pytest
 
 from corpus import case_document, corpus_dir, pairs
+from factories import image, material, sampler, texture
 from fxc.compare import PAIR_DIFFERENT, PAIR_EQUAL, compare, write_failure_images
+from fxc.model import DEFAULT_SAMPLER_STATES, SamplerStates
+from fxc.preview import render_items
 from fxc.render import BACKENDS
-from test_corpus_pairs import ERRATA, UNBOUND_TEXCOORD
+from test_corpus_pairs import DIFFUSE_ALPHA, ERRATA
 from test_render_agreement import ROOT, _safe, cts_previews
 
 OUTPUT = ROOT / "tests" / "_output" / "test_render_pairs"
 
-_WRAP_T = ("equal", "the two differ only in wrap_t (WRAP vs CLAMP); texcoord set 0 of the "
-           "sphere keeps v inside [0, 1] (docs/preview.md), so t's wrap mode never shows")
-_FILTER = ("different", "1.4.1's default filters (NONE: nearest, no mipmaps) against "
-           "LINEAR_MIPMAP_LINEAR; fxc honours both, and a 300x300 image minified onto a "
-           "64x64 sphere aliases visibly with nearest sampling; the suite's 512x512 torus "
-           "hid it")
-_DIFFUSE_ALPHA = ("equal", "the two differ only in the diffuse colour's alpha (0.5 vs 1); "
-                  "collada-fx.md §4's colour and transparency formulas never read it (only "
-                  "<transparent>/<transparency> make a material transparent), so the renders "
-                  "are equal")
-#: Rows that cannot hold on the sphere: (case folder, reference name) -> (what the sphere
-#: shows instead, why).
-SPHERE = {
-    ("wrap_clamp", "_reference_wrap"): _WRAP_T,
-    ("singleImage", "_reference_oneImage"): _FILTER,
-    ("imageDiffDir", "_reference_oneImage"): _FILTER,
-    ("2Images", "_reference_twoImages"): _FILTER,
-    ("2ImagesDiffDir", "_reference_twoImages"): _FILTER,
-    ("alpha", "_reference_alpha"): _DIFFUSE_ALPHA,
-}
+_DIFFUSE_ALPHA = ("equal", "departure (docs/conformance.md): the two differ only in the "
+                  "diffuse colour's alpha (0.5 vs 1), and fxc never lets diffuse alpha "
+                  "affect opacity, <transparent> declared or not — real exporters write "
+                  "diffuse alpha 0 on opaque materials, others write <transparent> on "
+                  "every material, and collada-fx.md §4's formulas never read it")
+#: Rows fxc renders otherwise than the suite says, by decision: (case folder, reference
+#: name) -> (what fxc renders, why).
+DEPARTURES = {key: _DIFFUSE_ALPHA for key in DIFFUSE_ALPHA}
+_ERRATUM = ("different", "suite erratum: the document declares another opaque mode than "
+            "its name (corpus README); fxc follows the document")
 
 ROWS = pairs()
 
@@ -57,18 +55,24 @@ def _id(row: dict) -> str:
     return f"{row['case_local_path'].split('StandardDataSets/')[-1]}~{row['reference_case_name_X']}"
 
 
+def _key(row: dict) -> tuple[str, str]:
+    return row["case_local_path"].rstrip("/").split("/")[-1], row["reference_case_name_X"]
+
+
+def _is_erratum(row: dict) -> bool:
+    """One of the 8 `equal` rows the suite's errata break (corpus README). The `different`
+    rows of the same cases hold either way and are the suite's judgements."""
+    return (_key(row)[0] in ERRATA and "1_5" in row["case_local_path"]
+            and row["compare"] == "equal")
+
+
 def expected_verdict(row: dict) -> tuple[str, str]:
-    """(equal | different, why) for a row: the suite's, or the documented exception."""
-    case = row["case_local_path"].rstrip("/").split("/")[-1]
-    key = (case, row["reference_case_name_X"])
-    if key in SPHERE:
-        return SPHERE[key]
-    if key in UNBOUND_TEXCOORD:
-        return "different", "texcoord TEX1 is unbound, so set 0 is read (FXC035); the " \
-                            "reference binds set 1 (test_corpus_pairs.UNBOUND_TEXCOORD)"
-    if case in ERRATA and "1_5" in row["case_local_path"]:
-        return "different", "suite erratum: the document declares another opaque mode than " \
-                            "its name (corpus README); fxc follows the document"
+    """(equal | different, why) for a row: the suite's, or the named departure."""
+    key = _key(row)
+    if key in DEPARTURES:
+        return DEPARTURES[key]
+    if _is_erratum(row):
+        return _ERRATUM
     return row["compare"], "the suite's judgement"
 
 
@@ -76,10 +80,21 @@ def _source(case_dir: str) -> str:
     return case_document(case_dir).resolve().relative_to(corpus_dir().resolve()).as_posix()
 
 
-def test_sphere_exceptions_name_existing_rows() -> None:
-    keys = {(r["case_local_path"].rstrip("/").split("/")[-1], r["reference_case_name_X"])
-            for r in ROWS}
-    assert set(SPHERE) <= keys, set(SPHERE) - keys
+def test_only_the_named_rows_depart_from_the_suite() -> None:
+    """250 of the 254 rows come out as they should: 242 as pairs.tsv says, the 8 errata
+    as their documents say; the 4 diffuse-alpha rows are fxc's named departures."""
+    assert set(DEPARTURES) <= {_key(r) for r in ROWS}, set(DEPARTURES) - {_key(r) for r in ROWS}
+    as_suite = [r for r in ROWS if expected_verdict(r)[0] == r["compare"]]
+    errata = [r for r in ROWS if _is_erratum(r)]
+    departures = [r for r in ROWS if _key(r) in DEPARTURES]
+    assert len(ROWS) == 254
+    assert len(errata) == 8 and all(r["compare"] == "equal" for r in errata)
+    assert len(departures) == 4 and all(r["compare"] == "different" for r in departures)
+    assert len(as_suite) == 242, len(as_suite)
+    assert {id(r) for r in ROWS} - {id(r) for r in as_suite} == {
+        id(r) for r in errata + departures}
+    print(f"pairs.tsv: {len(as_suite)} rows as the suite says, {len(errata)} errata as "
+          f"the documents say, {len(departures)} departures (docs/conformance.md)")
 
 
 @pytest.mark.parametrize("backend", BACKENDS)
@@ -107,3 +122,37 @@ def test_pair_renders(row: dict, backend: str) -> None:
         pytest.fail(f"{a} vs {b} on {backend}: expected {verdict} ({why}); {c.describe()}"
                     f"\n  reference: {paths[0]}\n  case:      {paths[1]}\n  diff:      "
                     f"{paths[2]}")
+
+
+WRAP_MODES = ("WRAP", "MIRROR", "CLAMP", "BORDER")
+
+
+def _set0_material(id_: str, wrap_s: str, wrap_t: str):
+    states = SamplerStates(**{**DEFAULT_SAMPLER_STATES.__dict__, "wrap_s": wrap_s,
+                              "wrap_t": wrap_t, "border_color": (1.0, 1.0, 1.0, 1.0)})
+    checker = image("checker", "examples/textures/checker.png")
+    return material("constant", id_=id_, extra={"emission": texture(
+        "emission", sampler(f"{id_}-s", img=checker, states=states), input_set=0)})
+
+
+def test_wrap_modes_show_on_texcoord_set_0() -> None:
+    """Set 0 leaves [0, 1] on both axes (docs/preview.md), so WRAP, MIRROR, CLAMP and
+    BORDER render four clearly different spheres on every backend, and a wrap_t of its
+    own (the CTS `wrap_clamp` case) shows in the upper half, where v > 1."""
+    mats = [_set0_material(m, m, m) for m in WRAP_MODES]
+    mats.append(_set0_material("WRAP_CLAMP", "WRAP", "CLAMP"))
+    rendered, diags = render_items([("set0.dae", "1.5.0", mats, [])], ROOT, list(BACKENDS),
+                                   64)
+    assert not [d for d in diags if d.severity == "error"], [d.format() for d in diags]
+    by = {(r.material, r.backend): r.image for r in rendered}
+    for b in BACKENDS:
+        for i, m in enumerate(WRAP_MODES):
+            for n in WRAP_MODES[i + 1:]:
+                if b == "gles2" and (m, n) == ("CLAMP", "BORDER"):
+                    continue  # ES 2.0 has no CLAMP_TO_BORDER: CLAMP, with warning FXC111
+                c = compare(by[m, b], by[n, b], PAIR_DIFFERENT)
+                assert c.clearly_different, (b, m, n, c.describe())
+        upper, lower = slice(0, 28), slice(36, 64)  # rows above / below the equator
+        wrap, mixed = by["WRAP", b], by["WRAP_CLAMP", b]
+        assert compare(wrap[upper], mixed[upper], PAIR_DIFFERENT).clearly_different, b
+        assert compare(wrap[lower], mixed[lower], PAIR_EQUAL).same, b

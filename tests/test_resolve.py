@@ -322,3 +322,141 @@ def test_effects_of_other_documents(tmp_path):
         assert by_id(doc, mid).channels["diffuse"].texture.image.path == "sub/red.png", mid
     assert by_id(doc, "nofx").profile is None
     assert any(d.code == "FXC040" and "<image>" in d.message for d in doc.diagnostics)
+
+
+def _mesh(gid: str, symbol: str, sets: list[str | None]) -> str:
+    """A one-triangle geometry whose primitive for `symbol` has a TEXCOORD input per entry
+    of `sets` (the `set` attribute's text; None writes no attribute)."""
+    inputs = "".join(
+        f'<input semantic="TEXCOORD" source="#{gid}-uv" offset="1"'
+        + ("" if s is None else f' set="{s}"') + "/>" for s in sets)
+    return f"""
+<geometry id="{gid}"><mesh>
+  <source id="{gid}-p"><float_array id="{gid}-pa" count="9">0 0 0 1 0 0 0 1 0</float_array>
+    <technique_common><accessor source="#{gid}-pa" count="3" stride="3"><param name="X"
+    type="float"/><param name="Y" type="float"/><param name="Z" type="float"/></accessor>
+    </technique_common></source>
+  <source id="{gid}-uv"><float_array id="{gid}-uva" count="6">0 0 1 0 0 1</float_array>
+    <technique_common><accessor source="#{gid}-uva" count="3" stride="2"><param name="S"
+    type="float"/><param name="T" type="float"/></accessor></technique_common></source>
+  <vertices id="{gid}-v"><input semantic="POSITION" source="#{gid}-p"/></vertices>
+  <triangles material="{symbol}" count="1"><input semantic="VERTEX" source="#{gid}-v"
+    offset="0"/>{inputs}<p>0 0 1 1 2 2</p></triangles>
+</mesh></geometry>"""
+
+
+UNBOUND = f"""
+<library_images><image id="img"><init_from>tex/red.png</init_from></image></library_images>
+<library_materials>
+  <material id="two"><instance_effect url="#fx"/></material>
+  <material id="one"><instance_effect url="#fx"/></material>
+  <material id="skinned"><instance_effect url="#fx"/></material>
+  <material id="loose"><instance_effect url="#fx"/></material>
+</library_materials>
+<library_effects><effect id="fx"><profile_COMMON>
+  <newparam sid="surf"><surface type="2D"><init_from>img</init_from></surface></newparam>
+  <newparam sid="samp"><sampler2D><source>surf</source></sampler2D></newparam>
+  <technique sid="t"><blinn>
+    <emission><texture texture="samp" texcoord="UV"/></emission>
+    <diffuse><texture texture="samp" texcoord="TEX1"/></diffuse>
+    <specular><texture texture="samp" texcoord="CHANNEL3"/></specular>
+  </blinn></technique>
+</profile_COMMON></effect></library_effects>
+<library_geometries>{_mesh("g01", "a", ["0", "1"])}{_mesh("g2", "b", ["2"])}
+  {_mesh("g1", "c", ["0", "1", "3"])}
+</library_geometries>
+<library_controllers><controller id="ctl"><skin source="#g1"/></controller>
+</library_controllers>
+<library_visual_scenes><visual_scene id="s">
+  <node id="n1"><instance_geometry url="#g01"><bind_material><technique_common>
+    <instance_material symbol="a" target="#two"/></technique_common></bind_material>
+  </instance_geometry></node>
+  <node id="n2"><instance_geometry url="#g2"><bind_material><technique_common>
+    <instance_material symbol="b" target="#one"/></technique_common></bind_material>
+  </instance_geometry></node>
+  <node id="n3"><instance_controller url="#ctl"><bind_material><technique_common>
+    <instance_material symbol="c" target="#skinned"/></technique_common></bind_material>
+  </instance_controller></node>
+</visual_scene></library_visual_scenes>
+"""
+
+
+def test_unbound_texcoord_reads_the_set_its_name_ends_with(tmp_path):
+    """collada-fx.md §3: a texcoord name nothing binds reads the set its name ends with
+    when the bound geometry has it (the CTS `twoImages` case expects TEX1 → set 1), else
+    the geometry's only set, else set 0; FXC035 says which set and why."""
+    _png(tmp_path / "tex" / "red.png")
+    path = write(tmp_path, UNBOUND)
+    doc = resolve(path)
+    sets = {mid: {n: ch.input_set for n, ch in by_id(doc, mid).channels.items()}
+            for mid in ("two", "one", "skinned", "loose")}
+    assert sets["two"] == {"emission": 0, "diffuse": 1, "specular": 0}  # g01 has 0 and 1
+    assert sets["one"] == {"emission": 2, "diffuse": 2, "specular": 2}  # g2 has only 2
+    assert sets["skinned"] == {"emission": 0, "diffuse": 1, "specular": 3}  # via the skin
+    assert sets["loose"] == {"emission": 0, "diffuse": 0, "specular": 0}  # no geometry
+    msgs = [d for d in doc.diagnostics if d.code == "FXC035"]
+    assert all(d.severity == "warning" for d in msgs)
+    line = line_of(path, 'texcoord="TEX1"')
+    tex1 = [d.message for d in msgs if d.line == line]
+    assert any("set 1 used: the name ends in 1 and geometry 'g01' has set 1" in m
+               for m in tex1), tex1
+    assert any("set 2 used" in m and "'g2' has no set 1" in m and "only one" in m
+               for m in tex1), tex1
+    assert any("set 0 used" in m and "no geometry is bound" in m for m in tex1), tex1
+    ch3 = [d.message for d in msgs if d.line == line_of(path, 'texcoord="CHANNEL3"')]
+    assert any("set 0 used" in m and "'g01' has no set 3 (its sets: 0, 1)" in m
+               for m in ch3), ch3
+
+
+LENIENT_DATA = Path(__file__).parent / "data" / "lenient"
+
+
+def test_bind_vertex_input_naming_a_set_the_geometry_lacks(tmp_path):
+    """Blender binds CHANNEL1 to set 1 on meshes whose one TEXCOORD input has no set: the
+    set the geometry has is used (its only one, else set 0), with warning FXC046 naming
+    the geometry at the bind_vertex_input's line — a lenient reading (`--strict`)."""
+    from fxc.diagnostics import CODES, LENIENT
+
+    path = LENIENT_DATA / "bvi_missing_set.dae"
+    doc = resolve(path)
+    got = {m.id: m.channels["diffuse"].input_set for m in doc.materials}
+    assert got == {"blender": 0, "only-one": 1, "two-sets": 0}
+    found = [d for d in doc.diagnostics if d.code == "FXC046"]
+    assert [d.severity for d in found] == ["warning"] * 3
+    text = path.read_text().splitlines()
+    for d, geometry, wrote, used in ((found[0], "plane", 1, 0), (found[1], "strip", 0, 1),
+                                     (found[2], "pair", 5, 0)):
+        assert f"geometry {geometry!r}" in d.message and f"set {used} used" in d.message, d
+        assert f'input_set="{wrote}"' in text[d.line - 1], (d.line, text[d.line - 1])
+    assert "FXC046" in CODES and "FXC046" in LENIENT
+    assert not [d for d in doc.diagnostics if d.code == "FXC035"]  # CHANNEL1 is bound
+    assert not [d for d in doc.diagnostics if d.severity == "error"]
+
+
+def test_default_and_none_filters_mean_linear_mipmapped():
+    """1.4.1's absent filters (NONE) sample as LINEAR_MIPMAP_LINEAR / LINEAR on every
+    target (the CTS `singleImage` case must look like `_reference_oneImage`); the written
+    word is kept. 1.5's explicit mip filter NONE turns mipmapping off."""
+    from dataclasses import replace
+
+    from fxc.model import DEFAULT_SAMPLER_STATES, DEFAULT_SAMPLER_STATES_141
+    from fxc.targets import load_target
+
+    s141 = DEFAULT_SAMPLER_STATES_141
+    assert (s141.minfilter, s141.magfilter, s141.mipfilter) == ("NONE", "NONE", "NONE")
+    assert s141.filters_meant() == ("LINEAR", "LINEAR", "LINEAR")
+    assert replace(s141, minfilter="NEAREST").filters_meant() == ("NEAREST", "LINEAR",
+                                                                   "LINEAR")
+    assert replace(s141, minfilter="LINEAR_MIPMAP_NEAREST").filters_meant()[2] == "NEAREST"
+    for target in ("glsl", "gles2"):
+        st, _issues = load_target(target).sampler_states(s141)
+        assert st["GL_TEXTURE_MIN_FILTER"] == "GL_LINEAR_MIPMAP_LINEAR", target
+        assert st["GL_TEXTURE_MAG_FILTER"] == "GL_LINEAR", target
+    vk, _issues = load_target("vulkan").sampler_states(s141)
+    assert (vk["minFilter"], vk["magFilter"], vk["mipmapMode"], vk["maxLod"]) == (
+        "VK_FILTER_LINEAR", "VK_FILTER_LINEAR", "VK_SAMPLER_MIPMAP_MODE_LINEAR",
+        "VK_LOD_CLAMP_NONE")
+    off = replace(DEFAULT_SAMPLER_STATES, mipfilter="NONE")
+    assert off.filters_meant() == ("LINEAR", "LINEAR", None)
+    st, _issues = load_target("glsl").sampler_states(off)
+    assert st["GL_TEXTURE_MIN_FILTER"] == "GL_LINEAR"

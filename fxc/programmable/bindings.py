@@ -349,8 +349,8 @@ def geometry_semantic(word: str) -> tuple[str, int] | None:
     if key in table:
         return table[key], 0
     m = _SET.match(key)
-    if m and m.group(1) in table:
-        return table[m.group(1)], int(m.group(2))
+    if m and m.group(1) in table and len(m.group(2).lstrip("0")) <= 9:  # TEXCOORD7777...:
+        return table[m.group(1)], int(m.group(2))  # int() refuses 4,300+ digits; no set
     return None
 
 

@@ -95,6 +95,13 @@ def _prepare(m: ResolvedMaterial) -> _Material:
     out = []
     for k, ps in enumerate(prog.technique.passes):
         p = _Pass(ps, k)
+        if not ps.shaders and m.id is None:  # a stub <pass/> of an effect no material uses
+            p.diags.append(make("warning", "FXC027", f"pass {ps.sid!r} has no shaders; no "
+                                "material uses its technique, so it is skipped",
+                                ps.origin or m.origin))
+            p.ok = False
+            out.append(p)
+            continue
         seen: set[str] = set()
         for sh in ps.shaders:
             stage = sources.STAGE_NAMES.get(sh.stage.upper())
@@ -254,19 +261,26 @@ def _pass_entry(p: _Pass, m: ResolvedMaterial, t: Target, tr: crosscompile.Trans
     diags += list(block.diagnostics)
     requires = list(block.requires)
 
+    # name -> reflected uniform/block, first stage first: asked once per uniform, so an
+    # index (Reflection.uniform is a linear search: 20,000 uniforms were quadratic)
+    by_name: dict = {}
+    by_block: dict = {}
+    for r in refl.values():
+        if r is not None:
+            for u in r.uniforms:
+                by_name.setdefault(u.name, u)
+            for b in r.blocks:
+                by_block.setdefault(b.name, b)
+
     def member(name: str, block: str | None = None):
         # a block with an instance name reflects its members as Block.member
         for key in (name, f"{block}.{name}") if block else (name,):
-            for r in refl.values():
-                if r is not None and r.uniform(key) is not None:
-                    return r.uniform(key)
+            if key in by_name:
+                return by_name[key]
         return None
 
     def block_info(name: str):
-        for r in refl.values():
-            if r is not None and r.block(name) is not None:
-                return r.block(name)
-        return None
+        return by_block.get(name)
 
     uniforms, blocks, samplers, bindings = [], [], [], []
     if tr.engine_block is not None:
@@ -276,15 +290,16 @@ def _pass_entry(p: _Pass, m: ResolvedMaterial, t: Target, tr: crosscompile.Trans
         blocks.append({"name": eb["name"], "stage": eb["stages"][0], "stages": eb["stages"],
                        "size": info.size if info else None, "set": eb["set"],
                        "binding": eb["binding"], "layout": "std140"})
-        for mem in data.compat()["interface"][eb["name"]]["members"]:
+        for mem in data.interface()[eb["name"]]["members"]:
             r = member(mem["name"])
             uniforms.append({"name": mem["name"], "type": mem["type"], "block": eb["name"],
                              "offset": r.offset if r else None,
                              "source": {"scene": mem["scene"]}, "semantic": mem["semantic"]})
     pb = tr.params_block
+    in_block = frozenset(pb["members"]) if pb is not None else frozenset()
     if pb is not None and pb["members"]:
         info = block_info(pb["name"])
-        declared_in = {s for u in p.analysis.uniforms if u.symbol in pb["members"]
+        declared_in = {s for u in p.analysis.uniforms if u.symbol in in_block
                        for s in u.stages}
         used = [s for s in ("vertex", "fragment") if s in p.srcs and s in declared_in]
         blocks.append({"name": pb["name"], "stage": used[0], "stages": used,
@@ -328,7 +343,7 @@ def _pass_entry(p: _Pass, m: ResolvedMaterial, t: Target, tr: crosscompile.Trans
                                  **_origin_of(u.source), "unit": where.get("unit"),
                                  "set": where.get("set"), "binding": where.get("binding")})
             continue
-        in_params = pb is not None and u.symbol in pb["members"]
+        in_params = u.symbol in in_block
         blk = pb["name"] if in_params else u.block
         r = member(name, u.block) if blk else None
         entry = {"name": name, "symbol": u.symbol, "type": u.type, "source": u.source,

@@ -32,15 +32,20 @@ still hold and glslang's messages on the rewritten text point at the `.dae` too.
 
 from __future__ import annotations
 
+import bisect
+import functools
 import re
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 from ..diagnostics import make
+from ..limits import current as current_limits
 from ..model import Diagnostic
 from ..targets import Target, load_target
 from . import data
 from .bindings import Analysis, is_opaque
 from .glsl_text import (
+    HUGE,
     Decl,
     global_declarations,
     identifiers,
@@ -48,6 +53,7 @@ from .glsl_text import (
     mask_comments,
     mask_directives,
     matching_paren,
+    oversized,
 )
 from .sources import StageSource, origin_at, render
 
@@ -115,15 +121,17 @@ def _reserved(target: Target) -> frozenset[str]:
 
 def _fx_names() -> frozenset[str]:
     names = {PARAMS_BLOCK, ENGINE_BLOCK}
-    for k, v in data.compat()["interface"].items():
+    for k, v in data.interface().items():
         names.add(k.replace("{N}", ""))
         for m in v.get("members", []):
             names.add(m["name"])
     return frozenset(names)
 
 
+@functools.lru_cache(maxsize=4096)
 def _builtin_entry(stage: str, name: str) -> tuple[dict, str] | None:
-    """(table entry, N or "") for a built-in name in `stage`."""
+    """(table entry, N or "") for a built-in name in `stage` (asked once per identifier of
+    a text: cached, the table is data that does not change during a run)."""
     table = data.compat()["builtins"]
     for section in (stage, "any"):
         entries = table.get(section, {})
@@ -137,6 +145,24 @@ def _builtin_entry(stage: str, name: str) -> tuple[dict, str] | None:
     return None
 
 
+def _span_test(spans: list[tuple[int, int]]) -> Callable[[int], bool]:
+    """Whether a position lies in one of `spans`, by binary search over the merged spans:
+    asked once per identifier, a linear scan made 10,000 declarations quadratic."""
+    merged: list[list[int]] = []
+    for a, b in sorted(spans):
+        if merged and a <= merged[-1][1]:
+            merged[-1][1] = max(merged[-1][1], b)
+        else:
+            merged.append([a, b])
+    starts = [a for a, _ in merged]
+
+    def inside(pos: int) -> bool:
+        i = bisect.bisect_right(starts, pos) - 1
+        return i >= 0 and pos < merged[i][1]
+
+    return inside
+
+
 def _rewrite_identifiers(st: _Stage, masked: str, spans: list[tuple[int, int]],
                          target: Target, renames: dict[str, str], diags: list[Diagnostic]
                          ) -> list[tuple[int, int, str]]:
@@ -145,10 +171,7 @@ def _rewrite_identifiers(st: _Stage, masked: str, spans: list[tuple[int, int]],
     functions = data.compat()["functions"]
     unsupported = frozenset(data.compat()["unsupported"]["names"])
     reported: set[str] = set()
-    covered = sorted(spans)
-
-    def inside(pos: int) -> bool:
-        return any(a <= pos < b for a, b in covered)
+    inside = _span_test(spans)
 
     spelled = target.data.get("programmable", {}).get("builtin_names", {})
     for ident in identifiers(masked):
@@ -171,7 +194,7 @@ def _rewrite_identifiers(st: _Stage, masked: str, spans: list[tuple[int, int]],
                     continue
                 end = close + 1
             if entry.get("array"):
-                m = re.match(r"\s*\[\s*(\d+)\s*\]", masked[end:])
+                m = re.match(r"\s*\[\s*(\d{1,4})\s*\]", masked[end:])
                 size = int(m.group(1)) + 1 if m else 8
                 if not m and name not in reported:
                     diags.append(make("warning", "FXC313", f"{name} is indexed by a "
@@ -254,6 +277,7 @@ def translate(srcs: dict[str, StageSource], analysis: Analysis, target: Target |
     diags: list[Diagnostic] = []
     blocked: set[str] = set()
     stages = {s: _Stage(src, global_declarations(src.body)) for s, src in srcs.items()}
+    _refuse_oversized(stages, diags, blocked)
     vk = _vk(t)
     b = t.data["binding"]
 
@@ -337,7 +361,7 @@ def translate(srcs: dict[str, StageSource], analysis: Analysis, target: Target |
             blocked.add(s)
     for st in stages.values():  # the other stage must see varyings the first one writes
         for need in st.needs:
-            entry = data.compat()["interface"].get(need)
+            entry = data.interface().get(need)
             if entry and entry["kind"] == "varying":
                 for other in stages.values():
                     if need not in other.needs:
@@ -458,6 +482,8 @@ def translate(srcs: dict[str, StageSource], analysis: Analysis, target: Target |
         pb = t.data.get("programmable", {}).get("params_block", {"set": 1, "binding": 0})
         params_block = {"name": PARAMS_BLOCK, "set": pb["set"], "binding": pb["binding"],
                         "members": [u.symbol for u in members]}
+    # looked up once per declaration: a set, not the list (quadratic in the uniforms)
+    member_set = frozenset(params_block["members"]) if params_block else frozenset()
     samplers: dict[str, dict] = {}
     opaque = [u for u in analysis.uniforms if u.opaque]
     used_units = {analysis.units[u.param] for u in opaque
@@ -502,7 +528,8 @@ def translate(srcs: dict[str, StageSource], analysis: Analysis, target: Target |
             if _rewritten(d, s, vk):
                 new = _declaration(d, st.src.body[d.start:d.end], s, t, renames,
                                    user_locations, var_loc, explicit_varyings, out_loc,
-                                   samplers, params_block, block_binding, private[s])
+                                   samplers, params_block, block_binding, private[s],
+                                   in_block=member_set)
                 edits.append((d.start, d.end, _pad(new, st.src.body[d.start:d.end])))
         body = _apply(st.src.body, edits)
         prelude = _prelude(st, t, var_loc if explicit_varyings else None, params_block,
@@ -513,8 +540,31 @@ def translate(srcs: dict[str, StageSource], analysis: Analysis, target: Target |
                        renames, frozenset(blocked), tuple(diags), block_binding)
 
 
+def _refuse_oversized(stages: dict[str, _Stage], diags: list[Diagnostic], blocked: set[str]
+                      ) -> None:
+    """Drop declarations with arrays past the shader_array_elements limit, with FXC319,
+    and block their stage: `in vec4 big[1000000000];` would otherwise be counted a location
+    slot at a time (gigabytes), and no GPU has that many anyway."""
+    limit = current_limits().shader_array_elements
+    for s, st in stages.items():
+        keep = []
+        for d in st.decls:
+            big = oversized(d, limit)
+            for name, n in big:
+                count = f"{n}" if n < HUGE else "more than 2^63"
+                diags.append(make("error", "FXC319", f"{name}: an array of {count} elements, "
+                                  f"more than the limit shader_array_elements={limit} (raise "
+                                  "it with --limit shader_array_elements=...); the "
+                                  f"{s} shader is not compiled", origin_at(st.src, d.start)))
+            if big:
+                blocked.add(s)
+            else:
+                keep.append(d)
+        st.decls = keep
+
+
 def _interface(need: str) -> tuple[dict | None, str]:
-    table = data.compat()["interface"]
+    table = data.interface()
     if need in table:
         return table[need], ""
     m = re.fullmatch(r"(.*?)(\d+)", need)
@@ -525,7 +575,7 @@ def _interface(need: str) -> tuple[dict | None, str]:
 
 def _layout_number(d: Decl, key: str) -> int | None:
     """`location = 3` / `index = 1` of a declaration's own layout qualifier."""
-    m = re.search(rf"\b{key}\s*=\s*(\d+)", d.layout or "")
+    m = re.search(rf"\b{key}\s*=\s*(\d{{1,9}})\b", d.layout or "")
     return int(m.group(1)) if m else None
 
 
@@ -543,7 +593,8 @@ def _rewritten(d: Decl, stage: str, vk: bool) -> bool:
 def _declaration(d: Decl, text: str, stage: str, t: Target, renames: dict[str, str],
                  attr_loc: dict[str, int], var_loc: dict[str, int], explicit_varyings: bool,
                  out_loc: dict[str, int], samplers: dict[str, dict],
-                 params_block: dict | None, block_binding: dict, private: set[str]) -> str:
+                 params_block: dict | None, block_binding: dict, private: set[str],
+                 in_block: frozenset[str] = frozenset()) -> str:
     typ = _words(d.type, renames)
     if d.kind == "block" and d.storage in ("in", "out"):  # an interface block (vulkan)
         loc = var_loc.get(f"block:{d.name}")
@@ -571,7 +622,7 @@ def _declaration(d: Decl, text: str, stage: str, t: Target, renames: dict[str, s
                 lay = f"layout(set = {sb.get('set')}, binding = {sb.get('binding')}) " \
                     if "binding" in sb else ""
                 out.append(f"{lay}{_qualifiers(d, 'uniform')} {typ} {tail};")
-            elif params_block is None or dec.name not in params_block["members"]:
+            elif params_block is None or dec.name not in in_block:
                 init = f" = {_words(dec.init, renames)}" if dec.init else ""
                 out.append(f"{_qualifiers(d, 'uniform')} {typ} {tail}{init};")
             # else: a member of FxParams now (declared in the prelude)

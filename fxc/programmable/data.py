@@ -1,9 +1,10 @@
 """The data tables of the programmable path, loaded once per process.
 
-`profiles/states.toml` (render states), `profiles/glsl_compat.toml` (built-ins and fxc's
-interface pieces for rewritten shaders) and `profiles/semantics.toml` (semantics fxc's
-engine interface knows) are data, shipped with the package like the target profiles:
-target and state differences live there, not in if-chains.
+`profiles/states.toml` (render states), `profiles/glsl_compat.toml` (built-ins) and
+`profiles/semantics.toml` (semantics fxc's engine interface knows) are data, shipped with
+the package like the target profiles: target and state differences live there, not in
+if-chains. The interface pieces a rewritten shader may need are the engine contract,
+`fxc.interface`.
 """
 
 from __future__ import annotations
@@ -33,6 +34,14 @@ def compat() -> dict:
     return table("glsl_compat")
 
 
+@cache
+def interface() -> dict[str, dict]:
+    """fxc's interface pieces by name (fxc.interface, the engine contract), read once."""
+    from ..interface import rewrite_table
+
+    return rewrite_table()
+
+
 def semantics() -> dict:
     return table("semantics")
 
@@ -46,5 +55,10 @@ def scene_value(semantic: str | None) -> str | None:
     """The engine value (`{"scene": ...}`) a uniform semantic names, or None."""
     if not semantic:
         return None
-    table_ = {semantic_key(k): v for k, v in semantics()["uniform"].items()}
-    return table_.get(semantic_key(semantic))
+    return _scene_values().get(semantic_key(semantic))
+
+
+@cache
+def _scene_values() -> dict:
+    """The uniform semantics by their compared key, built once (asked once per uniform)."""
+    return {semantic_key(k): v for k, v in semantics()["uniform"].items()}

@@ -16,6 +16,7 @@ import functools
 import operator
 import re
 from dataclasses import dataclass, replace
+from typing import NamedTuple
 
 _IDENT = re.compile(r"[A-Za-z_]\w*")
 _TOKEN = re.compile(r"[A-Za-z_]\w*|\d[\w.]*|\S")
@@ -33,25 +34,16 @@ def _blank(s: str) -> str:
     return re.sub(r"[^\n]", " ", s)
 
 
+_COMMENT = re.compile(r"//[^\n]*|/\*.*?(?:\*/|\Z)", re.S)
+
+
 def mask_comments(text: str) -> str:
-    """The text with comments blanked (same length, newlines kept)."""
-    out = []
-    i, n = 0, len(text)
-    while i < n:
-        if text.startswith("//", i):
-            j = text.find("\n", i)
-            j = n if j < 0 else j
-            out.append(" " * (j - i))
-            i = j
-        elif text.startswith("/*", i):
-            j = text.find("*/", i + 2)
-            j = n if j < 0 else j + 2
-            out.append(_blank(text[i:j]))
-            i = j
-        else:
-            out.append(text[i])
-            i += 1
-    return "".join(out)
+    """The text with comments blanked (same length, newlines kept).
+
+    One regular expression scan (a `//` or `/*` found leftmost first, as a lexer would):
+    the character loop it replaces took seconds on a few megabytes of declarations.
+    """
+    return _COMMENT.sub(lambda m: _blank(m.group(0)), text)
 
 
 def mask_directives(masked: str) -> str:
@@ -68,25 +60,25 @@ def mask_directives(masked: str) -> str:
     return "\n".join(out)
 
 
-@dataclass(frozen=True)
-class Ident:
-    """An identifier of the code (not in a comment) and where it stands."""
+class Ident(NamedTuple):
+    """An identifier of the code (not in a comment) and where it stands (a tuple: a text
+    of megabytes has a million of them)."""
 
     name: str
     start: int
     end: int
 
 
+#: An identifier not preceded by '.', '_' or a letter or digit (a member, a swizzle, the
+#: tail of a number such as `1.0e5`, `0xff`, `2u`): the lookbehind does in C what a
+#: per-match test did in Python.
+_CODE_IDENT = re.compile(r"(?<![.\w])[A-Za-z_]\w*")
+
+
 def identifiers(masked: str) -> list[Ident]:
     """Every identifier outside comments, preprocessor lines included (macro bodies), but
     not members and swizzles (`v.xyz`) nor the tails of numbers (`1.0e5`, `0xff`, `2u`)."""
-    out = []
-    for m in _IDENT.finditer(masked):
-        prev = masked[m.start() - 1] if m.start() else ""
-        if prev == "." or prev == "_" or prev.isalnum():
-            continue
-        out.append(Ident(m.group(0), m.start(), m.end()))
-    return out
+    return [Ident(m.group(0), m.start(), m.end()) for m in _CODE_IDENT.finditer(masked)]
 
 
 def matching_paren(masked: str, open_at: int) -> int:
@@ -317,30 +309,46 @@ def _integer_constants(masked: str, decls: list[Decl]) -> dict[str, int]:
     return out
 
 
+#: What an array size beyond any limit evaluates to: a product of names defined through
+#: names can reach millions of digits (and Python refuses to print an int of over 4,300),
+#: so evaluation stops at 2^63 and the size reads as this, which every limit refuses.
+HUGE = 1 << 63
+
+
 def _evaluate(expr: str, consts: dict[str, int]) -> int | None:
-    """An integer constant expression of literals, known names and + - * / ( ), or None."""
+    """An integer constant expression of literals, known names and + - * / ( ), or None;
+    HUGE when its value passes 2^63."""
     expr = re.sub(r"\b(\d+)[uU]\b", r"\1", expr)  # 4u
     if len(expr) > 64:
         return None
     try:
         value = _integer(ast.parse(expr.strip(), mode="eval").body, consts)
-    except (SyntaxError, ValueError, ArithmeticError):
+    except OverflowError:
+        return HUGE
+    except (SyntaxError, ValueError, ArithmeticError, RecursionError):
         return None
     return value if value >= 0 else None
 
 
 def _integer(node: ast.expr, consts: dict[str, int]) -> int:
+    """The value of an integer expression node; OverflowError past +-2^63."""
     if isinstance(node, ast.Constant) and type(node.value) is int:
-        return node.value
+        return _bounded(node.value)
     if isinstance(node, ast.Name) and node.id in consts:
-        return consts[node.id]
+        return _bounded(consts[node.id])
     if isinstance(node, ast.UnaryOp) and isinstance(node.op, (ast.USub, ast.UAdd)):
         v = _integer(node.operand, consts)
         return -v if isinstance(node.op, ast.USub) else v
     if isinstance(node, ast.BinOp) and type(node.op) in _ARITHMETIC:
-        return _ARITHMETIC[type(node.op)](_integer(node.left, consts),
-                                          _integer(node.right, consts))
+        return _bounded(_ARITHMETIC[type(node.op)](_integer(node.left, consts),
+                                                   _integer(node.right, consts)))
     raise ValueError(node)
+
+
+def _bounded(value: int) -> int:
+    if abs(value) >= HUGE:
+        raise OverflowError(value)
+    return value
 
 
 def _sized_array(array: str, consts: dict[str, int]) -> str:
@@ -365,12 +373,18 @@ _VEC = re.compile(r"^(?:[biud]?vec([234])|(float|int|uint|bool|double))$")
 _MAT = re.compile(r"^d?mat([234])(?:x([234]))?$")
 
 
+def _size(digits: str) -> int:
+    """An array size as written; HUGE for one of more than 18 digits (int() of a literal
+    of over 4,300 digits raises, and no limit is that large)."""
+    return int(digits) if len(digits) <= 18 else HUGE
+
+
 def location_slots(type_: str, array: str = "") -> int:
     """Interface locations a variable of `type_` takes (matrices one per column)."""
     base = re.sub(r"\[.*", "", type_)
     count = 1
     for n in re.findall(r"\[(\d+)\]", type_ + array):
-        count *= int(n)
+        count = min(HUGE, count * _size(n))
     m = _MAT.match(base)
     cols = int(m.group(1)) if m else 1
     return cols * count
@@ -383,5 +397,19 @@ def array_length(array: str) -> int | None:
         return None
     total = 1
     for n in nums:
-        total *= int(n) if n else 1
+        total = min(HUGE, total * (_size(n) if n else 1))
     return total
+
+
+def oversized(d: Decl, limit: int) -> list[tuple[str, int]]:
+    """(name, element count) of each array of a declaration (block members included)
+    with more than `limit` elements: fxc keeps a record per location slot, so such a
+    declaration is refused (FXC319) before anything is counted."""
+    out = []
+    for dec in d.declarators:
+        n = array_length(d.type[len(re.sub(r"\[.*", "", d.type)):] + dec.array)
+        if n is not None and n > limit:
+            out.append((dec.name, n))
+    for m in d.members:
+        out += oversized(m, limit)
+    return out

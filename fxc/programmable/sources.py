@@ -21,6 +21,8 @@ any code fxc adds.
 
 from __future__ import annotations
 
+import bisect
+import functools
 import re
 from dataclasses import dataclass
 
@@ -114,7 +116,9 @@ def assemble(shader: Shader, code: tuple[CodeBlock, ...], profile_kind: str,
             where = Origin(piece.start.file, (piece.start.line or 1) + n)
             m = _VERSION.match(line)
             if m and version is None:
-                version = (int(m.group(1)), (m.group(2) or "").lower() or None, where)
+                digits = m.group(1).lstrip("0") or "0"  # int() refuses 4,300+ digits
+                number = int(digits) if len(digits) <= 9 else 999_999_999  # no GLSL's
+                version = (number, (m.group(2) or "").lower() or None, where)
                 line = ""
             elif _EXTENSION.match(line) and depth == 0:
                 extensions.append((line.strip(), where))
@@ -169,13 +173,27 @@ def where(src: StageSource, string: int | None, line: int | None, generated: str
 
 
 def origin_at(src: StageSource, offset: int) -> Origin | None:
-    """The file and line of the body character at `offset` (through the `#line`s)."""
-    head = src.body[:offset]
-    marks = list(_LINE.finditer(head))
-    if not marks:
+    """The file and line of the body character at `offset` (through the `#line`s).
+
+    Called once per declaration and identifier that gets a diagnostic: the body's `#line`
+    marks and line starts are indexed once (`_line_index`), so each call is a binary search,
+    not a scan of the text before `offset` (10,000 uniforms took seconds that way).
+    """
+    marks, newlines = _line_index(src.body)
+    i = bisect.bisect_right(marks, (offset, -1, -1, -1)) - 1
+    while i >= 0 and marks[i][1] > offset:  # a mark whose line reaches past `offset`
+        i -= 1
+    if i < 0:
         return src.origin
-    last = marks[-1]
-    k = int(last.group(2))
-    n = head.count("\n", last.end() + 1)
+    _start, end, line, k = marks[i]
+    n = bisect.bisect_left(newlines, offset) - bisect.bisect_left(newlines, end + 1)
     file = src.files[k - 1] if 1 <= k <= len(src.files) else ""
-    return Origin(file, int(last.group(1)) + n)
+    return Origin(file, line + n)
+
+
+@functools.lru_cache(maxsize=32)
+def _line_index(body: str) -> tuple[list[tuple[int, int, int, int]], list[int]]:
+    """(start, end, line, file number) of each `#line` mark, and the newline offsets."""
+    marks = [(m.start(), m.end(), int(m.group(1)), int(m.group(2)))
+             for m in _LINE.finditer(body)]
+    return marks, [m.start() for m in re.finditer("\n", body)]

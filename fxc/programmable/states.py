@@ -29,12 +29,27 @@ from dataclasses import dataclass
 
 from ..diagnostics import make
 from ..model import Diagnostic, PassScope, RenderState, Sampler, Surface, Value
+from ..read.values import XS_DOUBLE, XS_INT, xml_words
 from ..targets import Target
 from . import data
 
 _NUMERIC = {"float": (float, 1), "float2": (float, 2), "float3": (float, 3),
             "float4": (float, 4), "float4x4": (float, 16), "int": (int, 1), "int2": (int, 2),
             "int4": (int, 4), "uint": (int, 1), "ubyte": (int, 1)}
+#: The range of each integer field type: GL takes masks as GLuint, stencil references and
+#: masks of the 1.4.1 schema as xs:unsignedByte, the rest as GLint.
+_INT_RANGE = {"int": (-(1 << 31), (1 << 31) - 1), "int2": (-(1 << 31), (1 << 31) - 1),
+              "int4": (-(1 << 31), (1 << 31) - 1), "uint": (0, (1 << 32) - 1),
+              "ubyte": (0, 255)}
+#: States whose float value has a narrower range than "finite" (GL errors, or a size that
+#: means nothing, outside it): name -> (low, high, whether low itself is allowed).
+_FLOAT_RANGE = {"point_size": (0.0, math.inf, False), "line_width": (0.0, math.inf, False),
+                "point_size_min": (0.0, math.inf, True), "point_size_max": (0.0, math.inf, True),
+                "point_fade_threshold_size": (0.0, math.inf, True),
+                "fog_density": (0.0, math.inf, True), "clear_depth": (0.0, 1.0, True),
+                "sample_coverage": (0.0, 1.0, True), "alpha_func": (0.0, 1.0, True),
+                "light_spot_exponent": (0.0, 128.0, True),
+                "material_shininess": (0.0, 128.0, True)}
 _IGNORED = frozenset({"gl_hook_abstract", "extra"})
 
 
@@ -107,18 +122,37 @@ def _parse(ftype: str, text: str, name: str, field: str) -> tuple[object, str | 
             return None, f"{text!r} is not a list of {want} bool(s)"
         return (vals[0] if want == 1 else vals), None
     if ftype in _NUMERIC:
-        conv, want = _NUMERIC[ftype]
-        try:
-            floats = [float(w) for w in words]
-            if not all(math.isfinite(v) for v in floats):
-                raise ValueError(text)
-            vals = [conv(v) for v in floats] if conv is int else [conv(w) for w in words]
-        except ValueError:
-            return None, f"{text!r} is not {want} finite number(s)"
-        if len(vals) != want:
-            return None, f"{text!r} holds {len(vals)} value(s), {ftype} takes {want}"
-        return (vals[0] if want == 1 else vals), None
+        return _number(ftype, text, name)
     return text, None  # string, sampler
+
+
+def _number(ftype: str, text: str, name: str) -> tuple[object, str | None]:
+    """A numeric field by the value reader's grammar (xs:int / xs:double, XML whitespace
+    only), range-checked by its type: `1_0` and Arabic-Indic digits are no numbers, 1.9 is
+    no mask, 1e30 no uint32, and a point size is positive."""
+    conv, want = _NUMERIC[ftype]
+    words = xml_words(text)
+    shown = text.strip()[:40]
+    if conv is int:
+        if not all(XS_INT.fullmatch(w) and len(w) <= 12 for w in words):
+            return None, f"{shown!r} is not {want} whole number(s)"
+        vals: list = [int(w) for w in words]
+        low, high = _INT_RANGE[ftype]
+        if not all(low <= v <= high for v in vals):
+            return None, f"{shown!r} is outside {ftype}'s range {low} to {high}"
+    else:
+        if not all(XS_DOUBLE.fullmatch(w) for w in words):
+            return None, f"{shown!r} is not {want} number(s)"
+        vals = [float(w) for w in words]
+        if not all(math.isfinite(v) for v in vals):
+            return None, f"{shown!r} is not {want} finite number(s)"
+        low, high, closed = _FLOAT_RANGE.get(name, (-math.inf, math.inf, True))
+        if not all((low <= v if closed else low < v) and v <= high for v in vals):
+            lo = f"[{low:g}" if closed else f"({low:g}"
+            return None, f"{shown!r} is outside <{name}>'s range {lo}, {high:g}]"
+    if len(vals) != want:
+        return None, f"{shown!r} holds {len(vals)} value(s), {ftype} takes {want}"
+    return (vals[0] if want == 1 else vals), None
 
 
 def _gl_text(ftype: str, value) -> str:

@@ -6,7 +6,7 @@ from lxml import etree
 
 from ..document import Document
 from ..model import CHANNELS, FLOAT_CHANNELS, ChannelSource, CommonShading, Technique
-from .values import element_children, parse_numbers, read_extras, read_params
+from .values import element_children, param_ref, parse_numbers, read_extras, read_params
 
 SHADING_MODELS = ("constant", "lambert", "phong", "blinn")
 
@@ -17,17 +17,18 @@ def read_channel(doc: Document, el: etree._Element, name: str) -> ChannelSource 
     for c in element_children(el):
         t = doc.local(c)
         if t == "color":
-            nums = parse_numbers(doc, c, "float")
+            nums = parse_numbers(doc, c, "float", (3, 4))
             if nums is None:
                 return None
             return ChannelSource("color", value=nums, opaque=opaque, origin=doc.origin(c))
         if t == "float":
-            nums = parse_numbers(doc, c, "float")
+            nums = parse_numbers(doc, c, "float", (1,))
             if nums is None:
                 return None
             return ChannelSource("float", value=nums, opaque=opaque, origin=doc.origin(c))
         if t == "param":
-            return ChannelSource("param", ref=c.get("ref"), opaque=opaque, origin=doc.origin(c))
+            return ChannelSource("param", ref=param_ref(doc, c), opaque=opaque,
+                                 origin=doc.origin(c))
         if t == "texture":
             return ChannelSource(
                 "texture", texture=c.get("texture"), texcoord=c.get("texcoord"),

@@ -23,7 +23,7 @@ from dataclasses import replace
 
 from lxml import etree
 
-from ..document import Document
+from ..document import Document, over
 from ..model import (
     AttributeBinding,
     CodeBlock,
@@ -39,6 +39,7 @@ from .includes import expand, shader_file_text
 from .values import (
     element_children,
     int_attr,
+    param_ref,
     read_annotations,
     read_extras,
     read_params,
@@ -106,7 +107,7 @@ def read_binding(doc: Document, el: etree._Element) -> UniformBinding | None:
         return None
     for c in element_children(el):
         if doc.local(c) == "param":
-            return UniformBinding(symbol, param=c.get("ref"), origin=doc.origin(el))
+            return UniformBinding(symbol, param=param_ref(doc, c), origin=doc.origin(el))
         value = read_value(doc, c)
         if value is not None:
             return UniformBinding(symbol, value=value, origin=doc.origin(el))
@@ -162,7 +163,7 @@ def _evaluate(doc: Document, el: etree._Element) -> dict:
         t = doc.local(c)
         if t in _EVALUATE:
             out.setdefault(t, []).append({**dict(c.attrib), "text": text_of(c) or None,
-                                          "line": c.sourceline})
+                                          "line": doc.line(c)})
     return out
 
 
@@ -201,6 +202,18 @@ def read_programmable_technique(doc: Document, el: etree._Element) -> Technique:
     )
 
 
+def _include_file_text(doc: Document, res, el: etree._Element) -> str | None:
+    """An `<include url>`'s file text, or None (FXC028) when it is larger than a shader
+    source may be: its size is checked before it is read."""
+    limit = doc.loader.limits.shader_source_bytes
+    size = res.size()
+    if size > limit:
+        doc.diag("error", "FXC028", over(f"<include> {res.display}", size,
+                                         "shader_source_bytes", limit) + "; not read", el)
+        return None
+    return shader_file_text(res.read_bytes())
+
+
 def read_code(doc: Document, profile: etree._Element) -> tuple[CodeBlock, ...]:
     """`<code>` and `<include>` of a profile (1.4.1 also allows them in techniques)."""
     out = []
@@ -219,7 +232,8 @@ def read_code(doc: Document, profile: etree._Element) -> tuple[CodeBlock, ...]:
                 text = None
                 if res is not None and exists:
                     try:
-                        text = shader_file_text(res.read_bytes())
+                        text = _include_file_text(doc, res, c)
+                        exists = text is not None
                     except OSError as exc:
                         doc.diag("error", "FXC024", f"include {c.get('sid')!r}: {url!r} "
                                  f"cannot be read ({exc})", c)

@@ -32,23 +32,99 @@ def text_of(el: etree._Element | None) -> str:
     return (el.text or "").strip() if el is not None else ""
 
 
+def param_ref(doc: Document, el: etree._Element) -> str | None:
+    """The sid a `<param>` names: its ref=, or (FCollada-era documents) its text.
+
+    `<param>myAmbient</param>` says plainly which newparam it means, and the importers of
+    its day read it so; fxc does too, with a warning (FXC026), rather than fail the channel.
+    """
+    ref = el.get("ref")
+    if ref is None and text_of(el):
+        ref = text_of(el)
+        doc.diag("warning", "FXC026", f"<param>{ref}</param> has no ref=; read as "
+                 f"<param ref={ref!r}/>", el)
+    return ref
+
+
+#: The largest index an integer attribute may hold: texcoord sets and state indices count
+#: things a GPU has a handful of; beyond this a number is a mistake (or an attack on the
+#: location arithmetic: `fx_texcoord99999999999`), never a choice.
+MAX_INDEX = 255
+
+
 def int_attr(doc: Document, el: etree._Element, name: str) -> int | None:
-    """An integer attribute (input_set, index); bad text is a warning and reads as absent."""
+    """A non-negative integer attribute (input_set, index) as xs:nonNegativeInteger says.
+
+    Text that is no integer is a warning and reads as absent; a negative or huge number
+    (past MAX_INDEX) is an error, FXC029, and reads as absent too: `input_set="-5"` would
+    otherwise become the shader name `fx_texcoord-5`, which only glslang notices.
+    """
     raw = el.get(name)
-    try:
-        return int(raw) if raw is not None else None
-    except ValueError:
+    if raw is None:
+        return None
+    text = raw.strip(XML_SPACE)
+    if not _XS_INT.fullmatch(text):
         doc.diag("warning", "FXC020", f"<{doc.local(el)} {name}={raw!r}> is not an integer", el)
         return None
+    value = int(text) if len(text) <= 20 else MAX_INDEX + 1
+    if not 0 <= value <= MAX_INDEX:
+        doc.diag("error", "FXC029", f"<{doc.local(el)} {name}={raw[:30]!r}> is out of range "
+                 f"(0 to {MAX_INDEX}); ignored", el)
+        return None
+    return value
 
 
 _XS_INT = re.compile(r"[+-]?[0-9]+")
+#: XML's whitespace (production S): a list splits only at these. str.split() also splits
+#: at a no-break space, U+2028 and the like, which a list of numbers must not contain.
+XML_SPACE = " \t\r\n"
+_XML_SPLIT = re.compile(r"[ \t\r\n]+")
+
+
+def xml_words(text: str | None) -> list[str]:
+    """The items of an XML list value: split at XML whitespace only."""
+    return [w for w in _XML_SPLIT.split(text or "") if w]
 _XS_DOUBLE = re.compile(r"[+-]?(?:[0-9]+(?:\.[0-9]*)?|\.[0-9]+)(?:[eE][+-]?[0-9]+)?|[+-]?INF|NaN")
+#: The strict number grammar, shared with the render-state reader (fxc.programmable.states).
+XS_INT, XS_DOUBLE = _XS_INT, _XS_DOUBLE
 
 
-def parse_numbers(doc: Document, el: etree._Element, kind: str) -> tuple | None:
-    """The whitespace-separated list in `el`, as bools, ints or floats; None on bad text."""
-    words = (el.text or "").split()
+_DECIMAL_COMMA = re.compile(r"[+-]?[0-9]+,[0-9]+(?:[eE][+-]?[0-9]+)?")
+
+
+def decimal_commas(words: list[str], counts: tuple[int, ...] = ()) -> tuple[float, ...] | None:
+    """The floats a comma-locale exporter meant (`0,588235 1,000000`), or None.
+
+    Only when every item is digits,digits: one comma each, so none can be a separator
+    between values (`1,2,3` is refused). Where the element's size is known (`counts`), the
+    decimal reading must give that many values, for `1,5 2,5` could also be four values
+    written with separators: in a <float2> it is two decimals, in a <float4> it is refused.
+    """
+    if not words or not all(_DECIMAL_COMMA.fullmatch(w) for w in words):
+        return None
+    if counts and len(words) not in counts:
+        return None
+    return tuple(float(w.replace(",", ".")) for w in words)
+
+
+def parse_numbers(doc: Document, el: etree._Element, kind: str, counts: tuple[int, ...] = ()
+                  ) -> tuple | None:
+    """The whitespace-separated list in `el`, as bools, ints or floats; None on bad text.
+
+    `counts` are the sizes the element may have (none: any); they decide whether commas in
+    a float list are decimal commas (FXC025, a lenient reading) or an unreadable list.
+    """
+    words = xml_words(el.text)
+    if kind == "float" and not all(_XS_DOUBLE.fullmatch(w) for w in words):
+        comma = decimal_commas(words, counts)
+        if comma is not None:
+            doc.diag("warning", "FXC025", f"<{doc.local(el)}> holds {' '.join(words)[:60]!r}:"
+                     " decimal commas read as decimal points", el)
+            if all(math.isfinite(v) for v in comma):  # 1111...1,5: beyond a double
+                return comma
+            doc.diag("error", "FXC020", f"<{doc.local(el)}> holds {' '.join(words)[:60]!r}: "
+                     "numbers beyond a double are no usable value", el)
+            return None
     try:
         if kind == "bool":
             out = []
@@ -66,8 +142,16 @@ def parse_numbers(doc: Document, el: etree._Element, kind: str) -> tuple | None:
             raise ValueError(words)  # '1_0', Arabic digits, 'infinity'
         out = tuple(float(w) for w in words)
     except ValueError:
+        comma = kind == "float" and "," in (el.text or "")
+        hint = ("; commas are read as decimal commas only when every item is digits,digits "
+                "and the count fits the element" if comma else "")
+        odd = sorted({f"U+{ord(c):04X}" for c in (el.text or "") if c.isspace()
+                      and c not in XML_SPACE})
+        if odd:
+            hint += (f"; it holds {', '.join(odd)}, which is not XML whitespace (only space, "
+                     "tab, CR and LF separate values)")
         doc.diag("error", "FXC020", f"<{doc.local(el)}> holds {' '.join(words)[:60]!r}, "
-                 f"which is not a list of {kind} values", el)
+                 f"which is not a list of {kind} values{hint}", el)
         return None
     if not all(math.isfinite(v) for v in out):  # xs:double's INF/NaN: no shader value
         doc.diag("error", "FXC020", f"<{doc.local(el)}> holds {' '.join(words)[:60]!r}: "
@@ -103,11 +187,11 @@ def read_value(doc: Document, el: etree._Element) -> ParamValue:
     m = _NUMERIC.match(tag)
     if m:
         kind = m.group(1)
+        want = expected_count(m.group(2))
         nums = parse_numbers(doc, el, "bool" if kind == "bool" else
-                             "int" if kind == "int" else "float")
+                             "int" if kind == "int" else "float", (want,))
         if nums is None:
             return None
-        want = expected_count(m.group(2))
         if len(nums) != want:
             doc.diag("warning", "FXC020",
                      f"<{tag}> should hold {want} value(s) but holds {len(nums)}", el)
@@ -123,7 +207,7 @@ def read_value(doc: Document, el: etree._Element) -> ParamValue:
     if tag == "usertype":
         return Value("usertype", (el.get("typename"),))
     if tag == "color":  # 1.4.1 profile_COMMON setparams sometimes write <color>
-        nums = parse_numbers(doc, el, "float")
+        nums = parse_numbers(doc, el, "float", (3, 4))
         return Value("float4", nums) if nums is not None else None
     return None
 
@@ -140,7 +224,7 @@ def read_sampler(doc: Document, el: etree._Element) -> Sampler:
         elif t in ("wrap_s", "wrap_t", "wrap_p", "minfilter", "magfilter", "mipfilter"):
             states[t] = text_of(c).upper()
         elif t == "border_color":
-            nums = parse_numbers(doc, c, "float")
+            nums = parse_numbers(doc, c, "float", (3, 4))
             if nums is not None:
                 states["border_color"] = tuple(nums) + (0.0,) * max(0, 4 - len(nums))
         elif t in ("mipmap_maxlevel", "mip_max_level"):
@@ -148,7 +232,7 @@ def read_sampler(doc: Document, el: etree._Element) -> Sampler:
         elif t == "mip_min_level":
             states["mipmap_minlevel"] = _int_or_none(doc, c)
         elif t in ("mipmap_bias", "mip_bias"):
-            nums = parse_numbers(doc, c, "float")
+            nums = parse_numbers(doc, c, "float", (1,))
             states["mipmap_bias"] = nums[0] if nums else None
         elif t == "max_anisotropy":
             states["max_anisotropy"] = _int_or_none(doc, c)
@@ -267,6 +351,6 @@ def read_extras(doc: Document, el: etree._Element) -> dict:
                     if tex is not None:
                         out.setdefault("bump", {})[profile] = {
                             "texture": tex.get("texture"), "texcoord": tex.get("texcoord"),
-                            "line": c.sourceline,
+                            "line": doc.line(c),
                         }
     return out

@@ -14,7 +14,7 @@ Engine values (`{"scene": name}`), computed from `fxc.render.scene`:
 - `world_view`, `projection`, `world_view_inverse_transpose` (and `world`, `view`,
   `view_projection`, `world_view_projection` for programs that ask): 4x4 matrices. The
   projection follows the backend's clip-space convention (`Clip`).
-- `light.color` = (r, g, b, type) with type from `fxc.generate.LIGHT_TYPES`;
+- `light.color` = (r, g, b, type) with type from `fxc.interface.LIGHT_TYPES`;
   `light.position` = view-space position, w = 1; `light.direction` = view-space direction
   the light travels, w = cos(falloff_angle) for spots (COLLADA's falloff_angle read like
   GL_SPOT_CUTOFF: the half angle, 180 = no cone); `light.attenuation` = (constant, linear,
@@ -35,7 +35,7 @@ from typing import Protocol
 import numpy as np
 
 from ..diagnostics import make
-from ..generate import LIGHT_TYPES
+from ..interface import LIGHT_TYPES
 from ..model import Diagnostic
 from .scene import Clip, Scene, checker_background, default_scene
 from .textures import TextureData, TextureLoader

@@ -5,14 +5,18 @@ What a preview shows (docs/preview.md repeats this for people):
 - **Geometry.** A unit sphere at the origin (`uv_sphere`), seen from the front. Every vertex
   has POSITION, NORMAL, TEXTANGENT, TEXBINORMAL and two TEXCOORD sets:
 
-  - set 0: u runs 0..2 once around the sphere and v from the south pole (v = 0) to the
-    north pole (v = 1). The seam (u = 0 = 2) is behind the sphere, and the view is
-    centred on u = 1.25: the visible half spans u 0.75..1.75, the texture's last quarter on
-    the left and then three quarters of the width beyond u = 1, where the wrap mode alone
-    decides what is seen (WRAP shows the texture's first three quarters, MIRROR its last
-    three quarters mirrored, CLAMP smears the right edge column, BORDER the border colour).
-    v stays inside [0, 1]: wrap_t shows only on set 1.
-  - set 1: `4 * set0 - (4.5, 1.5)`, so u runs -4.5..3.5 and v -1.5..2.5. The front
+  - set 0: u runs -1..3 once around the sphere and v 0..2 from the south pole (v = 0)
+    to the north pole (v = 2), and the view is centred on (1, 1): the front of the sphere
+    shows u 0..2 and v 0..2, the conformance suite's own cube texcoords (its wrap cases
+    need them: a wrap mode only shows outside [0, 1]). The seam (u = -1 = 3) is right
+    behind the sphere. The front is four quadrants: the lower left is the texture itself (u and
+    v inside [0, 1]); in the other three u or v (or both) is beyond 1, and the wrap
+    modes alone decide what is seen: WRAP repeats the texture (2 x 2 tiles), MIRROR
+    mirrors it, CLAMP smears its right column (lower right) and top row (upper left)
+    with the top right texel in the upper right, BORDER shows the border colour in all
+    three. So wrap_s and wrap_t both show on set 0, as on set 1. A tile is about as wide
+    as it is tall on the front.
+  - set 1: `2 * set0 - (1.5, 1.5)`, so u runs -3.5..4.5 and v -1.5..2.5. The front
     centre is (0.5, 0.5): the [0,1]^2 tile sits in the middle of the view (about 40% of
     the sphere's width and height), surrounded on all four sides by coordinates outside
     it, so WRAP (a 4 x 4 grid of tiles), MIRROR, CLAMP (smeared edge texels) and BORDER
@@ -57,11 +61,16 @@ import numpy as np
 
 Clip = Literal["gl", "vulkan"]
 
+#: Texcoord set 0 = TEXCOORD0_SCALE * (longitude, latitude) - TEXCOORD0_OFFSET, with
+#: longitude 0..1 around from the back and latitude 0..1 south to north (see the module
+#: docstring): the front shows u 0..2 and v 0..2, the seam is right behind.
+TEXCOORD0_SCALE = (4.0, 2.0)
+TEXCOORD0_OFFSET = (1.0, 0.0)
 #: Texcoord set 1 = TEXCOORD1_SCALE * set 0 - TEXCOORD1_OFFSET (see the module docstring).
-TEXCOORD1_SCALE = (4.0, 4.0)
-TEXCOORD1_OFFSET = (4.5, 1.5)
-#: Longitude (as u of set 0) at the centre of the view.
-FRONT_U = 1.25
+TEXCOORD1_SCALE = (2.0, 2.0)
+TEXCOORD1_OFFSET = (1.5, 1.5)
+#: Set 0's u at the centre of the view.
+FRONT_U = 1.0
 TEXCOORD_SETS = 2
 
 CHECKER_SQUARES = 8
@@ -106,8 +115,8 @@ def uv_sphere(segments: int = 48, rings: int = 24) -> Mesh:
     """The reference sphere (radius 1), counter-clockwise seen from outside.
 
     Longitude grows with u; the meridian u = FRONT_U (set 0) faces the camera (+Z), and u
-    grows left to right across the visible front. The seam column is
-    duplicated (u = 0 and u = 2) and the pole triangles that would be degenerate are left
+    grows left to right across the visible front; v grows upwards. The seam column is
+    duplicated (u = -1 and u = 3) and the pole triangles that would be degenerate are left
     out.
     """
     cols, rows = segments + 1, rings + 1
@@ -115,7 +124,9 @@ def uv_sphere(segments: int = 48, rings: int = 24) -> Mesh:
     j = np.arange(rows, dtype=np.float64)
     u = i / segments  # 0..1 around
     v = j / rings  # 0..1 bottom to top
-    phi = u[None, :] * 2.0 * math.pi - (FRONT_U - 1.0) * math.pi  # 0 faces -Z, pi faces +Z
+    # 0 faces -Z, pi faces +Z: the longitude where set 0's u is FRONT_U faces the camera
+    front = (FRONT_U + TEXCOORD0_OFFSET[0]) / TEXCOORD0_SCALE[0]
+    phi = u[None, :] * 2.0 * math.pi + math.pi - 2.0 * math.pi * front
     theta = v[:, None] * math.pi
     ring = np.sin(theta)
     x = -np.sin(phi) * ring
@@ -128,7 +139,9 @@ def uv_sphere(segments: int = 48, rings: int = 24) -> Mesh:
     # d(position)/d(theta): the direction of growing v, unit length, defined at the poles too.
     binormal = np.stack([-np.sin(phi) * np.cos(theta), np.sin(theta) * np.ones_like(phi),
                          -np.cos(phi) * np.cos(theta)], axis=-1).reshape(-1, 3)
-    tc0 = np.stack(np.broadcast_arrays(u[None, :] * 2.0, v[:, None]), axis=-1).reshape(-1, 2)
+    tc0 = np.stack(np.broadcast_arrays(u[None, :] * TEXCOORD0_SCALE[0] - TEXCOORD0_OFFSET[0],
+                                       v[:, None] * TEXCOORD0_SCALE[1] - TEXCOORD0_OFFSET[1]),
+                   axis=-1).reshape(-1, 2)
     scale = np.array(TEXCOORD1_SCALE)
     offset = np.array(TEXCOORD1_OFFSET)
     tc1 = tc0 * scale - offset

@@ -22,6 +22,7 @@ from __future__ import annotations
 import hashlib
 import io
 import re
+import warnings
 import zipfile
 from dataclasses import dataclass
 from pathlib import Path, PurePosixPath
@@ -30,6 +31,8 @@ import numpy as np
 from PIL import Image, UnidentifiedImageError
 
 from ..diagnostics import make
+from ..limits import Limits
+from ..limits import current as current_limits
 from ..model import Diagnostic
 
 MAX_SIZE = 2048
@@ -99,39 +102,64 @@ def placeholder() -> TextureData:
 _PLACEHOLDER: TextureData | None = None
 
 
-def read_asset(root: Path, rel: str) -> bytes:
+class TooLarge(OSError):
+    """An image (or the archive holding it) beyond a limit of fxc.limits: not read."""
+
+
+def read_asset(root: Path, rel: str, max_bytes: int | None = None) -> bytes:
     """The bytes of `rel` (relative to the asset root), walking into .zae/.zip archives.
 
-    Raises OSError (FileNotFoundError, PermissionError) or zipfile.BadZipFile.
+    The size is checked before anything is read (`max_bytes`, default the image_bytes
+    limit): a 3 GB file behind a material is refused, not loaded. Archive member names are
+    normalised by fxc.document's one function, so `./tex/a.png` is the member that inspect
+    reported as `tex/a.png`, and an archive with two members of one normal name is refused.
+    Raises OSError (FileNotFoundError, PermissionError, TooLarge) or zipfile.BadZipFile.
     """
+    lim = current_limits()
+    limit = max_bytes or lim.image_bytes
     parts = PurePosixPath(rel).parts
     if not parts or any(p == ".." for p in parts) or PurePosixPath(rel).is_absolute():
         raise PermissionError(f"{rel}: not a path inside the asset root")
     root = Path(root)
     plain = root.joinpath(*parts)
     if plain.is_file():
+        _check_size(plain.stat().st_size, limit, "image_bytes")
         return plain.read_bytes()
     for i in range(1, len(parts)):
         head = root.joinpath(*parts[:i])
         if head.suffix.lower() in _ARCHIVES and head.is_file():
-            return _read_member(head.read_bytes(), list(parts[i:]), rel)
+            _check_size(head.stat().st_size, lim.file_bytes, "file_bytes")
+            return _read_member(head.read_bytes(), list(parts[i:]), rel, limit)
     raise FileNotFoundError(f"{rel}: no such file")
 
 
-def _read_member(data: bytes, rest: list[str], rel: str) -> bytes:
-    with zipfile.ZipFile(io.BytesIO(data)) as zf:
-        names = set(zf.namelist())
+def _check_size(size: int, limit: int, name: str) -> None:
+    if size > limit:
+        from ..document import over
+
+        raise TooLarge(over("the file", size, name, limit))
+
+
+def _read_member(data: bytes, rest: list[str], rel: str, limit: int) -> bytes:
+    from ..document import _Refuse, member_name, open_zip
+
+    try:
+        arch = open_zip(data)
         for i in range(len(rest), 0, -1):
-            name = "/".join(rest[:i])
-            if name in names:
-                inner = zf.read(name)
-                if i == len(rest):
-                    return inner
-                return _read_member(inner, rest[i:], rel)
+            name = member_name("/".join(rest[:i]))
+            info = arch.files.get(name or "")
+            if info is None:
+                continue
+            if i == len(rest):
+                _check_size(info.file_size, limit, "image_bytes")
+                return arch.zf.read(info)
+            return _read_member(arch.zf.read(info), rest[i:], rel, limit)
+    except _Refuse as exc:
+        raise PermissionError(f"{rel}: archive refused: {exc}") from None
     raise FileNotFoundError(f"{rel}: no such archive member")
 
 
-MAX_PIXELS = 8192 * 8192  # 256 MB as RGBA: beyond it a preview texture is a decompression bomb
+MAX_PIXELS = Limits().image_pixels  # the default; Limits.image_pixels is the one in force
 
 
 class TextureLoader:
@@ -170,20 +198,32 @@ class TextureLoader:
                 ) -> tuple[TextureData, tuple[Diagnostic, ...]]:
         try:
             data = read_asset(root, path)
+        except TooLarge as exc:
+            return placeholder(), (make("warning", "FXC205", f"image {label} ({path}): {exc}; "
+                                        "not decoded, the placeholder shown"),)
         except (OSError, zipfile.BadZipFile) as exc:
             reason = "does not exist" if isinstance(exc, FileNotFoundError) else \
                 f"cannot be read ({exc})"
             return placeholder(), (make("warning", "FXC200", f"image {label} ({path}) {reason}; "
                                         "the preview shows the magenta/black placeholder"),)
         diags: list[Diagnostic] = []
+        pixels = current_limits().image_pixels
         try:
-            with Image.open(io.BytesIO(data)) as im:
-                w, h = im.size
-                if w * h > MAX_PIXELS:
-                    raise ValueError(f"{w}x{h} is larger than the preview reads "
-                                     f"({MAX_PIXELS} pixels)")
-                im.load()
-                rgba, deep = to_rgba(im)
+            with warnings.catch_warnings():  # our own limit decides, not Pillow's global one
+                warnings.simplefilter("ignore", Image.DecompressionBombWarning)
+                with Image.open(io.BytesIO(data)) as im:
+                    w, h = im.size  # from the header: nothing is decoded yet
+                    if w * h > pixels:
+                        return placeholder(), (make(
+                            "warning", "FXC205", f"image {label} ({path}) is {w}x{h}, "
+                            f"{w * h} pixels, more than the limit image_pixels={pixels} "
+                            "(raise it with --limit image_pixels=...); not decoded, the "
+                            "placeholder shown"),)
+                    im.load()
+                    rgba, deep = to_rgba(im)
+        except Image.DecompressionBombError as exc:  # past twice Pillow's own limit
+            return placeholder(), (make("warning", "FXC205", f"image {label} ({path}): {exc}; "
+                                        "not decoded, the placeholder shown"),)
         except Exception as exc:  # a decoder may raise anything: the batch goes on
             why = "not an image format Pillow reads" if isinstance(
                 exc, UnidentifiedImageError) else re.sub(r" at 0x[0-9a-fA-F]+", "",

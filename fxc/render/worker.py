@@ -35,6 +35,7 @@ from typing import BinaryIO
 
 import numpy as np
 
+from .. import limits
 from ..diagnostics import make
 from ..model import Diagnostic
 from .engine import BackendUnavailable, Engine, RenderJob
@@ -63,6 +64,11 @@ def environment(backend: str, base: dict[str, str] | None = None) -> dict[str, s
     # optimisation passes halves a cold run and gave bit-identical images over the whole
     # conformance suite. Set GALLIVM_PERF yourself to choose otherwise.
     env.setdefault("GALLIVM_PERF", "nopt")
+    # Mesa caches compiled shaders under ~/.cache/mesa_shader_cache by default: a preview
+    # run must write nothing outside its output (and a cache there grows without bound)
+    env.setdefault("MESA_SHADER_CACHE_DISABLE", "true")
+    env.setdefault("MESA_GLSL_CACHE_DISABLE", "true")  # the name older Mesa reads
+    env.setdefault(limits.ENV, limits.env_value())  # image limits for the texture decoder
     package_root = str(Path(__file__).resolve().parents[2])
     env["PYTHONPATH"] = os.pathsep.join(p for p in (package_root, env.get("PYTHONPATH")) if p)
     return env

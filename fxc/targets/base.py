@@ -14,12 +14,6 @@ from typing import Any
 # The GL texture parameter of each COLLADA wrap axis (a target lists the axes it has).
 _GL_WRAP_AXES = {"wrap_s": "GL_TEXTURE_WRAP_S", "wrap_t": "GL_TEXTURE_WRAP_T",
                  "wrap_p": "GL_TEXTURE_WRAP_R"}
-# GL enum names for the COLLADA filter vocabulary. 1.4.1 also writes the combined GL names
-# (LINEAR_MIPMAP_LINEAR...) in <minfilter>; those are taken as written.
-_GL_COMBINED_MIN = {
-    "NEAREST_MIPMAP_NEAREST", "LINEAR_MIPMAP_NEAREST", "NEAREST_MIPMAP_LINEAR",
-    "LINEAR_MIPMAP_LINEAR",
-}
 _FIXED_BORDERS = {
     (0.0, 0.0, 0.0, 0.0): "VK_BORDER_COLOR_FLOAT_TRANSPARENT_BLACK",
     (0.0, 0.0, 0.0, 1.0): "VK_BORDER_COLOR_FLOAT_OPAQUE_BLACK",
@@ -145,17 +139,12 @@ class Target:
         for axis in axes:  # ES 2.0 has no GL_TEXTURE_WRAP_R (no 3D textures)
             wraps[_GL_WRAP_AXES[axis]] = self._wrap(getattr(states, axis) or "WRAP", axis,
                                                     issues)
-        base_min, mip = _filters(states.minfilter, states.mipfilter)
-        if states.minfilter in _GL_COMBINED_MIN:
-            min_gl = "GL_" + states.minfilter
-        elif mip is None:
-            min_gl = f"GL_{base_min}"
-        else:
-            min_gl = f"GL_{base_min}_MIPMAP_{mip}"
+        # 1.4.1's NONE means LINEAR_MIPMAP_LINEAR / LINEAR (filters_meant says why)
+        base_min, mag, mip = states.filters_meant()
         out: dict[str, Any] = dict(wraps)
-        out["GL_TEXTURE_MIN_FILTER"] = min_gl
-        out["GL_TEXTURE_MAG_FILTER"] = "GL_NEAREST" if states.magfilter in ("NEAREST", "NONE") \
-            else "GL_LINEAR"
+        out["GL_TEXTURE_MIN_FILTER"] = f"GL_{base_min}" if mip is None else \
+            f"GL_{base_min}_MIPMAP_{mip}"
+        out["GL_TEXTURE_MAG_FILTER"] = f"GL_{mag}"
         border = tuple(float(x) for x in (states.border_color or (0.0, 0.0, 0.0, 0.0)))
         uses_border = any(v == "GL_CLAMP_TO_BORDER" for v in wraps.values())
         if uses_border:
@@ -207,14 +196,6 @@ class Target:
             if s["anisotropy"] != "core":
                 issues.append(SamplerIssue("max_anisotropy", str(aniso), s["anisotropy"],
                                            kind="requires"))
-
-
-def _filters(minfilter: str | None, mipfilter: str | None) -> tuple[str, str | None]:
-    """(base min filter, mip filter or None) in GL spelling from COLLADA's words."""
-    base = "NEAREST" if minfilter in ("NEAREST", "NONE", "NEAREST_MIPMAP_NEAREST",
-                                      "NEAREST_MIPMAP_LINEAR") else "LINEAR"
-    mip = {"NEAREST": "NEAREST", "LINEAR": "LINEAR"}.get(mipfilter or "NONE")
-    return base, mip
 
 
 def _max_level(level: int | None) -> int | None:

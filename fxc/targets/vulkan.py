@@ -9,7 +9,7 @@ from __future__ import annotations
 
 from typing import Any
 
-from .base import _FIXED_BORDERS, SamplerIssue, Target, _filters, _max_level
+from .base import _FIXED_BORDERS, SamplerIssue, Target, _max_level
 
 _VK_FACTOR = {
     "GL_ZERO": "VK_BLEND_FACTOR_ZERO",
@@ -83,12 +83,10 @@ class VulkanTarget(Target):
     def sampler_states(self, states) -> tuple[dict, list[SamplerIssue]]:
         """VkSamplerCreateInfo fields (names as in the Vulkan spec) for COLLADA states."""
         issues: list[SamplerIssue] = []
-        base_min, mip = _filters(states.minfilter, states.mipfilter)
-        if states.minfilter and "_MIPMAP_" in states.minfilter:
-            mip = states.minfilter.rsplit("_", 1)[1]
+        # 1.4.1's NONE means LINEAR_MIPMAP_LINEAR / LINEAR (filters_meant says why)
+        base_min, mag, mip = states.filters_meant()
         out: dict[str, Any] = {
-            "magFilter": "VK_FILTER_NEAREST" if states.magfilter in ("NEAREST", "NONE")
-            else "VK_FILTER_LINEAR",
+            "magFilter": f"VK_FILTER_{mag}",
             "minFilter": f"VK_FILTER_{base_min}",
             "mipmapMode": f"VK_SAMPLER_MIPMAP_MODE_{mip or 'NEAREST'}",
             "addressModeU": self._wrap(states.wrap_s or "WRAP", "wrap_s", issues),

@@ -1,0 +1,217 @@
+"""Benchmark: `fxc build` (cold, no change, -j 1 / -j N) against the tools and `fxc inspect`.
+
+Everything is measured in this run, on this machine, as child processes (each through a
+small wrapper that reports its children's peak RSS, so memory is per step, not the
+high-water mark of the whole benchmark), for two input sets:
+
+- the CTS corpus the tests carry (tests/corpus.py's corpus_dir(), every document);
+- a generated library of `--materials` (10,000) materials (bench/library.py, seeded).
+
+Steps per set: (a) each distinct stage fxc emitted through its own glslangValidator
+process (and each SPIR-V module through spirv-val); (b) the same stages through `glslc`,
+one process per (target, stage kind), where glslc is installed (GLSL ES 1.00 stages are
+left out: glslc compiles no ES below 3.10); (c) `fxc build` cold, empty cache; (d) `fxc
+build` again, nothing changed; (e) cold with `-j 1` and with `-j` every core; (f) `fxc
+inspect` of the same inputs, the parse-and-resolve floor. Then one small document through
+`fxc compile`, cold and with its programs cached, against `fxc inspect` of it.
+
+Run: `.venv/bin/python bench/build_bench.py [--materials N] [--seed S]`. Not a test.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import shutil
+import statistics
+import subprocess
+import sys
+import tempfile
+from pathlib import Path
+
+REPO = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(REPO / "tests"))
+sys.path.insert(0, str(REPO / "bench"))
+from library import write_library  # noqa: E402
+
+from corpus import all_documents, corpus_dir  # noqa: E402  (the tests' one unpacker)
+
+FXC = [sys.executable, "-m", "fxc.cli"]
+_WRAP = """
+import json, resource, subprocess, sys, time
+cmds = json.load(open(sys.argv[1]))
+t0 = time.perf_counter()
+rc = 0
+for c in cmds["argv"]:
+    rc = max(rc, subprocess.run(c, cwd=cmds["cwd"], stdout=subprocess.DEVNULL,
+                                stderr=subprocess.DEVNULL).returncode)
+dt = time.perf_counter() - t0
+peak = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss
+json.dump({"seconds": dt, "peak_kib": peak, "rc": rc}, open(sys.argv[2], "w"))
+"""
+
+
+def measure(argvs: list[list[str]], cwd: Path) -> dict:
+    """Run commands in sequence in a wrapper process: wall seconds, children's peak RSS."""
+    with tempfile.TemporaryDirectory() as tmp:
+        spec, out = Path(tmp) / "cmds.json", Path(tmp) / "out.json"
+        spec.write_text(json.dumps({"argv": argvs, "cwd": str(cwd)}))
+        subprocess.run([sys.executable, "-c", _WRAP, str(spec), str(out)], check=True)
+        return json.loads(out.read_text())
+
+
+def shaders_of(outdir: Path) -> list[Path]:
+    """One file per distinct shader (content-named) across every document's tree."""
+    seen: dict[str, Path] = {}
+    for p in sorted(outdir.rglob("shaders/*")):
+        seen.setdefault(p.name, p)
+    return list(seen.values())
+
+
+def tool_commands(shaders: list[Path]) -> list[list[str]]:
+    cmds = []
+    for p in shaders:
+        if p.suffix == ".spv":
+            cmds.append(["spirv-val", "--target-env", "vulkan1.0", str(p)])
+        elif ".vulkan." in p.name:
+            cmds.append(["glslangValidator", "-V", "--target-env", "vulkan1.0", "-o",
+                         os.devnull, str(p)])
+        else:
+            cmds.append(["glslangValidator", str(p)])
+    return cmds
+
+
+def glslc_commands(shaders: list[Path], tmp: Path) -> tuple[list[list[str]], int, int]:
+    """One glslc per (target, stage kind); (commands, stages given, ES stages left out)."""
+    groups: dict[tuple[str, str], list[str]] = {}
+    skipped = 0
+    for p in shaders:
+        if p.suffix == ".spv":
+            continue
+        target, ext = p.name.split(".")[1], p.suffix[1:]
+        if target == "gles2":
+            skipped += 1
+            continue
+        groups.setdefault((target, ext), []).append(str(p))
+    cmds = []
+    for (target, ext), files in sorted(groups.items()):
+        env = "vulkan1.0" if target == "vulkan" else "opengl"
+        folder = tmp / f"glslc-{target}-{ext}"
+        folder.mkdir(parents=True, exist_ok=True)
+        # -c writes one .spv per input into the cwd-relative names; keep them apart
+        cmds.append(["sh", "-c", f"cd {folder} && glslc --target-env={env} -fshader-stage="
+                     f"{'vertex' if ext == 'vert' else 'fragment'} -fauto-bind-uniforms "
+                     f"-fauto-map-locations -c " + " ".join(files)])
+    return cmds, sum(len(f) for f in groups.values()), skipped
+
+
+def counts(outdir: Path) -> tuple[int, int, int]:
+    """(materials, distinct programs, manifest bytes) over a build's output."""
+    index = json.loads((outdir / "index.json").read_bytes())
+    materials = sum(d["materials"] for d in index["documents"])
+    programs: set[str] = set()
+    size = 0
+    for d in index["documents"]:
+        path = outdir / d["manifest"]
+        size += path.stat().st_size
+        programs.update(json.loads(path.read_bytes()).get("programs", {}))
+    return materials, len(programs), size
+
+
+def row(label: str, m: dict, floor: dict | None = None) -> str:
+    ratio = f"{m['seconds'] / floor['seconds']:6.2f}x" if floor else "       "
+    mem = f"{m['peak_kib'] / 1024:7.0f} MiB"
+    mem_ratio = f" ({m['peak_kib'] / floor['peak_kib']:4.2f}x mem)" if floor else ""
+    return f"  {label:<44} {m['seconds']:8.2f} s {ratio}  peak {mem}{mem_ratio}  rc {m['rc']}"
+
+
+def bench_set(title: str, name: str, docs: list[str], cwd: Path, tmp: Path) -> None:
+    cores = len(os.sched_getaffinity(0))
+    print(f"\n== {title}: {len(docs)} document(s), {cores} core(s) ==", flush=True)
+    inspect = measure([[*FXC, "inspect", *docs]], cwd)
+    cache = tmp / f"{name}-cache"
+    out = tmp / f"{name}-out"
+    cold = measure([[*FXC, "build", *docs, "-o", str(out), "--cache-dir", str(cache)]], cwd)
+    again = measure([[*FXC, "build", *docs, "-o", str(out), "--cache-dir", str(cache)]], cwd)
+    j1 = measure([[*FXC, "build", *docs, "-o", str(tmp / f"{name}-j1"), "-j", "1",
+                   "--cache-dir", str(tmp / f"{name}-c1")]], cwd)
+    jn = measure([[*FXC, "build", *docs, "-o", str(tmp / f"{name}-jn"), "-j", str(cores),
+                   "--cache-dir", str(tmp / f"{name}-cn")]], cwd)
+    warm = measure([[*FXC, "build", *docs, "-o", str(tmp / f"{name}-warm"),
+                     "--cache-dir", str(cache)]], cwd)
+    shaders = shaders_of(out)
+    tools = measure(tool_commands(shaders), cwd)
+    materials, programs, size = counts(out)
+    print(f"  materials {materials}, distinct programs {programs} (all targets), distinct "
+          f"stage files {len(shaders)}, manifest {size / max(materials, 1):.0f} bytes/material")
+    print(row("(f) fxc inspect (the floor)", inspect))
+    print(row("(c) fxc build, cold, empty cache", cold, inspect))
+    print(row("(d) fxc build, nothing changed", again, inspect))
+    print(row("    fxc build, new OUTDIR, warm cache", warm, inspect))
+    print(row("(e) fxc build, cold, -j 1", j1, inspect))
+    print(row(f"(e) fxc build, cold, -j {cores}", jn, inspect))
+    print(f"      -j 1 / -j {cores}: {j1['seconds'] / jn['seconds']:.2f}")
+    print(row(f"(a) {len(shaders)} tool processes (glslangValidator/spirv-val)", tools,
+              inspect))
+    if shutil.which("glslc"):
+        cmds, n, skipped = glslc_commands(shaders, tmp / name)
+        g = measure(cmds, cwd)
+        print(row(f"(b) glslc, {len(cmds)} processes, {n} stages", g, inspect))
+        print(f"      ({skipped} GLSL ES 1.00 stages left out: glslc has no ES < 3.10; "
+              "rc != 0 means glslc refused some stages fxc's glslang accepts)")
+    else:
+        print("  (b) skipped: glslc not installed (Debian 12: apt-get install glslc)")
+    print(f"  targets: cold/inspect {cold['seconds'] / inspect['seconds']:.2f} (<= 2), "
+          f"cold mem/inspect mem {cold['peak_kib'] / inspect['peak_kib']:.2f} (<= 2), "
+          f"no-change/inspect {again['seconds'] / inspect['seconds']:.2f} (<= 0.5)")
+
+
+def small_document(tmp: Path) -> None:
+    doc = REPO / "examples" / "spheres-1.4.1.dae"
+    cwd = doc.parent
+    print(f"\n== one small document: {doc.relative_to(REPO)} (median of 5) ==")
+
+    def median(make) -> dict:
+        runs = [make(k) for k in range(5)]
+        return {"seconds": statistics.median(r["seconds"] for r in runs),
+                "peak_kib": max(r["peak_kib"] for r in runs), "rc": max(r["rc"] for r in runs)}
+
+    inspect = median(lambda k: measure([[*FXC, "inspect", doc.name]], cwd))
+    cold = median(lambda k: measure([[*FXC, "compile", doc.name, "-o", str(tmp / f"s{k}"),
+                                      "--cache-dir", str(tmp / f"sc{k}")]], cwd))
+    measure([[*FXC, "compile", doc.name, "-o", str(tmp / "sw"), "--cache-dir",
+              str(tmp / "swc")]], cwd)
+    warm = median(lambda k: measure([[*FXC, "compile", doc.name, "-o", str(tmp / f"w{k}"),
+                                      "--cache-dir", str(tmp / "swc")]], cwd))
+    print(row("fxc inspect", inspect))
+    print(row("fxc compile, cold (empty cache)", cold, inspect) + "   (target <= 3x)")
+    print(row("fxc compile, programs cached", warm, inspect) + "   (target <= 2x)")
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--materials", type=int, default=10000)
+    ap.add_argument("--seed", type=int, default=1)
+    ap.add_argument("--skip-corpus", action="store_true")
+    ap.add_argument("--skip-library", action="store_true")
+    a = ap.parse_args()
+    env = subprocess.run([*FXC, "--version"], capture_output=True, text=True).stdout.strip()
+    print(f"{env}; python {sys.version.split()[0]}; glslang backend: "
+          f"{os.environ.get('FXC_GLSLANG', 'default (native when built)')}")
+    with tempfile.TemporaryDirectory(prefix="fxc-bench-") as t:
+        tmp = Path(t)
+        if not a.skip_corpus:
+            root = corpus_dir()
+            bench_set("CTS corpus", "cts", [str(p.relative_to(root)) for p in all_documents()],
+                      root, tmp)
+        if not a.skip_library:
+            lib = tmp / "library"
+            write_library(lib, a.materials, a.seed)
+            bench_set(f"library of {a.materials} materials (seed {a.seed})", "library",
+                      ["library.dae"], lib, tmp)
+        small_document(tmp)
+
+
+if __name__ == "__main__":
+    main()

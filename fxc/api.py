@@ -1,0 +1,153 @@
+"""The Python API: what an asset pipeline written in Python calls instead of the CLI.
+
+Asset pipelines are mostly Python; shelling out to `fxc compile` and parsing its output
+costs a process start per call and loses the objects. This module is small on purpose:
+find inputs, load and resolve them, compile them (to a folder or in memory), read the
+result as objects or JSON, and render a preview. The CLI is built on the same functions,
+so the two never disagree. Everything is re-exported from `fxc` itself (the names avoid
+the submodules `fxc.compile` and `fxc.preview`):
+
+    import fxc
+    docs = fxc.load(["assets/"])                  # resolved documents, with diagnostics
+    result = fxc.compile_documents(docs, targets=["vulkan"], output="build/shaders")
+    for mat in result.materials():
+        program = result.program(mat, "vulkan")   # shared by every material like it
+        passes = result.passes(mat, "vulkan")     # full passes, the material's values in
+    if not result.ok:
+        print("\\n".join(d.format() for d in result.diagnostics))
+"""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Iterable, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+from .compile import compile_materials, manifest_bytes
+from .diagnostics import has_errors
+from .inputs import asset_root, find_inputs
+from .manifest import material_passes
+from .model import Diagnostic, ResolvedDocument
+from .pipeline import resolve_files
+
+if TYPE_CHECKING:
+    from .build import BuildResult
+
+TARGETS: tuple[str, ...] = ("glsl", "gles2", "vulkan")
+
+
+def load(inputs: Iterable[str | Path], root: str | Path | None = None
+         ) -> list[ResolvedDocument]:
+    """Load, read and resolve every input (files or folders), one result per document.
+
+    Never raises for a bad document: its problems are in its `diagnostics`. ValueError
+    only for unusable arguments (a folder without documents, no common asset root).
+    """
+    given = list(inputs)
+    paths = find_inputs(given)
+    return resolve_files(paths, asset_root(given, root))
+
+
+@dataclass(frozen=True)
+class Program:
+    """One distinct program of a target: shared by every material with its features."""
+
+    id: str
+    target: str
+    passes: tuple[dict, ...]
+
+
+@dataclass(frozen=True)
+class Material:
+    """A compiled material: where it comes from and the program it draws with per target."""
+
+    document: str
+    index: int
+    id: str | None
+    name: str | None
+    effect: str | None
+    profile: str | None
+    programs: dict[str, str | None]  # target -> program id (None: nothing compiled)
+    entry: dict  # its manifest entry (values, techniques, per-pass values)
+
+
+@dataclass(frozen=True)
+class CompileResult:
+    """What `compile_documents` made: the manifest (written or not) and every diagnostic."""
+
+    manifest: dict
+    diagnostics: tuple[Diagnostic, ...]
+
+    @property
+    def ok(self) -> bool:
+        return not has_errors(self.diagnostics)
+
+    def programs(self) -> dict[str, Program]:
+        return {pid: Program(pid, p["target"], tuple(p["passes"]))
+                for pid, p in self.manifest["programs"].items()}
+
+    def materials(self) -> list[Material]:
+        out = []
+        for doc in self.manifest["documents"]:
+            for i, m in enumerate(doc["materials"]):
+                out.append(Material(doc["source"], i, m.get("id"), m.get("name"),
+                                    m.get("effect"), m.get("profile"),
+                                    {t: e.get("program") for t, e in m["targets"].items()},
+                                    m))
+        return out
+
+    def program(self, material: Material, target: str) -> Program | None:
+        pid = material.programs.get(target)
+        return None if pid is None else self.programs()[pid]
+
+    def passes(self, material: Material, target: str) -> list[dict]:
+        """The material's full passes on `target`: the program's with its values merged."""
+        return material_passes(self.manifest, material.entry, target)
+
+    def manifest_json(self) -> str:
+        """The manifest exactly as `fxc compile` writes it."""
+        return manifest_bytes(self.manifest).decode("utf-8")
+
+    def diagnostics_json(self) -> str:
+        return json.dumps([d.to_json() for d in self.diagnostics], sort_keys=True)
+
+
+def compile_documents(documents: Sequence[ResolvedDocument], targets: Sequence[str] | None = None,
+            output: str | Path | None = None) -> CompileResult:
+    """Compile every material of `documents` for `targets` (default: all three).
+
+    With `output`, writes `output/shaders/*` and `output/manifest.json` atomically, as
+    `fxc compile -o output` does; without, checks everything and writes nothing.
+    """
+    items = [(d.source, d.collada_version, list(d.materials), list(d.diagnostics))
+             for d in documents]
+    manifest, diags = compile_materials(items, None if output is None else Path(output),
+                                        list(targets or TARGETS))
+    return CompileResult(manifest, tuple(diags))
+
+
+def build_assets(inputs: Iterable[str | Path], output: str | Path, *,
+                 root: str | Path | None = None, targets: Sequence[str] | None = None,
+                 strict: bool = False, cache_dir: str | Path | None = None) -> BuildResult:
+    """`fxc build`: bring `output` up to date with every document of `inputs`, incrementally
+    (one tree per document, depfiles, index.json; docs/build.md). `cache_dir` turns the
+    persistent glslang cache on for this call. Returns a `fxc.build.BuildResult`."""
+    from . import cache
+    from .build import build
+
+    given = list(inputs)
+    with cache.using(None if cache_dir is None else Path(cache_dir)):
+        return build(find_inputs(given), Path(output), asset_root(given, root),
+                     list(targets or TARGETS), strict=strict)
+
+
+def render_preview(path: str | Path, output: str | Path, *, material: str | None = None,
+            backend: str = "gl", size: int = 256, root: str | Path | None = None
+            ) -> tuple[Diagnostic, ...]:
+    """Render one material, or a contact sheet of a document's materials, to a PNG."""
+    from .preview import preview_single
+
+    return tuple(preview_single(Path(path), material, backend, size, output,
+                                root=asset_root([path], root)))

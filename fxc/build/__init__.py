@@ -1,0 +1,338 @@
+"""`fxc build`: an incremental build of an asset tree, one output tree per document.
+
+    OUTDIR/index.json                         every document: manifest, status, counts
+    OUTDIR/<doc path>/manifest.json           exactly what `fxc compile <doc> -o ...` writes
+    OUTDIR/<doc path>/shaders/...             its shader files (named by content hash)
+    OUTDIR/<doc path>/manifest.json.d         a depfile: every file the document read
+    OUTDIR/<doc path>/.fxc-build.json         the state that makes the next build incremental
+
+Why one self-contained tree per document rather than one shared shader pool: each tree is
+byte for byte what `fxc compile` makes for that document alone, so a document's output
+can be shipped, diffed or produced by a Ninja/Bazel edge of its own with the same result;
+stale files are pruned per document with no pool-wide garbage collection; and a shader
+file costs a few KB, duplicated only across documents (the persistent cache, fxc.cache,
+keeps it from being compiled more than once).
+
+A document is rebuilt when its state is missing, was made by another fxc (version and
+code), glslang, target list or asset root, or one of its dependencies changed: every file
+the Loader found (the document, external documents, includes, images) or a path it looked
+for in vain that now exists. A dependency is fingerprinted by size + mtime_ns, with a
+SHA-256 of its bytes as the judge when those differ: a stat costs microseconds and a hash
+of a large document tens of milliseconds, and a `touch` or a checkout that rewrites
+identical bytes must not rebuild (git-style "racily clean" files, modified in the same
+instant the state was written, are always hashed). A document that is up to date is not
+read at all; its stored diagnostics are reported again, so the exit status of a build does
+not depend on what was built before it.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+from .. import __version__, cache, depfile, glslang
+from ..diagnostics import strict as strict_diags
+from ..model import Diagnostic
+
+# fxc.compile and fxc.pipeline (Jinja2, the readers) load when a build runs, not when the
+# command line is parsed: `fxc inspect` must not pay for them.
+
+STATE = ".fxc-build.json"
+INDEX = "index.json"
+STATE_VERSION = 2
+RACY_NS = 2_000_000_000  # a file changed this close to when its fingerprint was taken
+
+
+@dataclass(frozen=True)
+class DocumentResult:
+    """One document of a build: where its manifest is and what happened to it."""
+
+    source: str  # as the manifest names it (relative to the asset root)
+    manifest: str  # relative to OUTDIR
+    rebuilt: bool
+    materials: int
+    programs: tuple[str, ...]  # the ids of its distinct programs (shared ids: same program)
+    diagnostics: tuple[Diagnostic, ...]
+
+    @property
+    def errors(self) -> int:
+        return sum(d.severity == "error" for d in self.diagnostics)
+
+    @property
+    def warnings(self) -> int:
+        return sum(d.severity == "warning" for d in self.diagnostics)
+
+    @property
+    def status(self) -> str:
+        return "errors" if self.errors else "warnings" if self.warnings else "ok"
+
+
+@dataclass(frozen=True)
+class BuildResult:
+    documents: tuple[DocumentResult, ...]
+    compiled: int  # stages glslang compiled (in process or not) in this build
+    from_cache: int  # stage results read back from the persistent cache instead
+    seconds: float
+    notes: tuple[Diagnostic, ...] = ()  # about the run, not a document (FXC106...)
+
+    @property
+    def ok(self) -> bool:
+        return not any(d.errors for d in self.documents)
+
+
+Progress = Callable[[int, int, DocumentResult], None]
+
+
+# --------------------------------------------------------------------------- fingerprints
+
+
+_code_id: list[str] = []
+
+
+def code_id() -> str:
+    """fxc's version plus a hash of its code and data (templates, profiles): a rebuild of
+    everything after fxc changed, in a release or in a checkout being worked on."""
+    import fxc
+
+    from ..resources import data_dir
+
+    if not _code_id:
+        h = hashlib.sha256()
+        roots = [Path(__file__).parent.parent] + [data_dir(n) for n in ("profiles", "templates")]
+        for base in roots:
+            for f in sorted(base.rglob("*")):
+                if f.is_file() and f.suffix not in (".pyc", ".so") and "__pycache__" \
+                        not in f.parts:
+                    h.update(f.relative_to(base).as_posix().encode() + b"\0")
+                    h.update(f.read_bytes())
+        _code_id.append(h.hexdigest()[:16])
+    return f"{fxc.__version__}+{_code_id[0]}"
+
+
+def _sha256(path: Path) -> str:
+    h = hashlib.sha256()
+    with open(path, "rb") as f:
+        for chunk in iter(lambda: f.read(1 << 20), b""):
+            h.update(chunk)
+    return h.hexdigest()
+
+
+def fingerprint(path: Path) -> dict:
+    st = path.stat()
+    return {"path": str(path), "size": st.st_size, "mtime_ns": st.st_mtime_ns,
+            "sha256": _sha256(path)}
+
+
+def _unchanged(dep: dict, taken_ns: int) -> bool:
+    try:
+        st = os.stat(dep["path"])
+    except OSError:
+        return False
+    if (st.st_size == dep["size"] and st.st_mtime_ns == dep["mtime_ns"]
+            and st.st_mtime_ns < taken_ns - RACY_NS):
+        return True
+    try:
+        return st.st_size == dep["size"] and _sha256(Path(dep["path"])) == dep["sha256"]
+    except OSError:
+        return False
+
+
+def _config(root: Path, targets: Sequence[str]) -> dict:
+    from ..limits import current  # --limit / FXC_LIMITS change what a document yields
+
+    return {"fxc": code_id(), "glslang": glslang.version(), "targets": list(targets),
+            "root": str(root), "limits": current().to_env()}
+
+
+def _read_state(path: Path) -> dict | None:
+    try:
+        state = json.loads(path.read_bytes())
+    except (OSError, ValueError):
+        return None
+    return state if isinstance(state, dict) and state.get("version") == STATE_VERSION else None
+
+
+def _fresh(state: dict | None, config: dict, source: Path, folder: Path) -> bool:
+    """Whether the outputs `state` describes are still what a build would write."""
+    if state is None or state.get("config") != config or state.get("retry"):
+        return False
+    deps = state.get("deps") or []
+    if not deps or deps[0]["path"] != str(source):
+        return False
+    taken = state.get("taken_ns", 0)
+    if not all(_unchanged(d, taken) for d in deps):
+        return False
+    if not all(os.path.isfile(folder / rel) for rel in ("manifest.json", "manifest.json.d",
+                                                        *state.get("outputs", ()))):
+        return False  # an output was deleted: write it again
+    return not any(os.path.lexists(p) for p in state.get("missing", ()))
+
+
+# --------------------------------------------------------------------------- one document
+
+
+def _diag(d: dict) -> Diagnostic:
+    return Diagnostic(d["severity"], d["code"], d["message"], d.get("file"), d.get("line"))
+
+
+def _outputs(manifest: dict) -> set[str]:
+    """Every shader file a manifest names (relative to its folder): the stage files of its
+    programs, the only place compact manifests keep them."""
+    found: set[str] = set()
+    for program in manifest.get("programs", {}).values():
+        for p in program.get("passes", ()):
+            for stage in (p.get("stages") or {}).values():
+                if isinstance(stage, dict):
+                    found.update(v for k, v in stage.items() if k in ("source", "spirv")
+                                 and isinstance(v, str))
+    return found
+
+
+def _prune(folder: Path, keep: set[str]) -> None:
+    """Remove the shader files an earlier build of this document wrote and this one did not."""
+    shaders = folder / "shaders"
+    if not shaders.is_dir():
+        return
+    for f in shaders.iterdir():
+        if f.is_file() and f"shaders/{f.name}" not in keep and not f.name.startswith("."):
+            try:
+                f.unlink()
+            except OSError:
+                pass
+
+
+def _build_one(path: Path, root: Path, outdir: Path, rel: str, targets: Sequence[str],
+               config: dict) -> tuple[DocumentResult, list[Diagnostic]]:
+    """Load, resolve and compile one document into OUTDIR/<rel>/; write depfile and state."""
+    from ..compile import compile_materials, write_atomic
+    from ..document import Loader
+    from ..pipeline import resolve_file
+
+    folder = outdir / rel
+    taken = time.time_ns()
+    loader = Loader(root)  # one per document: what it found is this document's dependencies
+    doc = resolve_file(loader, path)
+    item = (doc.source, doc.collada_version, list(doc.materials), list(doc.diagnostics))
+    manifest, diags = compile_materials([item], folder, list(targets))
+    notes = [d for d in diags if d.file is None and d.severity == "info"]
+    mine = [d for d in diags if d not in notes]
+    outputs = _outputs(manifest)
+    _prune(folder, outputs)
+    found = depfile.existing(list(loader.found))
+    if not found or found[0] != Path(os.path.realpath(path)):
+        found = [p for p in (Path(os.path.realpath(path)),) if p.is_file()] + found
+    manifest_path = folder / "manifest.json"
+    try:
+        depfile.write(folder / "manifest.json.d", depfile.as_run(manifest_path), found)
+    except (depfile.DepfileError, OSError) as exc:
+        mine.append(depfile.problem(folder / "manifest.json.d", exc))
+    result = DocumentResult(doc.source, f"{rel}/manifest.json", True,
+                            len(doc.materials), tuple(manifest.get("programs", {})), tuple(mine))
+    deps = [fingerprint(p) for p in found]
+    # a file changed while this build read it: its hash may be of bytes the output does not
+    # reflect, so the next build must not trust it (nor a tool problem, nor a failed write)
+    moved = any(d["mtime_ns"] > taken for d in deps)
+    state = {"version": STATE_VERSION, "config": config, "taken_ns": taken, "deps": deps,
+             "missing": sorted(str(p) for p in loader.missing if not p.exists()),
+             "retry": moved or any(d.code in ("FXC102", "FXC104", "FXC117")
+                                   for d in [*diags, *mine]),
+             "outputs": sorted(outputs), "source": doc.source, "materials": result.materials,
+             "programs": list(result.programs), "diagnostics": [d.to_json() for d in mine]}
+    write_atomic(folder / STATE, json.dumps(state, sort_keys=True, indent=1).encode() + b"\n")
+    return result, notes
+
+
+def _from_state(state: dict, rel: str) -> DocumentResult:
+    return DocumentResult(state["source"], f"{rel}/manifest.json", False, state["materials"],
+                          tuple(state["programs"]), tuple(_diag(d) for d in state["diagnostics"]))
+
+
+def _rel(path: Path, root: Path) -> str:
+    try:
+        return Path(os.path.realpath(path)).relative_to(root).as_posix()
+    except ValueError:  # outside the root: compile reports FXC007; its output still has a home
+        return "_outside/" + Path(path).name
+
+
+# --------------------------------------------------------------------------- the build
+
+
+def build(inputs: Sequence[Path], outdir: Path, root: Path,
+          targets: Sequence[str] = ("glsl", "gles2", "vulkan"), *, strict: bool = False,
+          progress: Progress | None = None) -> BuildResult:
+    """Bring OUTDIR up to date with `inputs` (document files), incrementally.
+
+    Never raises for a bad document (its problems are its diagnostics); OSError only when
+    OUTDIR itself cannot be written.
+    """
+    from ..compile import write_atomic
+
+    start = time.perf_counter()
+    runs0 = _stage_runs()
+    hits0 = cache.STATS["stage_hits"]
+    root = Path(root).resolve()
+    outdir = Path(outdir)
+    config = _config(root, targets)
+    results: list[DocumentResult] = []
+    notes: dict[Diagnostic, None] = {}
+    for k, path in enumerate(inputs):
+        rel = _rel(path, root)
+        state = _read_state(outdir / rel / STATE)
+        if _fresh(state, config, Path(os.path.realpath(path)), outdir / rel):
+            res = _from_state(state, rel)
+        else:
+            res, more = _build_one(path, root, outdir, rel, targets, config)
+            notes.update(dict.fromkeys(more))
+        if strict:
+            res = DocumentResult(res.source, res.manifest, res.rebuilt, res.materials,
+                                 res.programs, tuple(strict_diags(res.diagnostics)))
+        results.append(res)
+        if progress is not None:
+            progress(k + 1, len(inputs), res)
+    _forget_deleted(outdir, {outdir / _rel(p, root) for p in inputs})
+    write_atomic(outdir / INDEX, _index(results))
+    return BuildResult(tuple(results), _stage_runs() - runs0,
+                       cache.STATS["stage_hits"] - hits0, time.perf_counter() - start,
+                       tuple(notes))
+
+
+def _forget_deleted(outdir: Path, kept: set[Path]) -> None:
+    """Remove the output tree of every document an earlier build made whose source file is
+    gone (not merely left out of this build's inputs: a partial build keeps the rest).
+    Only files fxc wrote are removed, and folders only when that leaves them empty."""
+    for state_path in sorted(outdir.rglob(STATE)):  # listed before anything is removed
+        folder = state_path.parent
+        state = _read_state(state_path)
+        if folder in kept or state is None or not state.get("deps"):
+            continue
+        if os.path.lexists(state["deps"][0]["path"]):
+            continue
+        names = ["manifest.json", "manifest.json.d", *state.get("outputs", ()), STATE]
+        for name in names:
+            try:
+                (folder / name).unlink()
+            except OSError:
+                pass
+        for d in (folder / "shaders", folder):
+            try:
+                d.rmdir()
+            except OSError:
+                pass
+
+
+def _stage_runs() -> int:
+    return glslang.RUNS["glslangValidator"] + glslang.RUNS["native glslang"]
+
+
+def _index(results: Sequence[DocumentResult]) -> bytes:
+    docs = [{"source": r.source, "manifest": r.manifest, "status": r.status,
+             "materials": r.materials, "programs": len(r.programs), "warnings": r.warnings,
+             "errors": r.errors} for r in results]
+    return (json.dumps({"format": "fxc-build-index", "version": 1, "fxc": __version__,
+                        "documents": docs}, sort_keys=True, indent=1) + "\n").encode()
+

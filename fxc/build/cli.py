@@ -1,0 +1,120 @@
+"""`fxc build`'s command line, and the cache options `fxc compile` (and `fxc lint`) share.
+
+Progress: on a terminal, one line rewritten with `\\r` (documents done of all, rate, how
+many rebuilt, the current file); otherwise nothing but the diagnostics and the summary,
+because a CI log of ten thousand documents wants the problems, not a line per document.
+"""
+
+from __future__ import annotations
+
+import argparse
+import shutil
+import sys
+import time
+from pathlib import Path
+
+from .. import cache, glslang
+from . import BuildResult, DocumentResult, build
+
+
+def add_cache_options(parser: argparse.ArgumentParser) -> None:
+    group = parser.add_mutually_exclusive_group()
+    group.add_argument("--cache-dir", metavar="DIR",
+                       help="the persistent glslang result cache (default: $FXC_CACHE_DIR, "
+                            "else $XDG_CACHE_HOME/fxc, else ~/.cache/fxc)")
+    group.add_argument("--no-cache", action="store_true",
+                       help="no persistent cache: compile every distinct stage again")
+
+
+def cache_dir(args: argparse.Namespace) -> Path | None:
+    """The cache folder the options name (None: --no-cache)."""
+    if getattr(args, "no_cache", False):
+        return None
+    given = getattr(args, "cache_dir", None)
+    return Path(given) if given else cache.default_dir()
+
+
+def add_parser(sub, common: argparse.ArgumentParser, lenient: argparse.ArgumentParser,
+               inputs_help: str, targets: tuple[str, ...]) -> None:
+    p = sub.add_parser(
+        "build", parents=[common, lenient],
+        help="incrementally compile an asset tree: one output tree per document",
+        description="Compile every .dae/.zae under SRC into OUTDIR/<document>/ (manifest.json, "
+                    "shaders/, manifest.json.d depfile) plus OUTDIR/index.json; a document "
+                    "whose files did not change is not read again (docs/build.md).")
+    p.add_argument("inputs", nargs="+", metavar="SRC", help=inputs_help)
+    p.add_argument("-o", "--output", required=True, metavar="OUTDIR")
+    p.add_argument("--target", action="append", choices=targets,
+                   help="a target to generate for (repeatable; default: all three)")
+    p.add_argument("-j", "--jobs", type=_jobs, metavar="N",
+                   help="compile N shaders at once (default: the number of CPUs)")
+    p.add_argument("-v", "--verbose", action="store_true", help="also print info diagnostics")
+    add_cache_options(p)
+    p.set_defaults(func=cmd_build, all_targets=targets)
+
+
+def _jobs(value: str) -> int:
+    from ..cli import _jobs as parse
+
+    return parse(value)
+
+
+class _Progress:
+    """The one-line terminal display; silent when stderr is not a terminal."""
+
+    def __init__(self) -> None:
+        self.tty = sys.stderr.isatty()
+        self.start = time.perf_counter()
+        self.rebuilt = 0
+        self.shown = False
+
+    def __call__(self, done: int, total: int, doc: DocumentResult) -> None:
+        self.rebuilt += doc.rebuilt
+        if not self.tty:
+            return
+        rate = done / max(time.perf_counter() - self.start, 1e-9)
+        width = shutil.get_terminal_size((80, 20)).columns - 1
+        line = f"[{done}/{total}] {rate:.1f} doc/s, {self.rebuilt} rebuilt  {doc.source}"
+        sys.stderr.write("\r" + line[:width].ljust(width))
+        sys.stderr.flush()
+        self.shown = True
+
+    def clear(self) -> None:
+        if self.shown:
+            width = shutil.get_terminal_size((80, 20)).columns - 1
+            sys.stderr.write("\r" + " " * width + "\r")
+
+
+def summary(result: BuildResult) -> str:
+    docs = result.documents
+    rebuilt = sum(d.rebuilt for d in docs)
+    return (f"fxc build: {len(docs)} document(s) ({rebuilt} rebuilt, {len(docs) - rebuilt} up "
+            f"to date), {sum(d.materials for d in docs)} material(s), "
+            f"{len({p for d in docs for p in d.programs})} distinct program(s), "
+            f"{result.compiled} compiled, "
+            f"{result.from_cache} from cache, {sum(d.warnings for d in docs)} warning(s), "
+            f"{sum(d.errors for d in docs)} error(s), {result.seconds:.2f} s")
+
+
+def cmd_build(args: argparse.Namespace) -> int:
+    from ..cli import _inputs, _report, _root
+
+    inputs = _inputs(args.inputs)
+    root = _root(args, inputs)
+    glslang.set_workers(args.jobs)
+    progress = _Progress()
+    with cache.using(cache_dir(args)):
+        try:
+            result = build(inputs, Path(args.output), root, args.target or args.all_targets,
+                           strict=args.strict, progress=progress)
+        except OSError as exc:
+            progress.clear()
+            sys.stderr.write(f"fxc build: error: {args.output}: {exc.strerror or exc}\n")
+            return 1
+        finally:
+            progress.clear()
+    _report(list(result.notes), args.verbose)
+    for doc in result.documents:
+        _report(doc.diagnostics, args.verbose)
+    sys.stderr.write(summary(result) + "\n")
+    return 0 if result.ok else 1

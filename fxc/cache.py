@@ -1,0 +1,260 @@
+"""A persistent, content-addressed cache of glslang and spirv-val results, shared by runs.
+
+The in-memory cache in fxc.glslang makes a program compile once per process; this one makes
+it compile once per machine (or per CI cache folder): a rebuild with nothing changed, or a
+new document whose programs other documents already use, runs no glslang at all.
+
+- The key is a SHA-256 of everything that changes the result of checking one stage: the
+  text, the stage, the target's name, glslang arguments and SPIR-V flag, fxc's version
+  (plus a hash of fxc/glslang.py and of this module, which turn tool output into data:
+  an edited parser in a checkout must not be served results of the old one) and
+  `glslang.version()` (the native module's glslang/SPIRV-Tools versions, or the CLIs'
+  `--version`). A spirv-val result is keyed on the module's hash and the environment.
+- An entry is one file, `DIR/v1/<2 hex>/<key>`: a magic line, the payload's SHA-256, the
+  payload (JSON; SPIR-V in base64). It is verified on every read; a damaged or truncated
+  entry is a miss (counted in `STATS["damaged"]`), compiled again and written over.
+- Writers never show a partial entry: each writes a private temporary file in the entry's
+  folder and `os.replace`s it into place, so two builds filling one cache at once at worst
+  both write the same bytes. No locks, no index to corrupt.
+- The cache is an optimisation, never a cause of failure: any OSError reading or writing
+  it is a miss. Results with a tool problem (a missing or failing tool) are never stored.
+
+The cache is off unless a command turns it on (`fxc compile`/`fxc build` do, in
+`default_dir()`, unless `--no-cache`); `using(dir)` does so for one command and restores
+the previous state, so library callers and tests are not affected by a CLI run. There is no
+eviction: deleting the folder, whole or in part, at any time is safe.
+"""
+
+from __future__ import annotations
+
+import base64
+import hashlib
+import json
+import os
+import tempfile
+from collections.abc import Iterator
+from contextlib import contextmanager
+from pathlib import Path
+
+ENV_DIR = "FXC_CACHE_DIR"
+FORMAT = "v1"
+_MAGIC = b"fxc-cache 1\n"
+
+_directory: list[Path | None] = [None]  # the active cache folder; None: off
+STATS = {"hits": 0, "misses": 0, "stores": 0, "damaged": 0, "stage_hits": 0}
+_fxc_id: list[str] = []
+
+
+def default_dir() -> Path:
+    """$FXC_CACHE_DIR, else $XDG_CACHE_HOME/fxc, else ~/.cache/fxc (the XDG convention)."""
+    if os.environ.get(ENV_DIR):
+        return Path(os.environ[ENV_DIR])
+    xdg = os.environ.get("XDG_CACHE_HOME")
+    base = Path(xdg) if xdg and os.path.isabs(xdg) else Path.home() / ".cache"
+    return base / "fxc"
+
+
+def configure(directory: Path | None) -> None:
+    """Use `directory` as the cache from now on (None: no persistent cache)."""
+    _directory[0] = None if directory is None else Path(directory)
+
+
+def active() -> Path | None:
+    return _directory[0]
+
+
+@contextmanager
+def using(directory: Path | None) -> Iterator[None]:
+    """The cache in `directory` (None: off) for the duration of a command."""
+    before = _directory[0]
+    configure(directory)
+    try:
+        yield
+    finally:
+        _directory[0] = before
+
+
+def fxc_id() -> str:
+    """fxc's version and a hash of the code that turns tool output into cached data.
+
+    Read at every call of `key` (cheap after the first): tests monkeypatch fxc.__version__.
+    """
+    import fxc
+
+    if not _fxc_id:
+        h = hashlib.sha256()
+        for name in ("glslang.py", "cache.py"):
+            try:
+                h.update((Path(__file__).parent / name).read_bytes())
+            except OSError:
+                h.update(name.encode())
+        _fxc_id.append(h.hexdigest()[:16])
+    return f"{fxc.__version__}+{_fxc_id[0]}"
+
+
+def key(kind: str, **parts: object) -> str:
+    """The entry name for a result of `kind` whose inputs are `parts`."""
+    from . import glslang
+
+    doc = {"kind": kind, "format": FORMAT, "fxc": fxc_id(), "glslang": glslang.version(),
+           **parts}
+    text = json.dumps(doc, sort_keys=True, ensure_ascii=False, separators=(",", ":"))
+    return hashlib.sha256(text.encode("utf-8")).hexdigest()
+
+
+def entry_path(directory: Path, name: str) -> Path:
+    return directory / FORMAT / name[:2] / name
+
+
+# --------------------------------------------------------------------------- raw entries
+
+
+def read_entry(name: str) -> dict | None:
+    """The payload stored under `name`, verified; None when absent, damaged or off."""
+    directory = _directory[0]
+    if directory is None:
+        return None
+    try:
+        data = entry_path(directory, name).read_bytes()
+    except OSError:
+        STATS["misses"] += 1
+        return None
+    head, _, rest = data.partition(b"\n")
+    digest, _, payload = rest.partition(b"\n")
+    try:
+        ok = (head + b"\n" == _MAGIC and digest.decode("ascii") ==
+              hashlib.sha256(payload).hexdigest())
+        value = json.loads(payload) if ok else None
+    except (UnicodeDecodeError, ValueError):
+        value = None
+    if not isinstance(value, dict):
+        STATS["damaged"] += 1
+        STATS["misses"] += 1
+        return None
+    STATS["hits"] += 1
+    return value
+
+
+def write_entry(name: str, value: dict) -> None:
+    """Store `value` under `name`: a temporary file in the entry's folder, then os.replace."""
+    directory = _directory[0]
+    if directory is None:
+        return
+    payload = json.dumps(value, sort_keys=True, separators=(",", ":")).encode("utf-8")
+    data = _MAGIC + hashlib.sha256(payload).hexdigest().encode("ascii") + b"\n" + payload
+    path = entry_path(directory, name)
+    tmp = None
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=".tmp-")
+        with os.fdopen(fd, "wb") as f:
+            f.write(data)
+        os.chmod(tmp, 0o644)
+        os.replace(tmp, path)
+        tmp = None
+        STATS["stores"] += 1
+    except OSError:
+        pass  # a read-only or full cache costs speed, never a build
+    finally:
+        if tmp is not None:
+            try:
+                os.unlink(tmp)
+            except OSError:
+                pass
+
+
+# --------------------------------------------------------------------------- glslang results
+
+
+def _stage_key(text: str, ext: str, tname: str, args: tuple[str, ...], spirv: bool) -> str:
+    return key("stage", text=text, stage=ext, target=tname, args=list(args), spirv=spirv)
+
+
+def _messages_json(msgs) -> list:
+    return [[m.severity, m.line, m.text, m.string] for m in msgs]
+
+
+def _messages(data: list):
+    from .glslang import _Message
+
+    return tuple(_Message(sev, line, text, string) for sev, line, text, string in data)
+
+
+def _reflection_json(r) -> dict | None:
+    if r is None:
+        return None
+    return {"uniforms": [[u.name, u.type, u.block, u.offset, u.array_size, u.active]
+                         for u in r.uniforms],
+            "blocks": [[b.name, b.size, b.set, b.binding] for b in r.blocks],
+            "samplers": [[s.name, s.type, s.set, s.binding] for s in r.samplers],
+            "inputs": [[v.name, v.type, v.location, v.index] for v in r.inputs],
+            "outputs": [[v.name, v.type, v.location, v.index] for v in r.outputs]}
+
+
+def _reflection(data: dict | None):
+    from .glslang import (
+        ReflectedBlock,
+        ReflectedSampler,
+        ReflectedUniform,
+        ReflectedVariable,
+        Reflection,
+    )
+
+    if data is None:
+        return None
+    return Reflection(tuple(ReflectedUniform(*u) for u in data["uniforms"]),
+                      tuple(ReflectedBlock(*b) for b in data["blocks"]),
+                      tuple(ReflectedSampler(*s) for s in data["samplers"]),
+                      tuple(ReflectedVariable(*v) for v in data["inputs"]),
+                      tuple(ReflectedVariable(*v) for v in data["outputs"]))
+
+
+def load_stage(text: str, ext: str, tname: str, args: tuple[str, ...], spirv: bool):
+    """A stored glslang result (fxc.glslang._Result) for one stage, or None."""
+    if _directory[0] is None:
+        return None
+    value = read_entry(_stage_key(text, ext, tname, args, spirv))
+    if value is None:
+        return None
+    from .glslang import _Result
+
+    try:
+        blob = value["spirv"]
+        result = _Result(bool(value["ok"]), _messages(value["messages"]),
+                         None if blob is None else base64.b64decode(blob, validate=True),
+                         _reflection(value["reflection"]))
+        STATS["stage_hits"] += 1
+        return result
+    except (KeyError, TypeError, ValueError):  # a valid entry of another shape: a miss
+        STATS["damaged"] += 1
+        return None
+
+
+def store_stage(text: str, ext: str, tname: str, args: tuple[str, ...], spirv: bool,
+                result) -> None:
+    """Store a glslang result that had no tool problem (those are never cached)."""
+    if _directory[0] is None or result.tool_problem is not None or result.extra:
+        return
+    write_entry(_stage_key(text, ext, tname, args, spirv), {
+        "ok": result.ok, "messages": _messages_json(result.messages),
+        "spirv": None if result.spirv is None else base64.b64encode(result.spirv).decode(),
+        "reflection": _reflection_json(result.reflection)})
+
+
+def load_validation(module_sha256: str, env: str):
+    """A stored spirv-val result: (ok, messages), or None."""
+    if _directory[0] is None:
+        return None
+    value = read_entry(key("spirv-val", module=module_sha256, env=env))
+    try:
+        return None if value is None else (bool(value["ok"]), _messages(value["messages"]))
+    except (KeyError, TypeError, ValueError):
+        STATS["damaged"] += 1
+        return None
+
+
+def store_validation(module_sha256: str, env: str, ok: bool, msgs) -> None:
+    if _directory[0] is None:
+        return
+    write_entry(key("spirv-val", module=module_sha256, env=env),
+                {"ok": ok, "messages": _messages_json(msgs)})

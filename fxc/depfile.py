@@ -1,0 +1,109 @@
+"""Make/Ninja depfiles: which files an output was made from, for a build engine to watch.
+
+A build engine (Ninja with `deps = gcc`, Make with `-include`, Bazel/Buck2 to know what to
+ship to a remote worker) needs the exact set of files a compile read: the document itself,
+the documents its URIs reach, `#include`d and `<include>`d shader files, images. The
+Loader records every file it found inside the asset root (`Loader.found`, read or only
+checked for, as images are), so the list is complete by construction, not re-derived.
+
+Missing files are left out on purpose: Ninja treats a dependency that does not exist as
+dirty on every run, so listing a missing texture would rebuild that document forever.
+(`fxc build` remembers the missing paths in its own state and rebuilds when one appears.)
+
+Paths are written as the build runs them: relative to the current directory when inside
+it, else absolute. Syntax: `OUT: dep1 dep2 \\` continued lines; a space is `\\ `, `#` is
+`\\#`, `$` is `$$` (what GCC writes and Ninja's and Make's depfile parsers read).
+
+`fxc compile --depfile` also bumps the manifest's mtime (`touch`): fxc leaves outputs whose
+bytes did not change alone, which an engine comparing mtimes would take for "still stale".
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Iterable
+from pathlib import Path
+
+
+class DepfileError(ValueError):
+    """A path no depfile syntax can hold (a newline in a file name)."""
+
+
+def escape(path: str) -> str:
+    """One path in depfile syntax."""
+    if "\n" in path or "\r" in path:
+        raise DepfileError(f"{path!r}: a file name with a line break cannot be in a depfile")
+    out = []
+    for i, ch in enumerate(path):
+        if ch == " ":
+            # GCC's rule: backslashes before a space are doubled, then the space escaped
+            j = i
+            while j > 0 and path[j - 1] == "\\":
+                j -= 1
+            out.append("\\" * (i - j) + "\\ ")
+        elif ch == "#":
+            out.append("\\#")
+        elif ch == "$":
+            out.append("$$")
+        else:
+            out.append(ch)
+    return "".join(out)
+
+
+def as_run(path: Path, cwd: Path | None = None) -> str:
+    """`path` as the build names it: relative to `cwd` (default: the current directory)
+    when it lies inside it, else absolute."""
+    here = Path(os.path.realpath(cwd or os.getcwd()))
+    p = Path(os.path.abspath(path))
+    try:
+        return p.relative_to(here).as_posix()
+    except ValueError:
+        try:
+            return Path(os.path.realpath(p)).relative_to(here).as_posix()
+        except ValueError:
+            return p.as_posix()
+
+
+def render(target: str, deps: Iterable[str]) -> bytes:
+    """The depfile text for one output `target` (a path as the build names it)."""
+    lines = [escape(target) + ":"]
+    for dep in dict.fromkeys(deps):  # order kept, duplicates dropped
+        lines[-1] += " \\"
+        lines.append(" " + escape(dep))
+    return ("\n".join(lines) + "\n").encode("utf-8")
+
+
+def existing(files: Iterable[Path]) -> list[Path]:
+    """The files that exist now, in the order given (the Loader's found list, re-checked:
+    a file deleted after it was read must not become a forever-dirty dependency)."""
+    return [f for f in files if f.is_file()]
+
+
+def write(depfile: Path, target: str, files: Iterable[Path], cwd: Path | None = None) -> None:
+    """Write the depfile for `target` listing `files` (missing ones left out), atomically."""
+    from .compile import write_atomic
+
+    here = Path(os.path.realpath(cwd or os.getcwd()))  # once, not per file
+    write_atomic(Path(depfile), render(target, (as_run(f, here) for f in existing(files))))
+
+
+def touch(target: Path) -> None:
+    """Make `target` newer than everything it was made from, as a build engine expects.
+
+    fxc leaves an output whose bytes did not change untouched; an engine that compares
+    mtimes (Make; Ninja without `restat = 1`) would then see it older than the image that
+    was just edited and rebuild it on every run. So a compile that writes a depfile also
+    bumps its target's mtime. (Shader files keep theirs: no engine is told about them.)
+    """
+    try:
+        os.utime(target)
+    except OSError:
+        pass  # nothing was written (an error already reported): nothing to touch
+
+
+def problem(path: str | Path, exc: Exception):
+    """The error diagnostic for a depfile that could not be written (FXC117)."""
+    from .diagnostics import make
+
+    why = exc.strerror if isinstance(exc, OSError) and exc.strerror else str(exc)
+    return make("error", "FXC117", f"could not write depfile {path}: {why}")

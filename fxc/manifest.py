@@ -1,0 +1,217 @@
+"""The manifest's shape: each distinct program listed once, materials naming theirs.
+
+An asset library has thousands of materials and dozens of programs. Repeating a program's
+interface (uniforms, blocks, attributes, outputs, states) under every material made the
+manifest 35 KB a material and its `json.dumps` half of a large compile, so the compiler's
+full per-material passes are split here, in one place, into
+
+- `programs[id]`: a target and its passes with everything that depends on the program's
+  features only (stage files, interface, render states), shared by every material whose
+  features are the same; the id is a hash of that content, so it is stable across runs
+  and inputs;
+- per material and target: `program` (the id) and, per pass, only its own values: the
+  uniform values, each sampler's COLLADA sid, image and states (`MATERIAL_FIELDS`), the
+  newparam (sid, semantic) a profile_COMMON channel's value came from, and the blend
+  constant a transparent colour sets (`MATERIAL_STATES`).
+
+`material_passes` joins them back into the full pass dicts an engine (or fxc's own
+renderer) binds. The format is `schemas/fxc-manifest.schema.json`, version `VERSION`;
+docs/shader-interface.md says how an engine reads it.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+
+FORMAT = "fxc-manifest"
+VERSION = 2
+
+#: Per pass list (by entry name): the fields that belong to the material, not the program.
+MATERIAL_FIELDS: dict[str, tuple[str, ...]] = {
+    "uniforms": ("value", "value_from"),
+    "samplers": ("sid", "image", "collada_states", "states"),
+}
+
+
+#: Render state that is a material's value, not a feature: the blend constant a
+#: transparent colour sets (glBlendColor / Vulkan's dynamic blend constants).
+MATERIAL_STATES: tuple[tuple[str, ...], ...] = (("blend", "constant"),
+                                                ("blend", "vk", "blendConstants"))
+
+
+def _split_states(states: dict) -> tuple[dict, dict]:
+    program, own = states, {}
+    for path in MATERIAL_STATES:
+        node = program
+        for key in path[:-1]:
+            node = node.get(key) if isinstance(node, dict) else None
+        if not isinstance(node, dict) or path[-1] not in node:
+            continue
+        program = _without(program, path)
+        dest = own
+        for key in path[:-1]:
+            dest = dest.setdefault(key, {})
+        dest[path[-1]] = node[path[-1]]
+    return program, own
+
+
+def _without(tree: dict, path: tuple[str, ...]) -> dict:
+    """A copy of `tree` without the leaf at `path` (the copies only along the path)."""
+    if len(path) == 1:
+        return {k: v for k, v in tree.items() if k != path[0]}
+    return {**tree, path[0]: _without(tree[path[0]], path[1:])}
+
+
+def _merged(tree: dict, extra: dict) -> dict:
+    out = dict(tree)
+    for key, value in extra.items():
+        out[key] = _merged(out.get(key, {}), value) if isinstance(value, dict) else value
+    return out
+
+
+def _split_entry(e: dict, fields: tuple[str, ...]) -> tuple[dict, dict]:
+    program = {k: v for k, v in e.items() if k not in fields}
+    own = {k: e[k] for k in fields if k in e}
+    source = e.get("source")
+    if isinstance(source, dict) and "channel" in source:
+        # a profile_COMMON channel's newparam (its sid and semantic) is the material's:
+        # exporters name one per material, and the program must not depend on it
+        program["source"] = {"channel": source["channel"], "param": None}
+        param = {k: v for k, v in source.items() if k != "channel" and v is not None}
+        if param:
+            own["source"] = param
+        if "semantic" in program:
+            own["semantic"] = program.pop("semantic")
+    return program, own
+
+
+def _split_list(entries: list[dict], fields: tuple[str, ...]) -> tuple[list[dict], dict]:
+    names = [e.get("name") for e in entries]
+    if None in names or len(set(names)) != len(names):  # not addressable by name: keep whole
+        return entries, {}
+    program, own = [], {}
+    for e in entries:
+        prog, mine = _split_entry(e, fields)
+        program.append(prog)
+        if mine:
+            own[e["name"]] = mine
+    return program, own
+
+
+def split_pass(full: dict) -> tuple[dict, dict]:
+    """(the program's part, the material's part) of one full pass dict."""
+    program: dict = {}
+    own: dict = {}
+    for key, value in full.items():
+        if key == "states" and isinstance(value, dict):
+            program[key], mine = _split_states(value)
+            if mine:
+                own[key] = mine
+            continue
+        fields = MATERIAL_FIELDS.get(key)
+        if fields is None or not isinstance(value, list):
+            program[key] = value
+            continue
+        program[key], mine = _split_list(value, fields)
+        if mine:
+            own[key] = mine
+    return program, own
+
+
+def join_pass(program: dict, own: dict) -> dict:
+    """The full pass dict again: `join_pass(*split_pass(p)) == p`."""
+    full = dict(program)
+    for key, mine in own.items():
+        if key == "states":
+            full[key] = _merged(program[key], mine)
+            continue
+        full[key] = [_merged(e, mine[e["name"]]) if e.get("name") in mine else e
+                     for e in program[key]]
+    return full
+
+
+def program_id(target: str, passes: list[dict]) -> str:
+    """A content hash: the same program gets the same id in every run and every build."""
+    text = json.dumps({"target": target, "passes": passes}, sort_keys=True,
+                      ensure_ascii=False, separators=(",", ":"))
+    return hashlib.sha256(text.encode("utf-8")).hexdigest()[:16]
+
+
+class ProgramTable:
+    """The programs met so far; splits each material as it comes (`add`).
+
+    A compile adds its materials one at a time, so only the small material parts and one
+    copy of each program stay in memory, never every material's full passes. The id is
+    the canonical JSON's hash; `repr` of the same dicts built by the same code is a far
+    cheaper key to find an id already computed.
+    """
+
+    def __init__(self) -> None:
+        self.programs: dict[str, dict] = {}
+        self._ids: dict[str, str] = {}
+
+    def _id(self, target: str, passes: list[dict]) -> str:
+        quick = repr((target, passes))
+        pid = self._ids.get(quick)
+        if pid is None:
+            pid = self._ids[quick] = program_id(target, passes)
+        return pid
+
+    def add(self, material: dict) -> dict:
+        """The material entry as written: per target its program id and own values."""
+        targets = {}
+        for tname, entry in material.get("targets", {}).items():
+            rest = {k: v for k, v in entry.items() if k != "passes"}
+            parts = [split_pass(p) for p in entry.get("passes", [])]
+            if not parts:  # nothing compiled (errors): no program to name
+                targets[tname] = {**rest, "program": None, "passes": []}
+                continue
+            passes = [p for p, _ in parts]
+            pid = self._id(tname, passes)
+            self.programs.setdefault(pid, {"target": tname, "passes": passes})
+            targets[tname] = {**rest, "program": pid, "passes": [o for _, o in parts]}
+        return {**material, "targets": targets}
+
+    def manifest(self, head: dict, documents: list[dict]) -> dict:
+        """The whole manifest: `head` (fxc, targets), the programs, the documents."""
+        return {**head, "format": FORMAT, "version": VERSION,
+                "programs": dict(sorted(self.programs.items())), "documents": documents}
+
+
+def compact(full: dict) -> dict:
+    """The written manifest from one whose material targets carry full `passes`."""
+    table = ProgramTable()
+    documents = [{**doc, "materials": [table.add(m) for m in doc["materials"]]}
+                 for doc in full["documents"]]
+    return table.manifest({k: v for k, v in full.items() if k != "documents"}, documents)
+
+
+def material_passes(manifest: dict, material: dict, target: str) -> list[dict]:
+    """The full passes a material draws with on `target` ([] when it has none there)."""
+    entry = (material.get("targets") or {}).get(target)
+    if not entry or entry.get("program") is None:
+        return []
+    program = manifest["programs"][entry["program"]]
+    return [join_pass(p, o) for p, o in zip(program["passes"], entry["passes"])]
+
+
+def expand(manifest: dict) -> dict:
+    """The manifest with every material target's full passes, and no `programs`.
+
+    The view for reading one material at a time (a tool, a test, a person): `compact`
+    of it gives the written manifest back.
+    """
+    documents = []
+    for doc in manifest["documents"]:
+        materials = []
+        for mat in doc["materials"]:
+            targets = {}
+            for tname, entry in (mat.get("targets") or {}).items():
+                rest = {k: v for k, v in entry.items() if k not in ("program", "passes")}
+                targets[tname] = {**rest, "passes": material_passes(manifest, mat, tname)}
+            materials.append({**mat, "targets": targets})
+        documents.append({**doc, "materials": materials})
+    head = {k: v for k, v in manifest.items()
+            if k not in ("programs", "documents", "format", "version")}
+    return {**head, "documents": documents}

@@ -1,0 +1,1 @@
+// leaf.glsl: empty; only its #include directives count

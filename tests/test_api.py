@@ -1,0 +1,86 @@
+"""The Python API as a pipeline author uses it: `import fxc`, nothing else of the package."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import fxc
+
+REPO = Path(__file__).resolve().parents[1]
+EXAMPLES = REPO / "examples"
+
+TWINS = """<?xml version="1.0"?>
+<COLLADA xmlns="http://www.collada.org/2005/11/COLLADASchema" version="1.4.1">
+<library_effects>
+ <effect id="a"><profile_COMMON><technique sid="t"><lambert>
+  <diffuse><color>1 0 0 1</color></diffuse></lambert></technique></profile_COMMON></effect>
+ <effect id="b"><profile_COMMON><technique sid="t"><lambert>
+  <diffuse><color>0 0 1 1</color></diffuse></lambert></technique></profile_COMMON></effect>
+ <effect id="c"><profile_COMMON><technique sid="t"><lambert>
+  <diffuse><color>0 1 0 1</color></diffuse></lambert></technique></profile_COMMON></effect>
+</library_effects>
+<library_materials>
+ <material id="red"><instance_effect url="#a"/></material>
+ <material id="blue"><instance_effect url="#b"/></material>
+ <material id="broken"><instance_effect url="#nowhere"/></material>
+</library_materials>
+</COLLADA>
+"""
+
+
+def test_load_compile_and_read_objects(tmp_path: Path) -> None:
+    (tmp_path / "twins.dae").write_text(TWINS)
+    docs = fxc.load([tmp_path])
+    assert [d.source for d in docs] == ["twins.dae"]
+    result = fxc.compile_documents(docs, targets=["glsl", "vulkan"], output=tmp_path / "out")
+    assert not result.ok  # the broken material is an error, the others still compiled
+    (err,) = [d for d in result.diagnostics if d.severity == "error"]
+    assert isinstance(err, fxc.Diagnostic) and err.code == "FXC040"
+    assert (err.file, err.line) == ("twins.dae", 14)
+    red, blue, broken, unused = result.materials()  # an effect no material uses: listed too
+    assert (red.id, blue.id, broken.id, unused.id, unused.effect) == \
+        ("red", "blue", "broken", None, "c")
+    assert not broken.programs
+    for target in ("glsl", "vulkan"):
+        program = result.program(red, target)
+        assert program is not None and program == result.program(blue, target)
+        assert program.target == target and len(program.passes) == 1
+        values = {u["name"]: u.get("value") for u in result.passes(red, target)[0]["uniforms"]}
+        assert values["fx_diffuse"] == [1.0, 0.0, 0.0, 1.0]
+        values = {u["name"]: u.get("value") for u in result.passes(blue, target)[0]["uniforms"]}
+        assert values["fx_diffuse"] == [0.0, 0.0, 1.0, 1.0]
+    assert result.program(unused, "glsl") == result.program(red, "glsl")
+    assert len(result.programs()) == 2  # one per target, shared by red, blue and c
+    written = (tmp_path / "out" / "manifest.json").read_text()
+    assert result.manifest_json() == written
+    assert json.loads(result.diagnostics_json())[0]["code"] == "FXC040"
+
+
+def test_compile_without_output_writes_nothing(tmp_path: Path, monkeypatch) -> None:
+    monkeypatch.chdir(tmp_path)
+    docs = fxc.load([EXAMPLES / "spheres-1.5.0.dae"])
+    result = fxc.compile_documents(docs)
+    assert result.ok and set(result.manifest["targets"]) == set(fxc.TARGETS)
+    assert list(tmp_path.iterdir()) == []
+    assert {p.target for p in result.programs().values()} == set(fxc.TARGETS)
+
+
+def test_bad_arguments_are_value_errors(tmp_path: Path) -> None:
+    (tmp_path / "empty").mkdir()
+    for call in (lambda: fxc.load([tmp_path / "empty"]),
+                 lambda: fxc.load([EXAMPLES], root=tmp_path / "missing")):
+        try:
+            call()
+        except ValueError as exc:
+            assert str(exc)
+        else:
+            raise AssertionError("expected ValueError")
+
+
+def test_render_preview_writes_a_png(tmp_path: Path) -> None:
+    out = tmp_path / "sheet.png"
+    diags = fxc.render_preview(EXAMPLES / "spheres-1.4.1.dae", out, material="mat-brick",
+                               size=32, root=REPO)
+    assert not [d for d in diags if d.severity == "error"], diags
+    assert out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"

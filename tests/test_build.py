@@ -1,0 +1,253 @@
+"""`fxc build`: incremental rebuilds, per-document outputs, depfiles, hermetic compiles."""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+import fxc
+from build_tree import ALL, IMAGE_USERS, INCLUDE_USERS, make_tree, snapshot
+from fxc import build as fxbuild
+from fxc import depfile, glslang
+from fxc.cli import main
+
+REPO = Path(__file__).resolve().parent.parent
+
+
+@pytest.fixture
+def tree(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> Path:
+    make_tree(tmp_path / "assets")
+    monkeypatch.chdir(tmp_path)
+    return tmp_path
+
+
+def run_build(*extra: str) -> int:
+    return main(["build", "assets", "-o", "out", "--no-cache", *extra])
+
+
+def rebuilt(capsys: pytest.CaptureFixture) -> str:
+    return capsys.readouterr().err.strip().splitlines()[-1]
+
+
+def test_cold_then_nothing_changed(tree: Path, capsys: pytest.CaptureFixture) -> None:
+    assert run_build() == 0
+    assert f"{len(ALL)} rebuilt" in rebuilt(capsys)
+    index = json.loads((tree / "out" / "index.json").read_bytes())
+    assert [d["source"] for d in index["documents"]] == sorted(f"assets/{n}" for n in ALL)
+    assert all(d["status"] in ("ok", "warnings") for d in index["documents"])
+    before = snapshot(tree / "out")
+    assert run_build() == 0
+    line = rebuilt(capsys)
+    assert "0 rebuilt" in line and " 0 compiled" in line
+    assert snapshot(tree / "out") == before  # bytes and mtimes untouched
+
+
+def test_document_output_equals_fxc_compile(tree: Path) -> None:
+    assert run_build() == 0
+    for name in ("toon1.dae", "wood1.dae"):
+        assert main(["compile", f"assets/{name}", "-o", f"single/{name}", "--no-cache"]) == 0
+        mine, theirs = tree / "out" / "assets" / name, tree / "single" / name
+        assert (mine / "manifest.json").read_bytes() == (theirs / "manifest.json").read_bytes()
+        shaders = sorted(p.name for p in (theirs / "shaders").iterdir())
+        assert sorted(p.name for p in (mine / "shaders").iterdir()) == shaders
+
+
+def test_changed_include_rebuilds_its_users_only(tree: Path,
+                                                 capsys: pytest.CaptureFixture) -> None:
+    run_build()
+    before = snapshot(tree / "out")
+    inc = tree / "assets" / "shaders" / "common.glsl"
+    inc.write_text(inc.read_text() + "\n// changed\n")
+    run_build()
+    assert f"{len(INCLUDE_USERS)} rebuilt" in rebuilt(capsys)
+    after = snapshot(tree / "out")
+    for name in ALL:
+        key = f"assets/{name}/.fxc-build.json"
+        assert (after[key] != before[key]) == (name in INCLUDE_USERS)
+    # the old shader files of a rebuilt document are pruned, the new ones are named
+    for name in INCLUDE_USERS:
+        folder = tree / "out" / "assets" / name
+        named = fxbuild._outputs(json.loads((folder / "manifest.json").read_bytes()))
+        assert {f"shaders/{p.name}" for p in (folder / "shaders").iterdir()} == named
+
+
+def test_same_bytes_new_mtime_is_not_a_change(tree: Path, capsys: pytest.CaptureFixture
+                                              ) -> None:
+    run_build()
+    img = tree / "assets" / "textures" / "wood.png"
+    st = img.stat()
+    img.write_bytes(img.read_bytes())
+    os.utime(img, ns=(st.st_atime_ns, st.st_mtime_ns + 5_000_000_000))
+    run_build()
+    assert "0 rebuilt" in rebuilt(capsys)
+    img.write_bytes(img.read_bytes() + b"\0")
+    run_build()
+    assert f"{len(IMAGE_USERS)} rebuilt" in rebuilt(capsys)
+
+
+def test_a_missing_file_that_appears_rebuilds(tree: Path, capsys: pytest.CaptureFixture
+                                              ) -> None:
+    doc = tree / "assets" / "late.dae"
+    from build_tree import common_doc
+
+    doc.write_text(common_doc("1 1 1", "textures/late.png"))
+    run_build()
+    state = json.loads((tree / "out" / "assets" / "late.dae" / ".fxc-build.json").read_bytes())
+    assert any(p.endswith("late.png") for p in state["missing"])
+    dep = (tree / "out" / "assets" / "late.dae" / "manifest.json.d").read_text()
+    assert "late.png" not in dep  # Ninja would rebuild it forever
+    shutil.copy(tree / "assets" / "textures" / "wood.png", tree / "assets" / "textures" /
+                "late.png")
+    run_build()
+    assert "1 rebuilt" in rebuilt(capsys)
+
+
+def test_fxc_version_or_targets_change_rebuilds_all(tree: Path, capsys, monkeypatch) -> None:
+    run_build()
+    capsys.readouterr()
+    monkeypatch.setattr(fxc, "__version__", fxc.__version__ + ".post1")
+    run_build()
+    assert f"{len(ALL)} rebuilt" in rebuilt(capsys)
+    run_build("--target", "glsl")
+    assert f"{len(ALL)} rebuilt" in rebuilt(capsys)
+
+
+def test_errors_are_reported_again_when_up_to_date(tree: Path, capsys) -> None:
+    (tree / "assets" / "broken.dae").write_text("<COLLADA")
+    assert run_build() == 1
+    first = capsys.readouterr().err
+    assert run_build() == 1
+    second = capsys.readouterr().err
+    assert "broken.dae" in second and "1 error(s)" in second and "1 error(s)" in first
+    index = json.loads((tree / "out" / "index.json").read_bytes())
+    assert {d["source"]: d["status"] for d in index["documents"]}["assets/broken.dae"] == \
+        "errors"
+
+
+def test_depfile_syntax() -> None:
+    text = depfile.render("out dir/manifest.json", ["a b.dae", "c$d.png", "e#f.glsl",
+                                                    "a b.dae"]).decode()
+    assert text == ("out\\ dir/manifest.json: \\\n a\\ b.dae \\\n c$$d.png \\\n"
+                    " e\\#f.glsl\n")
+    with pytest.raises(depfile.DepfileError):
+        depfile.escape("new\nline")
+
+
+def test_depfile_paths_outside_cwd_are_absolute(tmp_path: Path, monkeypatch) -> None:
+    (tmp_path / "here").mkdir()
+    monkeypatch.chdir(tmp_path / "here")
+    assert depfile.as_run(tmp_path / "here" / "x.dae") == "x.dae"
+    assert depfile.as_run(tmp_path / "y.dae") == (tmp_path / "y.dae").as_posix()
+
+
+def _deps(path: Path) -> list[str]:
+    """The dependencies a depfile lists (this writer's one-per-line layout)."""
+    lines = path.read_text().splitlines()[1:]
+    return [ln.strip().removesuffix("\\").strip().replace("\\ ", " ") for ln in lines]
+
+
+def test_compile_depfile_names_what_was_read(tree: Path) -> None:
+    assert main(["compile", "assets/toon1.dae", "-o", "o", "--depfile", "o.d",
+                 "--no-cache"]) == 0
+    assert _deps(tree / "o.d") == ["assets/toon1.dae", "assets/textures/checker.png",
+                                   "assets/shaders/outline.vert", "assets/shaders/common.glsl",
+                                   "assets/shaders/lighting.glsl"]
+    assert (tree / "o.d").read_text().startswith("o/manifest.json:")
+
+
+@pytest.mark.parametrize("name", ["toon1.dae", "wood2.dae", "plain.dae"])
+def test_hermetic_compile_from_depfile_inputs(tree: Path, name: str) -> None:
+    """What remote execution (Bazel, Buck2) does: ship only the named inputs, compile."""
+    assert main(["compile", f"assets/{name}", "-o", "o", "--depfile", "o.d",
+                 "--no-cache"]) == 0
+    sandbox = tree / "sandbox"
+    for dep in _deps(tree / "o.d"):
+        (sandbox / dep).parent.mkdir(parents=True, exist_ok=True)
+        shutil.copy2(dep, sandbox / dep)
+    proc = subprocess.run([sys.executable, "-m", "fxc.cli", "compile", f"assets/{name}",
+                           "-o", "o", "--depfile", "o.d", "--no-cache"], cwd=sandbox,
+                          capture_output=True, env={**os.environ,
+                                                    "PYTHONPATH": str(REPO)})
+    assert proc.returncode == 0, proc.stderr.decode()
+    assert snapshot(sandbox / "o") .keys() == snapshot(tree / "o").keys()
+    for rel, (data, _) in snapshot(tree / "o").items():
+        assert (sandbox / "o" / rel).read_bytes() == data, rel
+    assert (sandbox / "o.d").read_bytes() == (tree / "o.d").read_bytes()
+
+
+def test_build_uses_and_fills_the_cache(tree: Path, capsys) -> None:
+    glslang.clear_cache()  # what earlier tests compiled in this process is not on disk
+    assert main(["build", "assets", "-o", "out", "--cache-dir", "c"]) == 0
+    capsys.readouterr()
+    glslang.clear_cache()  # as a new process starts: only the cache on disk knows
+    assert main(["build", "assets", "-o", "out2", "--cache-dir", "c"]) == 0
+    line = rebuilt(capsys)
+    assert f"{len(ALL)} rebuilt" in line and " 0 compiled" in line
+    assert ", 0 from cache" not in line
+
+
+def test_python_api_build(tree: Path) -> None:
+    result = fxc.build_assets(["assets"], "api-out")
+    assert result.ok and len(result.documents) == len(ALL)
+    assert all(d.rebuilt for d in result.documents)
+    again = fxc.build_assets(["assets"], "api-out")
+    assert not any(d.rebuilt for d in again.documents) and again.compiled == 0
+
+
+def test_progress_on_a_terminal_is_one_line(tree: Path) -> None:
+    import pty
+
+    leader, follower = pty.openpty()
+    proc = subprocess.run([sys.executable, "-m", "fxc.cli", "build", "assets", "-o", "tty",
+                           "--no-cache"], stderr=follower, stdout=subprocess.DEVNULL,
+                          env={**os.environ, "PYTHONPATH": str(REPO)}, timeout=300)
+    os.close(follower)
+    chunks = []
+    while True:
+        try:
+            data = os.read(leader, 65536)
+        except OSError:
+            break
+        if not data:
+            break
+        chunks.append(data)
+    os.close(leader)
+    text = b"".join(chunks).decode()
+    assert proc.returncode == 0
+    assert f"[{len(ALL)}/{len(ALL)}]" in text and "\r" in text and "doc/s" in text
+    assert text.rstrip().splitlines()[-1].lstrip("\r ").startswith("fxc build:")
+
+
+def test_a_deleted_output_is_written_again(tree: Path, capsys) -> None:
+    run_build()
+    folder = tree / "out" / "assets" / "wood1.dae"
+    shader = next((folder / "shaders").iterdir())
+    data = shader.read_bytes()
+    shader.unlink()
+    run_build()
+    assert "1 rebuilt" in rebuilt(capsys) and shader.read_bytes() == data
+
+
+def test_a_deleted_document_loses_its_tree(tree: Path) -> None:
+    run_build()
+    (tree / "assets" / "wood2.dae").unlink()
+    run_build()
+    assert not (tree / "out" / "assets" / "wood2.dae").exists()
+    index = json.loads((tree / "out" / "index.json").read_bytes())
+    assert "assets/wood2.dae" not in [d["source"] for d in index["documents"]]
+    # a build of a part of the tree keeps the other documents' outputs
+    assert main(["build", "assets/plain.dae", "-o", "out", "--no-cache"]) == 0
+    assert (tree / "out" / "assets" / "wood1.dae" / "manifest.json").is_file()
+
+
+def test_other_limits_rebuild(tree: Path, capsys) -> None:
+    run_build()
+    capsys.readouterr()
+    run_build("--limit", "include_depth=32")
+    assert f"{len(ALL)} rebuilt" in rebuilt(capsys)

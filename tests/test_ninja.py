@@ -1,0 +1,100 @@
+"""`fxc compile --depfile` under a real Ninja (the PyPI `ninja` package's binary).
+
+One edge per document with `deps = gcc`: after a first build, changing a shared include or
+a shared image must rebuild exactly the documents that read it, and a build with nothing
+changed must be a no-op.
+"""
+
+from __future__ import annotations
+
+import os
+import re
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from build_tree import ALL, IMAGE_USERS, INCLUDE_USERS, make_tree
+
+REPO = Path(__file__).resolve().parent.parent
+
+
+def _ninja() -> str:
+    found = shutil.which("ninja", path=str(Path(sys.executable).parent)) or shutil.which("ninja")
+    if found is None:
+        pytest.fail("ninja not found: it is a test extra (pip install -e '.[test]', or make "
+                    "setup)")
+    return found
+
+
+def _fxc() -> str:
+    exe = Path(sys.executable).parent / "fxc"
+    return str(exe) if exe.is_file() else f"{sys.executable} -m fxc.cli"
+
+
+def write_build_ninja(folder: Path) -> None:
+    """One `fxc compile DOC -o out/DOC --depfile out/DOC/manifest.json.d` edge per document."""
+    edges = "".join(f"build out/{name}/manifest.json: fxc assets/{name}\n"
+                    f"  outdir = out/{name}\n" for name in ALL)
+    (folder / "build.ninja").write_text(
+        "rule fxc\n"
+        f"  command = {_fxc()} compile $in -o $outdir --depfile $out.d --no-cache\n"
+        "  depfile = $out.d\n"
+        "  deps = gcc\n"
+        "  description = FXC $in\n" + edges)
+
+
+def ninja(folder: Path, *args: str) -> str:
+    proc = subprocess.run([_ninja(), *args], cwd=folder, capture_output=True, text=True,
+                          env={**os.environ, "PYTHONPATH": str(REPO)})
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+    return proc.stdout
+
+
+def built(output: str) -> set[str]:
+    """The documents an ninja run compiled, from its `[k/n] FXC assets/NAME` lines."""
+    return set(re.findall(r"FXC assets/(\S+)", output))
+
+
+@pytest.fixture(scope="module")
+def project(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    folder = tmp_path_factory.mktemp("ninja")
+    make_tree(folder / "assets")
+    write_build_ninja(folder)
+    assert built(ninja(folder)) == set(ALL)
+    return folder
+
+
+def test_second_run_is_a_no_op(project: Path) -> None:
+    out = ninja(project)
+    assert "no work to do" in out and not built(out)
+    explain = subprocess.run([_ninja(), "-n", "-d", "explain"], cwd=project,
+                             capture_output=True, text=True)
+    assert "is dirty" not in explain.stderr
+
+
+def test_changed_include_rebuilds_its_users_only(project: Path) -> None:
+    inc = project / "assets" / "shaders" / "common.glsl"
+    inc.write_text(inc.read_text() + "\n// a change\n")
+    assert built(ninja(project)) == set(INCLUDE_USERS)
+    assert "no work to do" in ninja(project)
+
+
+def test_changed_image_rebuilds_its_users_only(project: Path) -> None:
+    img = project / "assets" / "textures" / "wood.png"
+    img.write_bytes(img.read_bytes() + b"\0")
+    assert built(ninja(project)) == set(IMAGE_USERS)
+    # the manifest names the image but not its bytes: unchanged outputs keep their mtime,
+    # and Ninja's log (the command's start time) still makes the next run a no-op
+    assert "no work to do" in ninja(project)
+
+
+def test_untouched_documents_never_rebuild(project: Path) -> None:
+    plain = project / "out" / "plain.dae" / "manifest.json"
+    before = plain.stat().st_mtime_ns
+    (project / "assets" / "textures" / "checker.png").write_bytes(
+        (project / "assets" / "textures" / "checker.png").read_bytes() + b"\0")
+    assert built(ninja(project)) == set(INCLUDE_USERS)  # the toon documents use checker.png
+    assert plain.stat().st_mtime_ns == before
