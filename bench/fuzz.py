@@ -284,13 +284,13 @@ def replay(paths: list[Path]) -> int:
 
 
 def confirm(found: dict) -> None:
-    """Replay each written finding in a new process: a finding that passes there came
-    from sources edited under the running campaign (a shared working tree), not from
-    the input."""
+    """Replay each written finding in a new process, on the sources as they are now: one
+    that passes there was fixed during the campaign, or came from sources edited under
+    the running campaign (a shared working tree) rather than from the input."""
     for info in found.values():
         r = subprocess.run([sys.executable, __file__, "--replay", info["file"]],
                            capture_output=True, text=True, cwd=REPO)
-        info["confirmed_in_a_fresh_process"] = r.returncode == 1
+        info["still_fails_in_a_fresh_process"] = r.returncode == 1
         print(f"confirm {info['file']}: {r.stdout.strip()}", flush=True)
 
 
@@ -352,7 +352,7 @@ def main(argv: list[str] | None = None) -> int:
     }
     (work / "summary.json").write_text(json.dumps(summary, indent=2), encoding="utf-8")
     print(json.dumps(summary, indent=2))
-    return 1 if any(f.get("confirmed_in_a_fresh_process") for f in found.values()) else 0
+    return 1 if any(f.get("still_fails_in_a_fresh_process") for f in found.values()) else 0
 
 
 if __name__ == "__main__":

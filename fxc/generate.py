@@ -476,7 +476,7 @@ def _block(name: str, stage: str, members) -> _Block:
 # --------------------------------------------------------------------------- generate
 
 
-def generate(material: ResolvedMaterial, target: Target | str) -> GeneratedProgram:
+def generate(material: ResolvedMaterial, target: Target | str) -> GeneratedProgram:  # noqa: C901
     """Generate the program of a profile_COMMON material for `target`.
 
     Never raises for a material the resolver produced: problems become diagnostics (a

@@ -307,3 +307,36 @@ def test_used_empty_pass_stays_an_error(tmp_path, capsys) -> None:
     rc, err = compile_(capsys, path, tmp_path / "out", root=tmp_path)
     assert rc == 1
     assert "used.dae:30: error FXC302:" in err and "FXC027" not in err
+
+
+# ----------------------------------------------------------------------- texcoord sets
+
+
+def test_bind_vertex_input_set_the_geometry_lacks_strict(capsys) -> None:
+    """FXC046 (tests/test_resolve.py checks the sets chosen): an error under --strict."""
+    rc, doc = inspect(capsys, DATA / "bvi_missing_set.dae")
+    assert rc == 0 and len(diags(doc, "FXC046")) == 3
+    strict_fails(capsys, "bvi_missing_set.dae", "FXC046")
+
+
+UNBOUND_TEX1 = """
+<library_images><image id="img"><init_from>t.png</init_from></image></library_images>
+<library_effects><effect id="fx"><profile_COMMON>
+  <newparam sid="s"><sampler2D><instance_image url="#img"/></sampler2D></newparam>
+  <technique sid="t"><lambert><diffuse><texture texture="s" texcoord="TEX1"/></diffuse>
+  </lambert></technique></profile_COMMON></effect></library_effects>
+<library_materials><material id="m"><instance_effect url="#fx"/></material>
+</library_materials>"""
+
+
+def test_unbound_texcoord_name_strict(tmp_path, capsys) -> None:
+    """A texcoord name nothing binds (the CTS twoImages cases): FXC035, set 0 here (no
+    geometry is bound), and an error under --strict."""
+    path = write(tmp_path, UNBOUND_TEX1, version="1.5.0")
+    (tmp_path / "t.png").write_bytes(b"")
+    rc, doc = inspect(capsys, path, root=tmp_path)
+    assert rc == 0
+    (ch,) = [c for n, c in material(doc, "m")["channels"].items() if n == "diffuse"]
+    assert ch["input_set"] == 0 and [s for s, _ in diags(doc, "FXC035")] == ["warning"]
+    rc, doc = inspect(capsys, path, "--strict", root=tmp_path)
+    assert rc == 1 and [s for s, _ in diags(doc, "FXC035")] == ["error"]

@@ -197,7 +197,7 @@ def _symbol_key(symbol: str) -> str:
     return re.sub(r"\[0\]$", "", symbol)
 
 
-def analyse(ps: Pass, scope: PassScope, srcs: dict[str, StageSource],
+def analyse(ps: Pass, scope: PassScope, srcs: dict[str, StageSource],  # noqa: C901
             decls: dict[str, list[Decl]], reflections: dict[str, Reflection | None],
             vertex_inputs: dict[str, tuple[str | None, int | None]]) -> Analysis:
     """Bind every declared uniform and used attribute of one pass; see the module doc."""
@@ -349,8 +349,9 @@ def geometry_semantic(word: str) -> tuple[str, int] | None:
     if key in table:
         return table[key], 0
     m = _SET.match(key)
-    if m and m.group(1) in table and len(m.group(2).lstrip("0")) <= 9:  # TEXCOORD7777...:
-        return table[m.group(1)], int(m.group(2))  # int() refuses 4,300+ digits; no set
+    digits = m.group(2).lstrip("0") or "0" if m else ""  # TEXCOORD7777... or 0000...1:
+    if m and m.group(1) in table and len(digits) <= 9:  # int() refuses 4,300+ digits
+        return table[m.group(1)], int(digits)
     return None
 
 

@@ -249,7 +249,7 @@ def _stage_files(p: _Pass, t: Target, tr: crosscompile.Translation, emit: Emit,
     return stages, reflections
 
 
-def _pass_entry(p: _Pass, m: ResolvedMaterial, t: Target, tr: crosscompile.Translation,
+def _pass_entry(p: _Pass, m: ResolvedMaterial, t: Target, tr: crosscompile.Translation,  # noqa: C901
                 emit: Emit) -> tuple[dict | None, list[Diagnostic]]:
     assert p.analysis is not None and m.program is not None
     diags = list(tr.diagnostics)

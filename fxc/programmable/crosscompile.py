@@ -163,7 +163,7 @@ def _span_test(spans: list[tuple[int, int]]) -> Callable[[int], bool]:
     return inside
 
 
-def _rewrite_identifiers(st: _Stage, masked: str, spans: list[tuple[int, int]],
+def _rewrite_identifiers(st: _Stage, masked: str, spans: list[tuple[int, int]],  # noqa: C901
                          target: Target, renames: dict[str, str], diags: list[Diagnostic]
                          ) -> list[tuple[int, int, str]]:
     """Edits (start, end, text) for built-ins, functions and renamed identifiers."""
@@ -266,7 +266,7 @@ def _qualifiers(d: Decl, storage: str) -> str:
     return " ".join([*quals, storage, *prec])
 
 
-def translate(srcs: dict[str, StageSource], analysis: Analysis, target: Target | str,
+def translate(srcs: dict[str, StageSource], analysis: Analysis, target: Target | str,  # noqa: C901
               rewrite: bool = True) -> Translation:
     """Both stages of a pass rewritten for `target` (see the module doc).
 

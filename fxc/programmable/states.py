@@ -193,7 +193,7 @@ def _set(portable: dict, path: str, value) -> None:
     node[parts[-1]] = copy.deepcopy(value)
 
 
-def plan_states(states: tuple[RenderState, ...], scope: PassScope, target: Target
+def plan_states(states: tuple[RenderState, ...], scope: PassScope, target: Target  # noqa: C901
                 ) -> StateBlock:
     """The state block of one pass for `target` (see the module doc)."""
     table = data.states()

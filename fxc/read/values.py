@@ -242,6 +242,10 @@ def read_sampler(doc: Document, el: etree._Element) -> Sampler:
 
 def _int_or_none(doc: Document, el: etree._Element) -> int | None:
     nums = parse_numbers(doc, el, "int")
+    if nums and nums[0] > 0xFFFFFFFF:  # xs:unsignedInt at most; float() of 10**400 raises
+        doc.diag("error", "FXC029", f"<{doc.local(el)}>{str(nums[0])[:20]}...</"
+                 f"{doc.local(el)}> is out of range (at most 4294967295); ignored", el)
+        return None
     return nums[0] if nums else None
 
 

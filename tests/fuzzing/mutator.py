@@ -238,7 +238,8 @@ def _uri(tree: Tree, rng: random.Random) -> None:
 def _digits(tree: Tree, rng: random.Random) -> None:
     """A name or number that ends in thousands of digits (TEXCOORD999..., set="999...",
     `#version 999...`): Python's int() refuses more than 4,300 digits with ValueError."""
-    run = rng.choice("91") * rng.choice((4400, 20_000, 200_000))
+    n = rng.choice((4400, 20_000, 200_000))
+    run = rng.choice(("9" * n, "1" * n, "0" * n + "1"))  # leading zeros count for int() too
     els = _elements(tree)
     attrs = [(e, a) for e in els for a in e.attrib
              if a in REF_ATTRS + NUMERIC_ATTRS or a.endswith("set")]
