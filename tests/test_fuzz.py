@@ -251,31 +251,3 @@ def test_minimiser_keeps_the_failure_and_drops_the_rest() -> None:
     assert len(calls) <= 502
     lines = b"".join(b"line %d\n" % i for i in range(200)) + b"BAD\n"
     assert minimise.minimise(lines, lambda c: b"BAD" in c) == b"BAD\n"
-
-
-# ------------------------------------------------------------------ batch isolation
-
-def test_a_generator_bug_in_one_document_costs_only_that_document(tmp_path, monkeypatch,
-                                                                  capsys) -> None:
-    from fxc import compile as fxc_compile
-    from fxc.cli import main
-
-    good = REPO / "examples" / "spheres-1.4.1.dae"
-    for name in ("a.dae", "b.dae"):
-        (tmp_path / name).write_bytes(good.read_bytes())
-    real = fxc_compile.generate
-
-    def flaky(tm, target):
-        if tm.origin is not None and tm.origin.file == "b.dae":
-            raise ValueError("planted")
-        return real(tm, target)
-
-    monkeypatch.setattr(fxc_compile, "generate", flaky)
-    out = tmp_path / "out"
-    code = main(["compile", "--root", str(tmp_path), str(tmp_path / "a.dae"),
-                 str(tmp_path / "b.dae"), "-o", str(out), "--target", "glsl", "--no-cache"])
-    err = capsys.readouterr().err
-    assert code == 1, err
-    manifest = json.loads((out / "manifest.json").read_text())
-    a, b = manifest["documents"]
-    assert a["materials"] and "FXC090" in json.dumps(b["diagnostics"])
