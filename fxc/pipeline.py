@@ -55,7 +55,9 @@ def _resolve_file(loader: Loader, path: Path, start: int) -> ResolvedDocument:
 
     def find_effect(url: str, origin: Origin | None) -> Effect | None:
         if url not in effect_cache:
+            before = len(loader.diagnostics)
             hit = doc.resolve_element(url)
+            _at_origin(loader.diagnostics, before, doc.display, origin)
             if hit and hit[0].local(hit[1]) != "effect":
                 loader.diagnostics.append(make("error", "FXC040", f"instance_effect url={url!r}"
                                                f" names a <{hit[0].local(hit[1])}>, not an "
@@ -78,6 +80,19 @@ def _resolve_file(loader: Loader, path: Path, start: int) -> ResolvedDocument:
                                     resolved.materials, resolved.effects, resolved.images,
                                     resolved.diagnostics + tuple(extra))
     return resolved
+
+
+def _at_origin(diags: list[Diagnostic], start: int, source: str,
+               origin: Origin | None) -> None:
+    """Give diags[start:] about `source` without a line the line of `origin`: the URI of
+    an <instance_effect> is resolved without its element, so a missing or refused
+    document it names would otherwise be reported at no line."""
+    if origin is None or origin.line is None:
+        return
+    for k in range(start, len(diags)):
+        d = diags[k]
+        if d.line is None and d.file in (None, source):
+            diags[k] = replace(d, file=source, line=origin.line)
 
 
 def resolve_files(paths: list[Path], root: Path) -> list[ResolvedDocument]:

@@ -99,9 +99,6 @@ NO_LINE_YET: dict[str, str] = {
     "FXC002": "fxc/document.py Loader._parse: the DOCTYPE refusal has no line",
     "FXC006": "fxc/document.py Loader._archive: a refused archive file has no line",
     "FXC015": "fxc/document.py Loader._load_new: a document refused unread has no line",
-    "FXC007": "fxc/pipeline.py find_effect: doc.resolve_element(url) without a context",
-    "FXC008": "fxc/pipeline.py find_effect: doc.resolve_element(url) without a context",
-    "FXC010": "fxc/pipeline.py find_effect: doc.resolve_element(url) without a context",
     "FXC011": "fxc/document.py Loader._parse: a non-UTF-8 declaration has no line",
     "FXC314": "fxc/programmable/sources.py where(): glslang link messages on the rewritten "
               "text have no line (the shaders/ file)",
