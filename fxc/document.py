@@ -293,6 +293,11 @@ class Document:
         return out[::-1]
 
 
+#: Loader codes about a file as a whole (refused DTDs and encodings, archives, sizes):
+#: reported at line 1 where nothing narrower is known, so every diagnostic has a line.
+_WHOLE_FILE = frozenset({"FXC002", "FXC006", "FXC011", "FXC015"})
+
+
 class Loader:
     """Loads documents at most once each, refuses anything outside the asset root, and
     collects every diagnostic of loading and URI work in `diagnostics`, in order."""
@@ -337,6 +342,8 @@ class Loader:
 
     def _diag(self, severity: Severity, code: str, message: str, file: str | None = None,
               line: int | None = None) -> Diagnostic:
+        if line is None and file is not None and code in _WHOLE_FILE:
+            line = 1  # about the file as a whole: its first line, as linters report it
         d = make(severity, code, message, file=file, line=line)
         self.diagnostics.append(d)
         return d

@@ -96,10 +96,6 @@ RUN_LEVEL = {"FXC102", "FXC104", "FXC106", "FXC116", "FXC117"}
 #: Diagnostics documents produce without a file or line today (reported to be fixed);
 #: code -> where it is made. Each must still happen, so a fixed gap leaves this table.
 NO_LINE_YET: dict[str, str] = {
-    "FXC002": "fxc/document.py Loader._parse: the DOCTYPE refusal has no line",
-    "FXC006": "fxc/document.py Loader._archive: a refused archive file has no line",
-    "FXC015": "fxc/document.py Loader._load_new: a document refused unread has no line",
-    "FXC011": "fxc/document.py Loader._parse: a non-UTF-8 declaration has no line",
     "FXC314": "fxc/programmable/sources.py where(): glslang link messages on the rewritten "
               "text have no line (the shaders/ file)",
 }
