@@ -69,8 +69,12 @@ class Material:
     name: str | None
     effect: str | None
     profile: str | None
-    programs: dict[str, str | None]  # target -> program id (None: nothing compiled)
     entry: dict  # its manifest entry (values, techniques, per-pass values)
+
+    @property
+    def programs(self) -> dict[str, str | None]:
+        """Target -> program id (None: nothing compiled there)."""
+        return {t: e.get("program") for t, e in self.entry["targets"].items()}
 
 
 @dataclass(frozen=True)
@@ -93,14 +97,15 @@ class CompileResult:
         for doc in self.manifest["documents"]:
             for i, m in enumerate(doc["materials"]):
                 out.append(Material(doc["source"], i, m.get("id"), m.get("name"),
-                                    m.get("effect"), m.get("profile"),
-                                    {t: e.get("program") for t, e in m["targets"].items()},
-                                    m))
+                                    m.get("effect"), m.get("profile"), m))
         return out
 
     def program(self, material: Material, target: str) -> Program | None:
         pid = material.programs.get(target)
-        return None if pid is None else self.programs()[pid]
+        if pid is None:
+            return None
+        p = self.manifest["programs"][pid]  # one lookup, not every program rebuilt
+        return Program(pid, p["target"], tuple(p["passes"]))
 
     def passes(self, material: Material, target: str) -> list[dict]:
         """The material's full passes on `target`: the program's with its values merged."""

@@ -409,6 +409,17 @@ class Loader:
                                          "/".join(parts[i:]))
         return None
 
+    def read_display(self, display: str) -> bytes | None:
+        """The bytes of a file or archive member named by its display path, under the same
+        root, archive and size rules as every read; None when it is not there or refused."""
+        status, loc, _ = self._locate(str(self.root / display))
+        if status != "ok" or loc is None:
+            return None
+        try:
+            return self._read_loc(loc)
+        except (OSError, _Refuse):
+            return None
+
     def _read_loc(self, loc: _Loc) -> bytes:
         """The bytes at a location; raises OSError or _Refuse (callers turn that into data)."""
         lim = self.limits
@@ -783,6 +794,13 @@ _SNIFF = (((b"\xff\xfe\x00\x00", b"\x00\x00\xfe\xff"), "utf-32"),
           ((b"<\x00\x00\x00",), "utf-32-le"), ((b"\x00\x00\x00<",), "utf-32-be"),
           ((b"\xff\xfe", b"\xfe\xff"), "utf-16"), ((b"<\x00",), "utf-16-le"),
           ((b"\x00<",), "utf-16-be"))
+
+
+def sniff_encoding(data: bytes, default: str = "utf-8-sig") -> str:
+    """The encoding the first bytes of `data` announce (a BOM, or `<` in UTF-16/32)."""
+    return next((enc for marks, enc in _SNIFF if data.startswith(marks)), default)
+
+
 _EXTERNAL_ID = re.compile(r"<!DOCTYPE\s+[^\s\[>]+\s+(SYSTEM|PUBLIC)\b")
 _INTERNAL_SUBSET = re.compile(r"<!DOCTYPE\s+[^\s\[>]+\s*\[")
 _PROLOG_FIRST = 64 * 1024  # bytes of a document decoded for the prolog scan, grown as needed
@@ -798,7 +816,7 @@ def _prolog(data: bytes) -> tuple[str, str | None]:
     decoded, never the whole document (a 500 MB document with one non-ASCII character would
     otherwise cost gigabytes as a Python string). Returns (doctype text, problem).
     """
-    encoding = next((enc for marks, enc in _SNIFF if data.startswith(marks)), "utf-8")
+    encoding = sniff_encoding(data, "utf-8")
     size = _PROLOG_FIRST
     while True:
         text = data[:size].decode(encoding, errors="replace")

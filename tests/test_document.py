@@ -341,14 +341,14 @@ def resource(root: Path, uri: str, **kw) -> tuple[Resource, Loader]:
 @pytest.mark.parametrize("uri,display", [
     ("tex/a.png", "models/tex/a.png"),
     ("./tex/a.png", "models/tex/a.png"),
-    ("../shared/b.png", "shared/b.png"),
+    ("../common/b.png", "common/b.png"),
     ("tex/my%20file.png", "models/tex/my file.png"),
     ("tex/my file.png", "models/tex/my file.png"),
     ("tex/a.png#frag", "models/tex/a.png"),
     ("file:tex/a.png", "models/tex/a.png"),
 ])
 def test_relative_resources(root: Path, uri: str, display: str) -> None:
-    for rel in ("models/tex/a.png", "shared/b.png", "models/tex/my file.png"):
+    for rel in ("models/tex/a.png", "common/b.png", "models/tex/my file.png"):
         write(root / rel, b"PNG:" + rel.encode())
     res, loader = resource(root, uri, name="models/doc.dae")
     assert res.display == display

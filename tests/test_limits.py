@@ -32,6 +32,7 @@ from fxc.limits import (
     use,
     with_settings,
 )
+from fxc.manifest import expand
 
 REPO = Path(__file__).resolve().parents[1]
 GOOD = REPO / "examples" / "spheres-1.4.1.dae"
@@ -351,14 +352,24 @@ def test_images_are_bounded_before_decoding(tmp_path, capsys) -> None:
     assert peak < 300, peak
 
 
-def test_many_uniforms_compile_in_linear_time(tmp_path) -> None:
-    """10,000 uniforms took 36 s, 20,000 126 s: a span test and a line lookup per
-    identifier scanned everything before it. Both stages, vulkan (FxParams) included."""
-    decls = "\n".join(f"uniform vec4 u{i};" for i in range(8000))
+def test_many_uniforms_are_all_analysed(tmp_path) -> None:
+    """8,000 uniforms, every one in the manifest once, in declaration order, on both
+    targets. (10,000 took 36 s and 20,000 126 s before: a span test and a line lookup per
+    identifier scanned everything before it; the time is bench/'s to measure, not a test's:
+    here the count is what can fail.)"""
+    n = 8000
+    decls = "\n".join(f"uniform vec4 u{i};" for i in range(n))
     (tmp_path / "u.dae").write_text(_hand_written(fragment=decls))
-    rc = main(["compile", "--root", str(tmp_path), str(tmp_path / "u.dae"), "-o",
-               str(tmp_path / "out"), "--target", "vulkan", "--target", "glsl"])
-    assert rc == 0  # (no wall-clock limit in a test: bench/ measures; this must finish)
+    out = tmp_path / "out"
+    rc = main(["compile", "--root", str(tmp_path), str(tmp_path / "u.dae"), "-o", str(out),
+               "--target", "vulkan", "--target", "glsl"])
+    assert rc == 0
+    manifest = expand(json.loads((out / "manifest.json").read_text()))
+    for target in ("vulkan", "glsl"):
+        (p,) = manifest["documents"][0]["materials"][0]["targets"][target]["passes"]
+        names = [u["name"] for u in p["uniforms"] if u["name"].startswith("u")]
+        assert names == [f"u{i}" for i in range(n)], target
+        assert not any(u["active"] for u in p["uniforms"] if u["name"].startswith("u"))
 
 
 def test_tool_preexec_caps_a_child(tmp_path) -> None:

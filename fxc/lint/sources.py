@@ -9,13 +9,12 @@ under the root; anything else reads as no text).
 
 from __future__ import annotations
 
-from ..document import _SNIFF, Loader
+from ..document import Loader, sniff_encoding
 
 
 def decode(data: bytes) -> str:
     """Bytes as text, by BOM/first bytes as fxc.document sniffs them, else UTF-8."""
-    encoding = next((enc for marks, enc in _SNIFF if data.startswith(marks)), "utf-8-sig")
-    return data.decode(encoding, errors="replace")
+    return data.decode(sniff_encoding(data), errors="replace")
 
 
 class Sources:
@@ -41,14 +40,9 @@ class Sources:
         return lines[number - 1]
 
     def _read(self, display: str) -> list[str]:
-        # Loader._locate/_read_loc are what Resource.read_bytes uses: root-checked, zip-aware
-        status, loc, _ = self.loader._locate(str(self.loader.root / display))
-        if status != "ok" or loc is None:
-            return []
-        try:
-            data = self.loader._read_loc(loc)
-        except Exception:  # _Refuse, OSError: no text, the finding keeps its code/message
-            return []
+        data = self.loader.read_display(display)
+        if data is None:
+            return []  # no text: the finding keeps its code and message
         if b"\x00" in data[:4096] and not data.startswith((b"\xff\xfe", b"\xfe\xff", b"<\x00",
                                                             b"\x00<")):
             return []  # binary (an image): no lines
