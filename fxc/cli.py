@@ -8,6 +8,7 @@ line naming the bug, with exit 3.
 from __future__ import annotations
 
 import argparse
+import gc
 import json
 import sys
 from dataclasses import replace
@@ -214,7 +215,16 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
+# Collect young objects every 100,000 allocations, not every 700: a library's resolved
+# materials and their manifest parts are many small objects that live for the whole run,
+# and CPython's default thresholds traversed them again and again (measured on 10,000
+# materials: 40% of `fxc compile` and of `fxc inspect`). Reference cycles are still
+# collected; the CLI sets this, the library (`import fxc`) leaves its host's GC alone.
+GC_THRESHOLD = (100_000, 50, 100)
+
+
 def main(argv: list[str] | None = None) -> int:
+    gc.set_threshold(*GC_THRESHOLD)
     args = build_parser().parse_args(argv)
     try:
         bounds = limits.from_args(args)

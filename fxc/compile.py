@@ -21,8 +21,8 @@ from pathlib import Path
 
 from . import __version__, glslang, programmable
 from .diagnostics import make
-from .generate import GeneratedProgram, generate
-from .manifest import ProgramTable
+from .generate import MaterialBinding, ProgramVariant, generate_parts
+from .manifest import ProgramTable, program_id
 from .model import PROGRAMMABLE_PROFILES, Diagnostic, ResolvedMaterial
 from .targets import Target, load_target
 
@@ -87,7 +87,7 @@ class _Writer:
             diags.append(make("error", "FXC117", f"could not write {rel}: {exc.strerror}",
                               file=rel))
 
-    def stage(self, text: str, stage: str, target: Target, prog: GeneratedProgram
+    def stage(self, text: str, stage: str, target: Target, prog: ProgramVariant
               ) -> tuple[dict, list[Diagnostic]]:
         ext = glslang.STAGES[stage]
         digest = hashlib.sha256(text.encode("utf-8")).hexdigest()[:16]
@@ -126,7 +126,7 @@ class _Writer:
         return out
 
 
-def _cross_check(prog: GeneratedProgram, stage: str, refl, target: Target, rel: str
+def _cross_check(prog: ProgramVariant, stage: str, refl, target: Target, rel: str
                  ) -> list[Diagnostic]:
     """Compare glslang's reflection with the interface the generator promised."""
     problems = []
@@ -176,9 +176,13 @@ class _Compilation:
         self.targets = targets
         self.writer = writer
         self.owners = owners
-        self.programs: dict[tuple[int, int, str], GeneratedProgram | Diagnostic] = {}
+        self.programs: dict[tuple[int, int, str],
+                            tuple[ProgramVariant, MaterialBinding] | Diagnostic] = {}
         self.by_hand: dict = {}
         self.table = ProgramTable()
+        # per variant (by identity; generate keeps them alive): its program id and the
+        # tools' diagnostics of its stages, found once and shared by its materials
+        self.variants: dict[int, tuple[str, list[Diagnostic]]] = {}
 
     def generate_all(self, items: list[Item]) -> None:
         hand_written = []  # profile_GLSL / profile_GLES2: fxc.programmable
@@ -191,11 +195,10 @@ class _Compilation:
                     elif programmable.handles(tm):
                         hand_written.append(((i, j, t.name), tm, t))
         self.by_hand = self._hand_written(hand_written, items)
-        glslang.prefetch((text, stage, load_target(key[2]))
-                         for key, prog in self.programs.items()
-                         if isinstance(prog, GeneratedProgram)
-                         for stage, text in (("vertex", prog.vertex),
-                                             ("fragment", prog.fragment)))
+        distinct = {id(p[0]): p[0] for p in self.programs.values() if isinstance(p, tuple)}
+        glslang.prefetch((text, stage, load_target(v.target))
+                         for v in distinct.values()
+                         for stage, text in (("vertex", v.vertex), ("fragment", v.fragment)))
 
     def _hand_written(self, jobs: list, items: list[Item]) -> dict:
         """programmable.compile_jobs, all at once (the prefetch runs in parallel); when it
@@ -245,6 +248,7 @@ class _Compilation:
                                       file=source))
                 self._own((i, j, t.name), doc_diags, mark)
                 mark = len(doc_diags)
+        split: dict = {}  # generated targets, already split into program and values
         for t in mine:
             mark = len(doc_diags)
             if (i, j, t.name) in self.by_hand:
@@ -252,35 +256,55 @@ class _Compilation:
                 seen = set(doc_diags)  # a material's own text: reported once
                 doc_diags += [d for d in _with_file(pdiags, source) if d not in seen]
             else:
-                self._generated(entry, mat.for_target(t.name), t,
+                self._generated(entry, split, mat.for_target(t.name), t,
                                 self.programs.pop((i, j, t.name)), source, doc_diags)
             self._own((i, j, t.name), doc_diags, mark)
-        return self.table.add(entry)
+        out = self.table.add(entry)
+        if split:  # in target order, as the hand-written ones
+            out["targets"] = {t.name: split.get(t.name) or out["targets"][t.name]
+                              for t in mine if t.name in split or t.name in out["targets"]}
+        return out
 
-    def _generated(self, entry: dict, tm: ResolvedMaterial, t: Target,
-                   prog: GeneratedProgram | Diagnostic, source: str,
+    def _generated(self, entry: dict, split: dict, tm: ResolvedMaterial, t: Target,
+                   prog: tuple[ProgramVariant, MaterialBinding] | Diagnostic, source: str,
                    doc_diags: list[Diagnostic]) -> None:
+        """A generated material's target entry, already split into program and values:
+        `split[t.name]` (the ProgramTable has its program)."""
         if isinstance(prog, Diagnostic):  # generating it met a bug: this material only
             doc_diags.append(prog)
             return
-        doc_diags += _with_file(prog.diagnostics, source)
-        stages = {}
-        for stage, text in (("vertex", prog.vertex), ("fragment", prog.fragment)):
-            st, sdiags = self.writer.stage(text, stage, t, prog)
-            stages[stage] = st
-            doc_diags += self.writer.once(sdiags)
-        entry["values"] = prog.values
-        entry["targets"][t.name] = {
-            "passes": [{"sid": None, "stages": stages, **prog.interface_json()}],
+        variant, binding = prog
+        doc_diags += _with_file(binding.diagnostics, source)
+        pid, tool_diags = self._program(variant, t)
+        doc_diags += self.writer.once(tool_diags)
+        entry["values"] = binding.values
+        split[t.name] = {
+            "program": pid, "passes": [binding.pass_json()],
             "technique": {"profile": tm.profile, "technique": tm.technique,
                           "reason": tm.technique_reason}}
 
+    def _program(self, variant: ProgramVariant, t: Target) -> tuple[str, list[Diagnostic]]:
+        """The variant's program id (listed in the table once) and its stages' checks."""
+        hit = self.variants.get(id(variant))
+        if hit is not None:
+            return hit
+        stages, diags = {}, []
+        for stage, text in (("vertex", variant.vertex), ("fragment", variant.fragment)):
+            stages[stage], sdiags = self.writer.stage(text, stage, t, variant)
+            diags += sdiags
+        passes = [{"sid": None, "stages": stages, **variant.interface}]
+        pid = program_id(t.name, passes)
+        self.table.programs.setdefault(pid, {"target": t.name, "passes": passes})
+        hit = self.variants[id(variant)] = (pid, diags)
+        return hit
+
 
 def _generate_one(tm: ResolvedMaterial, t: Target, source: str
-                  ) -> GeneratedProgram | Diagnostic:
-    """generate(), a bug in it being FXC090 for this material alone (the batch goes on)."""
+                  ) -> tuple[ProgramVariant, MaterialBinding] | Diagnostic:
+    """generate_parts(), a bug in it being FXC090 for this material alone (the batch goes
+    on)."""
     try:
-        return generate(tm, t)
+        return generate_parts(tm, t)
     except Exception as exc:  # noqa: BLE001 - per-material isolation
         return make("error", "FXC090", f"internal error while generating material "
                     f"{tm.id or tm.effect} for {t.name} ({type(exc).__name__}: {exc}); "

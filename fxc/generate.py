@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import re
 from dataclasses import dataclass, field, replace
-from functools import lru_cache
+from functools import cache, lru_cache
 
 import jinja2
 
@@ -28,6 +28,7 @@ from .interface import (
     TRANSFORMS,
     Block,
 )
+from .manifest import material_states, merge_tree, split_states
 from .model import (
     CHANNELS,
     DEFAULT_SAMPLER_STATES,
@@ -105,25 +106,39 @@ class BlockInfo:
 
 @dataclass(frozen=True)
 class SamplerInfo:
+    """One sampler of a program. The first eight fields are the program's (what every
+    material of a variant shares); sid, image and the states are the material's, empty in
+    a `ProgramVariant` and filled in a `GeneratedProgram`."""
+
     name: str
     type: str  # GLSL type
     collada_type: str
     unit: int | None
     set: int | None
     binding: int | None
-    sid: str | None
     channels: tuple[str, ...]
     texcoord_sets: tuple[int, ...]
-    image: dict | None
-    collada_states: dict
-    states: dict  # the target's spelling (GL texture parameters / VkSamplerCreateInfo)
+    sid: str | None = None
+    image: dict | None = None
+    collada_states: dict = field(default_factory=dict)
+    states: dict = field(default_factory=dict)  # the target's spelling (GL / Vulkan)
+
+    def program_key(self) -> tuple:
+        return (self.name, self.type, self.collada_type, self.unit, self.set, self.binding,
+                self.channels, self.texcoord_sets)
+
+    def program_json(self) -> dict:
+        return {"name": self.name, "type": self.type, "collada_type": self.collada_type,
+                "unit": self.unit, "set": self.set, "binding": self.binding,
+                "channels": list(self.channels), "texcoord_sets": list(self.texcoord_sets)}
+
+    def values_json(self) -> dict:
+        """The material's part (`fxc.manifest.MATERIAL_FIELDS["samplers"]`)."""
+        return {"sid": self.sid, "image": self.image, "collada_states": self.collada_states,
+                "states": self.states}
 
     def to_json(self) -> dict:
-        return {"name": self.name, "type": self.type, "collada_type": self.collada_type,
-                "unit": self.unit, "set": self.set, "binding": self.binding, "sid": self.sid,
-                "channels": list(self.channels), "texcoord_sets": list(self.texcoord_sets),
-                "image": self.image, "collada_states": self.collada_states,
-                "states": self.states}
+        return {**self.program_json(), **self.values_json()}
 
 
 @dataclass(frozen=True)
@@ -179,6 +194,67 @@ class GeneratedProgram:
             "states": self.states,
             "requires": list(self.requires),
         }
+
+
+@dataclass(frozen=True, eq=False)
+class ProgramVariant:
+    """A program as every material with the same features shares it: both stages' text and
+    the value-free interface (uniforms without values or newparams, samplers without sids,
+    images or states, render states without the blend constant).
+
+    Built once per distinct variant (`generate_parts` keeps them), so a library of
+    thousands of materials builds a few dozen. `interface` is the manifest's program part
+    of the pass, less its stage files: what `fxc.manifest.split_pass` leaves in the program
+    for the joined pass (a test holds the two to each other). Compared by identity.
+    """
+
+    target: str
+    vertex: str
+    fragment: str
+    uniforms: tuple[UniformInfo, ...]
+    blocks: tuple[BlockInfo, ...]
+    samplers: tuple[SamplerInfo, ...]
+    attributes: tuple[AttributeInfo, ...]
+    outputs: tuple[OutputInfo, ...]
+    states: dict
+    requires: tuple[str, ...]
+    interface: dict
+
+    def joined(self, binding: MaterialBinding) -> GeneratedProgram:
+        """The one material's full program: this variant with `binding`'s values put in."""
+        uniforms = []
+        for u in self.uniforms:
+            own = binding.uniforms.get(u.name)
+            if own is not None:
+                u = replace(u, value=tuple(own["value"]),
+                            source={**u.source, "param": own.get("source", {}).get("param")},
+                            semantic=own.get("semantic"))
+            uniforms.append(u)
+        samplers = tuple(replace(s, **binding.samplers[s.name]) for s in self.samplers)
+        return GeneratedProgram(
+            target=self.target, vertex=self.vertex, fragment=self.fragment,
+            uniforms=tuple(uniforms), blocks=self.blocks, samplers=samplers,
+            attributes=self.attributes, outputs=self.outputs,
+            states=merge_tree(self.states, binding.states), requires=self.requires,
+            values=binding.values, diagnostics=binding.diagnostics)
+
+
+@dataclass(frozen=True)
+class MaterialBinding:
+    """One material's side of a `ProgramVariant`: what it uploads and binds, and what was
+    found generating it. `uniforms`, `samplers` and `states` are by name, in the shape of
+    the manifest's material part of a pass (`fxc.manifest.MATERIAL_FIELDS`)."""
+
+    values: dict
+    uniforms: dict[str, dict]
+    samplers: dict[str, dict]
+    states: dict
+    diagnostics: tuple[Diagnostic, ...] = ()
+
+    def pass_json(self) -> dict:
+        """The material's part of the manifest pass (empty parts left out, as split_pass)."""
+        return {k: v for k, v in (("uniforms", self.uniforms), ("samplers", self.samplers),
+                                  ("states", self.states)) if v}
 
 
 # --------------------------------------------------------------------------- std140
@@ -258,6 +334,7 @@ class Features:
         return dict(self.texcoord_locations)[input_set]
 
 
+@cache
 def _local(channel: str) -> str:
     return "fx" + "".join(p.capitalize() for p in channel.split("_"))
 
@@ -293,6 +370,22 @@ def _sampler_key(s: ResolvedSampler) -> tuple:
     img = s.image
     return (s.sid, s.type, img.id if img else None, img.path if img else None,
             _filled(s.states))
+
+
+_STATE_MAPS: dict[tuple, tuple[dict, list, dict]] = {}
+
+
+def _mapped_states(t: Target, states: SamplerStates) -> tuple[dict, list, dict]:
+    """t.sampler_states(states) and states.to_json(), each computed once per distinct
+    states (a library repeats a handful); the dicts are copies, the manifest's own."""
+    key = (t.name, states)
+    hit = _STATE_MAPS.get(key)
+    if hit is None:
+        if len(_STATE_MAPS) >= _MAX_VARIANTS:
+            _STATE_MAPS.clear()
+        mapped, issues = t.sampler_states(states)
+        hit = _STATE_MAPS[key] = (mapped, issues, states.to_json())
+    return dict(hit[0]), hit[1], dict(hit[2])
 
 
 class _Builder:
@@ -359,7 +452,7 @@ class _Builder:
         name = f"fx_{ch.name}_sampler"
         unit, set_, binding = self.t.sampler_binding(index)
         states = _filled(rs.states)
-        mapped, issues = self.t.sampler_states(states)
+        mapped, issues, collada_states = _mapped_states(self.t, states)
         for issue in issues:
             if issue.kind == "requires":
                 if issue.used not in self.requires:
@@ -379,7 +472,7 @@ class _Builder:
         info = SamplerInfo(name=name, type="sampler2D", collada_type=rs.type, unit=unit,
                            set=set_, binding=binding, sid=rs.sid, channels=(ch.name,),
                            texcoord_sets=(s,), image=image,
-                           collada_states=states.to_json(), states=mapped)
+                           collada_states=collada_states, states=mapped)
         self._sampler_by_key[key] = index
         self.samplers.append(info)
         return info
@@ -440,19 +533,17 @@ def _engine_members(block: Block, n_lights: int = 0
              m.semantic) for m in block.members]
 
 
-def _material_members(m: ResolvedMaterial) -> list[tuple[str, str, int | None, dict, str | None]]:
-    out = []
-    for ch in CHANNELS:
-        c = m.channels.get(ch)
-        param = c.param if c is not None else None
-        semantic = None
-        if param and param in m.params:
-            semantic = m.params[param].semantic
-        out.append((f"fx_{ch}", "float" if ch in FLOAT_CHANNELS else "vec4", None,
-                    {"channel": ch, "param": param}, semantic))
+def _material_members() -> tuple[tuple[str, str, int | None, dict, str | None], ...]:
+    """The FxMaterial block: one member per channel, the same for every material (which
+    newparam a value comes from is the material's, `MaterialBinding.uniforms`)."""
+    out = [(f"fx_{ch}", "float" if ch in FLOAT_CHANNELS else "vec4", None,
+            {"channel": ch, "param": None}, None) for ch in CHANNELS]
     # std140 wants the floats after the vec4s; CHANNELS interleaves them.
     out.sort(key=lambda r: r[1] == "float")
-    return out
+    return tuple(out)
+
+
+MATERIAL_MEMBERS = _material_members()
 
 
 @dataclass(frozen=True)
@@ -476,20 +567,56 @@ def _block(name: str, stage: str, members) -> _Block:
 # --------------------------------------------------------------------------- generate
 
 
-def generate(material: ResolvedMaterial, target: Target | str) -> GeneratedProgram:  # noqa: C901
+def generate(material: ResolvedMaterial, target: Target | str) -> GeneratedProgram:
     """Generate the program of a profile_COMMON material for `target`.
 
     Never raises for a material the resolver produced: problems become diagnostics (a
     material without a shading model gets constant shading and an error).
     """
+    variant, binding = generate_parts(material, target)
+    return variant.joined(binding)
+
+
+def generate_parts(material: ResolvedMaterial, target: Target | str
+                   ) -> tuple[ProgramVariant, MaterialBinding]:
+    """The material's program as (the variant it shares, its own values).
+
+    What a compile of a library uses: the variant is built once per distinct feature set
+    and target, and only the small `MaterialBinding` is made per material.
+    """
     t = load_target(target) if isinstance(target, str) else target
+    plan = _plan(material, t)
+    return _variant(plan), _binding(plan)
+
+
+@dataclass
+class _Plan:
+    """One material's decisions on one target: everything its variant and values need."""
+
+    material: ResolvedMaterial
+    t: Target
+    b: _Builder
+    mode: str | None
+    blend: BlendPlan
+    applied: list[str]
+    features: Features
+    double_sided: bool
+
+    def key(self) -> tuple:
+        """Everything `_build_variant` reads: equal keys, equal variants."""
+        state = tuple(sorted((k, v) for k, v in self.blend.state.items() if k != "constant"))
+        return (self.t.name, self.features, self.mode, self.blend.method, state,
+                tuple(s.program_key() for s in self.b.samplers), tuple(self.b.requires),
+                self.double_sided)
+
+
+def _plan(material: ResolvedMaterial, t: Target) -> _Plan:
     b = _Builder(material, t)
     shading = material.shading
     if shading not in SHADING_CHANNELS:
         b.warn("FXC115", f"material has no profile_COMMON shading model ({shading!r}); "
                "constant shading generated", "error")
         shading = "constant"
-    lit = shading != "constant"
     chans = material.channels
 
     # Transparency first: it decides whether the shader reads <transparent>.
@@ -502,56 +629,78 @@ def generate(material: ResolvedMaterial, target: Target | str) -> GeneratedProgr
     tch = chans.get("transparent")
     trch = chans.get("transparency")
     per_pixel = any(c is not None and c.kind == "texture" for c in (tch, trch))
-    plan: BlendPlan = plan_blend(
+    blend: BlendPlan = plan_blend(
         mode, t, per_pixel=per_pixel, transparent=_color_value(tch),
         transparency=_float_value("transparency", trch), origin=tch.origin if tch else None)
-    b.diags.extend(plan.diagnostics)
+    b.diags.extend(blend.diagnostics)
 
     applied = list(SHADED_CHANNELS[shading])
-    if plan.uses_transparent:
+    if blend.uses_transparent:
         applied += ["transparent", "transparency"]
 
     for name, ch in chans.items():
         if name not in SHADING_CHANNELS[shading] and name in CHANNELS:
             b.warn("FXC113", f"channel {name} is not part of {shading} shading; its value is "
                    "kept in the manifest only", "info", origin=ch.origin)
-
-    uses: list[ChannelUse] = []
-    for name in applied:
-        ch = chans.get(name)
-        typ = "float" if name in FLOAT_CHANNELS else "vec4"
-        if ch is not None and ch.kind == "texture" and ch.texture is not None:
-            sinfo = b.sampler(ch)
-            uv = b.texcoord(ch)
-            swz = ""
-            if typ == "float":
-                swz = ".r"
-                b.warn("FXC118", f"float channel {name} is given as a texture; its red "
-                       "component is used", origin=ch.origin)
-            uses.append(ChannelUse(name, _local(name), typ, f"fx_{name}", sinfo.name,
-                                   sinfo.type, uv, swz))
-        else:
-            uses.append(ChannelUse(name, _local(name), typ, f"fx_{name}"))
+    uses = [_channel_use(b, name, chans.get(name)) for name in applied]
     # Textures of channels the shading does not apply still appear in the manifest values.
-
-    texcoord_sets = tuple(sorted(b.texcoord_locations))
     features = Features(
-        shading=shading, lit=lit, specular=shading if shading in ("phong", "blinn") else None,
-        channels=tuple(uses), texcoord_sets=texcoord_sets,
+        shading=shading, lit=shading != "constant",
+        specular=shading if shading in ("phong", "blinn") else None,
+        channels=tuple(uses), texcoord_sets=tuple(sorted(b.texcoord_locations)),
         texcoord_locations=tuple(sorted(b.texcoord_locations.items())),
         samplers=tuple(SamplerSlot(x.name, x.type, x.set, x.binding) for x in b.samplers),
-        alpha=plan.alpha, factor=plan.factor)
+        alpha=blend.alpha, factor=blend.factor)
+    # extras: {"double_sided": {exporter profile: bool}}; any exporter saying so wins
+    double_sided = any(material.extras.get("double_sided", {}).values())
+    return _Plan(material, t, b, mode, blend, applied, features, double_sided)
 
+
+@cache
+def _plain_use(name: str) -> ChannelUse:
+    return ChannelUse(name, _local(name), "float" if name in FLOAT_CHANNELS else "vec4",
+                      f"fx_{name}")
+
+
+def _channel_use(b: _Builder, name: str, ch: ResolvedChannel | None) -> ChannelUse:
+    if ch is None or ch.kind != "texture" or ch.texture is None:
+        return _plain_use(name)  # one object per channel: Features hash and compare fast
+    typ = "float" if name in FLOAT_CHANNELS else "vec4"
+    sinfo = b.sampler(ch)
+    uv = b.texcoord(ch)
+    swz = ""
+    if typ == "float":
+        swz = ".r"
+        b.warn("FXC118", f"float channel {name} is given as a texture; its red "
+               "component is used", origin=ch.origin)
+    return ChannelUse(name, _local(name), typ, f"fx_{name}", sinfo.name, sinfo.type, uv, swz)
+
+
+_VARIANTS: dict[tuple, ProgramVariant] = {}
+_MAX_VARIANTS = 4096  # a hostile library cannot grow the process without bound
+
+
+def _variant(plan: _Plan) -> ProgramVariant:
+    key = plan.key()
+    hit = _VARIANTS.get(key)
+    if hit is None:
+        if len(_VARIANTS) >= _MAX_VARIANTS:
+            _VARIANTS.clear()
+        hit = _VARIANTS[key] = _build_variant(plan)
+    return hit
+
+
+def _build_variant(plan: _Plan) -> ProgramVariant:
+    t, fx = plan.t, plan.features
     transforms = _block(TRANSFORMS.name, TRANSFORMS.stage, _engine_members(TRANSFORMS))
     lights = _block(LIGHTS.name, LIGHTS.stage, _engine_members(LIGHTS, t.max_lights))
-    mat_block = _block(MATERIAL_BLOCK, "fragment", _material_members(material))
-    frag_blocks = [lights, mat_block] if lit else [mat_block]
-
-    vertex, fragment = _text(t, features, (transforms.declaration(),),
+    mat_block = _block(MATERIAL_BLOCK, "fragment", MATERIAL_MEMBERS)
+    frag_blocks = [lights, mat_block] if fx.lit else [mat_block]
+    vertex, fragment = _text(t, fx, (transforms.declaration(),),
                              tuple(blk.declaration() for blk in frag_blocks))
-
-    # -- interface
-    values = _values(material, applied, b)
+    samplers = tuple(replace(s, sid=None, image=None, collada_states={}, states={})
+                     for s in plan.b.samplers)
+    by_channel = {c: s.name for s in samplers for c in s.channels}
     uniforms: list[UniformInfo] = []
     blocks: list[BlockInfo] = []
     for blk in [transforms, *frag_blocks]:
@@ -560,55 +709,100 @@ def generate(material: ResolvedMaterial, target: Target | str) -> GeneratedProgr
         if in_block:
             blocks.append(BlockInfo(blk.name, blk.stage, blk.size, set_, binding))
         for (name, typ, arr, src, sem), off in zip(blk.members, blk.offsets):
-            value = None
-            tex = None
-            if "channel" in src:
-                v = values[src["channel"]]
-                value = tuple(v["value"]) if isinstance(v["value"], list) else (v["value"],)
-                tex = v.get("sampler")
             uniforms.append(UniformInfo(name, typ, blk.name if in_block else None,
-                                        off if in_block else None, arr, src, sem, value, tex))
-    samplers = tuple(b.samplers)
-    attributes = [AttributeInfo(POSITION.name, POSITION.type, POSITION.location,
-                                POSITION.semantic, 0)]
-    if lit:
-        attributes.append(AttributeInfo(NORMAL.name, NORMAL.type, NORMAL.location,
-                                        NORMAL.semantic, 0))
-    for s in texcoord_sets:
-        attributes.append(AttributeInfo(f"fx_texcoord{s}", "vec2", b.texcoord_locations[s],
-                                        "TEXCOORD", s))
-    sp = t.stage("fragment")
-    if sp.declare_outputs:
-        outputs = [OutputInfo(sp.frag_color, 0, 0, "color")]
-        if plan.factor:
-            outputs.append(OutputInfo(sp.frag_factor, 0, 1, "blend_factor"))
-    else:
-        outputs = [OutputInfo(sp.frag_color, None, None, "color")]
-    requires = list(b.requires)
-    if plan.state["dual_source"] and t.data["blend"].get("dual_source_feature"):
+                                        off if in_block else None, arr, src, sem,
+                                        texture=by_channel.get(src.get("channel"))))
+    attributes = _attributes(fx)
+    outputs = _outputs(t, plan.blend)
+    requires = list(plan.b.requires)
+    if plan.blend.state["dual_source"] and t.data["blend"].get("dual_source_feature"):
         requires.append(t.data["blend"]["dual_source_feature"])
-    blended = plan.state["enable"]
-    # extras: {"double_sided": {exporter profile: bool}}; any exporter saying so wins
-    double_sided = any(material.extras.get("double_sided", {}).values())
-    states = {
-        "transparency": {"mode": mode, "method": plan.method},
-        "blend": t.blend_json(plan.state),
+    blended = plan.blend.state["enable"]
+    states, _ = split_states({
+        "transparency": {"mode": plan.mode, "method": plan.blend.method},
+        "blend": t.blend_json(plan.blend.state),
         "depth": t.depth_json({"test_enable": True, "func": "GL_LESS",
                                "write_enable": not blended}),
-        "raster": t.raster_json({"cull_enable": not double_sided, "cull_face": "GL_BACK",
-                                 "front_face": "GL_CCW"}),
+        "raster": t.raster_json({"cull_enable": not plan.double_sided,
+                                 "cull_face": "GL_BACK", "front_face": "GL_CCW"}),
+    })
+    requires_t = tuple(sorted(set(requires)))
+    interface = {
+        "uniforms": [u.to_json() for u in uniforms],
+        "blocks": [b.to_json() for b in blocks],
+        "samplers": [s.program_json() for s in samplers],
+        "attributes": [a.to_json() for a in attributes],
+        "outputs": [o.to_json() for o in outputs],
+        "states": states,
+        "requires": list(requires_t),
     }
-    return GeneratedProgram(
-        target=t.name, vertex=vertex, fragment=fragment, uniforms=tuple(uniforms),
-        blocks=tuple(blocks), samplers=samplers, attributes=tuple(attributes),
-        outputs=tuple(outputs), states=states, requires=tuple(sorted(set(requires))),
-        values=values, diagnostics=tuple(b.diags))
+    return ProgramVariant(t.name, vertex, fragment, tuple(uniforms), tuple(blocks), samplers,
+                          attributes, outputs, states, requires_t, interface)
 
 
-def _values(material: ResolvedMaterial, applied: list[str], b: _Builder) -> dict:
+def _attributes(fx: Features) -> tuple[AttributeInfo, ...]:
+    out = [AttributeInfo(POSITION.name, POSITION.type, POSITION.location, POSITION.semantic, 0)]
+    if fx.lit:
+        out.append(AttributeInfo(NORMAL.name, NORMAL.type, NORMAL.location, NORMAL.semantic, 0))
+    out += [AttributeInfo(f"fx_texcoord{s}", "vec2", loc, "TEXCOORD", s)
+            for s, loc in fx.texcoord_locations]
+    return tuple(out)
+
+
+def _outputs(t: Target, blend: BlendPlan) -> tuple[OutputInfo, ...]:
+    sp = t.stage("fragment")
+    if not sp.declare_outputs:
+        return (OutputInfo(sp.frag_color, None, None, "color"),)
+    if blend.factor:
+        return (OutputInfo(sp.frag_color, 0, 0, "color"),
+                OutputInfo(sp.frag_factor, 0, 1, "blend_factor"))
+    return (OutputInfo(sp.frag_color, 0, 0, "color"),)
+
+
+# The last material's values and uniform parts. They read only its channels and params,
+# which its per-target variants share (the resolver's `replace`), and a compile asks for
+# a material's targets one after another: computed once, not once per target.
+_LAST_VALUES: list[tuple[ResolvedMaterial, tuple, dict, dict]] = []
+
+
+def _binding(plan: _Plan) -> MaterialBinding:
+    m, b = plan.material, plan.b
+    by_channel = {c: s.name for s in b.samplers for c in s.channels}
+    key = (tuple(plan.applied), tuple(by_channel.items()))
+    last = _LAST_VALUES[0] if _LAST_VALUES else None
+    if (last is not None and last[0].channels is m.channels and last[0].params is m.params
+            and last[1] == key):
+        values, uniforms = last[2], last[3]
+    else:
+        values = _values(m, plan.applied, by_channel)
+        uniforms = _uniform_values(m, values)
+        _LAST_VALUES[:] = [(m, key, values, uniforms)]
+    states = material_states({"blend": plan.t.blend_json(plan.blend.state)})
+    return MaterialBinding(values, uniforms, {s.name: s.values_json() for s in b.samplers},
+                           states, tuple(b.diags))
+
+
+def _uniform_values(m: ResolvedMaterial, values: dict) -> dict[str, dict]:
+    """The material's part of each FxMaterial uniform: value, newparam sid and semantic."""
+    uniforms: dict[str, dict] = {}
+    for name, _typ, _arr, src, _sem in MATERIAL_MEMBERS:
+        channel = src["channel"]
+        v = values[channel]["value"]
+        own: dict = {"value": list(v) if isinstance(v, list) else [v]}
+        ch = m.channels.get(channel)
+        param = ch.param if ch is not None else None
+        if param is not None:
+            own["source"] = {"param": param}
+        if param and param in m.params and m.params[param].semantic is not None:
+            own["semantic"] = m.params[param].semantic
+        uniforms[name] = own
+    return uniforms
+
+
+def _values(material: ResolvedMaterial, applied: list[str], by_channel: dict[str, str]
+            ) -> dict:
     """Every channel's value as the manifest records it, applied by the shader or not."""
     out: dict = {}
-    by_channel = {c: s.name for s in b.samplers for c in s.channels}
     for name in CHANNELS:
         ch = material.channels.get(name)
         is_float = name in FLOAT_CHANNELS

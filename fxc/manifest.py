@@ -40,20 +40,39 @@ MATERIAL_STATES: tuple[tuple[str, ...], ...] = (("blend", "constant"),
                                                 ("blend", "vk", "blendConstants"))
 
 
-def _split_states(states: dict) -> tuple[dict, dict]:
-    program, own = states, {}
+def split_states(states: dict) -> tuple[dict, dict]:
+    """(the program's part, the material's part) of a pass's render states."""
+    program = states
     for path in MATERIAL_STATES:
-        node = program
-        for key in path[:-1]:
-            node = node.get(key) if isinstance(node, dict) else None
-        if not isinstance(node, dict) or path[-1] not in node:
+        if _leaf(states, path) is not _ABSENT:
+            program = _without(program, path)
+    return program, material_states(states)
+
+
+_ABSENT = object()
+
+
+def _leaf(tree: dict, path: tuple[str, ...]):
+    node = tree
+    for key in path:
+        if not isinstance(node, dict) or key not in node:
+            return _ABSENT
+        node = node[key]
+    return node
+
+
+def material_states(states: dict) -> dict:
+    """The material's part of a pass's render states alone (`split_states`' second)."""
+    own: dict = {}
+    for path in MATERIAL_STATES:
+        value = _leaf(states, path)
+        if value is _ABSENT:
             continue
-        program = _without(program, path)
         dest = own
         for key in path[:-1]:
             dest = dest.setdefault(key, {})
-        dest[path[-1]] = node[path[-1]]
-    return program, own
+        dest[path[-1]] = value
+    return own
 
 
 def _without(tree: dict, path: tuple[str, ...]) -> dict:
@@ -63,10 +82,11 @@ def _without(tree: dict, path: tuple[str, ...]) -> dict:
     return {**tree, path[0]: _without(tree[path[0]], path[1:])}
 
 
-def _merged(tree: dict, extra: dict) -> dict:
+def merge_tree(tree: dict, extra: dict) -> dict:
+    """`tree` with `extra`'s leaves put in (copies along the way, `tree` is not changed)."""
     out = dict(tree)
     for key, value in extra.items():
-        out[key] = _merged(out.get(key, {}), value) if isinstance(value, dict) else value
+        out[key] = merge_tree(out.get(key, {}), value) if isinstance(value, dict) else value
     return out
 
 
@@ -105,7 +125,7 @@ def split_pass(full: dict) -> tuple[dict, dict]:
     own: dict = {}
     for key, value in full.items():
         if key == "states" and isinstance(value, dict):
-            program[key], mine = _split_states(value)
+            program[key], mine = split_states(value)
             if mine:
                 own[key] = mine
             continue
@@ -124,9 +144,9 @@ def join_pass(program: dict, own: dict) -> dict:
     full = dict(program)
     for key, mine in own.items():
         if key == "states":
-            full[key] = _merged(program[key], mine)
+            full[key] = merge_tree(program[key], mine)
             continue
-        full[key] = [_merged(e, mine[e["name"]]) if e.get("name") in mine else e
+        full[key] = [merge_tree(e, mine[e["name"]]) if e.get("name") in mine else e
                      for e in program[key]]
     return full
 

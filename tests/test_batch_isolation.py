@@ -105,14 +105,14 @@ def test_a_bug_generating_one_material_costs_that_material_only(tmp_path, monkey
     import fxc.compile
 
     (tmp_path / "a.dae").write_bytes(GOOD.read_bytes())
-    real = fxc.compile.generate
+    real = fxc.compile.generate_parts
 
     def flaky(material, target):
         if material.id == "mat-glass" and getattr(target, "name", target) == "vulkan":
             raise ZeroDivisionError("boom")
         return real(material, target)
 
-    monkeypatch.setattr(fxc.compile, "generate", flaky)
+    monkeypatch.setattr(fxc.compile, "generate_parts", flaky)
     out = tmp_path / "out"
     assert main(["compile", "--root", str(tmp_path), str(tmp_path / "a.dae"), "-o",
                  str(out)]) == 1

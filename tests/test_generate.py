@@ -275,3 +275,55 @@ def test_mip_min_level_reaches_every_target() -> None:
     es = generate(m, "gles2")
     assert "GL_TEXTURE_MIN_LOD" not in es.samplers[0].states
     assert any("mipmap_minlevel" in d.message for d in es.diagnostics if d.code == "FXC111")
+
+
+# --------------------------------------------------------------------------- variants
+
+
+def _corpus_materials() -> list:
+    from corpus import all_documents, corpus_dir
+    from fxc.pipeline import resolve_files
+
+    docs = resolve_files([corpus_dir() / p for p in all_documents()], corpus_dir())
+    return [m for d in docs for m in d.materials]
+
+
+def test_variant_and_binding_are_the_manifests_split_of_the_joined_pass() -> None:
+    """The compiler writes `generate_parts`' two halves straight into the manifest; they
+    must be exactly what `fxc.manifest.split_pass` makes of the whole program, for every
+    profile_COMMON material of the conformance corpus and every target, or a material's
+    value would leak into a shared program (or a program's field be lost)."""
+    from fxc.generate import generate_parts
+    from fxc.manifest import split_pass
+
+    checked = 0
+    for mat in _corpus_materials():
+        for t in TARGET_NAMES:
+            tm = mat.for_target(t)
+            if tm.profile != "COMMON":
+                continue
+            variant, binding = generate_parts(tm, t)
+            full = {"sid": None, "stages": {}, **variant.joined(binding).interface_json()}
+            program, own = split_pass(full)
+            assert program == {"sid": None, "stages": {}, **variant.interface}, tm.id
+            assert own == binding.pass_json(), tm.id
+            checked += 1
+    assert checked > 1000
+
+
+def test_materials_with_the_same_features_share_one_variant_object() -> None:
+    """Different values and sampler sids, same features: one ProgramVariant, built once;
+    a different feature (a textured channel) is another."""
+    from fxc.generate import generate_parts
+
+    a = material("phong", extra={"diffuse": texture("diffuse", sampler("samp1"))},
+                 transparent=(1, 0, 0, 1))
+    b = material("phong", extra={"diffuse": texture("diffuse", sampler("file9-sampler"))},
+                 transparent=(0, 1, 0, 1))
+    c = material("phong")
+    for t in TARGET_NAMES:
+        (va, ba), (vb, bb), (vc, _) = (generate_parts(m, t) for m in (a, b, c))
+        assert va is vb and va is not vc
+        assert ba.samplers["fx_diffuse_sampler"]["sid"] == "samp1"
+        assert bb.samplers["fx_diffuse_sampler"]["sid"] == "file9-sampler"
+        assert "samp1" not in repr(va.interface) and "file9" not in repr(vb.interface)
