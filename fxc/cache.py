@@ -171,13 +171,14 @@ def _stage_key(text: str, ext: str, tname: str, args: tuple[str, ...], spirv: bo
 
 
 def _messages_json(msgs) -> list:
-    return [[m.severity, m.line, m.text, m.string] for m in msgs]
+    return [[m.severity, m.line, m.text, m.string, list(m.detail)] for m in msgs]
 
 
 def _messages(data: list):
     from .glslang import _Message
 
-    return tuple(_Message(sev, line, text, string) for sev, line, text, string in data)
+    return tuple(_Message(sev, line, text, string, tuple(map(str, detail)))
+                 for sev, line, text, string, detail in data)
 
 
 def _reflection_json(r) -> dict | None:

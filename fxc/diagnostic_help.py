@@ -449,8 +449,10 @@ HELP: dict[str, str] = {
     "FXC304": (
         "glslang rejected the shader source in its own language (the #version it "
         "declares, GLSL 1.10 or GLSL ES 1.00 without one), before any rewriting; the line "
-        "is mapped back to the .dae line or included file. Fix the shader text; the pass "
-        "is not compiled for any target."
+        "is mapped back to the .dae line or included file. A link message (no main(), a "
+        "function declared but never defined, recursion) is at the first line naming the "
+        "function or variable it names, else at the <shader> element. Fix the shader "
+        "text; the pass is not compiled for any target."
     ),
     "FXC305": (
         "glslang warned about the shader source (a warning when checking it in its own "
@@ -514,7 +516,8 @@ HELP: dict[str, str] = {
         "and glslang rejected the result, although the original compiled in its own "
         "language. Usually the shader does something fxc's rewrite cannot see (a "
         "declaration behind a #define); otherwise it is a bug in fxc's rewrite. The line "
-        "is the .dae line where mappable; simplify the construct or report it."
+        "is the .dae line where mappable (a link message: the first line naming what it "
+        "names, else the <shader> element); simplify the construct or report it."
     ),
     "FXC315": (
         "Each target compiles the technique it picks (technique_hint, then its profile "

@@ -36,7 +36,7 @@ import re
 import shutil
 import subprocess
 import tempfile
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 from . import cache, limits
@@ -120,6 +120,7 @@ class _Message:
     line: int | None
     text: str
     string: int | None = None  # source-string number: `#line N K` makes glslang print K:N
+    detail: tuple[str, ...] = ()  # the indented lines under it (a link message's symbols)
 
 
 @dataclass(frozen=True)
@@ -127,13 +128,16 @@ class ShaderMessage:
     """One glslang message on a shader whose text carries `#line N K` directives.
 
     `string` is K (None when glslang named the file instead), `line` is N as glslang
-    counted it; the caller maps (K, N) back to the file and line the text came from.
+    counted it; the caller maps (K, N) back to the file and line the text came from. A
+    link message (`Linking fragment stage: ...`) has neither; `detail` holds the indented
+    lines glslang prints under it, which name the functions concerned (`    f(vf4;`).
     """
 
     severity: str  # error | warning
     string: int | None
     line: int | None
     text: str
+    detail: tuple[str, ...] = ()
 
 
 @dataclass(frozen=True)
@@ -376,12 +380,23 @@ def _temp_prefix(kind: str) -> str:
     return limits.temp_prefix(kind)
 
 
+_MAX_DETAIL = 16  # indented lines kept under one message
+
+
 def _parse_messages(out: str) -> tuple[_Message, ...]:
-    msgs = []
+    msgs: list[_Message] = []
+    under: _Message | None = None  # the message indented lines now continue
     for raw in out.splitlines():
         m = _MESSAGE.match(raw.strip())
         if not m:
+            if under is not None and raw[:1] in (" ", "\t") and raw.strip():
+                if len(under.detail) < _MAX_DETAIL:
+                    msgs[-1] = under = replace(
+                        under, detail=under.detail + (raw.strip()[:_MAX_TOOL_MESSAGE],))
+            else:
+                under = None
             continue
+        under = None
         text = m.group(4)
         if _SUMMARY.match(text):
             continue
@@ -394,6 +409,7 @@ def _parse_messages(out: str) -> tuple[_Message, ...]:
         line = int(m.group(3)) if m.group(3) else None
         string = int(m.group(2)) if m.group(2) and m.group(2).isdigit() else None
         msgs.append(_Message(sev, line, text, string))
+        under = msgs[-1]
     return tuple(msgs)
 
 
@@ -721,8 +737,8 @@ def compile_stage(text: str, stage: str, target) -> CompileOutcome:
     """
     r = _compile(text, stage, target)
     problems = tuple(p for p in (r.tool_problem, *r.extra) if p is not None)
-    return CompileOutcome(r.ok, tuple(ShaderMessage(m.severity, m.string, m.line, m.text)
-                                      for m in r.messages),
+    return CompileOutcome(r.ok, tuple(ShaderMessage(m.severity, m.string, m.line, m.text,
+                                                    m.detail) for m in r.messages),
                           r.reflection, r.spirv, problems)
 
 

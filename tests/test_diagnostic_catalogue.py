@@ -95,10 +95,7 @@ RUN_LEVEL = {"FXC102", "FXC104", "FXC106", "FXC116", "FXC117"}
 
 #: Diagnostics documents produce without a file or line today (reported to be fixed);
 #: code -> where it is made. Each must still happen, so a fixed gap leaves this table.
-NO_LINE_YET: dict[str, str] = {
-    "FXC314": "fxc/programmable/sources.py where(): glslang link messages on the rewritten "
-              "text have no line (the shaders/ file)",
-}
+NO_LINE_YET: dict[str, str] = {}
 
 
 def _retired(code: str) -> bool:

@@ -34,6 +34,21 @@ def test_error_points_at_file_and_line() -> None:
     assert "undeclared_thing" in first.message
 
 
+def test_link_messages_keep_the_lines_under_them() -> None:
+    """A link message has no string or line; the indented lines glslang prints under it
+    (the functions concerned) come with it as `detail`, its text unchanged."""
+    text = ("#version 110\nvec4 f(vec4 x);\nvec4 g(vec4 x) { return g(x); }\n"
+            "void main() { gl_FragColor = f(vec4(1.0)) + g(vec4(0.0)); }\n")
+    res = glslang.compile_stage(text, "fragment", "glsl")
+    got = [(m.string, m.line, m.text, m.detail) for m in res.messages]
+    assert got == [
+        (None, None, "Linking fragment stage: Recursion detected:",
+         ("g(vf4; calling g(vf4;",)),
+        (None, None, "Linking fragment stage: No function definition (body) found:",
+         ("f(vf4;",)),
+    ], got
+
+
 def test_spirv_errors_and_es_version() -> None:
     blob, diags = glslang.compile_spirv(BAD.replace("330 core", "450"), "fragment",
                                         file="f.frag")

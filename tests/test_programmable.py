@@ -768,6 +768,43 @@ def test_crlf_shader_files(tmp_path):
     assert errors == [("FXC304", "shader.frag", 4)], [d.format() for d in diags]
 
 
+LINK_VS = """
+  <code sid="vs">attribute vec3 pos;
+void main() { gl_Position = vec4(pos, 1.0); }
+</code>"""
+
+
+@pytest.mark.parametrize("fragment,code,at", [
+    # a prototype whose body is in no <code> the shader imports: at the prototype
+    ("vec4 shade(vec4 c);\nvoid main() { gl_FragColor = shade(vec4(1.0)); }",
+     "FXC304", "vec4 shade(vec4 c);"),
+    # recursion: at the function's first line outside a comment
+    ("// shade(c) calls itself\nvec4 shade(vec4 c) { return shade(c); }\n"
+     "void main() { gl_FragColor = shade(vec4(1.0)); }", "FXC304", "vec4 shade(vec4 c) {"),
+    # no main(): nothing to name, so at the fragment <shader> element
+    ("void shade() { gl_FragColor = vec4(1.0); }", "FXC304", 'stage="FRAGMENTPROGRAM"'),
+    # fine in GLSL 1.10, but the body is not there in the 3.30/4.50 rewrite
+    ("vec4 shade(vec4 c);\n#if __VERSION__ &lt; 130\nvec4 shade(vec4 c) { return c; }\n"
+     "#endif\nvoid main() { gl_FragColor = shade(vec4(1.0)); }", "FXC314",
+     "vec4 shade(vec4 c);"),
+])
+def test_link_errors_are_at_a_document_line(tmp_path, fragment, code, at):
+    """glslang's link messages (`Linking fragment stage: ...`) name no string or line: fxc
+    puts them at the first line of the stage's text naming the function they name (the
+    indented line under the message), else at the <shader> element, never at <fxc> or
+    the generated shaders/ file."""
+    doc = write(tmp_path, one_pass_effect(LINK_VS + f"""
+  <code sid="fs">
+{fragment}
+</code>"""))
+    _, diags = compile_docs(tmp_path, [doc.name], tmp_path / "out", ["glsl", "vulkan"])
+    errors = [(d.code, d.file, d.line, d.message.split("): ", 1)[1][:24])
+              for d in diags if d.severity == "error"]
+    want = ("Linking fragment stage: ",) * (2 if code == "FXC314" else 1)
+    assert errors == [(code, doc.name, line_of(doc, at), m) for m in want], \
+        [d.format() for d in diags]
+
+
 PORTABLE = one_pass_effect("""
   <code sid="vs">
 #ifdef GL_ES

@@ -133,11 +133,21 @@ def _prepare(m: ResolvedMaterial) -> _Material:
     return _Material(m, out)
 
 
-def _map(msgs, src: sources.StageSource, generated: str, code_error: str, what: str
-         ) -> list[Diagnostic]:
+def _user_name(name: str, back: dict[str, str]) -> str:
+    """A name a message gives (`f(` for a function) as the user's text spells it."""
+    base = name.removesuffix("(")
+    return back.get(base, base) + name[len(base):]
+
+
+def _map(msgs, src: sources.StageSource, generated: str, code_error: str, what: str,
+         renamed: dict[str, str] | None = None) -> list[Diagnostic]:
+    """glslang's messages on a stage's text (the user's, or the rewrite for a target, whose
+    `renamed` maps user symbols to the names written) at the document's lines."""
+    back = {new: old for old, new in (renamed or {}).items()}
     out = []
     for msg in msgs:
-        at = sources.where(src, msg.string, msg.line, generated)
+        names = tuple(_user_name(n, back) for n in sources.link_names(msg.text, msg.detail))
+        at = sources.where(src, msg.string, msg.line, generated, names)
         if msg.severity == "error":
             out.append(make("error", code_error, f"glslang ({what}, {src.stage}): {msg.text}",
                             at))
@@ -234,7 +244,8 @@ def _stage_files(p: _Pass, t: Target, tr: crosscompile.Translation, emit: Emit,
         res = glslang.compile_stage(text, stage, t)
         diags += [d if d.file else make(d.severity, d.code, d.message, file=rel)
                   for d in res.problems]
-        diags += _map(res.messages, p.srcs[stage], rel, "FXC314", t.description)
+        diags += _map(res.messages, p.srcs[stage], rel, "FXC314", t.description,
+                      tr.renamed)
         if not res.ok:
             continue
         emit(rel, text.encode("utf-8"), diags)

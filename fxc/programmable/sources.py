@@ -28,6 +28,7 @@ from dataclasses import dataclass
 
 from ..diagnostics import make
 from ..model import CodeBlock, Diagnostic, Origin, Shader, SourcePiece
+from .glsl_text import mask_comments, mask_directives
 
 _VERSION = re.compile(r"^[ \t]*#[ \t]*version[ \t]+(\d+)(?:[ \t]+(\w+))?[ \t]*(?://.*)?$")
 _EXTENSION = re.compile(r"^[ \t]*#[ \t]*extension\b.*$")
@@ -164,12 +165,44 @@ def render(src: StageSource, version_line: str, prelude: list[str] | None = None
     return "\n".join(out) + "\n" + text
 
 
-def where(src: StageSource, string: int | None, line: int | None, generated: str
-          ) -> Origin:
-    """The file and line a glslang message (string K, line N) is about."""
+def where(src: StageSource, string: int | None, line: int | None, generated: str,
+          names: tuple[str, ...] = ()) -> Origin:
+    """The file and line a glslang message (string K, line N) is about.
+
+    A link message (`Linking fragment stage: ...`) has neither: it is about the stage as a
+    whole, so it is put at the first line of the stage's own text that has one of `names`
+    (`f(` for a function name, the identifier for others: what the message names), else
+    at the `<shader>` element.
+    """
     if string is not None and 1 <= string <= len(src.files):
         return Origin(src.files[string - 1], line)
+    if string is None and line is None:
+        return _link_origin(src, names) or Origin(generated, line)
     return Origin(generated, line)
+
+
+def link_names(text: str, detail: tuple[str, ...] = ()) -> tuple[str, ...]:
+    """What a glslang link message names, most specific first: the functions of its
+    indented lines (`g(vf4; calling g(vf4;` is `g(`), then the `gl_` variables of its text
+    (`Cannot use both gl_FragColor and gl_FragData`)."""
+    out: list[str] = []
+    for line in detail:
+        out += [f"{m}(" for m in re.findall(r"([A-Za-z_]\w*)\(", line)]
+    out += re.findall(r"\bgl_\w+", text)
+    return tuple(dict.fromkeys(out))
+
+
+def _link_origin(src: StageSource, names: tuple[str, ...]) -> Origin | None:
+    if names:
+        code = mask_directives(mask_comments(src.body))
+        for name in names:
+            ident = re.escape(name[:-1]) + r"\s*\(" if name.endswith("(") else \
+                re.escape(name) + r"(?!\w)"
+            m = re.search(r"(?<![.\w])" + ident, code)
+            at = origin_at(src, m.start()) if m else None
+            if at is not None and at.file:
+                return at
+    return src.origin if src.origin is not None and src.origin.file else None
 
 
 def origin_at(src: StageSource, offset: int) -> Origin | None:
