@@ -68,15 +68,22 @@ def cmd_compile(args: argparse.Namespace) -> int:
 
     inputs = _inputs(args.inputs)
     loader = Loader(_root(args, inputs))  # what it found is what --depfile lists
-    docs = [resolve_file(loader, p) for p in inputs]
-    items = [(d.source, d.collada_version, list(d.materials), list(d.diagnostics)) for d in docs]
+    counted = [0]
+
+    def items():  # resolved as compile_materials asks, released after: bounded memory
+        for p in inputs:
+            d = resolve_file(loader, p)
+            counted[0] += len(d.materials)
+            yield d.source, d.collada_version, list(d.materials), list(d.diagnostics)
+
     targets = args.target or list(TARGETS)
     from . import cache, glslang
     from .build.cli import cache_dir
 
     glslang.set_workers(args.jobs)
     with cache.using(cache_dir(args)):  # fxc/cache.py: results of earlier runs
-        _, diags = compile_materials(items, Path(args.output), targets)
+        _, diags = compile_materials(items(), Path(args.output), targets,
+                                     keep_documents=False)
     if args.depfile:  # fxc/depfile.py: for Ninja's deps = gcc, Make, Bazel
         from . import depfile
 
@@ -89,8 +96,7 @@ def cmd_compile(args: argparse.Namespace) -> int:
     if args.strict:  # after compiling: a lenient reading changes the report, not the output
         diags = strict(diags)
     _report(diags, args.verbose)
-    n = sum(len(d.materials) for d in docs)
-    sys.stderr.write(f"fxc: {n} material(s) of {len(docs)} document(s) for "
+    sys.stderr.write(f"fxc: {counted[0]} material(s) of {len(inputs)} document(s) for "
                      f"{', '.join(targets)} -> {args.output}/manifest.json\n")
     return 1 if has_errors(diags) else 0
 

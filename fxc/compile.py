@@ -11,56 +11,22 @@ becomes diagnostics and the others still compile.
 
 from __future__ import annotations
 
-import errno
 import hashlib
 import json
-import os
-import stat
-import tempfile
+from collections.abc import Iterable, Iterator
+from itertools import count
 from pathlib import Path
 
 from . import __version__, glslang, programmable
+from .atomic import remove_stale, write_atomic
 from .diagnostics import make
 from .generate import MaterialBinding, ProgramVariant, generate_parts
 from .manifest import ProgramTable, program_id
+from .manifest_stream import ManifestStream
 from .model import PROGRAMMABLE_PROFILES, Diagnostic, ResolvedMaterial
 from .targets import Target, load_target
 
 Item = tuple[str, str, list[ResolvedMaterial], list[Diagnostic]]
-
-
-def write_atomic(path: Path, data: bytes) -> None:
-    """Write `data` to `path` via a temporary file in the same directory and os.replace.
-
-    An identical existing file is left alone (its mtime too), which keeps incremental
-    builds quiet.
-    """
-    path.parent.mkdir(parents=True, exist_ok=True)
-    try:
-        mode = os.lstat(path).st_mode
-    except FileNotFoundError:
-        mode = None
-    if mode is not None and not (stat.S_ISREG(mode) or stat.S_ISLNK(mode)):
-        # os.replace would swap a FIFO or a device node (as root: -o /dev/null) for a file
-        raise OSError(errno.EEXIST, "exists and is not a regular file (a device, FIFO, "
-                      "socket or folder); refused", str(path))
-    try:
-        if path.is_file() and path.read_bytes() == data:
-            return
-    except OSError:
-        pass
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "wb") as f:
-            f.write(data)
-        os.chmod(tmp, 0o644)
-        os.replace(tmp, path)
-    except BaseException:
-        try:
-            os.unlink(tmp)
-        except OSError:
-            pass
-        raise
 
 
 def manifest_bytes(manifest: dict) -> bytes:
@@ -180,27 +146,30 @@ class _Compilation:
                             tuple[ProgramVariant, MaterialBinding] | Diagnostic] = {}
         self.by_hand: dict = {}
         self.table = ProgramTable()
-        # per variant (by identity; generate keeps them alive): its program id and the
-        # tools' diagnostics of its stages, found once and shared by its materials
-        self.variants: dict[int, tuple[str, list[Diagnostic]]] = {}
+        # per variant (by identity, holding it so the id stays its own): its program id
+        # and the tools' diagnostics of its stages, found once and shared by its materials
+        self.variants: dict[int, tuple[ProgramVariant, str, list[Diagnostic]]] = {}
 
-    def generate_all(self, items: list[Item]) -> None:
+    def generate_all(self, group: list[Slice]) -> None:
+        """Generate (or compile by hand) every material of a group of document slices,
+        then check the group's distinct new texts in parallel (glslang.prefetch)."""
         hand_written = []  # profile_GLSL / profile_GLES2: fxc.programmable
-        for i, (source, _version, materials, _diags) in enumerate(items):
-            for j, mat in enumerate(materials):
+        for i, (source, _version, materials, _diags), lo, hi in group:
+            for j in range(lo, hi):
+                mat = materials[j]
                 for t in self.targets:  # each target compiles the technique it picks
                     tm = mat.for_target(t.name)
                     if tm.profile == "COMMON":
                         self.programs[i, j, t.name] = _generate_one(tm, t, source)
                     elif programmable.handles(tm):
                         hand_written.append(((i, j, t.name), tm, t))
-        self.by_hand = self._hand_written(hand_written, items)
+        self.by_hand = self._hand_written(hand_written, {i: item[0] for i, item, *_ in group})
         distinct = {id(p[0]): p[0] for p in self.programs.values() if isinstance(p, tuple)}
         glslang.prefetch((text, stage, load_target(v.target))
                          for v in distinct.values()
                          for stage, text in (("vertex", v.vertex), ("fragment", v.fragment)))
 
-    def _hand_written(self, jobs: list, items: list[Item]) -> dict:
+    def _hand_written(self, jobs: list, sources: dict[int, str]) -> dict:
         """programmable.compile_jobs, all at once (the prefetch runs in parallel); when it
         meets a bug, again one job at a time, so the bug is FXC090 for its material alone."""
         try:
@@ -215,7 +184,7 @@ class _Compilation:
             except Exception as exc:  # noqa: BLE001 - per-material isolation
                 d = make("error", "FXC090", f"internal error while compiling material "
                          f"{tm.id or tm.effect} for {t.name} ({type(exc).__name__}: {exc}); "
-                         "please report it with this input", tm.origin, file=items[key[0]][0])
+                         "please report it with this input", tm.origin, file=sources[key[0]])
                 out[key] = ({"passes": [], "technique": {
                     "profile": tm.profile, "technique": tm.technique,
                     "reason": tm.technique_reason}}, [d])
@@ -286,8 +255,8 @@ class _Compilation:
     def _program(self, variant: ProgramVariant, t: Target) -> tuple[str, list[Diagnostic]]:
         """The variant's program id (listed in the table once) and its stages' checks."""
         hit = self.variants.get(id(variant))
-        if hit is not None:
-            return hit
+        if hit is not None and hit[0] is variant:
+            return hit[1], hit[2]
         stages, diags = {}, []
         for stage, text in (("vertex", variant.vertex), ("fragment", variant.fragment)):
             stages[stage], sdiags = self.writer.stage(text, stage, t, variant)
@@ -295,8 +264,8 @@ class _Compilation:
         passes = [{"sid": None, "stages": stages, **variant.interface}]
         pid = program_id(t.name, passes)
         self.table.programs.setdefault(pid, {"target": t.name, "passes": passes})
-        hit = self.variants[id(variant)] = (pid, diags)
-        return hit
+        self.variants[id(variant)] = (variant, pid, diags)
+        return pid, diags
 
 
 def _generate_one(tm: ResolvedMaterial, t: Target, source: str
@@ -311,17 +280,52 @@ def _generate_one(tm: ResolvedMaterial, t: Target, source: str
                     "please report it with this input", tm.origin, file=source)
 
 
+#: Materials generated before they are written and released: a batch holds one group's
+#: parts at a time (and the documents the caller still holds), not the whole batch's;
+#: large enough that a group's distinct texts still fill every core.
+GROUP_MATERIALS = 2000
+
+Slice = tuple[int, Item, int, int]  # document index, item, materials [lo, hi)
+
+
+def _groups(items: Iterable[Item]) -> Iterator[list[Slice]]:
+    """Slices of documents, about GROUP_MATERIALS materials a group; a large document is
+    cut into several, a document without materials is a slice of its own."""
+    group: list[Slice] = []
+    size = 0
+    for i, item in zip(count(), items):
+        n = len(item[2])
+        lo = 0
+        while True:
+            hi = min(n, lo + GROUP_MATERIALS - size)
+            group.append((i, item, lo, hi))
+            size += hi - lo
+            if size >= GROUP_MATERIALS:
+                yield group
+                group, size = [], 0
+            if hi >= n:
+                break
+            lo = hi
+    if group:
+        yield group
+
+
 def compile_materials(
-    items: list[Item], outdir: Path | None, targets: list[str],
+    items: Iterable[Item], outdir: Path | None, targets: list[str],
     owners: dict[tuple[int, int, str | None], list[Diagnostic]] | None = None,
+    *, keep_documents: bool = True,
 ) -> tuple[dict, list[Diagnostic]]:
     """Compile every profile_COMMON material of every document for every target.
 
     `items` are (source as displayed, COLLADA version, resolved materials, diagnostics so
-    far). Writes `outdir/shaders/*` and `outdir/manifest.json`; returns the manifest and
-    all diagnostics (the input ones included, in document order). `outdir` None checks
+    far), read one group of documents at a time (`GROUP_MATERIALS`), so a generator of
+    them keeps a large batch in bounded memory. Writes `outdir/shaders/*` and
+    `outdir/manifest.json` (streamed, `fxc.manifest_stream`); returns the manifest and all
+    diagnostics (the input ones included, in document order). `outdir` None checks
     without writing anything (`fxc lint`); `owners`, when given, receives the diagnostics
     each (document index, material index, target or None) caused, for per-material reports.
+    With `keep_documents` False the returned manifest has no `documents` (the file has
+    them): what the command line needs, at a fraction of the memory.
     """
     outdir = Path(outdir) if outdir is not None else None
     all_diags: list[Diagnostic] = glslang.backend_notes()  # FXC106: CLI fallback, once
@@ -332,23 +336,73 @@ def compile_materials(
         except KeyError as exc:
             all_diags.append(make("error", "FXC116", str(exc.args[0])))
     run = _Compilation(resolved, _Writer(outdir), owners)
-    run.generate_all(items)
-    documents = []
-    for i, (source, version, materials, diags) in enumerate(items):
-        doc_diags = list(diags)
-        entries = [run.material(i, j, mat, source, doc_diags) for j, mat in enumerate(materials)]
-        documents.append({"source": source, "collada_version": version, "materials": entries,
-                          "diagnostics": [d.to_json() for d in doc_diags]})
-        all_diags += doc_diags
-    table = run.table
-    # one shape whether written or not (the Python API returns it)
-    manifest = table.manifest({"fxc": {"version": __version__},
-                               "targets": [t.name for t in resolved]}, documents)
-    if outdir is None:  # check only (`fxc lint`, the API without an output folder)
-        return manifest, all_diags
+    head = {"fxc": {"version": __version__}, "targets": [t.name for t in resolved]}
+    stream = _open_stream(outdir, all_diags)
+    documents: list[dict] = []
+    open_doc: _Document | None = None
     try:
-        write_atomic(outdir / "manifest.json", manifest_bytes(manifest))
-    except OSError as exc:
-        all_diags.append(make("error", "FXC117",
-                              f"could not write manifest.json: {exc.strerror}"))
+        for group in _groups(items):
+            run.generate_all(group)
+            for i, item, lo, hi in group:
+                if lo == 0:
+                    open_doc = _Document(item, stream, keep_documents)
+                assert open_doc is not None
+                open_doc.add(run, i, lo, hi)
+                if hi == len(item[2]):
+                    doc = open_doc.end()
+                    if keep_documents:
+                        documents.append(doc)
+                    all_diags += open_doc.diags
+    except BaseException:
+        if stream is not None:
+            stream.abort()
+        raise
+    # one shape whether written or not (the Python API returns it)
+    manifest = run.table.manifest(head, documents)
+    if not keep_documents:
+        del manifest["documents"]
+    if stream is not None:
+        try:
+            stream.finish({k: v for k, v in manifest.items() if k != "documents"})
+        except OSError as exc:
+            stream.abort()
+            all_diags.append(make("error", "FXC117",
+                                  f"could not write manifest.json: {exc.strerror}"))
     return manifest, all_diags
+
+
+def _open_stream(outdir: Path | None, diags: list[Diagnostic]) -> ManifestStream | None:
+    if outdir is None:  # check only (`fxc lint`, the API without an output folder)
+        return None
+    for folder in (outdir, outdir / "shaders"):  # what a killed run left
+        remove_stale(folder)
+    try:
+        return ManifestStream(outdir / "manifest.json")
+    except OSError as exc:
+        diags.append(make("error", "FXC117", f"could not write manifest.json: {exc.strerror}"))
+        return None
+
+
+class _Document:
+    """One document's manifest entry as its slices come, each material streamed out."""
+
+    def __init__(self, item: Item, stream: ManifestStream | None, keep: bool) -> None:
+        self.source, self.version, self.materials, diags = item
+        self.diags = list(diags)
+        self.stream = stream
+        self.entries: list[dict] | None = [] if keep else None
+
+    def add(self, run: _Compilation, i: int, lo: int, hi: int) -> None:
+        for j in range(lo, hi):
+            entry = run.material(i, j, self.materials[j], self.source, self.diags)
+            if self.stream is not None:
+                self.stream.material(entry)
+            if self.entries is not None:
+                self.entries.append(entry)
+
+    def end(self) -> dict:
+        diag_json = [d.to_json() for d in self.diags]
+        if self.stream is not None:
+            self.stream.end_document(self.source, self.version, diag_json)
+        return {"source": self.source, "collada_version": self.version,
+                "materials": self.entries or [], "diagnostics": diag_json}

@@ -1,13 +1,15 @@
 """Interrupted and concurrent runs (issue 11): kill -9 mid-run, two writers on one folder,
 an output folder that cannot be written, a full disk.
 
-fxc writes every output file atomically (`fxc.compile.write_atomic`: a temporary
-`.<name>.<random>.tmp` in the same folder, then `os.replace`) and the manifest last, so:
+fxc writes every output file atomically (`fxc.atomic`: a temporary
+`.<name>.<pid>.<random>.tmp` in the same folder, then `os.replace`; the manifest is
+streamed into one and moved last), so:
 
 - a run killed at any point leaves only whole files: each file present is byte-identical to
   the one an uninterrupted run writes at that path, the manifest is absent (a fresh folder)
   or still the previous run's, intact, naming files that exist; the only debris allowed is
-  fxc's own temporary pattern, which no manifest names (see docs/reliability.md);
+  fxc's own temporary pattern, which no manifest names and the next run into the folder
+  removes (its writer's pid is gone; see docs/reliability.md);
 - rerunning completes and gives output identical to an uninterrupted run;
 - two runs writing one folder at once leave a valid manifest, every file it names present
   and matching;
@@ -42,7 +44,8 @@ import library  # noqa: E402 - bench/library.py: a seeded material library
 
 SEED = 11
 DOCS, MATERIALS = 4, 300
-TMP = re.compile(r"^\.(?P<name>.+)\.[A-Za-z0-9_]{8}\.tmp$")  # write_atomic's mkstemp
+# fxc.atomic's temporaries: .<name>.<pid of the writer>.<mkstemp's random>.tmp
+TMP = re.compile(r"^\.(?P<name>.+)\.(?P<pid>\d+)\.[A-Za-z0-9_]{8}\.tmp$")
 STATE = ".fxc-build.json"  # fxc.build's per-document state
 pytestmark = pytest.mark.slow
 
@@ -262,20 +265,23 @@ sys.exit(main(sys.argv[1:]))
 def test_kill_inside_write_atomic_leaves_only_a_hidden_temporary(lib, compiled,
                                                                 tmp_path) -> None:
     """A kill between write_atomic's write and its os.replace (the one point where fxc
-    leaves debris): a whole `.<name>.<random>.tmp` stays, no manifest names it, and the
-    rerun's output is the reference. (The rerun does not remove it: docs/reliability.md.)"""
+    leaves debris): a whole `.<name>.<pid>.<random>.tmp` stays, no manifest names it; the
+    rerun removes it (its pid is dead) and its output is the reference."""
     out = tmp_path / "out"
     k = random.Random(f"{SEED}:replace").randrange(2, len(compiled) - 1)
     r = run([sys.executable, "-c", _DIE_IN_REPLACE.format(k=k), "compile", str(lib), "-o",
              str(out), "--no-cache"])
     assert r.returncode == -signal.SIGKILL, r.stderr[-2000:]
-    (tmp,) = leftovers(out)
+    # the shader being replaced, and the manifest being streamed (moved only at the end)
+    temps = {TMP.match(t.name)["name"]: t for t in leftovers(out)}
+    assert len(temps) == 2 and "manifest.json" in temps, temps
+    (tmp,) = (t for name, t in temps.items() if name != "manifest.json")
     name = TMP.match(tmp.name)["name"]
     assert tmp.read_bytes() == compiled[f"shaders/{name}"]  # whole: it was written out
     check_whole(out, compiled, None)
     assert run(fxc("compile", str(lib), "-o", str(out), "--no-cache")).returncode == 0
     assert tree(out) == compiled
-    assert all(p.name not in compiled["manifest.json"].decode() for p in leftovers(out))
+    assert leftovers(out) == []
 
 
 # ------------------------------------------------------------------ fxc build

@@ -163,3 +163,64 @@ def test_newparam_sids_and_semantics_are_the_materials(tmp_path) -> None:
         assert ub["source"] == {"channel": "diffuse", "param": "b-colour"}
         assert "semantic" not in ub and ub["value"] == [0.0, 0.0, 1.0, 1.0]
     assert len(manifest["programs"]) == len(TARGETS)
+
+
+# --------------------------------------------------------------------------- streaming
+
+
+def _corpus_items() -> list:
+    from corpus import all_documents, corpus_dir
+
+    docs = resolve_files([corpus_dir() / p for p in all_documents()], corpus_dir())
+    return [(d.source, d.collada_version, list(d.materials), list(d.diagnostics))
+            for d in docs]
+
+
+def test_streamed_manifest_is_the_manifest_bytes_whatever_the_grouping(tmp_path,
+                                                                         monkeypatch) -> None:
+    """The manifest is written a material at a time (fxc.manifest_stream); its bytes must
+    be exactly manifest_bytes of the returned manifest, for the whole conformance corpus,
+    with the default groups and with groups of 2 materials (documents cut in slices,
+    several documents a group, documents without materials)."""
+    import fxc.compile
+
+    items = _corpus_items()
+    items.insert(3, ("empty.dae", "1.4.1", [], []))  # a document without materials
+    assert max(len(it[2]) for it in items) > 2  # some cut into slices
+    manifest, _ = compile_materials(items, tmp_path / "a", TARGETS)
+    written = (tmp_path / "a" / "manifest.json").read_bytes()
+    assert written == manifest_bytes(manifest)
+    monkeypatch.setattr(fxc.compile, "GROUP_MATERIALS", 2)
+    again, _ = compile_materials(items, tmp_path / "b", TARGETS)
+    assert (tmp_path / "b" / "manifest.json").read_bytes() == written
+    assert again == manifest
+    lean, _ = compile_materials(items, tmp_path / "c", TARGETS, keep_documents=False)
+    assert "documents" not in lean and lean["programs"] == manifest["programs"]
+    assert (tmp_path / "c" / "manifest.json").read_bytes() == written
+
+
+def test_a_generator_of_documents_is_read_a_group_at_a_time(tmp_path, monkeypatch) -> None:
+    """Bounded memory: when a group is generated, the documents of later groups have not
+    been asked for yet (the CLI resolves them in that generator)."""
+    import fxc.compile
+
+    items = _corpus_items()
+    monkeypatch.setattr(fxc.compile, "GROUP_MATERIALS", 50)
+    asked: list[int] = []
+
+    def lazily():
+        for i, item in enumerate(items):
+            asked.append(i)
+            yield item
+
+    seen: list[tuple[int, int]] = []  # (last index asked, last index in the group)
+    real = fxc.compile._Compilation.generate_all
+
+    def spy(self, group):
+        seen.append((asked[-1], group[-1][0]))
+        return real(self, group)
+
+    monkeypatch.setattr(fxc.compile._Compilation, "generate_all", spy)
+    compile_materials(lazily(), tmp_path, TARGETS, keep_documents=False)
+    assert len(seen) > 5 and asked == list(range(len(items)))
+    assert all(last_asked == last_in_group for last_asked, last_in_group in seen)

@@ -218,7 +218,7 @@ def _build_one(path: Path, root: Path, outdir: Path, rel: str, targets: Sequence
     loader = Loader(root)  # one per document: what it found is this document's dependencies
     doc = resolve_file(loader, path)
     item = (doc.source, doc.collada_version, list(doc.materials), list(doc.diagnostics))
-    manifest, diags = compile_materials([item], folder, list(targets))
+    manifest, diags = compile_materials([item], folder, list(targets), keep_documents=False)
     notes = [d for d in diags if d.file is None and d.severity == "info"]
     mine = [d for d in diags if d not in notes]
     outputs = _outputs(manifest)
@@ -270,7 +270,7 @@ def build(inputs: Sequence[Path], outdir: Path, root: Path,
     Never raises for a bad document (its problems are its diagnostics); OSError only when
     OUTDIR itself cannot be written.
     """
-    from ..compile import write_atomic
+    from ..atomic import remove_stale, write_atomic
 
     start = time.perf_counter()
     runs0 = _stage_runs()
@@ -295,6 +295,7 @@ def build(inputs: Sequence[Path], outdir: Path, root: Path,
         if progress is not None:
             progress(k + 1, len(inputs), res)
     _forget_deleted(outdir, {outdir / _rel(p, root) for p in inputs})
+    remove_stale(outdir)  # a killed build's index temporary (document folders: compile's)
     write_atomic(outdir / INDEX, _index(results))
     return BuildResult(tuple(results), _stage_runs() - runs0,
                        cache.STATS["stage_hits"] - hits0, time.perf_counter() - start,

@@ -1,0 +1,104 @@
+"""Whole files only: every output fxc writes goes through a temporary file and os.replace.
+
+A reader, a build engine or a run killed part-way (`kill -9`, a full disk) sees the old
+file or the new one, never half of either. Two runs writing one folder at once each
+replace whole files (the last one wins per file); nothing is locked. A temporary file is
+named after the file it will become and the process writing it
+(`.manifest.json.<pid>.<random>.tmp`), so a later run can remove the ones a killed
+process left (`remove_stale`) without touching those of a run still going.
+"""
+
+from __future__ import annotations
+
+import errno
+import os
+import re
+import stat
+import tempfile
+from pathlib import Path
+from typing import BinaryIO
+
+_TEMP = re.compile(r"^\..+\.(\d+)\.[^.]+\.tmp$")
+
+
+def check_replaceable(path: Path) -> None:
+    """Refuse to replace anything but a regular file (or a link, or nothing)."""
+    try:
+        mode = os.lstat(path).st_mode
+    except FileNotFoundError:
+        return
+    if not (stat.S_ISREG(mode) or stat.S_ISLNK(mode)):
+        # os.replace would swap a FIFO or a device node (as root: -o /dev/null) for a file
+        raise OSError(errno.EEXIST, "exists and is not a regular file (a device, FIFO, "
+                      "socket or folder); refused", str(path))
+
+
+def temporary_for(path: Path) -> tuple[str, BinaryIO]:
+    """A new temporary file beside `path`, open for writing."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.{os.getpid()}.",
+                               suffix=".tmp")
+    return tmp, os.fdopen(fd, "wb")
+
+
+def discard(tmp: str) -> None:
+    try:
+        os.unlink(tmp)
+    except OSError:
+        pass
+
+
+def write_atomic(path: Path, data: bytes) -> None:
+    """Write `data` to `path` via a temporary file in the same directory and os.replace.
+
+    An identical existing file is left alone (its mtime too), which keeps incremental
+    builds quiet.
+    """
+    check_replaceable(path)
+    try:
+        if path.is_file() and path.stat().st_size == len(data) and path.read_bytes() == data:
+            return
+    except OSError:
+        pass
+    tmp, f = temporary_for(path)
+    try:
+        with f:
+            f.write(data)
+        os.chmod(tmp, 0o644)
+        os.replace(tmp, path)
+    except BaseException:
+        discard(tmp)
+        raise
+
+
+def remove_stale(folder: Path) -> int:
+    """Remove the temporary files of processes that no longer run; how many went."""
+    removed = 0
+    try:
+        names = os.listdir(folder)
+    except OSError:
+        return 0
+    for name in names:
+        m = _TEMP.match(name)
+        if m is None or _alive(int(m.group(1))):
+            continue
+        try:
+            os.unlink(folder / name)
+            removed += 1
+        except OSError:
+            pass
+    return removed
+
+
+def _alive(pid: int) -> bool:
+    if pid == os.getpid():
+        return True
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:  # another user's: alive
+        return True
+    except OverflowError:
+        return False
+    return True

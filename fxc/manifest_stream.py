@@ -1,0 +1,113 @@
+"""Write `manifest.json` as the compile goes, a material at a time, never whole in memory.
+
+A library's manifest is tens of megabytes; as one dict tree it cost several times that in
+memory, then again as one string and one bytes object. Each material entry is encoded as
+soon as it is made (and may then be dropped), each document when its last material is
+done, and the programs at the end. The bytes are exactly `fxc.compile.manifest_bytes`'
+(sorted keys, compact separators), which the tests check: the top-level keys after
+`documents` (format, fxc, programs, targets, version) all sort after it, and in a
+document `materials` comes after `diagnostics`, which are complete only once its
+materials are, so a document's material texts wait in a spool until then.
+
+The file is written to a temporary file in the output folder and moved over the old one
+with `os.replace` when complete (an identical old file is left alone, its mtime too), so
+a reader, or a run killed part-way, only ever sees a whole manifest.
+"""
+
+from __future__ import annotations
+
+import filecmp
+import json
+import os
+import shutil
+import tempfile
+from pathlib import Path
+
+from .atomic import check_replaceable, discard, temporary_for
+
+SPOOL_BYTES = 8 << 20
+_ENCODE = json.JSONEncoder(sort_keys=True, separators=(",", ":"), ensure_ascii=False).encode
+
+
+def dumps(value) -> str:
+    """One value as the manifest spells it."""
+    return _ENCODE(value)
+
+
+class ManifestStream:
+    """Opened on the manifest's path; then per document `material(...)` for each of its
+    entries and `end_document`; then `finish` (or `abort`). A failed write (a full disk)
+    stops the writing, and `finish` raises it: the batch goes on, the old file stays."""
+
+    def __init__(self, path: Path) -> None:
+        self.path = path
+        check_replaceable(path)
+        self.tmp, f = temporary_for(path)
+        self.file = f
+        self.count = 0
+        self._spool()
+        self.error: OSError | None = None  # a failed write (a full disk): raised by finish
+        self._write('{"documents":[')
+
+    def _write(self, text: str) -> None:
+        if self.error is not None:
+            return
+        try:
+            self.file.write(text.encode("utf-8"))
+        except OSError as exc:  # the batch goes on; finish() reports it, nothing moves
+            self.error = exc
+
+    def _spool(self) -> None:
+        # a document's materials, until its diagnostics are known: in memory up to
+        # SPOOL_BYTES, then in a temporary file beside the manifest
+        self.materials = tempfile.SpooledTemporaryFile(SPOOL_BYTES, dir=self.path.parent)
+        self.n_materials = 0
+
+    def material(self, entry: dict) -> None:
+        self.materials.write((("," if self.n_materials else "") + dumps(entry))
+                             .encode("utf-8"))
+        self.n_materials += 1
+
+    def end_document(self, source: str, version: str, diagnostics: list[dict]) -> None:
+        head = {"collada_version": version, "diagnostics": diagnostics}
+        self._write(("," if self.count else "") + dumps(head)[:-1] + ',"materials":[')
+        self.materials.seek(0)
+        if self.error is None:
+            try:
+                shutil.copyfileobj(self.materials, self.file, 1 << 20)
+            except OSError as exc:
+                self.error = exc
+        self.materials.close()
+        self._write('],"source":' + dumps(source) + "}")
+        self._spool()
+        self.count += 1
+
+    def finish(self, rest: dict) -> None:
+        """Write the other top-level keys and move the file into place."""
+        if any(k <= "documents" for k in rest):
+            raise ValueError("manifest keys must sort after 'documents' to be streamed")
+        tail = dumps(rest)
+        self._write("]" + ("," + tail[1:] if len(tail) > 2 else "}") + "\n")
+        if self.error is None:
+            try:
+                self.file.close()
+            except OSError as exc:
+                self.error = exc
+        if self.error is not None:
+            raise self.error
+        try:
+            if self.path.is_file() and filecmp.cmp(self.tmp, self.path, shallow=False):
+                discard(self.tmp)  # unchanged: keep the old file and its mtime
+                return
+        except OSError:
+            pass
+        os.chmod(self.tmp, 0o644)
+        os.replace(self.tmp, self.path)
+
+    def abort(self) -> None:
+        """Leave the old manifest as it was and remove the partial one."""
+        try:
+            self.file.close()
+        except OSError:
+            pass
+        discard(self.tmp)
