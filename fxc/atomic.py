@@ -18,7 +18,7 @@ import tempfile
 from pathlib import Path
 from typing import BinaryIO
 
-_TEMP = re.compile(r"^\..+\.(\d+)\.[^.]+\.tmp$")
+_TEMP = re.compile(r"^\..+\.(\d+)\.[^.]+\.tmp$")  # .<name>.<pid>.<random>.tmp
 
 
 def check_replaceable(path: Path) -> None:
@@ -65,6 +65,44 @@ def write_atomic(path: Path, data: bytes) -> None:
         with f:
             f.write(data)
         os.chmod(tmp, 0o644)
+        os.replace(tmp, path)
+    except BaseException:
+        discard(tmp)
+        raise
+
+
+def link_atomic(first: Path, path: Path, data: bytes) -> None:
+    """`path` as a hard link to `first`, a whole file already written with `data` (a build
+    writes one shader into many document trees: one inode, one write), atomically like
+    write_atomic; written as a copy where links are not possible."""
+    try:
+        os.link(first, path)  # a new name: whole at once (one system call, the common case)
+        return
+    except FileNotFoundError:
+        if not os.path.exists(first):
+            write_atomic(path, data)
+            return
+        path.parent.mkdir(parents=True, exist_ok=True)
+        return link_atomic(first, path, data)
+    except FileExistsError:
+        pass
+    except OSError:  # no links here (another file system, EPERM, EMLINK): a copy
+        write_atomic(path, data)
+        return
+    check_replaceable(path)
+    try:
+        if os.path.samefile(first, path) or path.read_bytes() == data:
+            return  # already this file, or the same bytes: left alone, its mtime too
+    except OSError:
+        pass
+    tmp = f"{path.parent}/.{path.name}.{os.getpid()}.{os.urandom(4).hex()}.tmp"
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        os.link(first, tmp)
+    except OSError:
+        write_atomic(path, data)
+        return
+    try:
         os.replace(tmp, path)
     except BaseException:
         discard(tmp)

@@ -13,15 +13,16 @@ from __future__ import annotations
 
 import hashlib
 import json
-from collections.abc import Iterable, Iterator
+from collections.abc import Callable, Iterable, Iterator
+from dataclasses import dataclass
 from itertools import count
 from pathlib import Path
 
 from . import __version__, glslang, programmable
-from .atomic import remove_stale, write_atomic
+from .atomic import link_atomic, remove_stale, write_atomic
 from .diagnostics import make
 from .generate import MaterialBinding, ProgramVariant, generate_parts
-from .manifest import ProgramTable, program_id
+from .manifest import ProgramTable, program_files, program_id
 from .manifest_stream import ManifestStream
 from .model import PROGRAMMABLE_PROFILES, Diagnostic, ResolvedMaterial
 from .targets import Target, load_target
@@ -36,22 +37,51 @@ def manifest_bytes(manifest: dict) -> bytes:
             + "\n").encode()
 
 
-class _Writer:
-    """Writes each distinct shader once per run and checks it with the tools once."""
+def _not_written(rel: str, exc: OSError) -> Diagnostic:
+    return make("error", "FXC117", f"could not write {rel}: {exc.strerror}", file=rel)
 
-    def __init__(self, outdir: Path | None) -> None:
+
+class _Writer:
+    """Writes each distinct shader once per run and checks it with the tools once.
+
+    With one output folder, a file is written when it is first made. With a folder per
+    document (`fxc build`), the files are kept (`blobs`) and each document's are placed in
+    its folder when it is done (`place`): written once, hard-linked into the others."""
+
+    def __init__(self, outdir: Path | None, per_document: bool = False) -> None:
         self.outdir = outdir  # None: check only (`fxc lint`), nothing is written
         self.done: dict[str, tuple[dict, list[Diagnostic]]] = {}
         self.reported: set[tuple[str, str]] = set()
+        self.blobs: dict[str, bytes] | None = {} if per_document else None
+        self.placed: dict[str, Path] = {}
 
     def _write(self, rel: str, data: bytes, diags: list[Diagnostic]) -> None:
+        if self.blobs is not None:
+            self.blobs[rel] = data
         if self.outdir is None:
             return
         try:
             write_atomic(self.outdir / rel, data)
         except OSError as exc:
-            diags.append(make("error", "FXC117", f"could not write {rel}: {exc.strerror}",
-                              file=rel))
+            diags.append(_not_written(rel, exc))
+
+    def place(self, folder: Path, rels: Iterable[str], diags: list[Diagnostic]) -> None:
+        """Put the files `rels` (made in this run) into a document's `folder`."""
+        assert self.blobs is not None
+        for rel in sorted(rels):
+            data = self.blobs.get(rel)
+            if data is None:
+                continue
+            first = self.placed.get(rel)
+            try:
+                if first is None:
+                    write_atomic(folder / rel, data)
+                    self.placed[rel] = folder / rel
+                else:
+                    link_atomic(first, folder / rel, data)
+            except OSError as exc:
+                diags.append(_not_written(rel, exc))
+
 
     def stage(self, text: str, stage: str, target: Target, prog: ProgramVariant
               ) -> tuple[dict, list[Diagnostic]]:
@@ -310,6 +340,34 @@ def _groups(items: Iterable[Item]) -> Iterator[list[Slice]]:
         yield group
 
 
+def _start(targets: list[str], writer: _Writer, owners) -> tuple[_Compilation, dict,
+                                                                  list[Diagnostic]]:
+    all_diags: list[Diagnostic] = glslang.backend_notes()  # FXC106: CLI fallback, once
+    resolved: list[Target] = []
+    for name in targets:
+        try:
+            resolved.append(load_target(name))
+        except KeyError as exc:
+            all_diags.append(make("error", "FXC116", str(exc.args[0])))
+    head = {"fxc": {"version": __version__}, "targets": [t.name for t in resolved]}
+    return _Compilation(resolved, writer, owners), head, all_diags
+
+
+def _documents(run: _Compilation, items: Iterable[Item],
+               opened: Callable[[int, Item], _Document]) -> Iterator[_Document]:
+    """Every document compiled, group by group, each yielded when its last slice is done."""
+    doc: _Document | None = None
+    for group in _groups(items):
+        run.generate_all(group)
+        for i, item, lo, hi in group:
+            if lo == 0:
+                doc = opened(i, item)
+            assert doc is not None
+            doc.add(run, i, lo, hi)
+            if hi == len(item[2]):
+                yield doc
+
+
 def compile_materials(
     items: Iterable[Item], outdir: Path | None, targets: list[str],
     owners: dict[tuple[int, int, str | None], list[Diagnostic]] | None = None,
@@ -328,31 +386,16 @@ def compile_materials(
     them): what the command line needs, at a fraction of the memory.
     """
     outdir = Path(outdir) if outdir is not None else None
-    all_diags: list[Diagnostic] = glslang.backend_notes()  # FXC106: CLI fallback, once
-    resolved: list[Target] = []
-    for name in targets:
-        try:
-            resolved.append(load_target(name))
-        except KeyError as exc:
-            all_diags.append(make("error", "FXC116", str(exc.args[0])))
-    run = _Compilation(resolved, _Writer(outdir), owners)
-    head = {"fxc": {"version": __version__}, "targets": [t.name for t in resolved]}
+    run, head, all_diags = _start(targets, _Writer(outdir), owners)
     stream = _open_stream(outdir, all_diags)
     documents: list[dict] = []
-    open_doc: _Document | None = None
     try:
-        for group in _groups(items):
-            run.generate_all(group)
-            for i, item, lo, hi in group:
-                if lo == 0:
-                    open_doc = _Document(item, stream, keep_documents)
-                assert open_doc is not None
-                open_doc.add(run, i, lo, hi)
-                if hi == len(item[2]):
-                    doc = open_doc.end()
-                    if keep_documents:
-                        documents.append(doc)
-                    all_diags += open_doc.diags
+        for doc in _documents(run, items, lambda i, item: _Document(item, stream,
+                                                                    keep_documents)):
+            entry = doc.end()
+            if keep_documents:
+                documents.append(entry)
+            all_diags += doc.diags
     except BaseException:
         if stream is not None:
             stream.abort()
@@ -362,13 +405,60 @@ def compile_materials(
     if not keep_documents:
         del manifest["documents"]
     if stream is not None:
-        try:
-            stream.finish({k: v for k, v in manifest.items() if k != "documents"})
-        except OSError as exc:
-            stream.abort()
-            all_diags.append(make("error", "FXC117",
-                                  f"could not write manifest.json: {exc.strerror}"))
+        _finish(stream, {k: v for k, v in manifest.items() if k != "documents"}, all_diags)
     return manifest, all_diags
+
+
+@dataclass(frozen=True)
+class DocumentOutput:
+    """What `compile_each` wrote for one document (what `fxc build` records of it)."""
+
+    index: int
+    folder: Path
+    programs: tuple[str, ...]  # the ids its materials name
+    outputs: frozenset[str]  # its shader files, relative to `folder`
+    diagnostics: tuple[Diagnostic, ...]  # its own (the run's notes are returned instead)
+
+
+def compile_each(items: Iterable[Item], folder_of: Callable[[int, str], Path],
+                 targets: list[str], on_document: Callable[[DocumentOutput], None]
+                 ) -> list[Diagnostic]:
+    """Compile each document into a folder of its own, `folder_of(index, source)`: exactly
+    the files `compile_materials([item], folder, ...)` writes for it alone, in one run for
+    all of them (each distinct text generated, compiled and checked once, written once
+    and hard-linked into the other folders that need it). `on_document` is called as each
+    is done; returns the diagnostics about the run rather than a document (FXC106...)."""
+    writer = _Writer(None, per_document=True)
+    run, head, notes = _start(targets, writer, None)
+    run_errors = [d for d in notes if d.severity == "error"]  # FXC116: each document's too
+
+    def opened(i: int, item: Item) -> _Document:
+        writer.reported.clear()  # tool-missing errors once per document, as alone
+        doc = _Document(item, None, False)
+        doc.folder = folder_of(i, item[0])
+        doc.stream = _open_stream(doc.folder, doc.diags)
+        return doc
+
+    for doc in _documents(run, items, opened):
+        programs = {pid: run.table.programs[pid] for pid in sorted(doc.pids)}
+        outputs = program_files(programs)
+        writer.place(doc.folder, outputs, doc.diags)
+        doc.end()
+        if doc.stream is not None:
+            _finish(doc.stream, run.table.manifest(head, []) | {"programs": programs},
+                    doc.diags, skip=("documents",))
+        on_document(DocumentOutput(doc.index, doc.folder, tuple(programs), frozenset(outputs),
+                                   tuple(run_errors + doc.diags)))
+    return notes
+
+
+def _finish(stream: ManifestStream, manifest: dict, diags: list[Diagnostic],
+            skip: tuple[str, ...] = ()) -> None:
+    try:
+        stream.finish({k: v for k, v in manifest.items() if k not in skip})
+    except OSError as exc:
+        stream.abort()
+        diags.append(make("error", "FXC117", f"could not write manifest.json: {exc.strerror}"))
 
 
 def _open_stream(outdir: Path | None, diags: list[Diagnostic]) -> ManifestStream | None:
@@ -391,10 +481,16 @@ class _Document:
         self.diags = list(diags)
         self.stream = stream
         self.entries: list[dict] | None = [] if keep else None
+        self.index = -1
+        self.folder: Path | None = None
+        self.pids: set[str] = set()  # the programs its materials name
 
     def add(self, run: _Compilation, i: int, lo: int, hi: int) -> None:
+        self.index = i
         for j in range(lo, hi):
             entry = run.material(i, j, self.materials[j], self.source, self.diags)
+            self.pids.update(t["program"] for t in entry["targets"].values()
+                             if t.get("program") is not None)
             if self.stream is not None:
                 self.stream.material(entry)
             if self.entries is not None:

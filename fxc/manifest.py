@@ -199,6 +199,19 @@ class ProgramTable:
                 "programs": dict(sorted(self.programs.items())), "documents": documents}
 
 
+def program_files(programs: dict) -> set[str]:
+    """Every shader file `programs` (a manifest's, or part of one) names, relative to the
+    manifest's folder: the stage files, the only place compact manifests keep them."""
+    found: set[str] = set()
+    for program in programs.values():
+        for p in program.get("passes", ()):
+            for stage in (p.get("stages") or {}).values():
+                if isinstance(stage, dict):
+                    found.update(v for k, v in stage.items() if k in ("source", "spirv")
+                                 and isinstance(v, str))
+    return found
+
+
 def compact(full: dict) -> dict:
     """The written manifest from one whose material targets carry full `passes`."""
     table = ProgramTable()

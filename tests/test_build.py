@@ -13,9 +13,9 @@ import pytest
 
 import fxc
 from build_tree import ALL, IMAGE_USERS, INCLUDE_USERS, make_tree, snapshot
-from fxc import build as fxbuild
 from fxc import depfile, glslang
 from fxc.cli import main
+from fxc.manifest import program_files
 
 REPO = Path(__file__).resolve().parent.parent
 
@@ -58,6 +58,21 @@ def test_document_output_equals_fxc_compile(tree: Path) -> None:
         assert sorted(p.name for p in (mine / "shaders").iterdir()) == shaders
 
 
+def test_documents_sharing_a_shader_share_one_file(tree: Path) -> None:
+    """The stale documents compile in one run: a shader two documents use is written once
+    and hard-linked into the other tree (same bytes as compiling each alone, above), and
+    every document's every shader file is whole and named by its content."""
+    assert run_build() == 0
+    inodes: dict[str, set[int]] = {}
+    for manifest in (tree / "out").rglob("manifest.json"):
+        for p in (manifest.parent / "shaders").iterdir():
+            inodes.setdefault(p.name, set()).add(p.stat().st_ino)
+    shared = {name: ino for name, ino in inodes.items()
+              if sum(1 for _ in (tree / "out").rglob(f"shaders/{name}")) > 1}
+    assert shared, "the test tree's documents share no shader"
+    assert all(len(ino) == 1 for ino in shared.values()), shared
+
+
 def test_changed_include_rebuilds_its_users_only(tree: Path,
                                                  capsys: pytest.CaptureFixture) -> None:
     run_build()
@@ -73,7 +88,7 @@ def test_changed_include_rebuilds_its_users_only(tree: Path,
     # the old shader files of a rebuilt document are pruned, the new ones are named
     for name in INCLUDE_USERS:
         folder = tree / "out" / "assets" / name
-        named = fxbuild._outputs(json.loads((folder / "manifest.json").read_bytes()))
+        named = program_files(json.loads((folder / "manifest.json").read_bytes())["programs"])
         assert {f"shaders/{p.name}" for p in (folder / "shaders").iterdir()} == named
 
 

@@ -9,9 +9,12 @@
 Why one self-contained tree per document rather than one shared shader pool: each tree is
 byte for byte what `fxc compile` makes for that document alone, so a document's output
 can be shipped, diffed or produced by a Ninja/Bazel edge of its own with the same result;
-stale files are pruned per document with no pool-wide garbage collection; and a shader
-file costs a few KB, duplicated only across documents (the persistent cache, fxc.cache,
-keeps it from being compiled more than once).
+stale files are pruned per document with no pool-wide garbage collection. The stale
+documents are compiled in one run (`fxc.compile.compile_each`): each distinct text is
+generated, compiled and checked once, written once, and hard-linked into every other
+document tree that uses it (a copy where the file system has no links), so a shared
+shader costs one inode, and the persistent cache (fxc.cache) keeps it from being
+compiled again in later builds.
 
 A document is rebuilt when its state is missing, was made by another fxc (version and
 code), glslang, target list or asset root, or one of its dependencies changed: every file
@@ -180,19 +183,6 @@ def _diag(d: dict) -> Diagnostic:
     return Diagnostic(d["severity"], d["code"], d["message"], d.get("file"), d.get("line"))
 
 
-def _outputs(manifest: dict) -> set[str]:
-    """Every shader file a manifest names (relative to its folder): the stage files of its
-    programs, the only place compact manifests keep them."""
-    found: set[str] = set()
-    for program in manifest.get("programs", {}).values():
-        for p in program.get("passes", ()):
-            for stage in (p.get("stages") or {}).values():
-                if isinstance(stage, dict):
-                    found.update(v for k, v in stage.items() if k in ("source", "spirv")
-                                 and isinstance(v, str))
-    return found
-
-
 def _prune(folder: Path, keep: set[str]) -> None:
     """Remove the shader files an earlier build of this document wrote and this one did not."""
     shaders = folder / "shaders"
@@ -206,43 +196,62 @@ def _prune(folder: Path, keep: set[str]) -> None:
                 pass
 
 
-def _build_one(path: Path, root: Path, outdir: Path, rel: str, targets: Sequence[str],
-               config: dict) -> tuple[DocumentResult, list[Diagnostic]]:
-    """Load, resolve and compile one document into OUTDIR/<rel>/; write depfile and state."""
-    from ..compile import compile_materials, write_atomic
+@dataclass
+class _Pending:
+    """A stale document between being read and its output being done."""
+
+    k: int  # its place among the inputs
+    path: Path
+    rel: str
+    loader: object  # fxc.document.Loader: what it found is the document's dependencies
+    taken: int  # time.time_ns() before it was read
+    doc: object  # fxc.model.ResolvedDocument
+
+
+def _read_stale(stale: list[tuple[int, Path, str]], root: Path,
+                pending: dict[int, _Pending]):
+    """The stale documents as compile items, each read when the compile asks for it."""
     from ..document import Loader
     from ..pipeline import resolve_file
 
-    folder = outdir / rel
-    taken = time.time_ns()
-    loader = Loader(root)  # one per document: what it found is this document's dependencies
-    doc = resolve_file(loader, path)
-    item = (doc.source, doc.collada_version, list(doc.materials), list(doc.diagnostics))
-    manifest, diags = compile_materials([item], folder, list(targets), keep_documents=False)
-    notes = [d for d in diags if d.file is None and d.severity == "info"]
-    mine = [d for d in diags if d not in notes]
-    outputs = _outputs(manifest)
-    _prune(folder, outputs)
+    for n, (k, path, rel) in enumerate(stale):
+        taken = time.time_ns()
+        loader = Loader(root)  # one per document: what it found is this document's deps
+        doc = resolve_file(loader, path)
+        pending[n] = _Pending(k, path, rel, loader, taken, doc)
+        yield doc.source, doc.collada_version, list(doc.materials), list(doc.diagnostics)
+
+
+def _record(p: _Pending, out, config: dict) -> tuple[DocumentResult, list[Diagnostic]]:
+    """After a document's tree is written (`out`: a compile.DocumentOutput): prune what an
+    earlier build left there, write its depfile and its state."""
+    from ..atomic import write_atomic
+
+    notes = [d for d in out.diagnostics if d.file is None and d.severity == "info"]
+    mine = [d for d in out.diagnostics if d not in notes]
+    folder, path, loader = out.folder, p.path, p.loader
+    _prune(folder, set(out.outputs))
     found = depfile.existing(list(loader.found))
     if not found or found[0] != Path(os.path.realpath(path)):
-        found = [p for p in (Path(os.path.realpath(path)),) if p.is_file()] + found
+        found = [q for q in (Path(os.path.realpath(path)),) if q.is_file()] + found
     manifest_path = folder / "manifest.json"
     try:
         depfile.write(folder / "manifest.json.d", depfile.as_run(manifest_path), found)
     except (depfile.DepfileError, OSError) as exc:
         mine.append(depfile.problem(folder / "manifest.json.d", exc))
-    result = DocumentResult(doc.source, f"{rel}/manifest.json", True,
-                            len(doc.materials), tuple(manifest.get("programs", {})), tuple(mine))
-    deps = [fingerprint(p) for p in found]
+    result = DocumentResult(p.doc.source, f"{p.rel}/manifest.json", True,
+                            len(p.doc.materials), out.programs, tuple(mine))
+    deps = [fingerprint(q) for q in found]
     # a file changed while this build read it: its hash may be of bytes the output does not
     # reflect, so the next build must not trust it (nor a tool problem, nor a failed write)
-    moved = any(d["mtime_ns"] > taken for d in deps)
-    state = {"version": STATE_VERSION, "config": config, "taken_ns": taken, "deps": deps,
-             "missing": sorted(str(p) for p in loader.missing if not p.exists()),
+    moved = any(d["mtime_ns"] > p.taken for d in deps)
+    state = {"version": STATE_VERSION, "config": config, "taken_ns": p.taken, "deps": deps,
+             "missing": sorted(str(q) for q in loader.missing if not q.exists()),
              "retry": moved or any(d.code in ("FXC102", "FXC104", "FXC117")
-                                   for d in [*diags, *mine]),
-             "outputs": sorted(outputs), "source": doc.source, "materials": result.materials,
-             "programs": list(result.programs), "diagnostics": [d.to_json() for d in mine]}
+                                   for d in [*out.diagnostics, *mine]),
+             "outputs": sorted(out.outputs), "source": p.doc.source,
+             "materials": result.materials, "programs": list(result.programs),
+             "diagnostics": [d.to_json() for d in mine]}
     write_atomic(folder / STATE, json.dumps(state, sort_keys=True, indent=1).encode() + b"\n")
     return result, notes
 
@@ -278,26 +287,45 @@ def build(inputs: Sequence[Path], outdir: Path, root: Path,
     root = Path(root).resolve()
     outdir = Path(outdir)
     config = _config(root, targets)
-    results: list[DocumentResult] = []
+    results: dict[int, DocumentResult] = {}
     notes: dict[Diagnostic, None] = {}
+
+    def finished(k: int, res: DocumentResult) -> None:
+        if strict:
+            res = DocumentResult(res.source, res.manifest, res.rebuilt, res.materials,
+                                 res.programs, tuple(strict_diags(res.diagnostics)))
+        results[k] = res
+        if progress is not None:
+            progress(len(results), len(inputs), res)
+
+    stale: list[tuple[int, Path, str]] = []
     for k, path in enumerate(inputs):
         rel = _rel(path, root)
         state = _read_state(outdir / rel / STATE)
         if _fresh(state, config, Path(os.path.realpath(path)), outdir / rel):
-            res = _from_state(state, rel)
+            finished(k, _from_state(state, rel))
         else:
-            res, more = _build_one(path, root, outdir, rel, targets, config)
+            stale.append((k, path, rel))
+    if stale:
+        from ..compile import compile_each
+
+        pending: dict[int, _Pending] = {}
+
+        def done(out) -> None:
+            p = pending.pop(out.index)
+            res, more = _record(p, out, config)
             notes.update(dict.fromkeys(more))
-        if strict:
-            res = DocumentResult(res.source, res.manifest, res.rebuilt, res.materials,
-                                 res.programs, tuple(strict_diags(res.diagnostics)))
-        results.append(res)
-        if progress is not None:
-            progress(k + 1, len(inputs), res)
+            finished(p.k, res)
+
+        run_notes = compile_each(_read_stale(stale, root, pending),
+                                 lambda n, _source: outdir / pending[n].rel, list(targets),
+                                 done)
+        notes.update(dict.fromkeys(d for d in run_notes if d.file is None))
+    results_list = [results[k] for k in sorted(results)]
     _forget_deleted(outdir, {outdir / _rel(p, root) for p in inputs})
     remove_stale(outdir)  # a killed build's index temporary (document folders: compile's)
-    write_atomic(outdir / INDEX, _index(results))
-    return BuildResult(tuple(results), _stage_runs() - runs0,
+    write_atomic(outdir / INDEX, _index(results_list))
+    return BuildResult(tuple(results_list), _stage_runs() - runs0,
                        cache.STATS["stage_hits"] - hits0, time.perf_counter() - start,
                        tuple(notes))
 
