@@ -28,7 +28,7 @@ from .interface import (
     TRANSFORMS,
     Block,
 )
-from .manifest import material_states, merge_tree, split_states
+from .manifest import derived, material_states, merge_tree, split_states
 from .model import (
     CHANNELS,
     DEFAULT_SAMPLER_STATES,
@@ -79,12 +79,14 @@ class UniformInfo:
     semantic: str | None = None
     value: tuple | None = None
     texture: str | None = None  # the sampler that replaces this value, if any
+    applied: bool | None = None  # a channel's: whether this program's shading reads it
 
     def to_json(self) -> dict:
         """Optional keys that would be null are left out (the manifest repeats this a lot)."""
         out: dict = {"name": self.name, "type": self.type, "source": dict(self.source)}
         optional = {"block": self.block, "offset": self.offset, "array_size": self.array_size,
-                    "semantic": self.semantic, "texture": self.texture}
+                    "semantic": self.semantic, "texture": self.texture,
+                    "applied": self.applied}
         out.update({k: v for k, v in optional.items() if v is not None})
         if self.value is not None:
             out["value"] = list(self.value)
@@ -224,13 +226,14 @@ class ProgramVariant:
         """The one material's full program: this variant with `binding`'s values put in."""
         uniforms = []
         for u in self.uniforms:
-            own = binding.uniforms.get(u.name)
+            own = derived("uniforms", u.to_json(), binding.values)
             if own is not None:
                 u = replace(u, value=tuple(own["value"]),
                             source={**u.source, "param": own.get("source", {}).get("param")},
                             semantic=own.get("semantic"))
             uniforms.append(u)
-        samplers = tuple(replace(s, **binding.samplers[s.name]) for s in self.samplers)
+        samplers = tuple(replace(s, **derived("samplers", s.program_json(), binding.values),
+                                 **binding.samplers[s.name]) for s in self.samplers)
         return GeneratedProgram(
             target=self.target, vertex=self.vertex, fragment=self.fragment,
             uniforms=tuple(uniforms), blocks=self.blocks, samplers=samplers,
@@ -242,19 +245,20 @@ class ProgramVariant:
 @dataclass(frozen=True)
 class MaterialBinding:
     """One material's side of a `ProgramVariant`: what it uploads and binds, and what was
-    found generating it. `uniforms`, `samplers` and `states` are by name, in the shape of
-    the manifest's material part of a pass (`fxc.manifest.MATERIAL_FIELDS`)."""
+    found generating it. `values` holds every channel's value, newparam, and for a
+    texture its sampler's sid, image and COLLADA states: the program's uniforms and
+    samplers take theirs from it (`fxc.manifest.derived`). `samplers` (by name: the
+    states in the target's spelling) and `states` (the blend constant) are the rest, in
+    the shape of the manifest's material part of a pass."""
 
     values: dict
-    uniforms: dict[str, dict]
     samplers: dict[str, dict]
     states: dict
     diagnostics: tuple[Diagnostic, ...] = ()
 
     def pass_json(self) -> dict:
         """The material's part of the manifest pass (empty parts left out, as split_pass)."""
-        return {k: v for k, v in (("uniforms", self.uniforms), ("samplers", self.samplers),
-                                  ("states", self.states)) if v}
+        return {k: v for k, v in (("samplers", self.samplers), ("states", self.states)) if v}
 
 
 # --------------------------------------------------------------------------- std140
@@ -386,6 +390,16 @@ def _mapped_states(t: Target, states: SamplerStates) -> tuple[dict, list, dict]:
         mapped, issues = t.sampler_states(states)
         hit = _STATE_MAPS[key] = (mapped, issues, states.to_json())
     return dict(hit[0]), hit[1], dict(hit[2])
+
+
+@lru_cache(maxsize=4096)
+def _collada_states(states: SamplerStates) -> dict:
+    return states.to_json()
+
+
+def _collada_json(states: SamplerStates) -> dict:
+    """states.to_json(), once per distinct states; a copy, the manifest's own."""
+    return dict(_collada_states(states))
 
 
 class _Builder:
@@ -535,7 +549,7 @@ def _engine_members(block: Block, n_lights: int = 0
 
 def _material_members() -> tuple[tuple[str, str, int | None, dict, str | None], ...]:
     """The FxMaterial block: one member per channel, the same for every material (which
-    newparam a value comes from is the material's, `MaterialBinding.uniforms`)."""
+    newparam a value comes from is the material's, in `MaterialBinding.values`)."""
     out = [(f"fx_{ch}", "float" if ch in FLOAT_CHANNELS else "vec4", None,
             {"channel": ch, "param": None}, None) for ch in CHANNELS]
     # std140 wants the floats after the vec4s; CHANNELS interleaves them.
@@ -701,6 +715,7 @@ def _build_variant(plan: _Plan) -> ProgramVariant:
     samplers = tuple(replace(s, sid=None, image=None, collada_states={}, states={})
                      for s in plan.b.samplers)
     by_channel = {c: s.name for s in samplers for c in s.channels}
+    applied = {use.name for use in fx.channels}
     uniforms: list[UniformInfo] = []
     blocks: list[BlockInfo] = []
     for blk in [transforms, *frag_blocks]:
@@ -709,9 +724,12 @@ def _build_variant(plan: _Plan) -> ProgramVariant:
         if in_block:
             blocks.append(BlockInfo(blk.name, blk.stage, blk.size, set_, binding))
         for (name, typ, arr, src, sem), off in zip(blk.members, blk.offsets):
+            channel = src.get("channel")
             uniforms.append(UniformInfo(name, typ, blk.name if in_block else None,
                                         off if in_block else None, arr, src, sem,
-                                        texture=by_channel.get(src.get("channel"))))
+                                        texture=by_channel.get(channel),
+                                        applied=None if channel is None else
+                                        channel in applied))
     attributes = _attributes(fx)
     outputs = _outputs(t, plan.blend)
     requires = list(plan.b.requires)
@@ -759,75 +777,62 @@ def _outputs(t: Target, blend: BlendPlan) -> tuple[OutputInfo, ...]:
     return (OutputInfo(sp.frag_color, 0, 0, "color"),)
 
 
-# The last material's values and uniform parts. They read only its channels and params,
-# which its per-target variants share (the resolver's `replace`), and a compile asks for
-# a material's targets one after another: computed once, not once per target.
-_LAST_VALUES: list[tuple[ResolvedMaterial, tuple, dict, dict]] = []
+# The last material's values. They read only its channels and params, which its
+# per-target variants share (the resolver's `replace`), and a compile asks for a
+# material's targets one after another: computed once, not once per target.
+_LAST_VALUES: list[tuple[ResolvedMaterial, tuple, dict]] = []
 
 
 def _binding(plan: _Plan) -> MaterialBinding:
     m, b = plan.material, plan.b
     by_channel = {c: s.name for s in b.samplers for c in s.channels}
-    key = (tuple(plan.applied), tuple(by_channel.items()))
+    key = tuple(by_channel.items())
     last = _LAST_VALUES[0] if _LAST_VALUES else None
     if (last is not None and last[0].channels is m.channels and last[0].params is m.params
             and last[1] == key):
-        values, uniforms = last[2], last[3]
+        values = last[2]
     else:
-        values = _values(m, plan.applied, by_channel)
-        uniforms = _uniform_values(m, values)
-        _LAST_VALUES[:] = [(m, key, values, uniforms)]
+        values = _values(m, by_channel)
+        _LAST_VALUES[:] = [(m, key, values)]
     states = material_states({"blend": plan.t.blend_json(plan.blend.state)})
-    return MaterialBinding(values, uniforms, {s.name: s.values_json() for s in b.samplers},
+    return MaterialBinding(values, {s.name: {"states": s.states} for s in b.samplers},
                            states, tuple(b.diags))
 
 
-def _uniform_values(m: ResolvedMaterial, values: dict) -> dict[str, dict]:
-    """The material's part of each FxMaterial uniform: value, newparam sid and semantic."""
-    uniforms: dict[str, dict] = {}
-    for name, _typ, _arr, src, _sem in MATERIAL_MEMBERS:
-        channel = src["channel"]
-        v = values[channel]["value"]
-        own: dict = {"value": list(v) if isinstance(v, list) else [v]}
-        ch = m.channels.get(channel)
-        param = ch.param if ch is not None else None
-        if param is not None:
-            own["source"] = {"param": param}
-        if param and param in m.params and m.params[param].semantic is not None:
-            own["semantic"] = m.params[param].semantic
-        uniforms[name] = own
-    return uniforms
-
-
-def _values(material: ResolvedMaterial, applied: list[str], by_channel: dict[str, str]
-            ) -> dict:
-    """Every channel's value as the manifest records it, applied by the shader or not."""
+def _values(material: ResolvedMaterial, by_channel: dict[str, str]) -> dict:
+    """Every channel's value as the manifest records it, applied by the shader or not:
+    its kind and value (the default where the material has none: `default`), the newparam
+    and semantic it came from, and for a texture its texcoord set and its sampler's name
+    (where the program samples it), sid, image and COLLADA states."""
     out: dict = {}
     for name in CHANNELS:
         ch = material.channels.get(name)
         is_float = name in FLOAT_CHANNELS
         entry: dict = {
-            "uniform": f"fx_{name}",
             "kind": ch.kind if ch is not None else ("float" if is_float else "color"),
             "value": _float_value(name, ch) if is_float else list(_color_value(ch)),
-            "default": ch is None,
-            "applied": name in applied,
-            "param": ch.param if ch is not None else None,
         }
+        if ch is None:
+            entry["default"] = True
+        elif ch.param is not None:
+            entry["param"] = ch.param
         if ch is not None and ch.kind == "texture":
             entry["value"] = FLOAT_DEFAULTS[name] if is_float else list(COLOR_DEFAULT)
             entry["texcoord"] = ch.texcoord
             entry["input_set"] = ch.input_set if ch.input_set is not None else 0
-            rs = ch.texture
             if name in by_channel:
                 entry["sampler"] = by_channel[name]
-            elif rs is not None:
+            rs = ch.texture
+            if rs is not None:
                 img = rs.image
                 entry["image"] = None if img is None else {
-                    "id": img.id, "uri": img.uri, "path": img.path, "exists": img.exists}
+                    "id": img.id, "uri": img.uri, "path": img.path, "exists": img.exists,
+                    "embedded": img.embedded}
                 entry["sampler_sid"] = rs.sid
-                entry["collada_states"] = _filled(rs.states).to_json()
+                entry["collada_states"] = _collada_json(_filled(rs.states))
         if ch is not None and ch.param and ch.param in material.params:
-            entry["semantic"] = material.params[ch.param].semantic
+            semantic = material.params[ch.param].semantic
+            if semantic is not None:
+                entry["semantic"] = semantic
         out[name] = entry
     return out

@@ -14,6 +14,13 @@ full per-material passes are split here, in one place, into
   newparam (sid, semantic) a profile_COMMON channel's value came from, and the blend
   constant a transparent colour sets (`MATERIAL_STATES`).
 
+Version 3: what a profile_COMMON channel feeds is not repeated per target either. A
+uniform whose `source` is a channel, and a sampler whose first `channels` entry is one,
+take their material part from the material's `values[channel]` (`derived`): the value,
+the newparam and its semantic; the sampler's sid, image and COLLADA states. Only what
+differs per target stays in the target's passes (a sampler's states in the target's
+spelling, the blend constant), which made a library material 4.3 KB → under 2 KB.
+
 `material_passes` joins them back into the full pass dicts an engine (or fxc's own
 renderer) binds. The format is `schemas/fxc-manifest.schema.json`, version `VERSION`;
 docs/shader-interface.md says how an engine reads it.
@@ -25,7 +32,7 @@ import hashlib
 import json
 
 FORMAT = "fxc-manifest"
-VERSION = 2
+VERSION = 3
 
 #: Per pass list (by entry name): the fields that belong to the material, not the program.
 MATERIAL_FIELDS: dict[str, tuple[str, ...]] = {
@@ -41,10 +48,11 @@ MATERIAL_STATES: tuple[tuple[str, ...], ...] = (("blend", "constant"),
 
 
 def split_states(states: dict) -> tuple[dict, dict]:
-    """(the program's part, the material's part) of a pass's render states."""
+    """(the program's part, the material's part) of a pass's render states. A blend
+    constant that is null (no constant blending) stays with the program."""
     program = states
     for path in MATERIAL_STATES:
-        if _leaf(states, path) is not _ABSENT:
+        if _leaf(states, path) not in (_ABSENT, None):
             program = _without(program, path)
     return program, material_states(states)
 
@@ -66,7 +74,7 @@ def material_states(states: dict) -> dict:
     own: dict = {}
     for path in MATERIAL_STATES:
         value = _leaf(states, path)
-        if value is _ABSENT:
+        if value is _ABSENT or value is None:
             continue
         dest = own
         for key in path[:-1]:
@@ -106,7 +114,45 @@ def _split_entry(e: dict, fields: tuple[str, ...]) -> tuple[dict, dict]:
     return program, own
 
 
-def _split_list(entries: list[dict], fields: tuple[str, ...]) -> tuple[list[dict], dict]:
+def derived(kind: str, entry: dict, values: dict | None) -> dict | None:
+    """The material part a program's uniform or sampler takes from the material's
+    profile_COMMON `values` (None when it takes none): version 3's one copy of them."""
+    if not values:
+        return None
+    if kind == "uniforms":
+        source = entry.get("source")
+        v = values.get(source.get("channel")) if isinstance(source, dict) else None
+        if not isinstance(v, dict) or "value" not in v:
+            return None
+        value = v["value"]
+        out: dict = {"value": list(value) if isinstance(value, list) else [value]}
+        if v.get("param") is not None:
+            out["source"] = {"param": v["param"]}
+        if v.get("semantic") is not None:
+            out["semantic"] = v["semantic"]
+        return out
+    if kind == "samplers":
+        channels = entry.get("channels")
+        v = values.get(channels[0]) if isinstance(channels, list) and channels else None
+        if not isinstance(v, dict) or "sampler_sid" not in v:
+            return None
+        return {"sid": v["sampler_sid"], "image": v.get("image"),
+                "collada_states": v.get("collada_states")}
+    return None
+
+
+def _less_derived(mine: dict, from_values: dict | None) -> dict | None:
+    """`mine` without what `from_values` restores; None when nothing need be stored."""
+    if from_values is None:
+        return mine or None
+    if any(k not in mine or mine[k] != v for k, v in from_values.items()):
+        return {**mine, "derived": False}  # not what the values say: stored whole
+    rest = {k: v for k, v in mine.items() if k not in from_values}
+    return rest or None
+
+
+def _split_list(kind: str, entries: list[dict], fields: tuple[str, ...],
+                values: dict | None) -> tuple[list[dict], dict]:
     names = [e.get("name") for e in entries]
     if None in names or len(set(names)) != len(names):  # not addressable by name: keep whole
         return entries, {}
@@ -114,13 +160,15 @@ def _split_list(entries: list[dict], fields: tuple[str, ...]) -> tuple[list[dict
     for e in entries:
         prog, mine = _split_entry(e, fields)
         program.append(prog)
+        mine = _less_derived(mine, derived(kind, prog, values))
         if mine:
             own[e["name"]] = mine
     return program, own
 
 
-def split_pass(full: dict) -> tuple[dict, dict]:
-    """(the program's part, the material's part) of one full pass dict."""
+def split_pass(full: dict, values: dict | None = None) -> tuple[dict, dict]:
+    """(the program's part, the material's part) of one full pass dict; with the
+    material's profile_COMMON `values`, the material part leaves out what they hold."""
     program: dict = {}
     own: dict = {}
     for key, value in full.items():
@@ -133,21 +181,31 @@ def split_pass(full: dict) -> tuple[dict, dict]:
         if fields is None or not isinstance(value, list):
             program[key] = value
             continue
-        program[key], mine = _split_list(value, fields)
+        program[key], mine = _split_list(key, value, fields, values)
         if mine:
             own[key] = mine
     return program, own
 
 
-def join_pass(program: dict, own: dict) -> dict:
-    """The full pass dict again: `join_pass(*split_pass(p)) == p`."""
+def _joined_entry(kind: str, e: dict, mine: dict | None, values: dict | None) -> dict:
+    if mine is not None and mine.get("derived") is False:
+        return merge_tree(e, {k: v for k, v in mine.items() if k != "derived"})
+    from_values = derived(kind, e, values)
+    if from_values is not None:
+        e = merge_tree(e, from_values)
+    return merge_tree(e, mine) if mine else e
+
+
+def join_pass(program: dict, own: dict, values: dict | None = None) -> dict:
+    """The full pass dict again: `join_pass(*split_pass(p, v), v) == p`."""
     full = dict(program)
-    for key, mine in own.items():
-        if key == "states":
-            full[key] = merge_tree(program[key], mine)
-            continue
-        full[key] = [merge_tree(e, mine[e["name"]]) if e.get("name") in mine else e
-                     for e in program[key]]
+    for key in ("uniforms", "samplers"):
+        if isinstance(program.get(key), list) and (key in own or values):
+            mine = own.get(key, {})
+            full[key] = [_joined_entry(key, e, mine.get(e.get("name")), values)
+                         for e in program[key]]
+    if "states" in own:
+        full["states"] = merge_tree(program["states"], own["states"])
     return full
 
 
@@ -183,7 +241,7 @@ class ProgramTable:
         targets = {}
         for tname, entry in material.get("targets", {}).items():
             rest = {k: v for k, v in entry.items() if k != "passes"}
-            parts = [split_pass(p) for p in entry.get("passes", [])]
+            parts = [split_pass(p, material.get("values")) for p in entry.get("passes", [])]
             if not parts:  # nothing compiled (errors): no program to name
                 targets[tname] = {**rest, "program": None, "passes": []}
                 continue
@@ -226,7 +284,8 @@ def material_passes(manifest: dict, material: dict, target: str) -> list[dict]:
     if not entry or entry.get("program") is None:
         return []
     program = manifest["programs"][entry["program"]]
-    return [join_pass(p, o) for p, o in zip(program["passes"], entry["passes"])]
+    values = material.get("values")
+    return [join_pass(p, o, values) for p, o in zip(program["passes"], entry["passes"])]
 
 
 def expand(manifest: dict) -> dict:

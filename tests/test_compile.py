@@ -34,7 +34,7 @@ def test_manifest_shape_and_files(tmp_path: Path) -> None:
     out = tmp_path / "out"
     written, diags = compile_materials(_items(), out, list(TARGET_NAMES))
     assert json.loads((out / "manifest.json").read_text()) == written
-    assert (written["format"], written["version"]) == ("fxc-manifest", 2)
+    assert (written["format"], written["version"]) == ("fxc-manifest", 3)
     manifest = expand(written)
     assert compact(manifest) == written  # the material/program split loses nothing
     assert manifest["fxc"]["version"] and manifest["targets"] == list(TARGET_NAMES)
@@ -62,17 +62,16 @@ def test_manifest_shape_and_files(tmp_path: Path) -> None:
         assert pid == w_blue["targets"][tname]["program"]
         assert written["programs"][pid]["target"] == tname
         own = w_red["targets"][tname]["passes"][0]
-        assert set(own) <= {"uniforms", "samplers", "states"}  # only values, no interface
-        assert all(set(v) <= {"value", "value_from", "source", "semantic"}
-                   for v in own.get("uniforms", {}).values())
-    assert w_red["targets"]["glsl"]["passes"] != w_blue["targets"]["glsl"]["passes"]
+        assert set(own) <= {"samplers", "states"}  # the values are the material's `values`
+        assert "uniforms" not in own and "semantic" not in json.dumps(own)
+    assert w_red["values"] != w_blue["values"]
     assert red["targets"]["glsl"]["passes"][0]["stages"] == \
         blue["targets"]["glsl"]["passes"][0]["stages"]
     assert red["values"]["diffuse"]["value"] != blue["values"]["diffuse"]["value"]
     # every value is kept, used by the shading or not
     assert red["values"]["index_of_refraction"]["value"] == 1.5
-    assert red["values"]["reflective"]["applied"] is False
     uni = {u["name"]: u for u in red["targets"]["vulkan"]["passes"][0]["uniforms"]}
+    assert uni["fx_reflective"]["applied"] is False and uni["fx_diffuse"]["applied"] is True
     assert uni["fx_reflectivity"]["value"] == [0.25]
     assert uni["fx_world_view"]["semantic"] == "WORLDVIEW"
     assert uni["fx_light_color"]["array_size"] == 8

@@ -146,9 +146,11 @@ def test_values_kept_even_where_unused() -> None:
                                    "shininess": number("shininess", 7.0)})
     prog = generate(m, "gles2")
     v = prog.values
-    assert v["reflective"]["value"] == [0.9, 0.9, 0.9, 1.0] and not v["reflective"]["applied"]
+    applied = {u.source["channel"]: u.applied for u in prog.uniforms if "channel" in u.source}
+    assert v["reflective"]["value"] == [0.9, 0.9, 0.9, 1.0] and not applied["reflective"]
     assert v["reflectivity"]["value"] == 0.25 and v["index_of_refraction"]["value"] == 1.5
-    assert v["shininess"]["value"] == 7.0 and not v["shininess"]["applied"]
+    assert v["shininess"]["value"] == 7.0 and not applied["shininess"]
+    assert applied["diffuse"] and applied["ambient"] and applied["emission"]
     assert v["specular"]["kind"] == "texture" and v["specular"]["image"]["path"]
     assert v["transparency"]["value"] == 1.0 and v["transparency"]["default"]
     assert {d.code for d in prog.diagnostics} == {"FXC113"}
@@ -304,7 +306,7 @@ def test_variant_and_binding_are_the_manifests_split_of_the_joined_pass() -> Non
                 continue
             variant, binding = generate_parts(tm, t)
             full = {"sid": None, "stages": {}, **variant.joined(binding).interface_json()}
-            program, own = split_pass(full)
+            program, own = split_pass(full, binding.values)
             assert program == {"sid": None, "stages": {}, **variant.interface}, tm.id
             assert own == binding.pass_json(), tm.id
             checked += 1
@@ -324,6 +326,7 @@ def test_materials_with_the_same_features_share_one_variant_object() -> None:
     for t in TARGET_NAMES:
         (va, ba), (vb, bb), (vc, _) = (generate_parts(m, t) for m in (a, b, c))
         assert va is vb and va is not vc
-        assert ba.samplers["fx_diffuse_sampler"]["sid"] == "samp1"
-        assert bb.samplers["fx_diffuse_sampler"]["sid"] == "file9-sampler"
+        assert ba.values["diffuse"]["sampler_sid"] == "samp1"
+        assert bb.values["diffuse"]["sampler_sid"] == "file9-sampler"
+        assert va.joined(bb).samplers[0].sid == "file9-sampler"
         assert "samp1" not in repr(va.interface) and "file9" not in repr(vb.interface)
