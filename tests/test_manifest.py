@@ -127,6 +127,37 @@ def test_split_and_join_are_inverse_and_keep_blend_constants() -> None:
     assert full["states"]["blend"]["constant"] == [0.5, 0.5, 0.5, 1.0]  # input untouched
 
 
+
+def test_channel_entries_come_from_the_values_and_disagreement_is_kept_whole() -> None:
+    """Version 3: a channel-fed uniform and sampler store nothing per target when the
+    material's values say it all; one whose value disagrees (a later writer, a bug) is
+    stored whole and marked, so the join gives back exactly what was split."""
+    values = {"diffuse": {"kind": "texture", "value": [0.0, 0.0, 0.0, 1.0], "param": "p",
+                          "semantic": "DIFFUSE", "sampler": "fx_diffuse_sampler",
+                          "sampler_sid": "file1-sampler", "image": {"id": "i"},
+                          "collada_states": {"wrap_s": "WRAP"}},
+              "shininess": {"kind": "float", "value": 8.0}}
+    full = {"sid": None, "stages": {},
+            "uniforms": [{"name": "fx_diffuse", "type": "vec4", "value": [0.0, 0.0, 0.0, 1.0],
+                          "source": {"channel": "diffuse", "param": "p"},
+                          "semantic": "DIFFUSE"},
+                         {"name": "fx_shininess", "type": "float", "value": [9.0],
+                          "source": {"channel": "shininess", "param": None}}],
+            "samplers": [{"name": "fx_diffuse_sampler", "type": "sampler2D",
+                          "channels": ["diffuse"], "sid": "file1-sampler",
+                          "image": {"id": "i"}, "collada_states": {"wrap_s": "WRAP"},
+                          "states": {"GL_TEXTURE_WRAP_S": "GL_REPEAT"}}],
+            "states": {"blend": {"constant": None}}}
+    program, own = split_pass(full, values)
+    assert "fx_diffuse" not in own["uniforms"]  # all of it is in values["diffuse"]
+    assert own["uniforms"]["fx_shininess"] == {"value": [9.0], "derived": False}
+    assert own["samplers"] == {"fx_diffuse_sampler": {
+        "states": {"GL_TEXTURE_WRAP_S": "GL_REPEAT"}}}
+    assert "states" not in own and program["states"] == {"blend": {"constant": None}}
+    assert join_pass(program, own, values) == full
+    assert join_pass(program, own) != full  # the values are needed to read it back
+
+
 PARAMS = """<?xml version="1.0"?>
 <COLLADA xmlns="http://www.collada.org/2005/11/COLLADASchema" version="1.4.1">
 <library_effects>
