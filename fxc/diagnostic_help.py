@@ -452,7 +452,9 @@ HELP: dict[str, str] = {
         "is mapped back to the .dae line or included file. A link message (no main(), a "
         "function declared but never defined, recursion) is at the first line naming the "
         "function or variable it names, else at the <shader> element. Fix the shader "
-        "text; the pass is not compiled for any target."
+        "text; the pass is not compiled for any target. When glslangValidator was "
+        "stopped by one of fxc's tool limits (a macro bomb), the message names the limit, "
+        "its value and the --limit that raises it."
     ),
     "FXC305": (
         "glslang warned about the shader source (a warning when checking it in its own "
@@ -611,8 +613,10 @@ HELP: dict[str, str] = {
     "FXC213": (
         "The backend renders the program compiled for its target (gl, osmesa: glsl; "
         "gles2: gles2; vulkan: vulkan), and this material has none (its profile is not "
-        "compiled, the compile step failed, or the output cannot be read). Fix the "
-        "compile diagnostics for that target first."
+        "compiled, the compile step failed, or the output cannot be read). The message "
+        "says which: no technique for the target (see FXC315), or a program that did not "
+        "compile, with the codes of its errors. Fix the compile diagnostics for that "
+        "target first."
     ),
     "FXC214": (
         "A render or sampler state of the pass cannot be set by this backend's API or "

@@ -34,6 +34,7 @@ import hashlib
 import os
 import re
 import shutil
+import signal
 import subprocess
 import tempfile
 from dataclasses import dataclass, field, replace
@@ -159,6 +160,9 @@ class _Result:
     reflection: Reflection | None = None
     tool_problem: Diagnostic | None = None  # missing tool or failed run: not cached
     extra: tuple[Diagnostic, ...] = field(default_factory=tuple)
+    #: the tool limits a run stopped by a signal ran under (`_tool_limits`); such a
+    #: result is cached in memory for those limits only, and never on disk
+    stopped_under: tuple[int, int, int] | None = None
 
 
 _compile_cache: dict[tuple[str, str, str], _Result] = {}
@@ -361,10 +365,58 @@ def _run(argv: list[str], cwd: Path) -> tuple[subprocess.CompletedProcess | None
             except subprocess.TimeoutExpired:
                 child.kill()
                 child.communicate()
-                return None, f"{argv[0]} timed out after {lim.tool_wall_seconds} s"
+                return None, (f"{argv[0]} timed out after {lim.tool_wall_seconds} s, fxc's "
+                              "tool wall-time limit (raise it with --limit "
+                              f"tool_wall_seconds={2 * lim.tool_wall_seconds})")
     except OSError as exc:
         return None, f"{argv[0]} could not be started: {exc}"
     return subprocess.CompletedProcess(child.args, child.returncode, out, err), ""
+
+
+def _tool_limits(lim: limits.Limits | None = None) -> tuple[int, int, int]:
+    lim = lim or limits.current()
+    return lim.tool_memory_bytes, lim.tool_cpu_seconds, lim.tool_wall_seconds
+
+
+def _size(n: int) -> str:
+    """A byte count as `--limit` reads it back: 512MiB, 1GiB, else bytes."""
+    for unit, size in (("GiB", 1024 * limits.MiB), ("MiB", limits.MiB), ("KiB", 1024)):
+        if n % size == 0:
+            return f"{n // size}{unit}"
+    return str(n)
+
+
+def exit_text(tool: str, status: int, output: str, lim: limits.Limits | None = None) -> str:
+    """Why a tool run under fxc's limits (`_run`) failed with `status` and no message of
+    its own: for a signal, the limit that most likely stopped it, its value and the
+    `--limit` that raises it (both tool limits when the signal cannot tell them apart).
+
+    RLIMIT_CPU sends SIGXCPU (then SIGKILL at the hard limit); RLIMIT_AS makes an
+    allocation fail, which a C++ tool turns into std::bad_alloc and SIGABRT. A SIGSEGV is
+    most often a crash of the tool's own (a stack overflow): said as one.
+    """
+    if status >= 0:
+        return f"{tool} exited with status {status}"
+    lim = lim or limits.current()
+    try:
+        name = signal.Signals(-status).name
+    except ValueError:
+        name = f"signal {-status}"
+    mem = _size(lim.tool_memory_bytes)
+    shown = f"{mem} bytes" if mem.isdigit() else f"{mem[:-3]} {mem[-3:]}"
+    memory = (f"tool memory limit of {shown} (raise it with --limit "
+              f"tool_memory_bytes={_size(2 * lim.tool_memory_bytes)})")
+    cpu = (f"tool CPU time limit of {lim.tool_cpu_seconds} s (raise it with --limit "
+           f"tool_cpu_seconds={2 * lim.tool_cpu_seconds})")
+    if -status == signal.SIGXCPU:
+        return f"{tool} was stopped ({name}) after exceeding fxc's {cpu}"
+    if "bad_alloc" in output or "out of memory" in output.lower():
+        return f"{tool} was stopped ({name}, out of memory) after exceeding fxc's {memory}"
+    if -status in (signal.SIGABRT, signal.SIGKILL):
+        return (f"{tool} was stopped ({name}), most likely by one of fxc's limits: the "
+                f"{memory}, or the {cpu}")
+    return (f"{tool} exited with status {status} ({name}): it crashed, or ran out of "
+            f"fxc's {memory}")
 
 
 _MAX_TOOL_MESSAGE = 500  # characters of one tool message kept in a diagnostic
@@ -638,8 +690,9 @@ def _compile(text: str, stage: str, target) -> _Result:
     tname, args, spirv = _target_args(target)
     ext = STAGES[stage]
     key = (text, ext, tname)
-    if key in _compile_cache:
-        return _compile_cache[key]
+    hit = _compile_cache.get(key)
+    if hit is not None and hit.stopped_under in (None, _tool_limits()):
+        return hit
     stored = cache.load_stage(text, ext, tname, args, spirv)  # fxc/cache.py: on disk
     if stored is not None:
         _compile_cache[key] = stored
@@ -651,7 +704,7 @@ def _compile(text: str, stage: str, target) -> _Result:
     msgs = _parse_messages(out)
     ok = run.status == 0 and not any(m.severity == "error" for m in msgs)
     if not ok and not any(m.severity == "error" for m in msgs):
-        msgs += (_Message("error", None, f"glslangValidator exited with status {run.status}"),)
+        msgs += (_Message("error", None, exit_text("glslangValidator", run.status, out)),)
     uniforms, blocks, samplers, ins, outs = _parse_q(out) if ok else ([], [], [], [], [])
     blob = None
     extra: list[Diagnostic] = []
@@ -671,10 +724,12 @@ def _compile(text: str, stage: str, target) -> _Result:
             extra.append(dis_problem)
     refl = Reflection(tuple(uniforms), tuple(blocks), tuple(samplers), tuple(ins),
                       tuple(outs)) if ok else None
-    result = _Result(ok, msgs, blob, refl, extra=tuple(extra))
+    stopped = _tool_limits() if run.status < 0 else None  # by a signal: maybe a limit
+    result = _Result(ok, msgs, blob, refl, extra=tuple(extra), stopped_under=stopped)
     if not result.extra:
         _compile_cache[key] = result
-        cache.store_stage(text, ext, tname, args, spirv, result)  # fxc/cache.py
+        if stopped is None:  # raising the limit must be able to change the outcome
+            cache.store_stage(text, ext, tname, args, spirv, result)  # fxc/cache.py
     return result
 
 
@@ -713,9 +768,11 @@ def prefetch(jobs, workers: int | None = None) -> None:
 
     todo = []
     seen = set()
+    limited = _tool_limits()
     for text, stage, target in jobs:
         key = (text, STAGES[stage], _target_args(target)[0])
-        if key not in seen and key not in _compile_cache:
+        hit = _compile_cache.get(key)
+        if key not in seen and (hit is None or hit.stopped_under not in (None, limited)):
             seen.add(key)
             todo.append((text, stage, target))
     n = workers or WORKERS
@@ -806,12 +863,14 @@ def validate_spirv(blob: bytes, *, file: str | None = None) -> tuple[bool, list[
         out = out.strip()
         msgs: tuple[_Message, ...] = ()
         if status != 0:
-            text = " ".join(out.split()) or f"spirv-val exited with status {status}"
+            text = " ".join(out.split()) if status > 0 else ""
+            text = text or exit_text("spirv-val", status, out)
             if len(text) > _MAX_TOOL_MESSAGE:  # spirv-val echoes whole instructions
                 text = text[:_MAX_TOOL_MESSAGE] + f"... ({len(text)} characters in all)"
             msgs = (_Message("error", None, text),)
         _validate_cache[key] = (status == 0, msgs)
-        cache.store_validation(key, "vulkan1.0", status == 0, msgs)  # fxc/cache.py
+        if status >= 0:  # one stopped by a signal (a limit, maybe) is not kept on disk
+            cache.store_validation(key, "vulkan1.0", status == 0, msgs)  # fxc/cache.py
     ok, msgs = _validate_cache[key]
     return ok, _diagnostics(msgs, "spirv-val", "module", "vulkan", file)
 
@@ -824,4 +883,6 @@ def link_program(vertex: str, fragment: str, target) -> tuple[bool, list[Diagnos
     if run.status is None:
         return False, [run.problem]
     msgs = _parse_messages(run.out)
+    if run.status != 0 and not any(m.severity == "error" for m in msgs):
+        msgs += (_Message("error", None, exit_text("glslangValidator", run.status, run.out)),)
     return run.status == 0, _diagnostics(msgs, "glslang", "link", tname, None)

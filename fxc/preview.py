@@ -36,7 +36,7 @@ from PIL import Image, ImageDraw, ImageFont
 from .compile import compile_materials, write_atomic
 from .diagnostics import make
 from .manifest import material_passes
-from .model import PROGRAMMABLE_PROFILES, Diagnostic, ResolvedDocument
+from .model import PROGRAMMABLE_PROFILES, Diagnostic, ResolvedDocument, ResolvedMaterial
 from .pipeline import resolve_files
 from .render.engine import RenderJob
 from .render.worker import BACKENDS, TARGET_OF, BackendProcess
@@ -58,7 +58,11 @@ class Rendered:
     index: int  # the material's place in its document
     backend: str
     image: np.ndarray | None  # RGBA uint8, row 0 = top; None when nothing was rendered
-    diagnostics: tuple[Diagnostic, ...]
+    diagnostics: tuple[Diagnostic, ...]  # what rendering it said (FXC2xx)
+    #: what reading and compiling its document said about it for the backend's target
+    #: (`_Owners.of`), included files' diagnostics too; the run reports these already,
+    #: they are repeated in its index entry
+    compiled: tuple[Diagnostic, ...] = ()
 
     @property
     def label(self) -> str:
@@ -90,13 +94,16 @@ def render_items(items, root: Path, backends: Sequence[str], size: int, *,
         elif b not in wanted:
             wanted.append(b)
     targets = sorted({TARGET_OF[b] for b in wanted})
+    items = list(items)
     out: list[Rendered] = []
+    owners: dict[tuple[int, int, str | None], list[Diagnostic]] = {}
     with tempfile.TemporaryDirectory(prefix="fxc-preview-") as build:
-        manifest, cdiags = compile_materials(items, Path(build), targets)
+        manifest, cdiags = compile_materials(items, Path(build), targets, owners)
         diags += cdiags
         procs = {b: BackendProcess(b, env) for b in wanted}
         try:
-            for r in _render_manifest(manifest, build, Path(root), procs, size):
+            for r in _render_manifest(manifest, _Owners(items, owners), build, Path(root),
+                                      procs, size):
                 diags += r.diagnostics
                 out.append(r)
         finally:
@@ -105,9 +112,123 @@ def render_items(items, root: Path, backends: Sequence[str], size: int, *,
     return out, diags
 
 
-def _render_manifest(manifest: dict, build: str, root: Path, procs: dict[str, BackendProcess],
-                     size: int) -> Iterator[Rendered]:
-    for doc in manifest["documents"]:
+class _Owners:
+    """Which of a document's diagnostics concern one of its materials on one target.
+
+    Compile's own (`compile_materials(owners=...)`, per document, material and target or
+    None) and, of those found while the document was read, the ones at another file than
+    the document itself (an `#include`d or `<include>`d shader file: nothing else names
+    the document): given to the materials whose shader sources were read from that file,
+    to every material of the document when none was. (The reader's diagnostics at the
+    document's own lines name it already and stay out of the entries, as before.)
+
+    Compile reports a diagnostic about an effect's own text once per document, under the
+    first material and target that met it; a program that did not compile and has no
+    error of its own gets those (`errors`): its other targets', else those of the
+    document's other materials of the same effect.
+    """
+
+    def __init__(self, items: list, owners: dict[tuple[int, int, str | None],
+                                                 list[Diagnostic]]) -> None:
+        self.items = items
+        self.owned: dict[tuple[int, int], dict[str | None, list[Diagnostic]]] = {}
+        for (i, j, target), diags in owners.items():
+            self.owned.setdefault((i, j), {}).setdefault(target, []).extend(diags)
+        self._read: dict[int, tuple[list[Diagnostic], set[str]]] = {}
+        self._effects: dict[int, dict[str, list[int]]] = {}
+
+    def _read_diags(self, i: int) -> tuple[list[Diagnostic], set[str]]:
+        """Document i's reader diagnostics at other files, and those files no material
+        read from; worked out once per document."""
+        if i not in self._read:
+            source, _version, materials, diags = self.items[i]
+            other = [d for d in diags if d.file and d.file != source]
+            read = set().union(*(_files_read(m) for m in materials)) if other else set()
+            self._read[i] = (other, {d.file for d in other if d.file not in read})
+        return self._read[i]
+
+    def of(self, i: int, j: int, target: str, failed: bool) -> tuple[Diagnostic, ...]:
+        """Material j of document i on `target` (`failed`: its program there did not
+        compile): the diagnostics its index entry lists, in order, each once."""
+        other, unclaimed = self._read_diags(i)
+        out: list[Diagnostic] = []
+        if other:
+            mine = unclaimed | _files_read(self.items[i][2][j], target)
+            out += [d for d in other if d.file in mine]
+        own = self.compiled(i, j, target)
+        out += own
+        if failed and not any(d.severity == "error" for d in own):
+            out += self.errors(i, j, target)
+        return tuple(dict.fromkeys(out))
+
+    def compiled(self, i: int, j: int, target: str) -> list[Diagnostic]:
+        """What compile said about material j of document i on `target` (and on none)."""
+        own = self.owned.get((i, j), {})
+        return [*own.get(None, ()), *own.get(target, ())]
+
+    def errors(self, i: int, j: int, target: str) -> list[Diagnostic]:
+        """The errors reported for the effect of material j where compile put them (see
+        the class)."""
+        if i not in self._effects:
+            by_effect: dict[str, list[int]] = {}
+            for k, m in enumerate(self.items[i][2]):
+                if m.effect is not None:
+                    by_effect.setdefault(m.effect, []).append(k)
+            self._effects[i] = by_effect
+        effect = self.items[i][2][j].effect
+        same = [j, *(k for k in self._effects[i].get(effect or "", ()) if k != j)]
+        for k in same:
+            own = self.owned.get((i, k), {})
+            for group in (own.get(target, ()), *(ds for t, ds in own.items()
+                                                 if t not in (None, target))):
+                errors = [d for d in group if d.severity == "error"]
+                if errors:
+                    return errors
+        return []
+
+
+def _files_read(mat: ResolvedMaterial, target: str | None = None) -> set[str]:
+    """The files a material's hand-written shader text was read from (its document
+    excluded only by the caller): `<include>`d files and `#include`d ones. For `target`,
+    the program that target compiles; without, those of every target."""
+    variants = [mat.for_target(target)] if target else [mat, *mat.variants.values()]
+    files: set[str] = set()
+    for m in variants:
+        prog = m.program
+        if prog is None:
+            continue
+        for block in prog.profile.code:
+            if block.path:
+                files.add(block.path)
+            files.update(piece.start.file for piece in block.pieces if piece.start.file)
+        for p in prog.technique.passes:
+            for shader in p.shaders:
+                for ref in shader.sources:
+                    files.update(piece.start.file for piece in ref.pieces
+                                 if piece.start.file)
+    return files
+
+
+def _nothing_to_render(mat: dict, target: str, owned: list[Diagnostic],
+                       listed: tuple[Diagnostic, ...]) -> str:
+    """Why material `mat` (its manifest entry) has nothing to render on `target`:
+    `owned` is what compile said about it there, `listed` its index entry's list."""
+    if any(d.code == "FXC315" for d in owned):
+        return "the effect has no technique for it, see FXC315"
+    if target in (mat.get("targets") or {}) or any(d.severity == "error" for d in owned):
+        codes = list(dict.fromkeys(d.code for d in listed if d.severity == "error"))
+        see = f"see the errors above: {', '.join(codes)}" if codes else "see the errors above"
+        return f"its program for {target} did not compile; {see}"
+    if mat.get("profile") in PROGRAMMABLE_PROFILES:  # per-target choice
+        return "the effect has no technique for it, see FXC315"
+    if mat.get("profile") != "COMMON":
+        return f"profile_{mat.get('profile')} is not compiled by fxc"
+    return "the compile step made no program for it"
+
+
+def _render_manifest(manifest: dict, owners: _Owners, build: str, root: Path,
+                     procs: dict[str, BackendProcess], size: int) -> Iterator[Rendered]:
+    for i, doc in enumerate(manifest["documents"]):
         source = doc["source"]
         for index, mat in enumerate(doc["materials"]):
             jobs: dict[str, RenderJob | None] = {}
@@ -122,22 +243,20 @@ def _render_manifest(manifest: dict, build: str, root: Path, procs: dict[str, Ba
                                     size, source, label)
                 proc.submit(jobs[b])
             for b, proc in procs.items():
-                job = jobs[b]
+                job, target = jobs[b], TARGET_OF[b]
+                failed = job is None and target in (mat.get("targets") or {})
+                compiled = owners.of(i, index, target, failed)
                 if job is None:
-                    if mat.get("profile") in PROGRAMMABLE_PROFILES:  # per-target choice
-                        why = "the effect has no technique for it, see FXC315"
-                    elif mat.get("profile") != "COMMON":
-                        why = f"profile_{mat.get('profile')} is not compiled by fxc"
-                    else:
-                        why = "the compile step made no program for it"
+                    why = _nothing_to_render(mat, target, owners.compiled(i, index, target),
+                                             compiled)
                     d = make("warning", "FXC213", f"{b}: material {label}: nothing to render "
-                             f"for target {TARGET_OF[b]} ({why})", file=source)
+                             f"for target {target} ({why})", file=source)
                     yield Rendered(source, mat.get("id"), mat.get("effect"), index, b, None,
-                                   (d,))
+                                   (d,), compiled)
                     continue
                 image, rdiags = proc.result(job)
                 yield Rendered(source, mat.get("id"), mat.get("effect"), index, b, image,
-                               tuple(rdiags))
+                               tuple(rdiags), compiled)
 
 
 # --------------------------------------------------------------------------- files
@@ -191,8 +310,10 @@ def preview_documents(paths: Sequence[Path | str], root: Path | str,
     and `out_dir/index.json`: a list, in document and material order and then `backends`
     order, of `{"source", "material", "backend", "image", "diagnostics"}` with `image` the
     PNG's path relative to `out_dir` (null when nothing was rendered) and `diagnostics`
-    that preview's render diagnostics (JSON). Returns that list and all diagnostics
-    (resolution, compilation and rendering).
+    (JSON) what compiling its document said about that material on the backend's target
+    (those at the document's included files too, `_Owners`), then that preview's render
+    diagnostics. Returns that list and all diagnostics (resolution, compilation and
+    rendering), each once.
     """
     out = Path(out_dir)
     docs = resolve_files([Path(p) for p in paths], Path(root).resolve())
@@ -209,8 +330,9 @@ def preview_documents(paths: Sequence[Path | str], root: Path | str,
             taken.add(name)
             if _write(out / f"{name}.png", png_bytes(r.image), diags):
                 rel = f"{name}.png"
+        shown = dict.fromkeys((*r.compiled, *r.diagnostics))
         index.append({"source": r.source, "material": r.material, "backend": r.backend,
-                      "image": rel, "diagnostics": [d.to_json() for d in r.diagnostics]})
+                      "image": rel, "diagnostics": [d.to_json() for d in shown]})
     text = json.dumps(index, indent=2, ensure_ascii=False) + "\n"
     _write(out / "index.json", text.encode("utf-8"), diags)
     return index, diags

@@ -74,3 +74,94 @@ def test_failures_write_nothing_and_exit_1(tmp_path):
     assert not png.exists() and r.stdout == ""
     r = fxc("preview", EXAMPLE, "-o", str(png), "--out-dir", str(tmp_path))
     assert r.returncode == 2 and "Traceback" not in r.stderr
+
+
+# --------------------------------------------------------------------------- what entries say
+
+
+def _hostile_root(tmp_path: Path) -> Path:
+    """A root with a plain document, the include bomb (16 files each including the next
+    four times), a shader array past shader_array_elements (two materials of one effect)
+    and a macro bomb: test_limits' and test_hostile_batch's inputs."""
+    from test_hostile_batch import _macro_bomb_fragment
+    from test_limits import _common, _hand_written
+
+    root = tmp_path / "root"
+    inc = root / "include-bomb"
+    inc.mkdir(parents=True)
+    for i in range(16):
+        nxt = "\n".join([f'#include "f{i + 1}.glsl"'] * 4) if i < 15 else ""
+        (inc / f"f{i}.glsl").write_text(f"// file {i}\n{nxt}\n")
+    one = '<material id="m"><instance_effect url="#fx"/></material>'
+    clean = ('<effect id="fx2"><profile_COMMON><technique sid="t"><constant><emission>'
+             "<color>1 0 0 1</color></emission></constant></technique></profile_COMMON>"
+             "</effect></library_effects>")
+    (root / "include-bomb.dae").write_text(  # and a material of a clean effect
+        _hand_written(fragment='#include "include-bomb/f0.glsl"')
+        .replace(one, one + '<material id="clean"><instance_effect url="#fx2"/></material>')
+        .replace("</library_effects>", clean))
+    (root / "plain.dae").write_text(_common())
+    (root / "huge-array.dae").write_text(_hand_written(vertex="in vec4 big[1000000000];")
+                                         .replace(one, one + one.replace('"m"', '"m2"')))
+    (root / "macro-bomb.dae").write_text(_hand_written(fragment=_macro_bomb_fragment()))
+    return root
+
+
+def _entries(out: Path) -> dict[tuple[str, str, str], list[dict]]:
+    index = json.loads((out / "index.json").read_text())
+    return {(e["source"], e["material"], e["backend"]): e["diagnostics"] for e in index}
+
+
+def test_an_entry_holds_its_documents_diagnostics_at_included_files(tmp_path):
+    """The include bomb's FXC028 is at include-bomb/f14.glsl, which names no document:
+    the entry of the material whose shader read that file lists it (it was `[]`); the
+    document's other material, of another effect, and the other document do not."""
+    root = _hostile_root(tmp_path)
+    out = tmp_path / "previews"
+    r = fxc("preview", "--root", str(root), str(root / "include-bomb.dae"),
+            str(root / "plain.dae"), "--out-dir", str(out), "--backend", "gl", "--size", "16")
+    assert r.returncode == 1 and "Traceback" not in r.stderr, r.stderr
+    assert "include-bomb/f14.glsl:3: error FXC028" in r.stderr
+    assert r.stderr.count("FXC028") == 1  # reported once, as before
+    entries = _entries(out)
+    bomb = entries["include-bomb.dae", "m", "gl"]
+    assert [(d["code"], d["file"], d["line"]) for d in bomb] == \
+        [("FXC028", "include-bomb/f14.glsl", 3)], bomb
+    assert entries["include-bomb.dae", "clean", "gl"] == []
+    assert entries["plain.dae", "m", "gl"] == []
+
+
+def test_nothing_to_render_says_why_per_target(tmp_path):
+    """FXC213 for a material whose technique for the target exists but did not compile
+    names the errors it had there (it said "the effect has no technique for it, see
+    FXC315", and that FXC315 was about gles2); gles2, which has no technique, keeps that
+    wording. The second material of the same effect, whose errors compile reports once
+    under the first, and vulkan, whose are under glsl, name them too."""
+    root = _hostile_root(tmp_path)
+    out = tmp_path / "previews"
+    r = fxc("preview", "--root", str(root), str(root / "huge-array.dae"),
+            str(root / "macro-bomb.dae"), "--out-dir", str(out), "--backend", "gl",
+            "--backend", "gles2", "--backend", "vulkan", "--size", "16",
+            "--limit", "tool_memory_bytes=256MiB")
+    assert r.returncode == 1 and "Traceback" not in r.stderr, r.stderr
+    entries = _entries(out)
+    for (source, code), mat, (backend, target) in (
+            (pair, m, bt) for pair in (("huge-array.dae", "FXC319"), ("macro-bomb.dae",
+                                                                      "FXC304"))
+            for m in (("m", "m2") if pair[0] == "huge-array.dae" else ("m",))
+            for bt in (("gl", "glsl"), ("vulkan", "vulkan"))):
+        diags = entries[source, mat, backend]
+        said = [d["message"] for d in diags if d["code"] == "FXC213"]
+        assert said == [f"{backend}: material {mat}: nothing to render for target {target} "
+                        f"(its program for {target} did not compile; see the errors above: "
+                        f"{code})"], (source, mat, backend, diags)
+        assert [d["code"] for d in diags] == [code, "FXC213"], diags  # the error, listed
+        gles2 = entries[source, mat, "gles2"]
+        assert [d["code"] for d in gles2] == ["FXC315", "FXC213"], gles2
+        assert gles2[1]["message"].endswith(
+            "nothing to render for target gles2 (the effect has no technique for it, see "
+            "FXC315)")
+    # the macro bomb: glslangValidator stopped by the memory limit, said as such
+    assert ("macro-bomb.dae:60: error FXC304: glslang (GLSL 3.30, fragment): glslangValidator"
+            " was stopped (SIGABRT, out of memory) after exceeding fxc's tool memory limit of "
+            "256 MiB (raise it with --limit tool_memory_bytes=512MiB)") in r.stderr, r.stderr

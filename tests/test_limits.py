@@ -409,17 +409,60 @@ def test_macro_bombs_never_reach_the_in_process_glslang() -> None:
     assert glslang.macro_risk(backwards)  # too deep to estimate here: the bounded path
 
 
-def test_glslang_macro_bomb_is_stopped_by_the_tool_limits(monkeypatch) -> None:
+def test_glslang_macro_bomb_is_stopped_by_the_tool_limits(monkeypatch, tmp_path) -> None:
     """40 nested doubling macros grow glslangValidator past 3.8 GB; fxc sends such a text
     to the CLI (even when the native backend is forced) under its memory and CPU caps,
     and the result is one diagnostic, not a dead process."""
+    from fxc import cache
+
     monkeypatch.setenv("FXC_GLSLANG", "native")
     glslang.clear_cache()
     runs = glslang.RUNS.get("glslangValidator", 0)
-    with use(Limits(tool_memory_bytes=256 * MiB, tool_cpu_seconds=20)):
+    stores = cache.STATS["stores"]
+    with use(Limits(tool_memory_bytes=256 * MiB, tool_cpu_seconds=20)), \
+            cache.using(tmp_path / "cache"):
         ok, diags = glslang.check_glsl(_macro_bomb(40), "fragment", "glsl", file="bomb.frag")
+    assert cache.STATS["stores"] == stores  # what a limit stopped is not kept on disk
     assert not ok and diags and all(d.severity == "error" for d in diags)
     assert glslang.RUNS.get("glslangValidator", 0) == runs + 1  # the bounded CLI ran it
+    # the message names the limit that stopped it, its value and the flag that raises it
+    # (it was "glslangValidator exited with status -6")
+    assert [d.code for d in diags] == ["FXC100"], diags
+    assert "was stopped (SIGABRT, out of memory) after exceeding fxc's tool memory limit " \
+        "of 256 MiB (raise it with --limit tool_memory_bytes=512MiB)" in diags[0].message, \
+        diags[0].message
+    assert "exited with status" not in diags[0].message
+    # a result a limit stopped is not replayed under other limits: raised (here still too
+    # low), the tool runs again and the message names the new value
+    with use(Limits(tool_memory_bytes=384 * MiB, tool_cpu_seconds=20)):
+        ok, diags = glslang.check_glsl(_macro_bomb(40), "fragment", "glsl", file="bomb.frag")
+    assert not ok and glslang.RUNS.get("glslangValidator", 0) == runs + 2
+    assert "tool memory limit of 384 MiB" in diags[0].message, diags
+
+
+@pytest.mark.parametrize("status, output, says", [
+    (-6, "terminate called after throwing an instance of 'std::bad_alloc'\n",
+     ["stopped (SIGABRT, out of memory) after exceeding fxc's tool memory limit of 512 MiB "
+      "(raise it with --limit tool_memory_bytes=1GiB)"]),
+    (-24, "", ["stopped (SIGXCPU) after exceeding fxc's tool CPU time limit of 60 s "
+               "(raise it with --limit tool_cpu_seconds=120)"]),
+    # which limit cannot be told: both are named
+    (-6, "", ["stopped (SIGABRT), most likely by one of fxc's limits",
+              "tool memory limit of 512 MiB (raise it with --limit tool_memory_bytes=1GiB)",
+              "tool CPU time limit of 60 s (raise it with --limit tool_cpu_seconds=120)"]),
+    (-9, "", ["stopped (SIGKILL)", "--limit tool_memory_bytes=1GiB",
+              "--limit tool_cpu_seconds=120"]),
+    # a crash of the tool's own (a stack overflow) stays a crash, the memory limit named
+    (-11, "", ["exited with status -11 (SIGSEGV): it crashed, or ran out of fxc's tool "
+               "memory limit of 512 MiB"]),
+    (2, "", ["exited with status 2"]),
+])
+def test_a_tool_stopped_by_a_signal_names_the_limit(status, output, says) -> None:
+    text = glslang.exit_text("glslangValidator", status, output, Limits())
+    assert text.startswith("glslangValidator ")
+    assert all(s in text for s in says), text
+    if status > 0:
+        assert "limit" not in text
 
 
 # --------------------------------------------------------------------------- wrong output
