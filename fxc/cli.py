@@ -47,18 +47,32 @@ def _root(args: argparse.Namespace, inputs: list[Path]) -> Path:
 
 
 def cmd_inspect(args: argparse.Namespace) -> int:
-    from .inspect_report import inspect_json, inspect_text
-    from .pipeline import resolve_files
+    """Each document is read, reported and released in turn (bounded memory for a batch
+    of any size); the JSON is written a document at a time, the same bytes as one
+    json.dumps(inspect_json(docs), indent=2)."""
+    from .document import Loader
+    from .inspect_report import document_json, inspect_text
+    from .pipeline import resolve_file
 
     inputs = _inputs(args.inputs)
-    docs = resolve_files(inputs, _root(args, inputs))
-    if args.strict:
-        docs = [replace(d, diagnostics=tuple(strict(d.diagnostics))) for d in docs]
+    loader = Loader(_root(args, inputs))
+    errors = False
+    out = sys.stdout
     if args.json:
-        sys.stdout.write(json.dumps(inspect_json(docs), indent=2) + "\n")
-    else:
-        sys.stdout.write(inspect_text(docs))
-    return 1 if any(has_errors(d.diagnostics) for d in docs) else 0
+        out.write('{\n  "documents": [' if inputs else '{\n  "documents": []')
+    for k, p in enumerate(inputs):
+        d = resolve_file(loader, p)
+        if args.strict:
+            d = replace(d, diagnostics=tuple(strict(d.diagnostics)))
+        errors = errors or has_errors(d.diagnostics)
+        if args.json:
+            text = json.dumps(document_json(d), indent=2).replace("\n", "\n    ")
+            out.write(("," if k else "") + "\n    " + text)
+        else:
+            out.write(inspect_text([d]))
+    if args.json:
+        out.write("\n  ]\n}\n" if inputs else "\n}\n")
+    return 1 if errors else 0
 
 
 def cmd_compile(args: argparse.Namespace) -> int:

@@ -53,7 +53,10 @@ def escape(path: str) -> str:
 def as_run(path: Path, cwd: Path | None = None) -> str:
     """`path` as the build names it: relative to `cwd` (default: the current directory)
     when it lies inside it, else absolute."""
-    here = Path(os.path.realpath(cwd or os.getcwd()))
+    return _as_run(path, Path(os.path.realpath(cwd or os.getcwd())))
+
+
+def _as_run(path: Path, here: Path) -> str:
     p = Path(os.path.abspath(path))
     try:
         return p.relative_to(here).as_posix()
@@ -84,7 +87,7 @@ def write(depfile: Path, target: str, files: Iterable[Path], cwd: Path | None = 
     from .compile import write_atomic
 
     here = Path(os.path.realpath(cwd or os.getcwd()))  # once, not per file
-    write_atomic(Path(depfile), render(target, (as_run(f, here) for f in existing(files))))
+    write_atomic(Path(depfile), render(target, (_as_run(f, here) for f in existing(files))))
 
 
 def touch(target: Path) -> None:

@@ -298,6 +298,10 @@ class Document:
 _WHOLE_FILE = frozenset({"FXC002", "FXC006", "FXC011", "FXC015"})
 
 
+#: Parsed documents a Loader keeps (the inputs and external documents used last).
+KEEP_DOCUMENTS = 16
+
+
 class Loader:
     """Loads documents at most once each, refuses anything outside the asset root, and
     collects every diagnostic of loading and URI work in `diagnostics`, in order."""
@@ -585,13 +589,25 @@ class Loader:
             # loaded before (an earlier input, or a reference): whoever asks again gets the
             # diagnostics of that load again, so that each input's report is whole
             self.diagnostics.extend(self._load_diags.get(loc, ()))
-            return self._docs[loc]
+            doc = self._docs.pop(loc)
+            self._docs[loc] = doc  # most recently used last
+            return doc
         self._docs[loc] = None  # a failure is remembered, and so are its diagnostics
         mark = len(self.diagnostics)
         try:
             return self._load_new(loc)
         finally:
             self._load_diags[loc] = tuple(self.diagnostics[mark:])
+            self._forget_old()
+
+    def _forget_old(self) -> None:
+        """Keep the KEEP_DOCUMENTS documents used last, parsed, and let the others go: a
+        batch of thousands of inputs must not hold every parse tree (a document asked for
+        again is parsed again; failures and diagnostics are remembered, they are small)."""
+        parsed = [k for k, d in self._docs.items() if d is not None]
+        for k in parsed[:max(0, len(parsed) - KEEP_DOCUMENTS)]:
+            del self._docs[k]
+            self._archives.pop(k, None)
 
     def _too_big(self, loc: _Loc) -> str | None:
         """Why the document at `loc` is refused before it is read: XML text over the

@@ -143,3 +143,18 @@ def test_unrelated_inputs_need_a_root(tmp_path):
     r = fxc("inspect", "/usr/share/a.dae", str(tmp_path / "x.dae"), cwd=tmp_path / ".." / "..")
     if Path("/usr/share").resolve().parts[1] != tmp_path.resolve().parts[1]:
         assert r.returncode == 2 and "--root" in r.stderr, r.stderr
+
+
+def test_streamed_report_is_the_whole_report() -> None:
+    """inspect writes each document as it is read (and releases it); the bytes are those
+    of the one-shot report over the whole list, JSON and text, errors included."""
+    from fxc.inspect_report import inspect_json, inspect_text
+    from fxc.pipeline import resolve_files
+
+    root = corpus_dir()
+    paths = [root / p for p in all_documents()][:40]
+    docs = resolve_files(paths, root)
+    assert any(d.diagnostics for d in docs)
+    args = ("inspect", "--root", str(root), *map(str, paths))
+    assert fxc(*args, "--json").stdout == json.dumps(inspect_json(docs), indent=2) + "\n"
+    assert fxc(*args).stdout == inspect_text(docs)

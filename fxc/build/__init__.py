@@ -252,7 +252,10 @@ def _record(p: _Pending, out, config: dict) -> tuple[DocumentResult, list[Diagno
              "outputs": sorted(out.outputs), "source": p.doc.source,
              "materials": result.materials, "programs": list(result.programs),
              "diagnostics": [d.to_json() for d in mine]}
-    write_atomic(folder / STATE, json.dumps(state, sort_keys=True, indent=1).encode() + b"\n")
+    # compact: json's C encoder (indent= takes the pure-Python one, 4x slower); a person
+    # reads it with `python3 -m json.tool`
+    write_atomic(folder / STATE, json.dumps(state, sort_keys=True, separators=(",", ":"))
+                 .encode() + b"\n")
     return result, notes
 
 
