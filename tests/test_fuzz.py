@@ -189,10 +189,10 @@ def test_cli_check_reports_a_planted_root_change(monkeypatch) -> None:
 
     real = fxc_compile.write_atomic
 
-    def also_into_the_root(path, data):
+    def also_into_the_root(path, data):  # every shader file goes through write_atomic
         real(path, data)
-        if path.name == "manifest.json":
-            (path.parents[1] / "root" / "stray.json").write_bytes(data)
+        if path.parent.name == "shaders":
+            (path.parents[2] / "root" / "stray.json").write_bytes(data)
 
     monkeypatch.setattr(fxc_compile, "write_atomic", also_into_the_root)
     sb = Sandbox()
