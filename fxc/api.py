@@ -107,6 +107,11 @@ class CompileResult:
         p = self.manifest["programs"][pid]  # one lookup, not every program rebuilt
         return Program(pid, p["target"], tuple(p["passes"]))
 
+    def technique(self, material: Material, target: str) -> dict | None:
+        """Which technique `target` compiles for the material (profile, technique, why)."""
+        tid = (material.entry.get("targets") or {}).get(target, {}).get("technique")
+        return self.manifest["techniques"].get(tid) if isinstance(tid, str) else None
+
     def passes(self, material: Material, target: str) -> list[dict]:
         """The material's full passes on `target`: the program's with its values merged."""
         return material_passes(self.manifest, material.entry, target)

@@ -279,8 +279,9 @@ class _Compilation:
         entry["values"] = binding.values
         split[t.name] = {
             "program": pid, "passes": [binding.pass_json()],
-            "technique": {"profile": tm.profile, "technique": tm.technique,
-                          "reason": tm.technique_reason}}
+            "technique": self.table.technique({"profile": tm.profile,
+                                               "technique": tm.technique,
+                                               "reason": tm.technique_reason})}
 
     def _program(self, variant: ProgramVariant, t: Target) -> tuple[str, list[Diagnostic]]:
         """The variant's program id (listed in the table once) and its stages' checks."""
@@ -445,7 +446,9 @@ def compile_each(items: Iterable[Item], folder_of: Callable[[int, str], Path],
         writer.place(doc.folder, outputs, doc.diags)
         doc.end()
         if doc.stream is not None:
-            _finish(doc.stream, run.table.manifest(head, []) | {"programs": programs},
+            techniques = {t: run.table.techniques[t] for t in sorted(doc.tids)}
+            _finish(doc.stream, run.table.manifest(head, []) | {"programs": programs,
+                                                               "techniques": techniques},
                     doc.diags, skip=("documents",))
         on_document(DocumentOutput(doc.index, doc.folder, tuple(programs), frozenset(outputs),
                                    tuple(run_errors + doc.diags)))
@@ -484,13 +487,17 @@ class _Document:
         self.index = -1
         self.folder: Path | None = None
         self.pids: set[str] = set()  # the programs its materials name
+        self.tids: set[str] = set()  # and the techniques
 
     def add(self, run: _Compilation, i: int, lo: int, hi: int) -> None:
         self.index = i
         for j in range(lo, hi):
             entry = run.material(i, j, self.materials[j], self.source, self.diags)
-            self.pids.update(t["program"] for t in entry["targets"].values()
-                             if t.get("program") is not None)
+            for t in entry["targets"].values():
+                if t.get("program") is not None:
+                    self.pids.add(t["program"])
+                if isinstance(t.get("technique"), str):
+                    self.tids.add(t["technique"])
             if self.stream is not None:
                 self.stream.material(entry)
             if self.entries is not None:

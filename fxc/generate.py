@@ -80,13 +80,15 @@ class UniformInfo:
     value: tuple | None = None
     texture: str | None = None  # the sampler that replaces this value, if any
     applied: bool | None = None  # a channel's: whether this program's shading reads it
+    default: tuple | None = None  # a channel's: the value where the material sets none
 
     def to_json(self) -> dict:
         """Optional keys that would be null are left out (the manifest repeats this a lot)."""
         out: dict = {"name": self.name, "type": self.type, "source": dict(self.source)}
         optional = {"block": self.block, "offset": self.offset, "array_size": self.array_size,
                     "semantic": self.semantic, "texture": self.texture,
-                    "applied": self.applied}
+                    "applied": self.applied,
+                    "default": None if self.default is None else list(self.default)}
         out.update({k: v for k, v in optional.items() if v is not None})
         if self.value is not None:
             out["value"] = list(self.value)
@@ -729,7 +731,9 @@ def _build_variant(plan: _Plan) -> ProgramVariant:
                                         off if in_block else None, arr, src, sem,
                                         texture=by_channel.get(channel),
                                         applied=None if channel is None else
-                                        channel in applied))
+                                        channel in applied,
+                                        default=None if channel is None else
+                                        _default(channel)))
     attributes = _attributes(fx)
     outputs = _outputs(t, plan.blend)
     requires = list(plan.b.requires)
@@ -756,6 +760,13 @@ def _build_variant(plan: _Plan) -> ProgramVariant:
     }
     return ProgramVariant(t.name, vertex, fragment, tuple(uniforms), tuple(blocks), samplers,
                           attributes, outputs, states, requires_t, interface)
+
+
+def _default(channel: str) -> tuple:
+    """A channel's value where the material sets none (black, or the float's default)."""
+    if channel in FLOAT_CHANNELS:
+        return (FLOAT_DEFAULTS[channel],)
+    return COLOR_DEFAULT
 
 
 def _attributes(fx: Features) -> tuple[AttributeInfo, ...]:
@@ -800,23 +811,24 @@ def _binding(plan: _Plan) -> MaterialBinding:
 
 
 def _values(material: ResolvedMaterial, by_channel: dict[str, str]) -> dict:
-    """Every channel's value as the manifest records it, applied by the shader or not:
-    its kind and value (the default where the material has none: `default`), the newparam
-    and semantic it came from, and for a texture its texcoord set and its sampler's name
-    (where the program samples it), sid, image and COLLADA states."""
+    """Every channel the material sets, as the manifest records it, applied by the shader
+    or not: its kind and value, the newparam and semantic it came from, and for a texture
+    its texcoord set and its sampler's name (where the program samples it), sid, image and
+    COLLADA states. A channel it does not set is not here: the program's uniform carries
+    its `default`."""
     out: dict = {}
     for name in CHANNELS:
         ch = material.channels.get(name)
+        if ch is None:
+            continue
         is_float = name in FLOAT_CHANNELS
         entry: dict = {
-            "kind": ch.kind if ch is not None else ("float" if is_float else "color"),
+            "kind": ch.kind,
             "value": _float_value(name, ch) if is_float else list(_color_value(ch)),
         }
-        if ch is None:
-            entry["default"] = True
-        elif ch.param is not None:
+        if ch.param is not None:
             entry["param"] = ch.param
-        if ch is not None and ch.kind == "texture":
+        if ch.kind == "texture":
             entry["value"] = FLOAT_DEFAULTS[name] if is_float else list(COLOR_DEFAULT)
             entry["texcoord"] = ch.texcoord
             entry["input_set"] = ch.input_set if ch.input_set is not None else 0
@@ -830,7 +842,7 @@ def _values(material: ResolvedMaterial, by_channel: dict[str, str]) -> dict:
                     "embedded": img.embedded}
                 entry["sampler_sid"] = rs.sid
                 entry["collada_states"] = _collada_json(_filled(rs.states))
-        if ch is not None and ch.param and ch.param in material.params:
+        if ch.param and ch.param in material.params:
             semantic = material.params[ch.param].semantic
             if semantic is not None:
                 entry["semantic"] = semantic

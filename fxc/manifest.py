@@ -19,7 +19,11 @@ uniform whose `source` is a channel, and a sampler whose first `channels` entry 
 take their material part from the material's `values[channel]` (`derived`): the value,
 the newparam and its semantic; the sampler's sid, image and COLLADA states. Only what
 differs per target stays in the target's passes (a sampler's states in the target's
-spelling, the blend constant), which made a library material 4.3 KB → under 2 KB.
+spelling, the blend constant), and a channel the material does not set is not in its
+values at all: the program's uniform has its `default`. The techniques the targets chose
+(profile, technique, why) are listed once too (`techniques`), materials naming them by id.
+A library material went from 4.3 KB (version 2) to 1.2 KB on average (700 bytes
+untextured; 2.3 KB textured, most of it the sampler's states, COLLADA and per target).
 
 `material_passes` joins them back into the full pass dicts an engine (or fxc's own
 renderer) binds. The format is `schemas/fxc-manifest.schema.json`, version `VERSION`;
@@ -117,13 +121,15 @@ def _split_entry(e: dict, fields: tuple[str, ...]) -> tuple[dict, dict]:
 def derived(kind: str, entry: dict, values: dict | None) -> dict | None:
     """The material part a program's uniform or sampler takes from the material's
     profile_COMMON `values` (None when it takes none): version 3's one copy of them."""
-    if not values:
+    if values is None:
         return None
     if kind == "uniforms":
         source = entry.get("source")
-        v = values.get(source.get("channel")) if isinstance(source, dict) else None
-        if not isinstance(v, dict) or "value" not in v:
+        if not isinstance(source, dict) or "channel" not in source:
             return None
+        v = values.get(source["channel"])
+        if not isinstance(v, dict) or "value" not in v:  # a channel the material lacks
+            return {"value": list(entry["default"])} if "default" in entry else None
         value = v["value"]
         out: dict = {"value": list(value) if isinstance(value, list) else [value]}
         if v.get("param") is not None:
@@ -227,7 +233,22 @@ class ProgramTable:
 
     def __init__(self) -> None:
         self.programs: dict[str, dict] = {}
+        self.techniques: dict[str, dict] = {}
         self._ids: dict[str, str] = {}
+        self._technique_ids: dict[tuple, str] = {}
+
+    def technique(self, technique: dict | str | None) -> str | None:
+        """The id of a target's technique choice, listed once in `techniques`."""
+        if not isinstance(technique, dict):
+            return technique  # already an id (or none)
+        quick = tuple(sorted((k, repr(v)) for k, v in technique.items()))
+        tid = self._technique_ids.get(quick)
+        if tid is None:
+            text = json.dumps(technique, sort_keys=True, ensure_ascii=False)
+            tid = self._technique_ids[quick] = hashlib.sha256(
+                text.encode("utf-8")).hexdigest()[:16]
+            self.techniques.setdefault(tid, technique)
+        return tid
 
     def _id(self, target: str, passes: list[dict]) -> str:
         quick = repr((target, passes))
@@ -241,6 +262,8 @@ class ProgramTable:
         targets = {}
         for tname, entry in material.get("targets", {}).items():
             rest = {k: v for k, v in entry.items() if k != "passes"}
+            if "technique" in rest:
+                rest["technique"] = self.technique(rest["technique"])
             parts = [split_pass(p, material.get("values")) for p in entry.get("passes", [])]
             if not parts:  # nothing compiled (errors): no program to name
                 targets[tname] = {**rest, "program": None, "passes": []}
@@ -254,7 +277,8 @@ class ProgramTable:
     def manifest(self, head: dict, documents: list[dict]) -> dict:
         """The whole manifest: `head` (fxc, targets), the programs, the documents."""
         return {**head, "format": FORMAT, "version": VERSION,
-                "programs": dict(sorted(self.programs.items())), "documents": documents}
+                "programs": dict(sorted(self.programs.items())),
+                "techniques": dict(sorted(self.techniques.items())), "documents": documents}
 
 
 def program_files(programs: dict) -> set[str]:
@@ -301,9 +325,11 @@ def expand(manifest: dict) -> dict:
             targets = {}
             for tname, entry in (mat.get("targets") or {}).items():
                 rest = {k: v for k, v in entry.items() if k not in ("program", "passes")}
+                if isinstance(rest.get("technique"), str):
+                    rest["technique"] = manifest["techniques"][rest["technique"]]
                 targets[tname] = {**rest, "passes": material_passes(manifest, mat, tname)}
             materials.append({**mat, "targets": targets})
         documents.append({**doc, "materials": materials})
     head = {k: v for k, v in manifest.items()
-            if k not in ("programs", "documents", "format", "version")}
+            if k not in ("programs", "techniques", "documents", "format", "version")}
     return {**head, "documents": documents}

@@ -50,6 +50,9 @@ def test_load_compile_and_read_objects(tmp_path: Path) -> None:
         assert values["fx_diffuse"] == [1.0, 0.0, 0.0, 1.0]
         values = {u["name"]: u.get("value") for u in result.passes(blue, target)[0]["uniforms"]}
         assert values["fx_diffuse"] == [0.0, 0.0, 1.0, 1.0]
+        picked = result.technique(red, target)
+        assert picked is not None and picked["profile"] == "COMMON" and picked["reason"]
+    assert result.technique(broken, "glsl") is None
     assert result.program(unused, "glsl") == result.program(red, "glsl")
     assert len(result.programs()) == 2  # one per target, shared by red, blue and c
     written = (tmp_path / "out" / "manifest.json").read_text()

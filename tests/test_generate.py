@@ -152,7 +152,11 @@ def test_values_kept_even_where_unused() -> None:
     assert v["shininess"]["value"] == 7.0 and not applied["shininess"]
     assert applied["diffuse"] and applied["ambient"] and applied["emission"]
     assert v["specular"]["kind"] == "texture" and v["specular"]["image"]["path"]
-    assert v["transparency"]["value"] == 1.0 and v["transparency"]["default"]
+    # a channel the material does not set is not in its values; the uniform has the default
+    uni = {u.name: u for u in prog.uniforms}
+    assert "transparency" not in v and uni["fx_transparency"].value == (1.0,)
+    assert uni["fx_transparency"].default == (1.0,) and uni["fx_reflective"].default == \
+        (0.0, 0.0, 0.0, 1.0)
     assert {d.code for d in prog.diagnostics} == {"FXC113"}
     assert not prog.samplers  # specular is not part of lambert: nothing sampled
 

@@ -111,7 +111,9 @@ def test_installed_fxc_compiles_outside_the_checkout(installed: Path, tmp_path: 
     _run([installed / "bin" / "fxc", "compile", "assets", "-o", "out"], cwd=tmp_path)
     manifest = json.loads((tmp_path / "out" / "manifest.json").read_text())
     mats = {m["id"]: m for d in manifest["documents"] for m in d["materials"]}
-    assert {t: v["technique"]["profile"] for t, v in mats["mat-rim"]["targets"].items()} == {
+    picked = {t: manifest["techniques"][v["technique"]]
+              for t, v in mats["mat-rim"]["targets"].items()}
+    assert {t: v["profile"] for t, v in picked.items()} == {
         "glsl": "GLSL", "gles2": "GLES2", "vulkan": "GLSL"}
     assert set(mats["mat-brick"]["targets"]) == {"glsl", "gles2", "vulkan"}
     text = _run([installed / "bin" / "fxc", "inspect", "assets"], cwd=tmp_path)
