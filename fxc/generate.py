@@ -170,9 +170,9 @@ class OutputInfo:
                 "role": self.role}
 
 
-@dataclass(frozen=True)
-class GeneratedProgram:
-    """Shader text for both stages of one material on one target, and its interface."""
+@dataclass(frozen=True, eq=False)
+class _Program:
+    """What a program is on one target: both stages' text and the interface."""
 
     target: str
     vertex: str
@@ -184,6 +184,12 @@ class GeneratedProgram:
     outputs: tuple[OutputInfo, ...]
     states: dict
     requires: tuple[str, ...]
+
+
+@dataclass(frozen=True)
+class GeneratedProgram(_Program):
+    """One material's program on one target, its values in (`ProgramVariant.joined`)."""
+
     values: dict
     diagnostics: tuple[Diagnostic, ...] = ()
 
@@ -201,7 +207,7 @@ class GeneratedProgram:
 
 
 @dataclass(frozen=True, eq=False)
-class ProgramVariant:
+class ProgramVariant(_Program):
     """A program as every material with the same features shares it: both stages' text and
     the value-free interface (uniforms without values or newparams, samplers without sids,
     images or states, render states without the blend constant).
@@ -212,16 +218,6 @@ class ProgramVariant:
     for the joined pass (a test holds the two to each other). Compared by identity.
     """
 
-    target: str
-    vertex: str
-    fragment: str
-    uniforms: tuple[UniformInfo, ...]
-    blocks: tuple[BlockInfo, ...]
-    samplers: tuple[SamplerInfo, ...]
-    attributes: tuple[AttributeInfo, ...]
-    outputs: tuple[OutputInfo, ...]
-    states: dict
-    requires: tuple[str, ...]
     interface: dict
 
     def joined(self, binding: MaterialBinding) -> GeneratedProgram:

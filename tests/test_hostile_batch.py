@@ -27,7 +27,7 @@ import pytest
 
 from test_batch_isolation import _corrupt_deflate_zae
 from test_document import BILLION_LAUGHS, _zip_with_info, dae
-from test_limits import _common, _hand_written
+from test_limits import _common, _hand_written, input_set_document
 
 REPO = Path(__file__).resolve().parents[1]
 EXAMPLES = REPO / "examples"
@@ -49,15 +49,7 @@ def _macro_bomb_fragment(levels: int = 40) -> str:
 
 def _input_set(value: str) -> str:
     """test_limits' out-of-range input_set document (a texture bound to input_set=value)."""
-    body = '<lambert><diffuse><texture texture="img" texcoord="UV"/></diffuse></lambert>'
-    return _common(body).replace(
-        "</library_materials>", "</library_materials>\n"
-        '<library_visual_scenes><visual_scene id="s"><node><instance_geometry url="#g">'
-        "<bind_material><technique_common>\n"
-        '<instance_material symbol="m" target="#m">\n'
-        f'<bind_vertex_input semantic="UV" input_semantic="TEXCOORD" input_set="{value}"/>\n'
-        "</instance_material></technique_common></bind_material></instance_geometry></node>"
-        "</visual_scene></library_visual_scenes>")
+    return input_set_document(value)
 
 
 def _decoy_doctype() -> str:

@@ -483,10 +483,10 @@ def test_overflowing_blend_constant_is_a_diagnostic_and_json_stays_json(tmp_path
     assert len(manifest["documents"]) == 2 and manifest["documents"][1]["materials"]
 
 
-@pytest.mark.parametrize("value", ["-5", "99999999999999999999999"])
-def test_out_of_range_input_set_is_a_diagnostic_at_its_line(tmp_path, capsys, value) -> None:
+def input_set_document(value: str) -> str:
+    """A document whose texture is bound through <bind_vertex_input input_set=value>."""
     body = ('<lambert><diffuse><texture texture="img" texcoord="UV"/></diffuse></lambert>')
-    text = _common(body).replace(
+    return _common(body).replace(
         '<instance_effect url="#fx"/>',
         '<instance_effect url="#fx"/>\n<!-- bind -->').replace(
         "</library_materials>", "</library_materials>\n"
@@ -496,6 +496,11 @@ def test_out_of_range_input_set_is_a_diagnostic_at_its_line(tmp_path, capsys, va
         f'<bind_vertex_input semantic="UV" input_semantic="TEXCOORD" input_set="{value}"/>\n'
         "</instance_material></technique_common></bind_material></instance_geometry></node>"
         "</visual_scene></library_visual_scenes>")
+
+
+@pytest.mark.parametrize("value", ["-5", "99999999999999999999999"])
+def test_out_of_range_input_set_is_a_diagnostic_at_its_line(tmp_path, capsys, value) -> None:
+    text = input_set_document(value)
     (tmp_path / "set.dae").write_text(text)
     out = _inspect(tmp_path, "set.dae", capsys=capsys)
     (d,) = _diags(out["documents"][0], "FXC029")
