@@ -52,12 +52,29 @@ json.dump({"seconds": dt, "peak_kib": peak, "rc": rc}, open(sys.argv[2], "w"))
 """
 
 
+def _env() -> dict:
+    """The children's environment: Python's bytecode cache on, as an installed fxc has it
+    (pip compiles a wheel's modules at install). With PYTHONDONTWRITEBYTECODE=1, as on
+    this project's machines, every command would first compile fxc's sources again: 0.15 s
+    for `inspect`, 0.25 s for `compile`, which is most of a small document's time."""
+    env = dict(os.environ)
+    env.pop("PYTHONDONTWRITEBYTECODE", None)
+    return env
+
+
+def warm_bytecode() -> None:
+    """Compile fxc's modules once, before anything is measured (see _env)."""
+    subprocess.run([sys.executable, "-m", "compileall", "-q", str(REPO / "fxc")], env=_env(),
+                   check=True, stdout=subprocess.DEVNULL)
+
+
 def measure(argvs: list[list[str]], cwd: Path) -> dict:
     """Run commands in sequence in a wrapper process: wall seconds, children's peak RSS."""
     with tempfile.TemporaryDirectory() as tmp:
         spec, out = Path(tmp) / "cmds.json", Path(tmp) / "out.json"
         spec.write_text(json.dumps({"argv": argvs, "cwd": str(cwd)}))
-        subprocess.run([sys.executable, "-c", _WRAP, str(spec), str(out)], check=True)
+        subprocess.run([sys.executable, "-c", _WRAP, str(spec), str(out)], check=True,
+                       env=_env())
         return json.loads(out.read_text())
 
 
@@ -196,9 +213,11 @@ def main() -> None:
     ap.add_argument("--skip-corpus", action="store_true")
     ap.add_argument("--skip-library", action="store_true")
     a = ap.parse_args()
+    warm_bytecode()
     env = subprocess.run([*FXC, "--version"], capture_output=True, text=True).stdout.strip()
     print(f"{env}; python {sys.version.split()[0]}; glslang backend: "
-          f"{os.environ.get('FXC_GLSLANG', 'default (native when built)')}")
+          f"{os.environ.get('FXC_GLSLANG', 'default (native when built)')}; "
+          "bytecode cache on")
     with tempfile.TemporaryDirectory(prefix="fxc-bench-") as t:
         tmp = Path(t)
         if not a.skip_corpus:

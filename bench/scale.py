@@ -27,7 +27,7 @@ from pathlib import Path
 
 REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO / "bench"))
-from build_bench import FXC, measure  # noqa: E402  (one way to measure, shared)
+from build_bench import FXC, measure, warm_bytecode  # noqa: E402  (one way to measure)
 from library import write_library  # noqa: E402
 
 PER_DOCUMENT = 1000
@@ -55,6 +55,7 @@ def main() -> None:
     ap.add_argument("--seed", type=int, default=1)
     a = ap.parse_args()
     sizes = [int(x) for x in a.sizes.split(",")]
+    warm_bytecode()
     print(f"fxc scale benchmark; python {sys.version.split()[0]}; seed {a.seed}")
     with tempfile.TemporaryDirectory(prefix="fxc-scale-") as tmp:
         for n in sizes:

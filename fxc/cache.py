@@ -54,6 +54,14 @@ def default_dir() -> Path:
     return base / "fxc"
 
 
+def dir_from_args(args) -> Path | None:
+    """The cache folder the command-line options name (None: --no-cache)."""
+    if getattr(args, "no_cache", False):
+        return None
+    given = getattr(args, "cache_dir", None)
+    return Path(given) if given else default_dir()
+
+
 def configure(directory: Path | None) -> None:
     """Use `directory` as the cache from now on (None: no persistent cache)."""
     _directory[0] = None if directory is None else Path(directory)

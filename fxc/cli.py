@@ -92,10 +92,9 @@ def cmd_compile(args: argparse.Namespace) -> int:
 
     targets = args.target or list(TARGETS)
     from . import cache, glslang
-    from .build.cli import cache_dir
 
     glslang.set_workers(args.jobs)
-    with cache.using(cache_dir(args)):  # fxc/cache.py: results of earlier runs
+    with cache.using(cache.dir_from_args(args)):  # fxc/cache.py: earlier runs' results
         _, diags = compile_materials(items(), Path(args.output), targets,
                                      keep_documents=False)
     if args.depfile:  # fxc/depfile.py: for Ninja's deps = gcc, Make, Bazel

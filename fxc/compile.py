@@ -18,7 +18,7 @@ from dataclasses import dataclass
 from itertools import count
 from pathlib import Path
 
-from . import __version__, glslang, programmable
+from . import __version__, glslang
 from .atomic import link_atomic, remove_stale, write_atomic
 from .diagnostics import make
 from .generate import MaterialBinding, ProgramVariant, generate_parts
@@ -191,7 +191,9 @@ class _Compilation:
                     tm = mat.for_target(t.name)
                     if tm.profile == "COMMON":
                         self.programs[i, j, t.name] = _generate_one(tm, t, source)
-                    elif programmable.handles(tm):
+                    elif tm.program is not None and tm.profile in PROGRAMMABLE_PROFILES:
+                        # programmable.handles, without importing fxc.programmable
+                        # (60 ms) for a batch that has no hand-written technique
                         hand_written.append(((i, j, t.name), tm, t))
         self.by_hand = self._hand_written(hand_written, {i: item[0] for i, item, *_ in group})
         distinct = {id(p[0]): p[0] for p in self.programs.values() if isinstance(p, tuple)}
@@ -202,6 +204,9 @@ class _Compilation:
     def _hand_written(self, jobs: list, sources: dict[int, str]) -> dict:
         """programmable.compile_jobs, all at once (the prefetch runs in parallel); when it
         meets a bug, again one job at a time, so the bug is FXC090 for its material alone."""
+        if not jobs:
+            return {}
+        from . import programmable
         try:
             return programmable.compile_jobs(jobs, self.writer._write)
         except Exception:  # noqa: BLE001 - isolate below

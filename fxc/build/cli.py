@@ -26,12 +26,7 @@ def add_cache_options(parser: argparse.ArgumentParser) -> None:
                        help="no persistent cache: compile every distinct stage again")
 
 
-def cache_dir(args: argparse.Namespace) -> Path | None:
-    """The cache folder the options name (None: --no-cache)."""
-    if getattr(args, "no_cache", False):
-        return None
-    given = getattr(args, "cache_dir", None)
-    return Path(given) if given else cache.default_dir()
+cache_dir = cache.dir_from_args  # the cache folder the options name (None: --no-cache)
 
 
 def add_parser(sub, common: argparse.ArgumentParser, lenient: argparse.ArgumentParser,

@@ -125,7 +125,6 @@ def _render(result, args: argparse.Namespace) -> str:
 
 def cmd_lint(args: argparse.Namespace) -> int:
     from .. import cache, glslang
-    from ..build.cli import cache_dir
     from ..cli import _inputs, _root
     from ..compile import write_atomic
     from .formats import summary
@@ -141,7 +140,7 @@ def cmd_lint(args: argparse.Namespace) -> int:
         return _usage(str(exc))
     inputs = _inputs(args.inputs)
     glslang.set_workers(args.jobs)
-    with cache.using(cache_dir(args)):  # the results compile stored serve lint, and back
+    with cache.using(cache.dir_from_args(args)):  # the results compile stored serve lint, and back
         result = lint(inputs, _root(args, inputs), opts)
     try:
         _emit(_render(result, args), args.output)
