@@ -85,7 +85,7 @@ def lint(inputs: list[Path], root: Path, opts: LintOptions) -> LintResult:
     owners: dict[tuple[int, int, str | None], list[Diagnostic]] = {}
     items = [(d.source, d.collada_version, list(d.materials), list(d.diagnostics))
              for d in resolved]
-    _, every = compile_materials(items, None, list(opts.targets), owners)
+    _, every = compile_materials(items, None, list(opts.targets), owners, keep_documents=False)
     result = _report(resolved, trees, owners, every, columns, Sources(loader), opts)
     result.root = loader.root.as_posix()
     return result
