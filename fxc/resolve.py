@@ -397,9 +397,13 @@ class _Resolver:
         if isinstance(value, Sampler):
             tex_src = replace(src, kind="texture", texture=src.ref)
             return self.texture(name, tex_src, scope, input_sets)
-        kind = value.type if isinstance(value, Value) else type(value).__name__
-        self.diag("warning", "FXC037", f"<{name}> param {src.ref!r} holds a {kind}, "
-                  "which is no colour or float; channel treated as absent", src.origin)
+        if value is None:  # its <newparam>'s value could not be read (said there)
+            what = "holds no value that could be read"
+        else:
+            kind = value.type if isinstance(value, Value) else type(value).__name__
+            what = f"holds a {kind}, which is no colour or float"
+        self.diag("warning", "FXC037", f"<{name}> param {src.ref!r} {what}; channel treated "
+                  "as absent", src.origin)
         return None
 
     # ------------------------------------------------------------------ materials
