@@ -179,6 +179,9 @@ class _Compilation:
         # per variant (by identity, holding it so the id stays its own): its program id
         # and the tools' diagnostics of its stages, found once and shared by its materials
         self.variants: dict[int, tuple[ProgramVariant, str, list[Diagnostic]]] = {}
+        self._seen_for: list[Diagnostic] | None = None  # see _seen
+        self._seen_set: set[Diagnostic] = set()
+        self._seen_n = 0
 
     def generate_all(self, group: list[Slice]) -> None:
         """Generate (or compile by hand) every material of a group of document slices,
@@ -228,6 +231,15 @@ class _Compilation:
     def _own(self, key: tuple, diags: list[Diagnostic], mark: int) -> None:
         _own(self.owners, key, diags, mark)
 
+    def _seen(self, doc_diags: list[Diagnostic]) -> set[Diagnostic]:
+        """A document's diagnostics so far as a set, kept up to date as they come (a set
+        made anew per material was quadratic in a document of many materials)."""
+        if self._seen_for is not doc_diags:
+            self._seen_for, self._seen_set, self._seen_n = doc_diags, set(), 0
+        self._seen_set.update(doc_diags[self._seen_n:])
+        self._seen_n = len(doc_diags)
+        return self._seen_set
+
     def material(self, i: int, j: int, mat: ResolvedMaterial, source: str,
                  doc_diags: list[Diagnostic]) -> dict:
         """The manifest entry of material j of document i (its diagnostics to doc_diags)."""
@@ -259,7 +271,7 @@ class _Compilation:
             mark = len(doc_diags)
             if (i, j, t.name) in self.by_hand:
                 entry["targets"][t.name], pdiags = self.by_hand[i, j, t.name]
-                seen = set(doc_diags)  # a material's own text: reported once
+                seen = self._seen(doc_diags)  # a material's own text: reported once
                 doc_diags += [d for d in _with_file(pdiags, source) if d not in seen]
             else:
                 self._generated(entry, split, mat.for_target(t.name), t,
