@@ -297,7 +297,7 @@ class _Compilation:
         doc_diags += self.writer.once(tool_diags)
         entry["values"] = binding.values
         split[t.name] = {
-            "program": pid, "passes": [binding.pass_json()],
+            "program": pid, "passes": [self.table.own_pass(binding.pass_json())],
             "technique": self.table.technique({"profile": tm.profile,
                                                "technique": tm.technique,
                                                "reason": tm.technique_reason})}
@@ -465,10 +465,11 @@ def compile_each(items: Iterable[Item], folder_of: Callable[[int, str], Path],
         writer.place(doc.folder, outputs, doc.diags)
         doc.end()
         if doc.stream is not None:
-            techniques = {t: run.table.techniques[t] for t in sorted(doc.tids)}
-            _finish(doc.stream, run.table.manifest(head, []) | {"programs": programs,
-                                                               "techniques": techniques},
-                    doc.diags, skip=("documents",))
+            subset = {"programs": programs,
+                      "sampler_states": {k: run.table.states[k] for k in sorted(doc.sids)},
+                      "techniques": {k: run.table.techniques[k] for k in sorted(doc.tids)}}
+            _finish(doc.stream, run.table.manifest(head, []) | subset, doc.diags,
+                    skip=("documents",))
         on_document(DocumentOutput(doc.index, doc.folder, tuple(programs), frozenset(outputs),
                                    tuple(run_errors + doc.diags)))
     return notes
@@ -507,6 +508,7 @@ class _Document:
         self.folder: Path | None = None
         self.pids: set[str] = set()  # the programs its materials name
         self.tids: set[str] = set()  # and the techniques
+        self.sids: set[str] = set()  # and the sampler states
 
     def add(self, run: _Compilation, i: int, lo: int, hi: int) -> None:
         self.index = i
@@ -517,6 +519,9 @@ class _Document:
                     self.pids.add(t["program"])
                 if isinstance(t.get("technique"), str):
                     self.tids.add(t["technique"])
+                for own in t.get("passes") or ():
+                    self.sids.update(e["states"] for e in (own.get("samplers") or {}).values()
+                                     if isinstance(e.get("states"), str))
             if self.stream is not None:
                 self.stream.material(entry)
             if self.entries is not None:

@@ -21,9 +21,10 @@ the newparam and its semantic; the sampler's sid, image and COLLADA states. Only
 differs per target stays in the target's passes (a sampler's states in the target's
 spelling, the blend constant), and a channel the material does not set is not in its
 values at all: the program's uniform has its `default`. The techniques the targets chose
-(profile, technique, why) are listed once too (`techniques`), materials naming them by id.
-A library material went from 4.3 KB (version 2) to 1.2 KB on average (700 bytes
-untextured; 2.3 KB textured, most of it the sampler's states, COLLADA and per target).
+(profile, technique, why) and the sampler states in each target's spelling are listed
+once too (`techniques`, `sampler_states`), materials naming them by id. A library
+material went from 4.3 KB (version 2) to 0.9 KB on average (700 bytes untextured, 1.5 KB
+textured, most of that its image and COLLADA sampler states).
 
 `material_passes` joins them back into the full pass dicts an engine (or fxc's own
 renderer) binds. The format is `schemas/fxc-manifest.schema.json`, version `VERSION`;
@@ -215,6 +216,11 @@ def join_pass(program: dict, own: dict, values: dict | None = None) -> dict:
     return full
 
 
+def _content_id(value) -> str:
+    text = json.dumps(value, sort_keys=True, ensure_ascii=False, separators=(",", ":"))
+    return hashlib.sha256(text.encode("utf-8")).hexdigest()[:16]
+
+
 def program_id(target: str, passes: list[dict]) -> str:
     """A content hash: the same program gets the same id in every run and every build."""
     text = json.dumps({"target": target, "passes": passes}, sort_keys=True,
@@ -234,8 +240,32 @@ class ProgramTable:
     def __init__(self) -> None:
         self.programs: dict[str, dict] = {}
         self.techniques: dict[str, dict] = {}
+        self.states: dict[str, dict] = {}  # the manifest's sampler_states
         self._ids: dict[str, str] = {}
         self._technique_ids: dict[tuple, str] = {}
+        self._state_ids: dict[str, str] = {}
+
+    def sampler_states(self, states: dict | str) -> str:
+        """The id of a sampler's states in a target's spelling, listed once in
+        `sampler_states` (a library repeats a handful over thousands of materials)."""
+        if not isinstance(states, dict):
+            return states  # already an id
+        quick = repr(sorted(states.items()))
+        sid = self._state_ids.get(quick)
+        if sid is None:
+            sid = self._state_ids[quick] = _content_id(states)
+            self.states.setdefault(sid, states)
+        return sid
+
+    def own_pass(self, own: dict) -> dict:
+        """A material's part of a pass with its sampler states named by id."""
+        samplers = own.get("samplers")
+        if not samplers:
+            return own
+        named = {name: ({**e, "states": self.sampler_states(e["states"])}
+                        if isinstance(e.get("states"), dict) else e)
+                 for name, e in samplers.items()}
+        return {**own, "samplers": named}
 
     def technique(self, technique: dict | str | None) -> str | None:
         """The id of a target's technique choice, listed once in `techniques`."""
@@ -244,9 +274,7 @@ class ProgramTable:
         quick = tuple(sorted((k, repr(v)) for k, v in technique.items()))
         tid = self._technique_ids.get(quick)
         if tid is None:
-            text = json.dumps(technique, sort_keys=True, ensure_ascii=False)
-            tid = self._technique_ids[quick] = hashlib.sha256(
-                text.encode("utf-8")).hexdigest()[:16]
+            tid = self._technique_ids[quick] = _content_id(technique)
             self.techniques.setdefault(tid, technique)
         return tid
 
@@ -271,13 +299,15 @@ class ProgramTable:
             passes = [p for p, _ in parts]
             pid = self._id(tname, passes)
             self.programs.setdefault(pid, {"target": tname, "passes": passes})
-            targets[tname] = {**rest, "program": pid, "passes": [o for _, o in parts]}
+            targets[tname] = {**rest, "program": pid,
+                              "passes": [self.own_pass(o) for _, o in parts]}
         return {**material, "targets": targets}
 
     def manifest(self, head: dict, documents: list[dict]) -> dict:
         """The whole manifest: `head` (fxc, targets), the programs, the documents."""
         return {**head, "format": FORMAT, "version": VERSION,
                 "programs": dict(sorted(self.programs.items())),
+                "sampler_states": dict(sorted(self.states.items())),
                 "techniques": dict(sorted(self.techniques.items())), "documents": documents}
 
 
@@ -309,7 +339,19 @@ def material_passes(manifest: dict, material: dict, target: str) -> list[dict]:
         return []
     program = manifest["programs"][entry["program"]]
     values = material.get("values")
-    return [join_pass(p, o, values) for p, o in zip(program["passes"], entry["passes"])]
+    states = manifest.get("sampler_states") or {}
+    return [join_pass(p, _states_in(o, states), values)
+            for p, o in zip(program["passes"], entry["passes"])]
+
+
+def _states_in(own: dict, states: dict) -> dict:
+    """A material's pass part with its sampler states' ids replaced by the states."""
+    samplers = own.get("samplers")
+    if not samplers:
+        return own
+    return {**own, "samplers": {
+        name: ({**e, "states": states[e["states"]]} if isinstance(e.get("states"), str)
+               else e) for name, e in samplers.items()}}
 
 
 def expand(manifest: dict) -> dict:
@@ -331,5 +373,6 @@ def expand(manifest: dict) -> dict:
             materials.append({**mat, "targets": targets})
         documents.append({**doc, "materials": materials})
     head = {k: v for k, v in manifest.items()
-            if k not in ("programs", "techniques", "documents", "format", "version")}
+            if k not in ("programs", "sampler_states", "techniques", "documents", "format",
+                         "version")}
     return {**head, "documents": documents}

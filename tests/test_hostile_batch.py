@@ -313,17 +313,22 @@ def _files(value) -> set[str]:
 
 def _compiled(run: Run) -> tuple[list[dict], dict, dict[str, bytes], dict]:
     """(the good documents' entries, the programs they name, the files those name, the
-    manifest's other fields, of `techniques` those they name) of one compile run."""
+    manifest's other fields, of `techniques` and `sampler_states` those they name) of one
+    compile run."""
     manifest = json.loads((run.out / "manifest.json").read_text(encoding="utf-8"))
     docs = _good_documents(manifest["documents"])
     ids = set().union(*map(_programs, docs))
     programs = {i: manifest["programs"][i] for i in sorted(ids)}
     files = {f: (run.out / f).read_bytes() for f in sorted(_files(programs) | _files(docs))}
-    named = {t["technique"] for d in docs for mat in d["materials"]
-             for t in (mat.get("targets") or {}).values() if t.get("technique")}
+    targets = [t for d in docs for mat in d["materials"]
+               for t in (mat.get("targets") or {}).values()]
+    named = {t["technique"] for t in targets if t.get("technique")}
+    states = {e["states"] for t in targets for p in t.get("passes") or ()
+              for e in (p.get("samplers") or {}).values() if isinstance(e.get("states"), str)}
     head = {k: v for k, v in manifest.items() if k not in ("documents", "programs",
-                                                           "techniques")}
+                                                           "techniques", "sampler_states")}
     head["techniques"] = {i: manifest["techniques"][i] for i in sorted(named)}
+    head["sampler_states"] = {i: manifest["sampler_states"][i] for i in sorted(states)}
     return docs, programs, files, head
 
 

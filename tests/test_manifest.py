@@ -94,11 +94,16 @@ def test_materials_carry_their_own_values_only(library_build) -> None:
     _, manifest, n, _ = library_build
     mats = manifest["documents"][0]["materials"]
     sizes = [len(json.dumps(m, sort_keys=True, separators=(",", ":"))) for m in mats]
-    # channel values (kept loss-free), per target: uniform values, sampler states, technique
-    assert sum(sizes) / n < 6000, sum(sizes) / n
+    # the channel values once; per target the program, technique and sampler states by id
+    assert sum(sizes) / n < 1500, sum(sizes) / n
+    assert len(manifest["sampler_states"]) < 20 and len(manifest["techniques"]) == 3
     sids = set()
     for m in mats:
         for tname in TARGETS:
+            own = m["targets"][tname]["passes"][0]
+            assert "uniforms" not in own
+            assert all(set(e) == {"states"} and e["states"] in manifest["sampler_states"]
+                       for e in own.get("samplers", {}).values())
             (full,) = material_passes(manifest, m, tname)
             for s in full["samplers"]:
                 assert s["sid"].startswith("file") and s["image"]["exists"], s
