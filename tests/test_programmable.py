@@ -1035,3 +1035,17 @@ void main() { gl_FragColor = vec4(tint, 1.0); }</code>
     for tname in ("glsl", "vulkan"):
         tint = by(mat["targets"][tname]["passes"][0]["uniforms"])["tint"]
         assert (tint["type"], tint["value"]) == ("vec3", [1.0, 0.0, 0.0])
+
+
+def test_geometry_semantics_split_their_set_digits() -> None:
+    """The set number of an effect-side semantic (TEXCOORD1, TEXCOORD0001), a huge one
+    refused rather than given to int(), and a message quotes a long word cut short."""
+    from fxc.programmable.bindings import _shown, geometry_semantic
+
+    assert geometry_semantic("TEXCOORD1") == ("TEXCOORD", 1)
+    assert geometry_semantic("texcoord0003") == ("TEXCOORD", 3)
+    assert geometry_semantic("NORMAL") == ("NORMAL", 0)
+    assert geometry_semantic("TEXCOORD" + "0" * 5000 + "7") == ("TEXCOORD", 7)
+    assert geometry_semantic("TEXCOORD" + "1" * 20000) is None
+    assert geometry_semantic("NOT_A_SEMANTIC12") is None
+    assert len(_shown("N" + "1" * 20000)) < 100 and "20001 chars" in _shown("N" + "1" * 20000)

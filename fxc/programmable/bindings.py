@@ -23,6 +23,7 @@ attribute. The per-target placement (block offsets, units, locations) happens la
 
 from __future__ import annotations
 
+import functools
 import re
 from dataclasses import dataclass, field, replace
 
@@ -324,8 +325,9 @@ def _bind(decl: DeclaredUniform, b: UniformBinding, scope: PassScope, active: bo
     want = _base_type(re.sub(r"\[.*", "", decl.type))
     if want not in glsl_types(vtype) and not (value is None and "scene" in source):
         what = f"param {b.param!r}" if b.param else "the literal"
+        holds = "no value fxc could read" if vtype == "nothing" else f"a {vtype}"
         diags.append(make("error", "FXC307", f"uniform {decl.type} {decl.name} is bound to "
-                          f"{what}, which holds a {vtype}; the value is not used", b.origin))
+                          f"{what}, which holds {holds}; the value is not used", b.origin))
         return BoundUniform(**common, source={**source, "mismatch": vtype}, semantic=semantic,
                             param=b.param)
     values = _flat(value)
@@ -339,20 +341,33 @@ def _bind(decl: DeclaredUniform, b: UniformBinding, scope: PassScope, active: bo
                         value_origin=p.origin if p is not None else b.origin)
 
 
-_SET = re.compile(r"^(.*?)(\d+)$")
+_DIGITS = "0123456789"
+
+
+@functools.cache
+def _attribute_semantics() -> dict[str, str]:
+    return {data.semantic_key(k): v for k, v in data.semantics()["attribute"].items()}
 
 
 def geometry_semantic(word: str) -> tuple[str, int] | None:
-    """A COLLADA input semantic and set from an effect-side word (TEXCOORD1, NORMAL...)."""
-    table = {data.semantic_key(k): v for k, v in data.semantics()["attribute"].items()}
+    r"""A COLLADA input semantic and set from an effect-side word (TEXCOORD1, NORMAL...).
+
+    The trailing digits are split off with rstrip, not a regex: `^(.*?)(\d+)$` backtracked
+    quadratically, and a fuzzed 20,000-digit semantic took 8 s."""
+    table = _attribute_semantics()
     key = data.semantic_key(word)
     if key in table:
         return table[key], 0
-    m = _SET.match(key)
-    digits = m.group(2).lstrip("0") or "0" if m else ""  # TEXCOORD7777... or 0000...1:
-    if m and m.group(1) in table and len(digits) <= 9:  # int() refuses 4,300+ digits
-        return table[m.group(1)], int(digits)
+    stem = key.rstrip(_DIGITS)
+    digits = key[len(stem):].lstrip("0") or "0"  # TEXCOORD7777... or 0000...1:
+    if stem != key and stem in table and len(digits) <= 9:  # int() refuses 4,300+ digits
+        return table[stem], int(digits)
     return None
+
+
+def _shown(word: str, most: int = 64) -> str:
+    """A word from the document as a message quotes it: at most `most` characters."""
+    return repr(word) if len(word) <= most else repr(word[:most]) + f"... ({len(word)} chars)"
 
 
 def _attributes(ps: Pass, srcs: dict[str, StageSource], decls: dict[str, list[Decl]],
@@ -391,7 +406,8 @@ def _attributes(ps: Pass, srcs: dict[str, StageSource], decls: dict[str, list[De
         if hit is None and name in used:
             diags.append(make("warning", "FXC309", f"attribute {declared.get(name, '')} "
                               f"{name} has no semantic: no <bind_attribute>, no "
-                              f"<bind_vertex_input semantic={effect_sem!r}>, and the name is "
+                              f"<bind_vertex_input semantic={_shown(effect_sem)}>, and the "
+                              "name is "
                               "no COLLADA input semantic; the engine feeds zeros",
                               a.origin if a is not None else at.get(name) or ps.origin))
         out.append(BoundAttribute(name, declared.get(name, "vec4"), hit[0] if hit else None,
