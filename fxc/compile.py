@@ -22,7 +22,7 @@ from . import __version__, glslang
 from .atomic import link_atomic, remove_stale, write_atomic
 from .diagnostics import make
 from .generate import MaterialBinding, ProgramVariant, generate_parts
-from .manifest import ProgramTable, program_files, program_id
+from .manifest import ProgramTable, program_files
 from .manifest_stream import ManifestStream
 from .model import PROGRAMMABLE_PROFILES, Diagnostic, ResolvedMaterial
 from .targets import Target, load_target
@@ -311,9 +311,7 @@ class _Compilation:
         for stage, text in (("vertex", variant.vertex), ("fragment", variant.fragment)):
             stages[stage], sdiags = self.writer.stage(text, stage, t, variant)
             diags += sdiags
-        passes = [{"sid": None, "stages": stages, **variant.interface}]
-        pid = program_id(t.name, passes)
-        self.table.programs.setdefault(pid, {"target": t.name, "passes": passes})
+        pid = self.table.program(t.name, [{"sid": None, "stages": stages, **variant.interface}])
         self.variants[id(variant)] = (variant, pid, diags)
         return pid, diags
 

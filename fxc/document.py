@@ -313,6 +313,7 @@ class Loader:
         self._big_lines: dict[etree._Element, int] = {}  # of the document parsed last
         self.diagnostics: list[Diagnostic] = []
         self._docs: dict[_Loc, Document | None] = {}
+        self._parsed: dict[_Loc, None] = {}  # the parsed ones, least recently used first
         self._load_diags: dict[_Loc, tuple[Diagnostic, ...]] = {}  # replayed on a reload
         self._archives: dict[_Loc, _Archive | None] = {}
         # fxc build / --depfile (fxc/depfile.py): every file found inside the root (read or
@@ -589,8 +590,9 @@ class Loader:
             # loaded before (an earlier input, or a reference): whoever asks again gets the
             # diagnostics of that load again, so that each input's report is whole
             self.diagnostics.extend(self._load_diags.get(loc, ()))
-            doc = self._docs.pop(loc)
-            self._docs[loc] = doc  # most recently used last
+            doc = self._docs[loc]
+            if loc in self._parsed:
+                self._parsed[loc] = self._parsed.pop(loc)  # most recently used last
             return doc
         self._docs[loc] = None  # a failure is remembered, and so are its diagnostics
         mark = len(self.diagnostics)
@@ -604,10 +606,10 @@ class Loader:
         """Keep the KEEP_DOCUMENTS documents used last, parsed, and let the others go: a
         batch of thousands of inputs must not hold every parse tree (a document asked for
         again is parsed again; failures and diagnostics are remembered, they are small)."""
-        parsed = [k for k, d in self._docs.items() if d is not None]
-        for k in parsed[:max(0, len(parsed) - KEEP_DOCUMENTS)]:
-            del self._docs[k]
-            self._archives.pop(k, None)
+        while len(self._parsed) > KEEP_DOCUMENTS:
+            loc = next(iter(self._parsed))
+            del self._parsed[loc], self._docs[loc]
+            self._archives.pop(loc, None)
 
     def _too_big(self, loc: _Loc) -> str | None:
         """Why the document at `loc` is refused before it is read: XML text over the
@@ -644,6 +646,8 @@ class Loader:
         else:
             doc = self._parse_document(loc, data, display)
         self._docs[loc] = doc
+        if doc is not None:
+            self._parsed[loc] = None  # an archive's too: the root document it opened
         return doc
 
     def _archive_root(self, loc: _Loc, data: bytes, display: str) -> _Loc | None:

@@ -230,8 +230,9 @@ class ProgramVariant(_Program):
                             source={**u.source, "param": own.get("source", {}).get("param")},
                             semantic=own.get("semantic"))
             uniforms.append(u)
-        samplers = tuple(replace(s, **derived("samplers", s.program_json(), binding.values),
-                                 **binding.samplers[s.name]) for s in self.samplers)
+        samplers = tuple(replace(s, **(derived("samplers", s.program_json(), binding.values)
+                                       or {}), **binding.samplers[s.name])
+                         for s in self.samplers)
         return GeneratedProgram(
             target=self.target, vertex=self.vertex, fragment=self.fragment,
             uniforms=tuple(uniforms), blocks=self.blocks, samplers=samplers,
@@ -374,20 +375,19 @@ def _sampler_key(s: ResolvedSampler) -> tuple:
             _filled(s.states))
 
 
-_STATE_MAPS: dict[tuple, tuple[dict, list, dict]] = {}
+_STATE_MAPS: dict[tuple, tuple[dict, list]] = {}
 
 
-def _mapped_states(t: Target, states: SamplerStates) -> tuple[dict, list, dict]:
-    """t.sampler_states(states) and states.to_json(), each computed once per distinct
-    states (a library repeats a handful); the dicts are copies, the manifest's own."""
+def _mapped_states(t: Target, states: SamplerStates) -> tuple[dict, list]:
+    """t.sampler_states(states), computed once per target and distinct states (a library
+    repeats a handful); the dict is a copy, the manifest's own."""
     key = (t.name, states)
     hit = _STATE_MAPS.get(key)
     if hit is None:
         if len(_STATE_MAPS) >= _MAX_VARIANTS:
             _STATE_MAPS.clear()
-        mapped, issues = t.sampler_states(states)
-        hit = _STATE_MAPS[key] = (mapped, issues, states.to_json())
-    return dict(hit[0]), hit[1], dict(hit[2])
+        hit = _STATE_MAPS[key] = t.sampler_states(states)
+    return dict(hit[0]), hit[1]
 
 
 @lru_cache(maxsize=4096)
@@ -464,7 +464,7 @@ class _Builder:
         name = f"fx_{ch.name}_sampler"
         unit, set_, binding = self.t.sampler_binding(index)
         states = _filled(rs.states)
-        mapped, issues, collada_states = _mapped_states(self.t, states)
+        mapped, issues = _mapped_states(self.t, states)
         for issue in issues:
             if issue.kind == "requires":
                 if issue.used not in self.requires:
@@ -477,14 +477,11 @@ class _Builder:
                           f"sampler {rs.sid or name}: {issue.state} {issue.wanted} is not "
                           f"supported by {self.t.description}; {issue.used} used instead",
                           origin=rs.origin or ch.origin)
-        img = rs.image
-        image = None if img is None else {"id": img.id, "uri": img.uri, "path": img.path,
-                                          "exists": img.exists, "embedded": img.embedded}
+        # its sid, image and COLLADA states are the material's values (`_values`)
         s = ch.input_set if ch.input_set is not None else 0
         info = SamplerInfo(name=name, type="sampler2D", collada_type=rs.type, unit=unit,
-                           set=set_, binding=binding, sid=rs.sid, channels=(ch.name,),
-                           texcoord_sets=(s,), image=image,
-                           collada_states=collada_states, states=mapped)
+                           set=set_, binding=binding, channels=(ch.name,),
+                           texcoord_sets=(s,), states=mapped)
         self._sampler_by_key[key] = index
         self.samplers.append(info)
         return info
@@ -710,8 +707,7 @@ def _build_variant(plan: _Plan) -> ProgramVariant:
     frag_blocks = [lights, mat_block] if fx.lit else [mat_block]
     vertex, fragment = _text(t, fx, (transforms.declaration(),),
                              tuple(blk.declaration() for blk in frag_blocks))
-    samplers = tuple(replace(s, sid=None, image=None, collada_states={}, states={})
-                     for s in plan.b.samplers)
+    samplers = tuple(replace(s, states={}) for s in plan.b.samplers)
     by_channel = {c: s.name for s in samplers for c in s.channels}
     applied = {use.name for use in fx.channels}
     uniforms: list[UniformInfo] = []

@@ -166,6 +166,15 @@ class _Result:
 
 
 _compile_cache: dict[tuple[str, str, str], _Result] = {}
+
+
+def _cached(key: tuple[str, str, str]) -> _Result | None:
+    """This process's result for (text, stage, target), unless a signal stopped that run
+    under other tool limits than today's (raising a limit must run the tool again)."""
+    hit = _compile_cache.get(key)
+    if hit is None or hit.stopped_under not in (None, _tool_limits()):
+        return None
+    return hit
 _validate_cache: dict[str, tuple[bool, tuple[_Message, ...]]] = {}
 # runs per tool, for tests and curiosity: the CLIs, and the same work done in process
 RUNS = {"glslangValidator": 0, "spirv-val": 0, "spirv-dis": 0,
@@ -690,8 +699,8 @@ def _compile(text: str, stage: str, target) -> _Result:
     tname, args, spirv = _target_args(target)
     ext = STAGES[stage]
     key = (text, ext, tname)
-    hit = _compile_cache.get(key)
-    if hit is not None and hit.stopped_under in (None, _tool_limits()):
+    hit = _cached(key)
+    if hit is not None:
         return hit
     stored = cache.load_stage(text, ext, tname, args, spirv)  # fxc/cache.py: on disk
     if stored is not None:
@@ -768,11 +777,9 @@ def prefetch(jobs, workers: int | None = None) -> None:
 
     todo = []
     seen = set()
-    limited = _tool_limits()
     for text, stage, target in jobs:
         key = (text, STAGES[stage], _target_args(target)[0])
-        hit = _compile_cache.get(key)
-        if key not in seen and (hit is None or hit.stopped_under not in (None, limited)):
+        if key not in seen and _cached(key) is None:
             seen.add(key)
             todo.append((text, stage, target))
     n = workers or WORKERS

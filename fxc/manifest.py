@@ -245,6 +245,12 @@ class ProgramTable:
         self._technique_ids: dict[tuple, str] = {}
         self._state_ids: dict[str, str] = {}
 
+    def program(self, target: str, passes: list[dict]) -> str:
+        """The id of a program (its passes' program parts), listed once in `programs`."""
+        pid = self._id(target, passes)
+        self.programs.setdefault(pid, {"target": target, "passes": passes})
+        return pid
+
     def sampler_states(self, states: dict | str) -> str:
         """The id of a sampler's states in a target's spelling, listed once in
         `sampler_states` (a library repeats a handful over thousands of materials)."""
@@ -296,9 +302,7 @@ class ProgramTable:
             if not parts:  # nothing compiled (errors): no program to name
                 targets[tname] = {**rest, "program": None, "passes": []}
                 continue
-            passes = [p for p, _ in parts]
-            pid = self._id(tname, passes)
-            self.programs.setdefault(pid, {"target": tname, "passes": passes})
+            pid = self.program(tname, [p for p, _ in parts])
             targets[tname] = {**rest, "program": pid,
                               "passes": [self.own_pass(o) for _, o in parts]}
         return {**material, "targets": targets}

@@ -937,3 +937,31 @@ def test_a_document_met_again_reports_its_load_diagnostics_again(root: Path) -> 
     docs = resolve_files([a, root / "bad.dae", a, root / "bad.dae"], root)
     assert [[d.code for d in doc.diagnostics] for doc in docs] == [
         ["FXC012"], ["FXC001"], ["FXC012"], ["FXC001"]]
+
+
+def test_loader_keeps_only_the_documents_used_last(tmp_path: Path, monkeypatch) -> None:
+    """A batch of many inputs does not keep every parse tree: past KEEP_DOCUMENTS the
+    least recently used go (bounded memory); one asked for again is parsed again, and
+    one used again recently is kept."""
+    import gc
+    import weakref
+
+    monkeypatch.setattr(document, "KEEP_DOCUMENTS", 2)
+    paths = [write(tmp_path / f"d{k}.dae", dae('<library_images><image id="i">'
+                                             '<init_from>none.png</init_from></image>'
+                                             "</library_images>")) for k in range(5)]
+    loader = Loader(tmp_path)
+    first = loader.load(paths[0])
+    gone = weakref.ref(first)
+    assert loader.load(paths[1]) is not None
+    assert loader.load(paths[0]) is first  # used again: now the most recent
+    for p in paths[2:]:
+        assert loader.load(p) is not None
+    del first
+    gc.collect()
+    assert gone() is None  # let go: nothing holds the tree
+    kept = loader.load(paths[-1])
+    assert kept is loader.load(paths[-1])  # the last ones stay parsed
+    again = loader.load(paths[0])  # parsed again, whole
+    assert again is not None and again.by_id("i") is not None
+    assert sum(d is not None for d in loader._docs.values()) == 2

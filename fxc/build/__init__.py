@@ -36,11 +36,16 @@ import os
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 from pathlib import Path
 
 from .. import __version__, cache, depfile, glslang
 from ..diagnostics import strict as strict_diags
-from ..model import Diagnostic
+from ..model import Diagnostic, ResolvedDocument
+
+if TYPE_CHECKING:
+    from ..compile import DocumentOutput
+    from ..document import Loader
 
 # fxc.compile and fxc.pipeline (Jinja2, the readers) load when a build runs, not when the
 # command line is parsed: `fxc inspect` must not pay for them.
@@ -203,9 +208,9 @@ class _Pending:
     k: int  # its place among the inputs
     path: Path
     rel: str
-    loader: object  # fxc.document.Loader: what it found is the document's dependencies
+    loader: Loader  # what it found is the document's dependencies
     taken: int  # time.time_ns() before it was read
-    doc: object  # fxc.model.ResolvedDocument
+    doc: ResolvedDocument
 
 
 def _read_stale(stale: list[tuple[int, Path, str]], root: Path,
@@ -222,7 +227,8 @@ def _read_stale(stale: list[tuple[int, Path, str]], root: Path,
         yield doc.source, doc.collada_version, list(doc.materials), list(doc.diagnostics)
 
 
-def _record(p: _Pending, out, config: dict) -> tuple[DocumentResult, list[Diagnostic]]:
+def _record(p: _Pending, out: DocumentOutput, config: dict
+            ) -> tuple[DocumentResult, list[Diagnostic]]:
     """After a document's tree is written (`out`: a compile.DocumentOutput): prune what an
     earlier build left there, write its depfile and its state."""
     from ..atomic import write_atomic
@@ -314,7 +320,7 @@ def build(inputs: Sequence[Path], outdir: Path, root: Path,
 
         pending: dict[int, _Pending] = {}
 
-        def done(out) -> None:
+        def done(out: DocumentOutput) -> None:
             p = pending.pop(out.index)
             res, more = _record(p, out, config)
             notes.update(dict.fromkeys(more))
