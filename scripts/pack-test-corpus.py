@@ -1,8 +1,11 @@
 #!/usr/bin/env python3
 """Build tests/data/corpus/corpus.tar.xz from a `shared/corpus` folder, reproducibly.
 
-    scripts/pack-test-corpus.py [SOURCE]      # SOURCE defaults to ../shared/corpus
-    scripts/pack-test-corpus.py --check       # does the committed archive match SOURCE?
+    scripts/pack-test-corpus.py SOURCE           # SOURCE: the reference corpus folder
+    scripts/pack-test-corpus.py SOURCE --check   # does the committed archive match it?
+
+SOURCE is named, never assumed: the project reads nothing outside its checkout (the
+reference copy lives beside it, as `../shared/corpus`, only where a maintainer has it).
 
 What goes in (paths relative to SOURCE, layout kept): `pairs.tsv`, `MANIFEST.tsv`,
 `README.md`; every file under `cts/` except the `Blessed/` folders (accepted renderings,
@@ -38,7 +41,6 @@ REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO / "tests"))
 from corpus import ARCHIVE, INDEX  # noqa: E402  (one definition of the archive's format)
 
-DEFAULT_SOURCE = REPO.parent / "shared" / "corpus"
 TOP_FILES = ("pairs.tsv", "MANIFEST.tsv", "README.md")
 FOLDERS = ("cts", "glsl")
 XZ_PRESET = 9 | lzma.PRESET_EXTREME
@@ -99,8 +101,8 @@ def tar_stream(source: Path) -> tuple[bytes, dict]:
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("source", nargs="?", type=Path, default=DEFAULT_SOURCE,
-                    help=f"a shared/corpus folder (default: {DEFAULT_SOURCE})")
+    ap.add_argument("source", type=Path,
+                    help="the reference corpus folder (a shared/corpus layout)")
     ap.add_argument("-o", "--output", type=Path, default=ARCHIVE,
                     help="the archive to write (default: %(default)s)")
     ap.add_argument("--check", action="store_true",
