@@ -11,6 +11,7 @@ process left (`remove_stale`) without touching those of a run still going.
 from __future__ import annotations
 
 import errno
+import filecmp
 import os
 import re
 import stat
@@ -71,36 +72,34 @@ def write_atomic(path: Path, data: bytes) -> None:
         raise
 
 
-def link_atomic(first: Path, path: Path, data: bytes) -> None:
-    """`path` as a hard link to `first`, a whole file already written with `data` (a build
-    writes one shader into many document trees: one inode, one write), atomically like
-    write_atomic; written as a copy where links are not possible."""
+def link_atomic(first: Path, path: Path) -> None:
+    """`path` as a hard link to `first`, a whole file already written (a build writes one
+    shader into many document trees: one inode, one write), atomically like write_atomic;
+    a copy of `first`'s bytes where links are not possible."""
     try:
         os.link(first, path)  # a new name: whole at once (one system call, the common case)
         return
     except FileNotFoundError:
         if not os.path.exists(first):
-            write_atomic(path, data)
-            return
+            raise
         path.parent.mkdir(parents=True, exist_ok=True)
-        return link_atomic(first, path, data)
+        return link_atomic(first, path)
     except FileExistsError:
         pass
     except OSError:  # no links here (another file system, EPERM, EMLINK): a copy
-        write_atomic(path, data)
+        write_atomic(path, Path(first).read_bytes())
         return
     check_replaceable(path)
     try:
-        if os.path.samefile(first, path) or path.read_bytes() == data:
+        if os.path.samefile(first, path) or filecmp.cmp(first, path, shallow=False):
             return  # already this file, or the same bytes: left alone, its mtime too
     except OSError:
         pass
     tmp = f"{path.parent}/.{path.name}.{os.getpid()}.{os.urandom(4).hex()}.tmp"
     try:
-        path.parent.mkdir(parents=True, exist_ok=True)
         os.link(first, tmp)
     except OSError:
-        write_atomic(path, data)
+        write_atomic(path, Path(first).read_bytes())
         return
     try:
         os.replace(tmp, path)

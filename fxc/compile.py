@@ -69,16 +69,14 @@ class _Writer:
         """Put the files `rels` (made in this run) into a document's `folder`."""
         assert self.blobs is not None
         for rel in sorted(rels):
-            data = self.blobs.get(rel)
-            if data is None:
-                continue
             first = self.placed.get(rel)
             try:
-                if first is None:
-                    write_atomic(folder / rel, data)
+                if first is not None:  # on disk already: the bytes are not kept
+                    link_atomic(first, folder / rel)
+                elif rel in self.blobs:
+                    write_atomic(folder / rel, self.blobs[rel])
                     self.placed[rel] = folder / rel
-                else:
-                    link_atomic(first, folder / rel, data)
+                    del self.blobs[rel]  # a build holds each file only until it is written
             except OSError as exc:
                 diags.append(_not_written(rel, exc))
 
@@ -338,7 +336,8 @@ Slice = tuple[int, Item, int, int]  # document index, item, materials [lo, hi)
 
 def _groups(items: Iterable[Item]) -> Iterator[list[Slice]]:
     """Slices of documents, about GROUP_MATERIALS materials a group; a large document is
-    cut into several, a document without materials is a slice of its own."""
+    cut into several, a document without materials is a slice of its own and counts as
+    one (so a group of empty documents is bounded too)."""
     group: list[Slice] = []
     size = 0
     for i, item in zip(count(), items):
@@ -347,7 +346,7 @@ def _groups(items: Iterable[Item]) -> Iterator[list[Slice]]:
         while True:
             hi = min(n, lo + GROUP_MATERIALS - size)
             group.append((i, item, lo, hi))
-            size += hi - lo
+            size += max(hi - lo, 1 if n == 0 else 0)
             if size >= GROUP_MATERIALS:
                 yield group
                 group, size = [], 0

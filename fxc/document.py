@@ -602,6 +602,14 @@ class Loader:
             self._load_diags[loc] = tuple(self.diagnostics[mark:])
             self._forget_old()
 
+    def forget_documents(self) -> None:
+        """Let every parsed document and archive go, keeping what was found and said
+        (`found`, `missing`, `diagnostics`): what `fxc build` needs of a document's own
+        Loader once the document is resolved, while the compile goes on."""
+        self._docs.clear()
+        self._parsed.clear()
+        self._archives.clear()
+
     def _forget_old(self) -> None:
         """Keep the KEEP_DOCUMENTS documents used last, parsed, and let the others go: a
         batch of thousands of inputs must not hold every parse tree (a document asked for

@@ -13,6 +13,7 @@ import pytest
 
 import fxc
 from build_tree import ALL, IMAGE_USERS, INCLUDE_USERS, make_tree, snapshot
+from fxc import build as fxbuild
 from fxc import depfile, glslang
 from fxc.cli import main
 from fxc.manifest import program_files
@@ -266,3 +267,17 @@ def test_other_limits_rebuild(tree: Path, capsys) -> None:
     capsys.readouterr()
     run_build("--limit", "include_depth=32")
     assert f"{len(ALL)} rebuilt" in rebuilt(capsys)
+
+
+def test_stale_documents_are_compiled_without_their_parse_trees(tree: Path) -> None:
+    """A build compiles a group of documents at once; each document's Loader keeps what
+    it found (the depfile's input) but lets the parse trees go once it is resolved, so a
+    group of many small documents does not hold them all (CTS corpus: 188 -> 88 MiB)."""
+    docs = sorted((tree / "assets").rglob("*.dae"))
+    stale = [(k, p, p.name) for k, p in enumerate(docs)]
+    pending: dict = {}
+    items = list(fxbuild._read_stale(stale, (tree / "assets").resolve(), pending))
+    assert len(items) == len(docs) == len(pending) and any(it[2] for it in items)
+    for p in pending.values():
+        assert not p.loader._docs and not p.loader._parsed
+        assert Path(os.path.realpath(p.path)) in p.loader.found

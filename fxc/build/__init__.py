@@ -223,6 +223,7 @@ def _read_stale(stale: list[tuple[int, Path, str]], root: Path,
         taken = time.time_ns()
         loader = Loader(root)  # one per document: what it found is this document's deps
         doc = resolve_file(loader, path)
+        loader.forget_documents()  # its parse trees: a group holds many documents
         pending[n] = _Pending(k, path, rel, loader, taken, doc)
         yield doc.source, doc.collada_version, list(doc.materials), list(doc.diagnostics)
 
