@@ -34,7 +34,7 @@ pack = _load_pack_script()
 
 
 def fake_corpus(root: Path) -> Path:
-    """A miniature shared/corpus, with what the pack script must leave out."""
+    """A miniature reference corpus (the shared/corpus layout), with what the pack script must leave out."""
     files = {
         "pairs.tsv": "case_local_path\tcompare\ncts/A/a\tequal\n",
         "MANIFEST.tsv": "local_path\n",
@@ -72,7 +72,7 @@ def hostile_archive(path: Path, name: str, kind: bytes = tarfile.REGTYPE,
 
 @pytest.fixture
 def packed(tmp_path: Path) -> Path:
-    source = fake_corpus(tmp_path / "shared" / "corpus")
+    source = fake_corpus(tmp_path / "reference" / "corpus")
     out = tmp_path / "data" / "corpus.tar.xz"
     assert pack.main([str(source), "-o", str(out)]) == 0
     return out
@@ -193,7 +193,7 @@ def test_pack_selects_the_cases_and_leaves_out_judges_and_renderings(tmp_path: P
 
 def test_pack_is_reproducible_and_check_sees_changes(tmp_path: Path, packed: Path,
                                                      capsys: pytest.CaptureFixture):
-    source = tmp_path / "shared" / "corpus"
+    source = tmp_path / "reference" / "corpus"
     again = tmp_path / "again.tar.xz"
     assert pack.main([str(source), "-o", str(again)]) == 0
     assert again.read_bytes() == packed.read_bytes()
