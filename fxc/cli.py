@@ -76,6 +76,9 @@ def cmd_inspect(args: argparse.Namespace) -> int:
 
 
 def cmd_compile(args: argparse.Namespace) -> int:
+    from . import glslang
+
+    glslang.warm_up(args.target or TARGETS)  # first: it overlaps everything below
     from .compile import compile_materials
     from .document import Loader
     from .pipeline import resolve_file
@@ -91,7 +94,7 @@ def cmd_compile(args: argparse.Namespace) -> int:
             yield d.source, d.collada_version, list(d.materials), list(d.diagnostics)
 
     targets = args.target or list(TARGETS)
-    from . import cache, glslang
+    from . import cache
 
     glslang.set_workers(args.jobs)
     with cache.using(cache.dir_from_args(args)):  # fxc/cache.py: earlier runs' results

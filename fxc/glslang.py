@@ -893,3 +893,56 @@ def link_program(vertex: str, fragment: str, target) -> tuple[bool, list[Diagnos
     if run.status != 0 and not any(m.severity == "error" for m in msgs):
         msgs += (_Message("error", None, exit_text("glslangValidator", run.status, run.out)),)
     return run.status == 0, _diagnostics(msgs, "glslang", "link", tname, None)
+
+
+# --- warm-up: glslang's built-in symbol tables, built while Python reads the documents
+_WARM_BODY = "void main() { gl_Position = vec4(0.0); }\n"
+_warming: list = []
+
+
+def warm_up(targets) -> None:
+    """Build glslang's built-in symbol tables for `targets` (Targets or names) on a thread
+    of their own, now, once per process.
+
+    Why: the first compile of a GLSL version builds them, 40-120 ms each (Vulkan's
+    SPIR-V 4.50 the most), which is most of what compiling one small document costs;
+    glslang does it in C++ with the GIL released, so started before the documents are read
+    it overlaps reading, resolving and generating on another core. Nothing is cached or
+    reported. Native backend and two cores or more only; the thread is joined at exit, as
+    glslang must not be running while the process tears down its static objects.
+    """
+    if _warming or backend() != "native" or _workers_default() < 2:
+        return
+    from .targets import load_target
+
+    jobs = []
+    for target in targets:
+        t = load_target(target) if isinstance(target, str) else target
+        opts = _native_options(t.glslang_args)
+        if opts is not None:
+            jobs.append((f"{t.version_line}\n{_WARM_BODY}", opts, t.spirv))
+    if not jobs:
+        return
+    import atexit
+    import threading
+
+    mod = _native_module()
+
+    def run() -> None:
+        for text, opts, spirv in jobs:  # not through _glslang_native: not a counted run
+            try:
+                mod.compile([("warm-up.vert", STAGES["vertex"], text)], *opts, -1, spirv)
+            except (RuntimeError, ValueError):
+                return
+
+    thread = threading.Thread(target=run, name="fxc-glslang-warm-up", daemon=True)
+    thread.start()
+    _warming.append(thread)
+    atexit.register(thread.join)
+
+
+def warmed() -> None:
+    """Wait for a warm-up still running: before a fork (a child must not inherit glslang's
+    lock held by a thread it does not have)."""
+    for thread in _warming:
+        thread.join()

@@ -271,9 +271,10 @@ def _from_state(state: dict, rel: str) -> DocumentResult:
                           tuple(state["programs"]), tuple(_diag(d) for d in state["diagnostics"]))
 
 
-def _rel(path: Path, root: Path) -> str:
+def _rel(real: Path, path: Path, root: Path) -> str:
+    """Where a document's tree goes in OUTDIR (`real`: its path with links resolved)."""
     try:
-        return Path(os.path.realpath(path)).relative_to(root).as_posix()
+        return real.relative_to(root).as_posix()
     except ValueError:  # outside the root: compile reports FXC007; its output still has a home
         return "_outside/" + Path(path).name
 
@@ -283,8 +284,9 @@ def _rel(path: Path, root: Path) -> str:
 
 def build(inputs: Sequence[Path], outdir: Path, root: Path,
           targets: Sequence[str] = ("glsl", "gles2", "vulkan"), *, strict: bool = False,
-          progress: Progress | None = None) -> BuildResult:
-    """Bring OUTDIR up to date with `inputs` (document files), incrementally.
+          progress: Progress | None = None, jobs: int | None = None) -> BuildResult:
+    """Bring OUTDIR up to date with `inputs` (document files), incrementally, in `jobs`
+    processes (default: `fxc.glslang.WORKERS`, else one per CPU; `fxc.build.workers`).
 
     Never raises for a bad document (its problems are its diagnostics); OSError only when
     OUTDIR itself cannot be written.
@@ -309,35 +311,56 @@ def build(inputs: Sequence[Path], outdir: Path, root: Path,
             progress(len(results), len(inputs), res)
 
     stale: list[tuple[int, Path, str]] = []
+    folders = set()
     for k, path in enumerate(inputs):
-        rel = _rel(path, root)
+        real = Path(os.path.realpath(path))  # once: a deep path is a dozen lstat calls
+        rel = _rel(real, path, root)
+        folders.add(outdir / rel)
         state = _read_state(outdir / rel / STATE)
-        if _fresh(state, config, Path(os.path.realpath(path)), outdir / rel):
+        if _fresh(state, config, real, outdir / rel):
             finished(k, _from_state(state, rel))
         else:
             stale.append((k, path, rel))
+    in_workers = 0, 0  # stages compiled and read from the cache in worker processes
     if stale:
-        from ..compile import compile_each
+        from .workers import build_in_workers, workers_for
 
-        pending: dict[int, _Pending] = {}
-
-        def done(out: DocumentOutput) -> None:
-            p = pending.pop(out.index)
-            res, more = _record(p, out, config)
-            notes.update(dict.fromkeys(more))
-            finished(p.k, res)
-
-        run_notes = compile_each(_read_stale(stale, root, pending),
-                                 lambda n, _source: outdir / pending[n].rel, list(targets),
-                                 done)
-        notes.update(dict.fromkeys(d for d in run_notes if d.file is None))
+        n = workers_for(jobs or glslang.WORKERS, len(stale))
+        if n > 1:
+            totals = build_in_workers(stale, n, root, outdir, list(targets), config, finished)
+            notes.update(dict.fromkeys(totals.ordered_notes()))
+            in_workers = totals.compiled, totals.from_cache
+        else:
+            glslang.warm_up(targets)
+            _build_here(stale, root, outdir, list(targets), config, finished, notes)
     results_list = [results[k] for k in sorted(results)]
-    _forget_deleted(outdir, {outdir / _rel(p, root) for p in inputs})
+    _forget_deleted(outdir, folders)
     remove_stale(outdir)  # a killed build's index temporary (document folders: compile's)
     write_atomic(outdir / INDEX, _index(results_list))
-    return BuildResult(tuple(results_list), _stage_runs() - runs0,
-                       cache.STATS["stage_hits"] - hits0, time.perf_counter() - start,
-                       tuple(notes))
+    return BuildResult(tuple(results_list), _stage_runs() - runs0 + in_workers[0],
+                       cache.STATS["stage_hits"] - hits0 + in_workers[1],
+                       time.perf_counter() - start,
+                       tuple(d for d in notes if d.file is None))
+
+
+def _build_here(stale: list[tuple[int, Path, str]], root: Path, outdir: Path,
+                targets: list[str], config: dict, finished: Callable[[int, DocumentResult],
+                                                                     None],
+                notes: dict[Diagnostic, None]) -> None:
+    """The stale documents compiled in this process, in one run (`compile_each`)."""
+    from ..compile import compile_each
+
+    pending: dict[int, _Pending] = {}
+
+    def done(out: DocumentOutput) -> None:
+        p = pending.pop(out.index)
+        res, more = _record(p, out, config)
+        notes.update(dict.fromkeys(more))
+        finished(p.k, res)
+
+    run_notes = compile_each(_read_stale(stale, root, pending),
+                             lambda n, _source: outdir / pending[n].rel, targets, done)
+    notes.update(dict.fromkeys(run_notes))
 
 
 def _forget_deleted(outdir: Path, kept: set[Path]) -> None:

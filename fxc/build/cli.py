@@ -42,7 +42,8 @@ def add_parser(sub, common: argparse.ArgumentParser, lenient: argparse.ArgumentP
     p.add_argument("--target", action="append", choices=targets,
                    help="a target to generate for (repeatable; default: all three)")
     p.add_argument("-j", "--jobs", type=_jobs, metavar="N",
-                   help="compile N shaders at once (default: the number of CPUs)")
+                   help="build N documents (and compile N shaders) at once (default: the "
+                        "number of CPUs)")
     p.add_argument("-v", "--verbose", action="store_true", help="also print info diagnostics")
     add_cache_options(p)
     p.set_defaults(func=cmd_build, all_targets=targets)
@@ -101,7 +102,7 @@ def cmd_build(args: argparse.Namespace) -> int:
     with cache.using(cache_dir(args)):
         try:
             result = build(inputs, Path(args.output), root, args.target or args.all_targets,
-                           strict=args.strict, progress=progress)
+                           strict=args.strict, progress=progress, jobs=args.jobs)
         except OSError as exc:
             progress.clear()
             sys.stderr.write(f"fxc build: error: {args.output}: {exc.strerror or exc}\n")

@@ -1,0 +1,131 @@
+"""`fxc build -j N`: stale documents spread over worker processes (fxc.build.workers).
+
+The workers are real forked processes; the tests lower `MIN_DOCUMENTS` so the small test
+tree is spread over them (a fork inherits the patched module), and make a worker die or
+fail by patching what it runs, the way a crash in a native library would look.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import signal
+from pathlib import Path
+
+import pytest
+
+from build_tree import ALL, make_tree
+from fxc import build as fxbuild
+from fxc import glslang
+from fxc.build import workers
+from fxc.cli import main
+
+
+@pytest.fixture
+def tree(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> Path:
+    make_tree(tmp_path / "assets")
+    for n in range(6):  # more documents than workers, several chunks each
+        shutil.copy(tmp_path / "assets" / ALL[n % len(ALL)], tmp_path / "assets" / f"copy{n}.dae")
+    monkeypatch.chdir(tmp_path)
+    monkeypatch.setattr(workers, "MIN_DOCUMENTS", 1)
+    monkeypatch.setattr(workers, "MAX_CHUNK", 2)
+    return tmp_path
+
+
+def _build(out: str, jobs: int, capsys: pytest.CaptureFixture) -> tuple[int, str]:
+    capsys.readouterr()
+    rc = main(["build", "assets", "-o", out, "--no-cache", "-j", str(jobs)])
+    err = capsys.readouterr().err
+    return rc, "\n".join(line for line in err.splitlines() if not line.startswith("fxc build:"))
+
+
+def _files(out: Path) -> dict[str, bytes]:
+    """Every file of a build, less what names the run (the state's time, the depfile's
+    target path)."""
+    files = {}
+    for f in sorted(out.rglob("*")):
+        if not f.is_file():
+            continue
+        data = f.read_bytes()
+        if f.name == fxbuild.STATE:
+            state = json.loads(data)
+            del state["taken_ns"]
+            data = json.dumps(state, sort_keys=True).encode()
+        elif f.name == "manifest.json.d":
+            data = data.split(b":", 1)[1]
+        files[f.relative_to(out).as_posix()] = data
+    return files
+
+
+def test_workers_write_what_one_process_writes(tree: Path, capsys) -> None:
+    assert workers.workers_for(2, 11) == 2 and workers.workers_for(1, 11) == 1
+    rc1, err1 = _build("one", 1, capsys)
+    rc2, err2 = _build("two", 2, capsys)
+    assert (rc1, err1) == (rc2, err2)
+    one, two = _files(tree / "one"), _files(tree / "two")
+    assert len(one) > 11 * 3 and one == two
+    # the second build in the same place is still a no-op
+    rc, _ = _build("two", 2, capsys)
+    assert rc == rc2
+
+
+def _summary(out: str, jobs: int, capsys) -> str:
+    glslang.clear_cache()  # what earlier builds in this process compiled
+    main(["build", "assets", "-o", out, "--no-cache", "-j", str(jobs)])
+    line = capsys.readouterr().err.strip().splitlines()[-1]
+    return line.split(" compiled")[0]
+
+
+def test_the_summary_counts_the_workers_compiles(tree: Path, capsys) -> None:
+    """The stages the workers compiled are counted (the parent compiles none itself);
+    workers may compile a shared stage each, so at least what one process compiles."""
+    one = _summary("one", 1, capsys)
+    two = _summary("two", 2, capsys)
+    assert "11 rebuilt" in two
+    n1, n2 = (int(s.rsplit(" ", 1)[1]) for s in (one, two))
+    assert 0 < n1 <= n2, (one, two)
+
+
+def test_a_worker_that_dies_costs_its_document_only(tree: Path, capsys, monkeypatch) -> None:
+    record = fxbuild._record
+
+    def dying(p, out, config):
+        if p.path.name == "copy3.dae":
+            os.kill(os.getpid(), signal.SIGKILL)
+        return record(p, out, config)
+
+    monkeypatch.setattr(workers, "_record", dying)
+    rc, err = _build("out", 2, capsys)
+    assert rc == 1
+    index = json.loads((tree / "out" / "index.json").read_bytes())
+    status = {d["source"]: d["status"] for d in index["documents"]}
+    assert status.pop("assets/copy3.dae") == "errors"
+    assert len(status) == 10 and set(status.values()) <= {"ok", "warnings"}, status
+    assert "FXC090" in err and "stopped by signal 9" in err and "copy3.dae" in err
+    assert "Traceback" not in err
+    assert not (tree / "out" / "assets" / "copy3.dae" / fxbuild.STATE).exists()
+    monkeypatch.setattr(workers, "_record", record)  # fixed: the next build retries it
+    capsys.readouterr()
+    assert main(["build", "assets", "-o", "out", "--no-cache", "-j", "2"]) == 0
+    assert "1 rebuilt" in capsys.readouterr().err.strip().splitlines()[-1]
+
+
+def test_a_bug_in_a_worker_is_fxc090_for_its_chunk(tree: Path, capsys, monkeypatch) -> None:
+    import fxc.compile
+
+    real = fxc.compile.compile_each
+
+    def buggy(items, folder_of, targets, on_document):
+        items = list(items)
+        if any(item[0].endswith("copy1.dae") for item in items):
+            raise RuntimeError("a bug")
+        return real(items, folder_of, targets, on_document)
+
+    monkeypatch.setattr(fxc.compile, "compile_each", buggy)
+    rc, err = _build("out", 2, capsys)
+    assert rc == 1 and "Traceback" not in err
+    index = json.loads((tree / "out" / "index.json").read_bytes())
+    failed = {d["source"] for d in index["documents"] if d["status"] == "errors"}
+    assert "assets/copy1.dae" in failed and len(failed) <= workers.MAX_CHUNK
+    assert "raised RuntimeError: a bug" in err
