@@ -1,7 +1,7 @@
 """Benchmark: `fxc build` (cold, no change, -j 1 / -j N) against the tools and `fxc inspect`.
 
 Everything is measured in this run, on this machine, as child processes (each through a
-small wrapper that reports its children's peak RSS, so memory is per step, not the
+small wrapper that reports its children's peak memory, so memory is per step, not the
 high-water mark of the whole benchmark), for two input sets:
 
 - the CTS corpus the tests carry (tests/corpus.py's corpus_dir(), every document);
@@ -39,18 +39,44 @@ from corpus import all_documents, corpus_dir  # noqa: E402  (the tests' one unpa
 
 FXC = [sys.executable, "-m", "fxc.cli"]
 _WRAP = """
-import json, resource, subprocess, sys, time
+import json, os, resource, subprocess, sys, threading, time
+
+def tree_pss_kib(top):
+    # the summed proportional set size of `top` and its descendants: a forked worker's
+    # pages shared with its parent count once, a worker's own pages all count
+    total, todo = 0, [top]
+    while todo:
+        pid = todo.pop()
+        try:
+            with open(f"/proc/{pid}/task/{pid}/children") as f:
+                todo += [int(k) for k in f.read().split()]
+            with open(f"/proc/{pid}/smaps_rollup") as f:
+                total += next(int(line.split()[1]) for line in f if line.startswith("Pss:"))
+        except (OSError, StopIteration, ValueError):
+            pass
+    return total
+
 cmds = json.load(open(sys.argv[1]))
 t0 = time.perf_counter()
-rc = 0
+rc, tree_peak = 0, 0
 for c in cmds["argv"]:
-    rc = max(rc, subprocess.run(c, cwd=cmds["cwd"], stdout=subprocess.DEVNULL,
-                                stderr=subprocess.DEVNULL).returncode)
+    proc = subprocess.Popen(c, cwd=cmds["cwd"], stdout=subprocess.DEVNULL,
+                            stderr=subprocess.DEVNULL)
+    while True:
+        tree_peak = max(tree_peak, tree_pss_kib(proc.pid))
+        try:
+            proc.wait(timeout=0.05)  # returns as soon as it ends: no latency per command
+            break
+        except subprocess.TimeoutExpired:
+            pass
+    rc = max(rc, proc.returncode)
 dt = time.perf_counter() - t0
 peak = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss
-json.dump({"seconds": dt, "peak_kib": peak, "rc": rc}, open(sys.argv[2], "w"))
+# the largest one process reached (exact) or all of a build's processes at once (sampled
+# every 50 ms), whichever is more
+json.dump({"seconds": dt, "peak_kib": max(peak, tree_peak), "rc": rc},
+          open(sys.argv[2], "w"))
 """
-
 
 def _env() -> dict:
     """The children's environment: Python's bytecode cache on, as an installed fxc has it
@@ -69,7 +95,9 @@ def warm_bytecode() -> None:
 
 
 def measure(argvs: list[list[str]], cwd: Path) -> dict:
-    """Run commands in sequence in a wrapper process: wall seconds, children's peak RSS."""
+    """Run commands in sequence in a wrapper process: wall seconds and peak memory (the
+    largest child's peak RSS, or the sampled PSS of a command's whole process tree, such
+    as `fxc build`'s workers, when that is more)."""
     with tempfile.TemporaryDirectory() as tmp:
         spec, out = Path(tmp) / "cmds.json", Path(tmp) / "out.json"
         spec.write_text(json.dumps({"argv": argvs, "cwd": str(cwd)}))

@@ -10,6 +10,7 @@ from __future__ import annotations
 import argparse
 import gc
 import json
+import os
 import sys
 from dataclasses import replace
 from pathlib import Path
@@ -76,7 +77,7 @@ def cmd_inspect(args: argparse.Namespace) -> int:
 
 
 def cmd_compile(args: argparse.Namespace) -> int:
-    from . import glslang
+    from . import cache, glslang
 
     glslang.warm_up(args.target or TARGETS)  # first: it overlaps everything below
     from .compile import compile_materials
@@ -94,8 +95,6 @@ def cmd_compile(args: argparse.Namespace) -> int:
             yield d.source, d.collada_version, list(d.materials), list(d.diagnostics)
 
     targets = args.target or list(TARGETS)
-    from . import cache
-
     glslang.set_workers(args.jobs)
     with cache.using(cache.dir_from_args(args)):  # fxc/cache.py: earlier runs' results
         _, diags = compile_materials(items(), Path(args.output), targets,
@@ -268,5 +267,23 @@ def main(argv: list[str] | None = None) -> int:
         return 3
 
 
+def run() -> None:
+    """The `fxc` command: `main()`, then exit, without waiting for a glslang warm-up
+    (`glslang.warm_up`) still building tables that nothing needed (all cached). `os._exit`
+    after the streams are flushed, as the warm-up must not be running while the process
+    tears down glslang's static objects; every output is already whole (written
+    atomically). Python callers of `main()` keep the ordinary exit, which waits."""
+    rc = main()
+    glslang = sys.modules.get("fxc.glslang")  # not imported by `inspect`
+    if glslang is not None and glslang.warming():
+        for stream in (sys.stdout, sys.stderr):
+            try:
+                stream.flush()
+            except (OSError, ValueError):
+                pass
+        os._exit(rc)
+    sys.exit(rc)
+
+
 if __name__ == "__main__":
-    sys.exit(main())
+    run()

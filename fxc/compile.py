@@ -11,7 +11,6 @@ becomes diagnostics and the others still compile.
 
 from __future__ import annotations
 
-import hashlib
 import json
 from collections.abc import Callable, Iterable, Iterator
 from dataclasses import dataclass
@@ -21,10 +20,11 @@ from pathlib import Path
 from . import __version__, glslang
 from .atomic import link_atomic, remove_stale, write_atomic
 from .diagnostics import make
-from .generate import MaterialBinding, ProgramVariant, generate_parts
+from .generate import GeneratedProgram, MaterialBinding, ProgramVariant, generate_parts
 from .manifest import ProgramTable, program_files
 from .manifest_stream import ManifestStream
 from .model import PROGRAMMABLE_PROFILES, Diagnostic, ResolvedMaterial
+from .passes import build_stage, cross_check, stage_path
 from .targets import Target, load_target
 
 Item = tuple[str, str, list[ResolvedMaterial], list[Diagnostic]]
@@ -83,28 +83,19 @@ class _Writer:
 
     def stage(self, text: str, stage: str, target: Target, prog: ProgramVariant
               ) -> tuple[dict, list[Diagnostic]]:
-        ext = glslang.STAGES[stage]
-        digest = hashlib.sha256(text.encode("utf-8")).hexdigest()[:16]
-        rel = f"shaders/{digest}.{target.name}.{ext}"
+        """A generated stage's file entry and the tools' diagnostics, once per text."""
+        rel = stage_path(text, stage, target)
         if rel in self.done:
             return self.done[rel]
-        diags: list[Diagnostic] = []
-        self._write(rel, text.encode("utf-8"), diags)
-        entry = {"source": rel}
-        refl, cdiags = glslang.reflect(text, stage, target, file=rel)
-        diags += cdiags
-        if target.spirv and refl is not None:
-            blob, sdiags = glslang.compile_spirv(text, stage, file=rel)
-            diags += sdiags
-            if blob is not None:
-                ok, vdiags = glslang.validate_spirv(blob, file=rel + ".spv")
-                diags += vdiags
-                self._write(rel + ".spv", blob, diags)
-                entry["spirv"] = rel + ".spv"
+        file, refl, diags = build_stage(
+            text, stage, target, self._write, trusted=True,
+            messages=lambda res, path: glslang.message_diagnostics(res, stage, target,
+                                                                   file=path))
+        assert file is not None  # a trusted text is always written
         if refl is not None:
             diags += _cross_check(prog, stage, refl, target, rel)
-        self.done[rel] = (entry, diags)
-        return entry, diags
+        self.done[rel] = (file.to_json(), diags)
+        return self.done[rel]
 
     def once(self, diags: list[Diagnostic]) -> list[Diagnostic]:
         """Tool-missing errors are reported once per run, not once per shader."""
@@ -120,33 +111,10 @@ class _Writer:
         return out
 
 
-def _cross_check(prog: ProgramVariant, stage: str, refl, target: Target, rel: str
-                 ) -> list[Diagnostic]:
-    """Compare glslang's reflection with the interface the generator promised."""
-    problems = []
-    for u in prog.uniforms:
-        r = refl.uniform(u.name)
-        if r is None or u.offset is None:
-            continue
-        if r.offset != u.offset or (u.block and r.block != u.block):
-            problems.append(f"{u.name}: offset {r.offset} in {r.block}, manifest says "
-                            f"{u.offset} in {u.block}")
-    for b in prog.blocks:
-        r = refl.block(b.name)
-        if r is not None and (r.size != b.size or (target.descriptor_sets and
-                                                   (r.set, r.binding) != (b.set, b.binding))):
-            problems.append(f"block {b.name}: size {r.size} set {r.set} binding {r.binding}")
-    if target.descriptor_sets:
-        for s in refl.samplers:
-            mine = next((x for x in prog.samplers if x.name == s.name), None)
-            if mine is None or (s.set, s.binding) != (mine.set, mine.binding):
-                problems.append(f"sampler {s.name}: set {s.set} binding {s.binding}")
-        if stage == "vertex":
-            for v in refl.inputs:
-                mine = next((a for a in prog.attributes if a.name == v.name), None)
-                if mine is None or mine.location != v.location:
-                    problems.append(f"attribute {v.name}: location {v.location}")
-    return [make("error", "FXC105", f"{target.name} {stage}: {p}", file=rel) for p in problems]
+def _cross_check(prog: ProgramVariant | GeneratedProgram, stage: str, refl,
+                 target: Target, rel: str) -> list[Diagnostic]:
+    """Compare glslang's reflection with the interface the generator promised (FXC105)."""
+    return cross_check(prog.info, stage, refl, target, rel)
 
 
 def _own(owners: dict | None, key: tuple, diags: list[Diagnostic], mark: int) -> None:

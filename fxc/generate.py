@@ -5,18 +5,24 @@ channels are textures (and from which texcoord set and sampler), and how transpa
 blended. Colours and floats are uniforms, so every material of an effect, and every effect
 with the same features, shares one program; the values an engine uploads are in
 `GeneratedProgram.uniforms` (and `values`). The uniform and attribute names are a contract,
-documented in docs/shader-interface.md; every name is the same on every target.
+documented in docs/shader-interface.md; every name is the same on every target. A program's
+pass is `fxc.passes`' types, the ones the hand-written path (`fxc.programmable`) builds
+too; its names (`UniformInfo`, `SamplerInfo`...) are importable from here as before.
 """
 
 from __future__ import annotations
 
+import os
 import re
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, replace
 from functools import cache, lru_cache
+from pathlib import Path
 
 import jinja2
+import jinja2.bccache
 
 from .blend import MODES, BlendPlan, plan_blend
+from .cache import active as cache_folder
 from .diagnostics import make
 from .interface import (
     LIGHT_TYPES,
@@ -40,6 +46,17 @@ from .model import (
     ResolvedSampler,
     SamplerStates,
 )
+from .passes import (
+    AttributeInfo,
+    BlockInfo,
+    OutputInfo,
+    PassInfo,
+    SamplerInfo,
+    SamplerValues,
+    UniformInfo,
+    image_json,
+    target_sampler_states,
+)
 from .resources import data_dir
 from .targets import Target, load_target
 
@@ -62,128 +79,48 @@ NORMAL_LOCATION = NORMAL.location
 FIRST_TEXCOORD_LOCATION = TEXCOORD.location
 
 
-@dataclass(frozen=True)
-class UniformInfo:
-    """One uniform (or uniform-block member): what it is and where its value comes from.
-
-    source: {"channel": name, "param": sid|None} for material values,
-            {"scene": what} for values the engine computes (transforms, lights).
-    """
-
-    name: str
-    type: str
-    block: str | None
-    offset: int | None
-    array_size: int | None = None
-    source: dict = field(default_factory=dict)
-    semantic: str | None = None
-    value: tuple | None = None
-    texture: str | None = None  # the sampler that replaces this value, if any
-    applied: bool | None = None  # a channel's: whether this program's shading reads it
-    default: tuple | None = None  # a channel's: the value where the material sets none
-
-    def to_json(self) -> dict:
-        """Optional keys that would be null are left out (the manifest repeats this a lot)."""
-        out: dict = {"name": self.name, "type": self.type, "source": dict(self.source)}
-        optional = {"block": self.block, "offset": self.offset, "array_size": self.array_size,
-                    "semantic": self.semantic, "texture": self.texture,
-                    "applied": self.applied,
-                    "default": None if self.default is None else list(self.default)}
-        out.update({k: v for k, v in optional.items() if v is not None})
-        if self.value is not None:
-            out["value"] = list(self.value)
-        return out
-
-
-@dataclass(frozen=True)
-class BlockInfo:
-    name: str
-    stage: str  # the stage that declares it
-    size: int
-    set: int | None
-    binding: int | None
-
-    def to_json(self) -> dict:
-        return {"name": self.name, "stage": self.stage, "size": self.size, "set": self.set,
-                "binding": self.binding, "layout": "std140"}
-
-
-@dataclass(frozen=True)
-class SamplerInfo:
-    """One sampler of a program. The first eight fields are the program's (what every
-    material of a variant shares); sid, image and the states are the material's, empty in
-    a `ProgramVariant` and filled in a `GeneratedProgram`."""
-
-    name: str
-    type: str  # GLSL type
-    collada_type: str
-    unit: int | None
-    set: int | None
-    binding: int | None
-    channels: tuple[str, ...]
-    texcoord_sets: tuple[int, ...]
-    sid: str | None = None
-    image: dict | None = None
-    collada_states: dict = field(default_factory=dict)
-    states: dict = field(default_factory=dict)  # the target's spelling (GL / Vulkan)
-
-    def program_key(self) -> tuple:
-        return (self.name, self.type, self.collada_type, self.unit, self.set, self.binding,
-                self.channels, self.texcoord_sets)
-
-    def program_json(self) -> dict:
-        return {"name": self.name, "type": self.type, "collada_type": self.collada_type,
-                "unit": self.unit, "set": self.set, "binding": self.binding,
-                "channels": list(self.channels), "texcoord_sets": list(self.texcoord_sets)}
-
-    def values_json(self) -> dict:
-        """The material's part (`fxc.manifest.MATERIAL_FIELDS["samplers"]`)."""
-        return {"sid": self.sid, "image": self.image, "collada_states": self.collada_states,
-                "states": self.states}
-
-    def to_json(self) -> dict:
-        return {**self.program_json(), **self.values_json()}
-
-
-@dataclass(frozen=True)
-class AttributeInfo:
-    name: str
-    type: str
-    location: int
-    semantic: str  # COLLADA input semantic: POSITION, NORMAL, TEXCOORD
-    input_set: int
-
-    def to_json(self) -> dict:
-        return {"name": self.name, "type": self.type, "location": self.location,
-                "semantic": self.semantic, "input_set": self.input_set}
-
-
-@dataclass(frozen=True)
-class OutputInfo:
-    name: str
-    location: int | None
-    index: int | None
-    role: str  # color | blend_factor
-
-    def to_json(self) -> dict:
-        return {"name": self.name, "location": self.location, "index": self.index,
-                "role": self.role}
-
-
 @dataclass(frozen=True, eq=False)
 class _Program:
-    """What a program is on one target: both stages' text and the interface."""
+    """What a program is on one target: both stages' text and its pass (`fxc.passes`, the
+    shape the hand-written path builds too), less the stage files the compiler writes."""
 
     target: str
     vertex: str
     fragment: str
-    uniforms: tuple[UniformInfo, ...]
-    blocks: tuple[BlockInfo, ...]
-    samplers: tuple[SamplerInfo, ...]
-    attributes: tuple[AttributeInfo, ...]
-    outputs: tuple[OutputInfo, ...]
-    states: dict
-    requires: tuple[str, ...]
+    info: PassInfo
+
+    @property
+    def uniforms(self) -> tuple[UniformInfo, ...]:
+        return self.info.uniforms
+
+    @property
+    def blocks(self) -> tuple[BlockInfo, ...]:
+        return self.info.blocks
+
+    @property
+    def samplers(self) -> tuple[SamplerInfo, ...]:
+        return self.info.samplers
+
+    @property
+    def attributes(self) -> tuple[AttributeInfo, ...]:
+        return self.info.attributes
+
+    @property
+    def outputs(self) -> tuple[OutputInfo, ...]:
+        return self.info.outputs
+
+    @property
+    def states(self) -> dict:
+        return self.info.states
+
+    @property
+    def requires(self) -> tuple[str, ...]:
+        return self.info.requires
+
+
+def _interface(info: PassInfo) -> dict:
+    """The pass's manifest JSON less its sid and stage files (the compiler adds those)."""
+    return {k: v for k, v in info.to_json().items() if k not in ("sid", "stages")}
 
 
 @dataclass(frozen=True)
@@ -195,15 +132,7 @@ class GeneratedProgram(_Program):
 
     def interface_json(self) -> dict:
         """The pass description of the manifest, less the stage file paths."""
-        return {
-            "uniforms": [u.to_json() for u in self.uniforms],
-            "blocks": [b.to_json() for b in self.blocks],
-            "samplers": [s.to_json() for s in self.samplers],
-            "attributes": [a.to_json() for a in self.attributes],
-            "outputs": [o.to_json() for o in self.outputs],
-            "states": self.states,
-            "requires": list(self.requires),
-        }
+        return _interface(self.info)
 
 
 @dataclass(frozen=True, eq=False)
@@ -230,15 +159,14 @@ class ProgramVariant(_Program):
                             source={**u.source, "param": own.get("source", {}).get("param")},
                             semantic=own.get("semantic"))
             uniforms.append(u)
-        samplers = tuple(replace(s, **(derived("samplers", s.program_json(), binding.values)
-                                       or {}), **binding.samplers[s.name])
-                         for s in self.samplers)
-        return GeneratedProgram(
-            target=self.target, vertex=self.vertex, fragment=self.fragment,
-            uniforms=tuple(uniforms), blocks=self.blocks, samplers=samplers,
-            attributes=self.attributes, outputs=self.outputs,
-            states=merge_tree(self.states, binding.states), requires=self.requires,
-            values=binding.values, diagnostics=binding.diagnostics)
+        samplers = tuple(replace(s, values=SamplerValues(
+            **(derived("samplers", s.to_json(), binding.values) or {}),
+            **binding.samplers[s.name])) for s in self.samplers)
+        info = replace(self.info, uniforms=tuple(uniforms), samplers=samplers,
+                       states=merge_tree(self.states, binding.states))
+        return GeneratedProgram(target=self.target, vertex=self.vertex,
+                                fragment=self.fragment, info=info, values=binding.values,
+                                diagnostics=binding.diagnostics)
 
 
 @dataclass(frozen=True)
@@ -375,21 +303,6 @@ def _sampler_key(s: ResolvedSampler) -> tuple:
             _filled(s.states))
 
 
-_STATE_MAPS: dict[tuple, tuple[dict, list]] = {}
-
-
-def _mapped_states(t: Target, states: SamplerStates) -> tuple[dict, list]:
-    """t.sampler_states(states), computed once per target and distinct states (a library
-    repeats a handful); the dict is a copy, the manifest's own."""
-    key = (t.name, states)
-    hit = _STATE_MAPS.get(key)
-    if hit is None:
-        if len(_STATE_MAPS) >= _MAX_VARIANTS:
-            _STATE_MAPS.clear()
-        hit = _STATE_MAPS[key] = t.sampler_states(states)
-    return dict(hit[0]), hit[1]
-
-
 @lru_cache(maxsize=4096)
 def _collada_states(states: SamplerStates) -> dict:
     return states.to_json()
@@ -463,25 +376,16 @@ class _Builder:
         # then depends on features only, so materials that differ in sids share a program.
         name = f"fx_{ch.name}_sampler"
         unit, set_, binding = self.t.sampler_binding(index)
-        states = _filled(rs.states)
-        mapped, issues = _mapped_states(self.t, states)
-        for issue in issues:
-            if issue.kind == "requires":
-                if issue.used not in self.requires:
-                    self.requires.append(issue.used)
-                self.warn("FXC121",
-                          f"sampler {rs.sid or name}: {issue.state} {issue.wanted} needs "
-                          f"{issue.used} on {self.t.name}", "info", origin=rs.origin)
-            else:
-                self.warn("FXC111",
-                          f"sampler {rs.sid or name}: {issue.state} {issue.wanted} is not "
-                          f"supported by {self.t.description}; {issue.used} used instead",
-                          origin=rs.origin or ch.origin)
-        # its sid, image and COLLADA states are the material's values (`_values`)
+        mapped, diags = target_sampler_states(
+            self.t, _filled(rs.states), name=rs.sid or name,
+            origin=rs.origin or ch.origin or self.m.origin, requires=self.requires)
+        self.diags += diags
+        # its sid, image and COLLADA states are the material's values (`_values`); the
+        # states in the target's spelling its `MaterialBinding`'s
         s = ch.input_set if ch.input_set is not None else 0
         info = SamplerInfo(name=name, type="sampler2D", collada_type=rs.type, unit=unit,
                            set=set_, binding=binding, channels=(ch.name,),
-                           texcoord_sets=(s,), states=mapped)
+                           texcoord_sets=(s,), values=SamplerValues(states=mapped))
         self._sampler_by_key[key] = index
         self.samplers.append(info)
         return info
@@ -490,8 +394,47 @@ class _Builder:
 # --------------------------------------------------------------------------- templates
 
 
-@lru_cache(maxsize=1)
+class _CompiledTemplates(jinja2.FileSystemBytecodeCache):
+    """The templates compiled to Python bytecode, as Python keeps a module's: in
+    `templates/__pycache__/` where fxc may write there (a checkout, a user install), else
+    in the persistent cache's folder (`DIR/jinja-v1/`), else nowhere.
+
+    Why: compiling fxc's templates from their source is 60-70 ms in every process that
+    generates a program, a third of what `fxc compile` of a small document costs when its
+    programs are cached. Beside the templates, the compiled ones are part of fxc's code,
+    as its modules' .pyc files are, and survive an emptied result cache. Jinja keys an
+    entry on the template's name and file, checks its source's hash and the Python version
+    on load, and writes through a temporary file and a rename, so concurrent runs and
+    edited templates are safe. Any error reading or writing is a miss: the cache is an
+    optimisation, never a cause of failure.
+    """
+
+    def load_bytecode(self, bucket: jinja2.bccache.Bucket) -> None:
+        try:
+            super().load_bytecode(bucket)
+        except (OSError, ValueError, EOFError, TypeError):
+            bucket.reset()
+
+    def dump_bytecode(self, bucket: jinja2.bccache.Bucket) -> None:
+        try:
+            os.makedirs(self.directory, exist_ok=True)
+            super().dump_bytecode(bucket)
+        except OSError:
+            pass
+
+
 def _environment() -> jinja2.Environment:
+    templates = data_dir("templates")
+    if os.access(templates, os.W_OK):
+        return _environment_for(templates / "__pycache__")
+    folder = cache_folder()
+    return _environment_for(None if folder is None else folder / "jinja-v1")
+
+
+@lru_cache(maxsize=4)
+def _environment_for(folder: Path | None) -> jinja2.Environment:
+    """The templates' environment; with a `folder`, its compiled templates are kept there
+    (`_CompiledTemplates`)."""
     return jinja2.Environment(
         loader=jinja2.FileSystemLoader(str(data_dir("templates"))),
         undefined=jinja2.StrictUndefined,
@@ -499,6 +442,7 @@ def _environment() -> jinja2.Environment:
         lstrip_blocks=True,
         keep_trailing_newline=True,
         autoescape=False,
+        bytecode_cache=None if folder is None else _CompiledTemplates(str(folder)),
     )
 
 
@@ -707,7 +651,7 @@ def _build_variant(plan: _Plan) -> ProgramVariant:
     frag_blocks = [lights, mat_block] if fx.lit else [mat_block]
     vertex, fragment = _text(t, fx, (transforms.declaration(),),
                              tuple(blk.declaration() for blk in frag_blocks))
-    samplers = tuple(replace(s, states={}) for s in plan.b.samplers)
+    samplers = tuple(replace(s, values=None) for s in plan.b.samplers)  # the program's
     by_channel = {c: s.name for s in samplers for c in s.channels}
     applied = {use.name for use in fx.channels}
     uniforms: list[UniformInfo] = []
@@ -740,18 +684,9 @@ def _build_variant(plan: _Plan) -> ProgramVariant:
         "raster": t.raster_json({"cull_enable": not plan.double_sided,
                                  "cull_face": "GL_BACK", "front_face": "GL_CCW"}),
     })
-    requires_t = tuple(sorted(set(requires)))
-    interface = {
-        "uniforms": [u.to_json() for u in uniforms],
-        "blocks": [b.to_json() for b in blocks],
-        "samplers": [s.program_json() for s in samplers],
-        "attributes": [a.to_json() for a in attributes],
-        "outputs": [o.to_json() for o in outputs],
-        "states": states,
-        "requires": list(requires_t),
-    }
-    return ProgramVariant(t.name, vertex, fragment, tuple(uniforms), tuple(blocks), samplers,
-                          attributes, outputs, states, requires_t, interface)
+    info = PassInfo(None, {}, tuple(uniforms), tuple(blocks), samplers, attributes, outputs,
+                    states, tuple(sorted(set(requires))))
+    return ProgramVariant(t.name, vertex, fragment, info, _interface(info))
 
 
 def _default(channel: str) -> tuple:
@@ -828,10 +763,7 @@ def _values(material: ResolvedMaterial, by_channel: dict[str, str]) -> dict:
                 entry["sampler"] = by_channel[name]
             rs = ch.texture
             if rs is not None:
-                img = rs.image
-                entry["image"] = None if img is None else {
-                    "id": img.id, "uri": img.uri, "path": img.path, "exists": img.exists,
-                    "embedded": img.embedded}
+                entry["image"] = image_json(rs.image)
                 entry["sampler_sid"] = rs.sid
                 entry["collada_states"] = _collada_json(_filled(rs.states))
         if ch.param and ch.param in material.params:

@@ -806,6 +806,13 @@ def compile_stage(text: str, stage: str, target) -> CompileOutcome:
                           r.reflection, r.spirv, problems)
 
 
+def message_diagnostics(outcome: CompileOutcome, stage: str, target, *,
+                        file: str | None = None) -> list[Diagnostic]:
+    """A `compile_stage` outcome's glslang messages as `check_glsl` reports them (FXC100,
+    FXC101 at `file`'s lines): for a text whose lines are its own, such as fxc's."""
+    return _diagnostics(outcome.messages, "glslang", stage, _target_args(target)[0], file)
+
+
 def check_glsl(text: str, stage: str, target, *, file: str | None = None
                ) -> tuple[bool, list[Diagnostic]]:
     """Compile `text` as `stage` ("vertex"/"fragment") for `target` (name or Target).
@@ -908,8 +915,10 @@ def warm_up(targets) -> None:
     SPIR-V 4.50 the most), which is most of what compiling one small document costs;
     glslang does it in C++ with the GIL released, so started before the documents are read
     it overlaps reading, resolving and generating on another core. Nothing is cached or
-    reported. Native backend and two cores or more only; the thread is joined at exit, as
-    glslang must not be running while the process tears down its static objects.
+    reported. Native backend and two cores or more only. The thread is joined at exit, as
+    glslang must not be running while the process tears down its static objects; the
+    `fxc` command does not wait for it (`fxc.cli.run`): when every stage was cached, the
+    tables were never needed.
     """
     if _warming or backend() != "native" or _workers_default() < 2:
         return
@@ -939,6 +948,11 @@ def warm_up(targets) -> None:
     thread.start()
     _warming.append(thread)
     atexit.register(thread.join)
+
+
+def warming() -> bool:
+    """Whether a warm-up is still building glslang's tables."""
+    return any(thread.is_alive() for thread in _warming)
 
 
 def warmed() -> None:

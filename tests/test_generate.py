@@ -72,7 +72,7 @@ def test_no_stale_snapshots() -> None:
 
 def test_templates_never_name_a_target() -> None:
     """Templates branch on effect features only; spelling comes from the target object."""
-    for path in data_dir("templates").iterdir():
+    for path in data_dir("templates").glob("*.j2"):
         text = path.read_text(encoding="utf-8")
         for tname in TARGET_NAMES:
             assert not re.search(rf"\b{tname}\b", text), f"{path.name} mentions {tname}"

@@ -76,10 +76,12 @@ def test_installed_data_dirs_come_from_site_packages(installed: Path):
     assert profiles == site / "fxc" / "_data" / "profiles"
     assert templates == site / "fxc" / "_data" / "templates"
     assert schemas == site / "fxc" / "_data" / "schemas"
-    # every file of the checkout's data dirs made it into the wheel
+    # every file of the checkout's data dirs made it into the wheel (not what a run
+    # compiled there: templates/__pycache__, as a module's .pyc files)
     for name, installed_dir in (("profiles", profiles), ("templates", templates),
                                 ("schemas", schemas)):
-        want = sorted(p.relative_to(ROOT / name) for p in (ROOT / name).rglob("*") if p.is_file())
+        want = sorted(p.relative_to(ROOT / name) for p in (ROOT / name).rglob("*")
+                      if p.is_file() and "__pycache__" not in p.parts)
         have = sorted(p.relative_to(installed_dir) for p in installed_dir.rglob("*") if p.is_file())
         assert have == want, name
 

@@ -311,6 +311,7 @@ def build(inputs: Sequence[Path], outdir: Path, root: Path,
             progress(len(results), len(inputs), res)
 
     stale: list[tuple[int, Path, str]] = []
+    new = False  # a document built for the first time: its stages are likely not cached
     folders = set()
     for k, path in enumerate(inputs):
         real = Path(os.path.realpath(path))  # once: a deep path is a dozen lstat calls
@@ -321,17 +322,20 @@ def build(inputs: Sequence[Path], outdir: Path, root: Path,
             finished(k, _from_state(state, rel))
         else:
             stale.append((k, path, rel))
+            new = new or state is None
     in_workers = 0, 0  # stages compiled and read from the cache in worker processes
     if stale:
         from .workers import build_in_workers, workers_for
 
         n = workers_for(jobs or glslang.WORKERS, len(stale))
         if n > 1:
-            totals = build_in_workers(stale, n, root, outdir, list(targets), config, finished)
+            totals = build_in_workers(stale, n, root, outdir, list(targets), config, finished,
+                                      warm_up=new)
             notes.update(dict.fromkeys(totals.ordered_notes()))
             in_workers = totals.compiled, totals.from_cache
         else:
-            glslang.warm_up(targets)
+            if new:  # glslang's tables built while the documents are read
+                glslang.warm_up(targets)
             _build_here(stale, root, outdir, list(targets), config, finished, notes)
     results_list = [results[k] for k in sorted(results)]
     _forget_deleted(outdir, folders)

@@ -80,14 +80,16 @@ def _chunks(stale: list[Stale], workers: int) -> deque[list[Stale]]:
     return deque(stale[i:i + size] for i in range(0, len(stale), size))
 
 
-def _work(conn, root: Path, outdir: Path, targets: list[str], config: dict) -> None:
+def _work(conn, root: Path, outdir: Path, targets: list[str], config: dict,
+          warm_up: bool) -> None:
     """A worker: build each chunk the parent sends, one message per document as it is
     done, then one for the chunk; until the parent sends None."""
     from ..compile import compile_each
 
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # the parent stops the build
     glslang.set_workers(1)  # the other cores are the other workers'
-    glslang.warm_up(targets)
+    if warm_up:
+        glslang.warm_up(targets)
     while True:
         chunk = conn.recv()
         if chunk is None:
@@ -211,7 +213,9 @@ class _Pool:
 
 
 def build_in_workers(stale: list[Stale], n: int, root: Path, outdir: Path,
-                     targets: list[str], config: dict, finished: Finished) -> Totals:
+                     targets: list[str], config: dict, finished: Finished, *,
+                     warm_up: bool = False) -> Totals:
     """Build the `stale` documents in `n` worker processes; `finished` is called in the
-    parent as each is done (in the order they finish: the caller orders by input place)."""
-    return _Pool(stale, n, (root, outdir, targets, config), finished).run()
+    parent as each is done (in the order they finish: the caller orders by input place).
+    `warm_up`: each worker builds glslang's tables while it reads (`glslang.warm_up`)."""
+    return _Pool(stale, n, (root, outdir, targets, config, warm_up), finished).run()

@@ -10,20 +10,22 @@ Per pass, in order:
    turned into the target's state block (`states`);
 4. the text is carried over as written (profile_GLES2 on gles2) or rewritten for the
    target (`crosscompile`), compiled again (SPIR-V plus spirv-val for vulkan; errors
-   there are FXC314, still mapped to the `.dae`), and written like every other shader:
-   `shaders/<hash>.<target>.<vert|frag>`, identical text shared.
+   there are FXC314, still mapped to the `.dae`), and written like every other shader
+   (`fxc.passes.build_stage`, the generator's too): `shaders/<hash>.<target>.<vert|frag>`,
+   identical text shared.
 
 Every glslang run goes through `fxc.glslang`'s cache and is prefetched in parallel, in
 two rounds (the users' texts, then the targets'), so a batch costs little more than its
-distinct texts. The pass entry has the profile_COMMON shape (`sid`, `stages`, `uniforms`,
-`blocks`, `samplers`, `attributes`, `outputs`, `states`, `requires`) plus `bindings`,
-`varyings`, `builtins`, `renamed` and `source_language`; docs/programmable.md has them.
+distinct texts. The pass is built as `fxc.passes` types, the generator's, so it has the
+profile_COMMON shape (`sid`, `stages`, `uniforms`, `blocks`, `samplers`, `attributes`,
+`outputs`, `states`, `requires`) by construction, plus its `HandWritten` part (`bindings`,
+`varyings`, `builtins`, `renamed`, `source_language`, `evaluate`) and, per uniform and
+sampler, its `Declared` one; docs/programmable.md has them. The sampler states and their
+FXC111/FXC121, the stage files and the FXC105 check are `fxc.passes`' too.
 """
 
 from __future__ import annotations
 
-import hashlib
-from collections.abc import Callable
 from dataclasses import dataclass, field
 
 from .. import glslang
@@ -32,17 +34,33 @@ from ..model import (
     DEFAULT_SAMPLER_STATES,
     PROGRAMMABLE_PROFILES,
     Diagnostic,
-    Origin,
     Pass,
     ResolvedMaterial,
 )
+from ..passes import (
+    AttributeInfo,
+    BlockInfo,
+    Declared,
+    HandWritten,
+    OutputInfo,
+    PassInfo,
+    SamplerInfo,
+    SamplerValues,
+    StageFile,
+    UniformInfo,
+    Write,
+    build_stage,
+    cross_check,
+    image_json,
+    target_sampler_states,
+)
 from ..targets import Target
 from . import crosscompile, sources
-from .bindings import Analysis, analyse
+from .bindings import Analysis, BoundUniform, analyse
 from .glsl_text import global_declarations
 from .states import plan_states
 
-Emit = Callable[[str, bytes, list], None]  # (relative path, bytes, diagnostics) → written
+Emit = Write  # (relative path, bytes, diagnostics) → written
 
 
 def handles(material: ResolvedMaterial) -> bool:
@@ -232,218 +250,201 @@ def compile_jobs(jobs: list[tuple[object, ResolvedMaterial, Target]], emit: Emit
 
 
 def _stage_files(p: _Pass, t: Target, tr: crosscompile.Translation, emit: Emit,
-                 diags: list[Diagnostic]) -> tuple[dict, dict]:
-    stages: dict[str, dict] = {}
+                 diags: list[Diagnostic]) -> tuple[dict[str, StageFile], dict]:
+    """Each stage's file (`fxc.passes.build_stage`, as the generator's), glslang's
+    messages on the target's text mapped back to the document's lines (FXC314)."""
+    stages: dict[str, StageFile] = {}
     reflections: dict = {}
     for stage, text in tr.texts.items():
         if stage in tr.blocked:
             continue
-        ext = glslang.STAGES[stage]
-        digest = hashlib.sha256(text.encode("utf-8")).hexdigest()[:16]
-        rel = f"shaders/{digest}.{t.name}.{ext}"
-        res = glslang.compile_stage(text, stage, t)
-        diags += [d if d.file else make(d.severity, d.code, d.message, file=rel)
-                  for d in res.problems]
-        diags += _map(res.messages, p.srcs[stage], rel, "FXC314", t.description,
-                      tr.renamed)
-        if not res.ok:
-            continue
-        emit(rel, text.encode("utf-8"), diags)
-        entry = {"source": rel}
-        if t.spirv and res.spirv is not None:
-            ok, vdiags = glslang.validate_spirv(res.spirv, file=rel + ".spv")
-            diags += vdiags
-            emit(rel + ".spv", res.spirv, diags)
-            entry["spirv"] = rel + ".spv"
-        stages[stage] = entry
-        reflections[stage] = res.reflection
+        src = p.srcs[stage]
+
+        def messages(res: glslang.CompileOutcome, rel: str,
+                     src: sources.StageSource = src) -> list[Diagnostic]:
+            return _map(res.messages, src, rel, "FXC314", t.description, tr.renamed)
+
+        file, refl, sdiags = build_stage(text, stage, t, emit, messages, trusted=False)
+        diags += sdiags
+        if file is not None:
+            stages[stage] = file
+            reflections[stage] = refl
     return stages, reflections
 
 
-def _pass_entry(p: _Pass, m: ResolvedMaterial, t: Target, tr: crosscompile.Translation,  # noqa: C901
+def _pass_entry(p: _Pass, m: ResolvedMaterial, t: Target, tr: crosscompile.Translation,
                 emit: Emit) -> tuple[dict | None, list[Diagnostic]]:
+    """The manifest's entry of one pass on one target (None: a stage did not compile)."""
     assert p.analysis is not None and m.program is not None
     diags = list(tr.diagnostics)
     stages, refl = _stage_files(p, t, tr, emit, diags)
     if set(stages) != {"vertex", "fragment"}:
         return None, diags
-    scope = m.program.passes[p.index]
-    block = plan_states(p.ps.states, scope, t)
+    block = plan_states(p.ps.states, m.program.passes[p.index], t)
     diags += list(block.diagnostics)
-    requires = list(block.requires)
+    requires = list(block.requires)  # and what the samplers' states need (FXC121)
+    parts = _Parts(p, t, tr, _Reflected(refl), requires)
+    for u in p.analysis.uniforms:
+        parts.add(u)
+    diags += parts.diags
+    info = PassInfo(
+        sid=p.ps.sid, stages=stages, uniforms=tuple(parts.uniforms),
+        blocks=tuple(parts.blocks + list(parts.user_blocks.values())),
+        samplers=tuple(parts.samplers), attributes=_attributes(tr), outputs=_outputs(tr),
+        states=block.manifest(t), requires=tuple(requires),
+        hand_written=HandWritten(
+            varyings=tuple(tr.varyings), bindings=tuple(parts.bindings + _attribute_bindings(tr)),
+            builtins={s: b for s, b in tr.builtins.items() if b}, renamed=tr.renamed,
+            source_language={s: _language(src).name for s, src in p.srcs.items()},
+            evaluate=p.ps.evaluate))
+    for stage, file in stages.items():
+        if refl[stage] is not None:
+            diags += cross_check(info, stage, refl[stage], t, file.source)
+    return info.to_json(), diags
 
-    # name -> reflected uniform/block, first stage first: asked once per uniform, so an
-    # index (Reflection.uniform is a linear search: 20,000 uniforms were quadratic)
-    by_name: dict = {}
-    by_block: dict = {}
-    for r in refl.values():
-        if r is not None:
-            for u in r.uniforms:
-                by_name.setdefault(u.name, u)
-            for b in r.blocks:
-                by_block.setdefault(b.name, b)
 
-    def member(name: str, block: str | None = None):
-        # a block with an instance name reflects its members as Block.member
+class _Reflected:
+    """Both stages' reflections by name, first stage first: asked once per uniform, so an
+    index (Reflection.uniform is a linear search: 20,000 uniforms were quadratic)."""
+
+    def __init__(self, refl: dict) -> None:
+        self.uniforms: dict = {}
+        self.blocks: dict = {}
+        for r in refl.values():
+            if r is not None:
+                for u in r.uniforms:
+                    self.uniforms.setdefault(u.name, u)
+                for b in r.blocks:
+                    self.blocks.setdefault(b.name, b)
+
+    def member(self, name: str, block: str | None = None):
+        """A uniform's reflection; a block with an instance name reflects its members as
+        Block.member."""
         for key in (name, f"{block}.{name}") if block else (name,):
-            if key in by_name:
-                return by_name[key]
+            if key in self.uniforms:
+                return self.uniforms[key]
         return None
 
-    def block_info(name: str):
-        return by_block.get(name)
+    def size(self, block: str) -> int | None:
+        b = self.blocks.get(block)
+        return b.size if b is not None else None
 
-    uniforms, blocks, samplers, bindings = [], [], [], []
-    if tr.engine_block is not None:
+
+class _Parts:
+    """A hand-written pass's uniforms, blocks, samplers and bindings, one analysed uniform
+    at a time (`add`), as `fxc.passes` types; FXC111/FXC121 in `diags`."""
+
+    def __init__(self, p: _Pass, t: Target, tr: crosscompile.Translation, ix: _Reflected,
+                 requires: list[str]) -> None:
+        self.t, self.tr, self.ix, self.requires = t, tr, ix, requires
+        self.uniforms: list[UniformInfo] = []
+        self.blocks: list[BlockInfo] = []
+        self.user_blocks: dict[str, BlockInfo] = {}
+        self.samplers: list[SamplerInfo] = []
+        self.bindings: list[dict] = []
+        self.diags: list[Diagnostic] = []
+        self.pb = tr.params_block
+        self.in_params = frozenset(self.pb["members"]) if self.pb is not None else frozenset()
+        if tr.engine_block is not None:
+            self._engine_block(tr.engine_block)
+        if self.pb is not None and self.pb["members"]:
+            assert p.analysis is not None
+            declared_in = {s for u in p.analysis.uniforms if u.symbol in self.in_params
+                           for s in u.stages}
+            used = tuple(s for s in ("vertex", "fragment") if s in p.srcs and s in declared_in)
+            self.blocks.append(BlockInfo(self.pb["name"], used[0], ix.size(self.pb["name"]),
+                                         self.pb["set"], self.pb["binding"], stages=used))
+
+    def _engine_block(self, eb: dict) -> None:
         from . import data
-        eb = tr.engine_block
-        info = block_info(eb["name"])
-        blocks.append({"name": eb["name"], "stage": eb["stages"][0], "stages": eb["stages"],
-                       "size": info.size if info else None, "set": eb["set"],
-                       "binding": eb["binding"], "layout": "std140"})
+
+        self.blocks.append(BlockInfo(eb["name"], eb["stages"][0], self.ix.size(eb["name"]),
+                                     eb["set"], eb["binding"], stages=tuple(eb["stages"])))
         for mem in data.interface()[eb["name"]]["members"]:
-            r = member(mem["name"])
-            uniforms.append({"name": mem["name"], "type": mem["type"], "block": eb["name"],
-                             "offset": r.offset if r else None,
-                             "source": {"scene": mem["scene"]}, "semantic": mem["semantic"]})
-    pb = tr.params_block
-    in_block = frozenset(pb["members"]) if pb is not None else frozenset()
-    if pb is not None and pb["members"]:
-        info = block_info(pb["name"])
-        declared_in = {s for u in p.analysis.uniforms if u.symbol in in_block
-                       for s in u.stages}
-        used = [s for s in ("vertex", "fragment") if s in p.srcs and s in declared_in]
-        blocks.append({"name": pb["name"], "stage": used[0], "stages": used,
-                       "size": info.size if info else None, "set": pb["set"],
-                       "binding": pb["binding"], "layout": "std140"})
-    user_blocks: dict[str, dict] = {}
-    sampler_index = 0
-    base = DEFAULT_SAMPLER_STATES  # for a sampler nothing binds: the 1.5 defaults
-    for u in p.analysis.uniforms:
-        name = tr.renamed.get(u.symbol, u.symbol)
+            r = self.ix.member(mem["name"])
+            self.uniforms.append(UniformInfo(
+                mem["name"], mem["type"], eb["name"], r.offset if r else None,
+                source={"scene": mem["scene"]}, semantic=mem["semantic"]))
+
+    def add(self, u: BoundUniform) -> None:
+        name = self.tr.renamed.get(u.symbol, u.symbol)
         if u.opaque:
-            where = tr.samplers.get(u.symbol, {})
-            rs = u.sampler
-            states = rs.states if rs is not None else base
-            mapped, issues = t.sampler_states(states)
-            for issue in issues:
-                if issue.kind == "requires":
-                    if issue.used not in requires:
-                        requires.append(issue.used)
-                    diags.append(make("info", "FXC121", f"sampler {name}: {issue.state} "
-                                      f"{issue.wanted} needs {issue.used} on {t.name}",
-                                      rs.origin if rs else u.origin))
-                else:
-                    diags.append(make("warning", "FXC111", f"sampler {name}: {issue.state} "
-                                      f"{issue.wanted} is not supported by {t.description}; "
-                                      f"{issue.used} used instead", rs.origin if rs else
-                                      u.origin))
-            img = rs.image if rs is not None else None
-            image = None if img is None else {"id": img.id, "uri": img.uri, "path": img.path,
-                                              "exists": img.exists, "embedded": img.embedded}
-            entry = {"name": name, "symbol": u.symbol, "type": u.type,
-                     "collada_type": rs.type if rs else None, "unit": where.get("unit"),
-                     "set": where.get("set"), "binding": where.get("binding"),
-                     "sid": rs.sid if rs else None, "param": u.param, "image": image,
-                     "collada_states": states.to_json(), "states": mapped,
-                     "stages": list(u.stages), "active": u.active, "source": u.source}
-            samplers.append(entry)
-            sampler_index += 1
-            if u.param is not None or "literal" in u.source:
-                bindings.append({"symbol": u.symbol, "name": name, "kind": "sampler",
-                                 **_origin_of(u.source), "unit": where.get("unit"),
-                                 "set": where.get("set"), "binding": where.get("binding")})
-            continue
-        in_params = u.symbol in in_block
-        blk = pb["name"] if in_params else u.block
-        r = member(name, u.block) if blk else None
-        entry = {"name": name, "symbol": u.symbol, "type": u.type, "source": u.source,
-                 "stages": list(u.stages), "active": u.active}
-        if blk:
-            entry["block"] = blk
-            entry["offset"] = r.offset if r is not None else None
-        if u.array_size:
-            entry["array_size"] = u.array_size
-        if u.semantic:
-            entry["semantic"] = u.semantic
-        if u.value is not None:
-            entry["value"] = u.value
-            if u.value_origin is not None:
-                entry["value_from"] = u.value_origin.to_json()
-        if u.init is not None:
-            entry["initializer"] = u.init
-        uniforms.append(entry)
-        if u.block and u.block not in user_blocks:
-            info = block_info(u.block)
-            chosen = tr.block_bindings.get(u.block, (None, None))  # what fxc wrote
-            user_blocks[u.block] = {"name": u.block, "stage": u.stages[0],
-                                    "stages": list(u.stages),
-                                    "size": info.size if info else None,
-                                    "set": info.set if info and info.set is not None
-                                    else chosen[0],
-                                    "binding": info.binding if info and info.binding
-                                    is not None else chosen[1],
-                                    "layout": "std140"}
+            self._sampler(u, name)
+        else:
+            self._uniform(u, name)
+
+    def _sampler(self, u: BoundUniform, name: str) -> None:
+        where = self.tr.samplers.get(u.symbol, {})
+        rs = u.sampler
+        states = rs.states if rs is not None else DEFAULT_SAMPLER_STATES  # the 1.5 defaults
+        mapped, diags = target_sampler_states(
+            self.t, states, name=(rs.sid if rs is not None else None) or name,
+            origin=(rs.origin if rs is not None else None) or u.origin,
+            requires=self.requires)
+        self.diags += diags
+        self.samplers.append(SamplerInfo(
+            name, u.type, rs.type if rs else None, where.get("unit"), where.get("set"),
+            where.get("binding"),
+            values=SamplerValues(rs.sid if rs else None, image_json(rs.image if rs else None),
+                                 states.to_json(), mapped),
+            declared=Declared(u.symbol, tuple(u.stages), u.active), param=u.param,
+            source=u.source))
         if u.param is not None or "literal" in u.source:
-            bindings.append({"symbol": u.symbol, "name": name, "kind": "uniform",
-                             **_origin_of(u.source), "block": blk,
-                             "offset": entry.get("offset"),
-                             "set": pb["set"] if in_params else None,
-                             "binding": pb["binding"] if in_params else None})
-    blocks += list(user_blocks.values())
-    for a in tr.attributes:
-        if a["symbol"] is not None:
-            bindings.append({"symbol": a["symbol"], "name": a["name"], "kind": "attribute",
-                             "semantic": a["semantic"], "input_set": a["input_set"],
-                             "location": a["location"]})
-    diags += _cross_check(t, tr, refl, stages)
-    entry = {
-        "sid": p.ps.sid, "stages": stages, "uniforms": uniforms, "blocks": blocks,
-        "samplers": samplers,
-        "attributes": [{"name": a["name"], "type": a["type"], "location": a["location"],
-                        "semantic": a["semantic"], "input_set": a["input_set"],
-                        **({"symbol": a["symbol"]} if a["symbol"] else {})}
-                       for a in tr.attributes],
-        "outputs": [{"name": o["name"], "location": o["location"], "index": o.get("index"),
-                     "role": "blend_factor" if o.get("index") == 1 else "color"}
-                    for o in tr.outputs],
-        "varyings": list(tr.varyings), "states": block.manifest(t), "requires": requires,
-        "bindings": bindings, "builtins": {s: b for s, b in tr.builtins.items() if b},
-        "renamed": tr.renamed,
-        "source_language": {s: _language(src).name for s, src in p.srcs.items()},
-        "evaluate": p.ps.evaluate,
-    }
-    return entry, diags
+            self.bindings.append({"symbol": u.symbol, "name": name, "kind": "sampler",
+                                  **_origin_of(u.source), "unit": where.get("unit"),
+                                  "set": where.get("set"), "binding": where.get("binding")})
+
+    def _uniform(self, u: BoundUniform, name: str) -> None:
+        pb = self.pb if u.symbol in self.in_params else None  # moved into FxParams
+        blk = pb["name"] if pb is not None else u.block
+        r = self.ix.member(name, u.block) if blk else None
+        uni = UniformInfo(
+            name, u.type, blk or None, r.offset if r is not None else None,
+            array_size=u.array_size or None, source=u.source, semantic=u.semantic or None,
+            value=None if u.value is None else tuple(u.value),
+            declared=Declared(u.symbol, tuple(u.stages), u.active),
+            value_from=(u.value_origin.to_json() if u.value is not None
+                        and u.value_origin is not None else None),
+            initializer=u.init)
+        self.uniforms.append(uni)
+        if u.block and u.block not in self.user_blocks:
+            self.user_blocks[u.block] = self._user_block(u.block, u.stages)
+        if u.param is not None or "literal" in u.source:
+            self.bindings.append({"symbol": u.symbol, "name": name, "kind": "uniform",
+                                  **_origin_of(u.source), "block": blk,
+                                  "offset": uni.offset,
+                                  "set": pb["set"] if pb is not None else None,
+                                  "binding": pb["binding"] if pb is not None else None})
+
+    def _user_block(self, name: str, stages: tuple[str, ...]) -> BlockInfo:
+        """A block of the user's text: its set and binding as the text gives them, else
+        what fxc wrote (`Translation.block_bindings`)."""
+        info = self.ix.blocks.get(name)
+        chosen = self.tr.block_bindings.get(name, (None, None))
+        return BlockInfo(name, stages[0], info.size if info else None,
+                         info.set if info and info.set is not None else chosen[0],
+                         info.binding if info and info.binding is not None else chosen[1],
+                         stages=tuple(stages))
+
+
+def _attributes(tr: crosscompile.Translation) -> tuple[AttributeInfo, ...]:
+    return tuple(AttributeInfo(a["name"], a["type"], a["location"], a["semantic"],
+                               a["input_set"], symbol=a["symbol"]) for a in tr.attributes)
+
+
+def _outputs(tr: crosscompile.Translation) -> tuple[OutputInfo, ...]:
+    return tuple(OutputInfo(o["name"], o["location"], o.get("index"),
+                            "blend_factor" if o.get("index") == 1 else "color")
+                 for o in tr.outputs)
+
+
+def _attribute_bindings(tr: crosscompile.Translation) -> list[dict]:
+    return [{"symbol": a["symbol"], "name": a["name"], "kind": "attribute",
+             "semantic": a["semantic"], "input_set": a["input_set"],
+             "location": a["location"]} for a in tr.attributes if a["symbol"] is not None]
 
 
 def _origin_of(source: dict) -> dict:
     if "param" in source:
         return {"param": source["param"]}
     return {"literal": True}
-
-
-def _cross_check(t: Target, tr: crosscompile.Translation, refl: dict, stages: dict
-                 ) -> list[Diagnostic]:
-    """SPIR-V's decorations must be the numbers the manifest gives (else a bug in fxc)."""
-    if not t.descriptor_sets:
-        return []
-    problems = []
-    vr = refl.get("vertex")
-    if vr is not None:
-        want = {a["name"]: a["location"] for a in tr.attributes}
-        for v in vr.inputs:
-            if v.name in want and want[v.name] != v.location:
-                problems.append(f"attribute {v.name}: location {v.location}, manifest "
-                                f"{want[v.name]}")
-    for r in refl.values():
-        if r is None:
-            continue
-        for s in r.samplers:
-            mine = tr.samplers.get(next((k for k, v in tr.renamed.items() if v == s.name),
-                                        s.name))
-            if mine and (mine.get("set"), mine.get("binding")) != (s.set, s.binding):
-                problems.append(f"sampler {s.name}: set {s.set} binding {s.binding}")
-    where = stages.get("vertex", {}).get("source")
-    return [make("error", "FXC105", f"{t.name}: {msg}", Origin(where or "", None))
-            for msg in problems]
-
