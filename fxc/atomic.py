@@ -22,23 +22,29 @@ from typing import BinaryIO
 _TEMP = re.compile(r"^\..+\.(\d+)\.[^.]+\.tmp$")  # .<name>.<pid>.<random>.tmp
 
 
-def check_replaceable(path: Path) -> None:
-    """Refuse to replace anything but a regular file (or a link, or nothing)."""
+def check_replaceable(path: Path) -> os.stat_result | None:
+    """Refuse to replace anything but a regular file (or a link, or nothing); what is
+    there now (`os.lstat`), None when nothing is."""
     try:
-        mode = os.lstat(path).st_mode
+        st = os.lstat(path)
     except FileNotFoundError:
-        return
-    if not (stat.S_ISREG(mode) or stat.S_ISLNK(mode)):
+        return None
+    if not (stat.S_ISREG(st.st_mode) or stat.S_ISLNK(st.st_mode)):
         # os.replace would swap a FIFO or a device node (as root: -o /dev/null) for a file
         raise OSError(errno.EEXIST, "exists and is not a regular file (a device, FIFO, "
                       "socket or folder); refused", str(path))
+    return st
 
 
 def temporary_for(path: Path) -> tuple[str, BinaryIO]:
-    """A new temporary file beside `path`, open for writing."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.{os.getpid()}.",
-                               suffix=".tmp")
+    """A new temporary file beside `path`, open for writing (its folder made if missing:
+    asked only then, as a build writes thousands of files into folders that exist)."""
+    prefix = f".{path.name}.{os.getpid()}."
+    try:
+        fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=prefix, suffix=".tmp")
+    except FileNotFoundError:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=prefix, suffix=".tmp")
     return tmp, os.fdopen(fd, "wb")
 
 
@@ -55,9 +61,12 @@ def write_atomic(path: Path, data: bytes) -> None:
     An identical existing file is left alone (its mtime too), which keeps incremental
     builds quiet.
     """
-    check_replaceable(path)
+    st = check_replaceable(path)
     try:
-        if path.is_file() and path.stat().st_size == len(data) and path.read_bytes() == data:
+        if st is not None and stat.S_ISLNK(st.st_mode):
+            st = os.stat(path)  # what the link names
+        if st is not None and stat.S_ISREG(st.st_mode) and st.st_size == len(data) \
+                and path.read_bytes() == data:
             return
     except OSError:
         pass

@@ -36,8 +36,8 @@ import os
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from .. import __version__, cache, depfile, glslang
 from ..diagnostics import strict as strict_diags

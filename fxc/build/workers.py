@@ -125,6 +125,9 @@ class _Pool:
     def __init__(self, stale: list[Stale], n: int, args: tuple, finished: Finished) -> None:
         self.ctx = multiprocessing.get_context("fork")
         glslang.warmed()  # no glslang thread may be running in a process that forks
+        # imported once here, not once per worker (Jinja2, the generator, the readers,
+        # the hand-written path: 0.1-0.2 s each worker would spend before its first document)
+        from .. import compile, pipeline, programmable  # noqa: F401
         self.chunks = _chunks(stale, n)
         self.args = args
         self.finished = finished
