@@ -297,3 +297,40 @@ def test_native_reads_no_include_files(use) -> None:
     ok, diags = glslang.check_glsl(text, "fragment", "gles2")
     assert not ok and diags[0].line == 3
     assert "Could not process include directive" in diags[0].message
+
+
+def test_warm_up_counts_and_caches_nothing(monkeypatch, tmp_path: Path) -> None:
+    """glslang.warm_up builds the tables on a thread: no compile counted, no result kept
+    (in memory or on disk), and it runs once per process at most."""
+    from fxc import cache
+
+    monkeypatch.setattr(glslang, "_warming", [])
+    monkeypatch.setattr(glslang, "_workers_default", lambda: 2)
+    runs = dict(glslang.RUNS)
+    glslang.clear_cache()
+    with cache.using(tmp_path / "cache"):
+        glslang.warm_up(TARGETS)
+        assert len(glslang._warming) == 1
+        glslang.warm_up(TARGETS)  # once
+        assert len(glslang._warming) == 1
+        glslang.warmed()
+        assert not glslang.warming()
+    assert glslang.RUNS == runs
+    assert not (tmp_path / "cache").exists()
+
+
+def test_fxc_command_exits_with_a_warm_up_running(tmp_path: Path) -> None:
+    """`fxc compile` of a document whose stages are all cached need not wait for the
+    warm-up (fxc.cli.run leaves with os._exit once the streams are flushed): its output,
+    messages and exit status are those of the cold run, which needed the tables."""
+    doc = REPO / "examples" / "spheres-1.4.1.dae"
+    env = {**os.environ, "FXC_CACHE_DIR": str(tmp_path / "cache")}
+    runs = []
+    for k in range(2):  # cold, then every stage cached
+        runs.append(subprocess.run(
+            [sys.executable, "-m", "fxc.cli", "compile", str(doc), "-o", str(tmp_path / f"o{k}")],
+            capture_output=True, env=env, cwd=REPO, check=False))
+    assert [r.returncode for r in runs] == [0, 0]
+    assert runs[0].stderr.replace(b"o0", b"o1") == runs[1].stderr
+    assert (tmp_path / "o0" / "manifest.json").read_bytes() == \
+        (tmp_path / "o1" / "manifest.json").read_bytes()

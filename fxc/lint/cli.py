@@ -140,6 +140,7 @@ def cmd_lint(args: argparse.Namespace) -> int:
         return _usage(str(exc))
     inputs = _inputs(args.inputs)
     glslang.set_workers(args.jobs)
+    glslang.warm_up(opts.targets)  # glslang's tables built while the documents are read
     with cache.using(cache.dir_from_args(args)):  # the results compile stored serve lint, and back
         result = lint(inputs, _root(args, inputs), opts)
     try:
