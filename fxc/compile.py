@@ -21,7 +21,7 @@ from . import __version__, glslang
 from .atomic import link_atomic, remove_stale, write_atomic
 from .diagnostics import make
 from .generate import GeneratedProgram, MaterialBinding, ProgramVariant, generate_parts
-from .manifest import ProgramTable, program_files
+from .manifest import TABLES, ProgramTable, program_files, referenced
 from .manifest_stream import ManifestStream
 from .model import PROGRAMMABLE_PROFILES, Diagnostic, ResolvedMaterial
 from .passes import build_stage, cross_check, stage_path
@@ -262,11 +262,11 @@ class _Compilation:
         pid, tool_diags = self._program(variant, t)
         doc_diags += self.writer.once(tool_diags)
         entry["values"] = binding.values
-        split[t.name] = {
-            "program": pid, "passes": [self.table.own_pass(binding.pass_json())],
-            "technique": self.table.technique({"profile": tm.profile,
-                                               "technique": tm.technique,
-                                               "reason": tm.technique_reason})}
+        split[t.name] = self.table.target(
+            {"technique": self.table.technique({"profile": tm.profile,
+                                                "technique": tm.technique,
+                                                "reason": tm.technique_reason})},
+            pid, [binding.pass_json()])
 
     def _program(self, variant: ProgramVariant, t: Target) -> tuple[str, list[Diagnostic]]:
         """The variant's program id (listed in the table once) and its stages' checks."""
@@ -425,16 +425,14 @@ def compile_each(items: Iterable[Item], folder_of: Callable[[int, str], Path],
         return doc
 
     for doc in _documents(run, items, opened):
-        programs = {pid: run.table.programs[pid] for pid in sorted(doc.pids)}
+        # the document's subset of every table: what its materials name, as alone
+        manifest = run.table.manifest(head, [], only=doc.named)
+        programs = manifest["programs"]
         outputs = program_files(programs)
         writer.place(doc.folder, outputs, doc.diags)
         doc.end()
         if doc.stream is not None:
-            subset = {"programs": programs,
-                      "sampler_states": {k: run.table.states[k] for k in sorted(doc.sids)},
-                      "techniques": {k: run.table.techniques[k] for k in sorted(doc.tids)}}
-            _finish(doc.stream, run.table.manifest(head, []) | subset, doc.diags,
-                    skip=("documents",))
+            _finish(doc.stream, manifest, doc.diags, skip=("documents",))
         on_document(DocumentOutput(doc.index, doc.folder, tuple(programs), frozenset(outputs),
                                    tuple(run_errors + doc.diags)))
     return notes
@@ -471,22 +469,14 @@ class _Document:
         self.entries: list[dict] | None = [] if keep else None
         self.index = -1
         self.folder: Path | None = None
-        self.pids: set[str] = set()  # the programs its materials name
-        self.tids: set[str] = set()  # and the techniques
-        self.sids: set[str] = set()  # and the sampler states
+        # the ids its materials name, per table (`fxc.manifest.referenced`)
+        self.named: dict[str, set[str]] = {name: set() for name in TABLES}
 
     def add(self, run: _Compilation, i: int, lo: int, hi: int) -> None:
         self.index = i
         for j in range(lo, hi):
             entry = run.material(i, j, self.materials[j], self.source, self.diags)
-            for t in entry["targets"].values():
-                if t.get("program") is not None:
-                    self.pids.add(t["program"])
-                if isinstance(t.get("technique"), str):
-                    self.tids.add(t["technique"])
-                for own in t.get("passes") or ():
-                    self.sids.update(e["states"] for e in (own.get("samplers") or {}).values()
-                                     if isinstance(e.get("states"), str))
+            referenced(entry, self.named)
             if self.stream is not None:
                 self.stream.material(entry)
             if self.entries is not None:

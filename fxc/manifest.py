@@ -26,9 +26,23 @@ once too (`techniques`, `sampler_states`), materials naming them by id. A librar
 material went from 4.3 KB (version 2) to 0.9 KB on average (700 bytes untextured, 1.5 KB
 textured, most of that its image and COLLADA sampler states).
 
+Version 4: what a library repeats over thousands of materials although it has a handful
+of distinct ones is listed once too. A texture's image and its COLLADA sampler states (in
+`values[channel]`, and in a sampler's own part where it has them: a hand-written
+technique's, one stored whole) are content ids: `image` into `images` (null stays null),
+`collada_states` into `sampler_states`, the table of the target-spelled states already:
+one table of sampler state sets whatever their spelling, which the field naming one says
+(`collada_states` or `states`). A target whose own parts are all empty leaves out
+`passes` (a reader takes one empty own part per program pass, `{}`); one non-empty part
+keeps them all. `referenced` lists the ids a written material names per table, so that a
+subset of the materials goes with its subset of the tables (`fxc.compile.compile_each`).
+bench/library.py's 2000-material seed-1 library went from 917 to 785 bytes a material
+on average (textured 1475 to 1109, untextured 694 to 656).
+
 `material_passes` joins them back into the full pass dicts an engine (or fxc's own
-renderer) binds. The format is `schemas/fxc-manifest.schema.json`, version `VERSION`;
-docs/shader-interface.md says how an engine reads it.
+renderer) binds, every id resolved (`material_values`: the values with theirs), exactly
+as version 3 gave them. The format is `schemas/fxc-manifest.schema.json`, version
+`VERSION`; docs/shader-interface.md says how an engine reads it.
 """
 
 from __future__ import annotations
@@ -37,13 +51,21 @@ import hashlib
 import json
 
 FORMAT = "fxc-manifest"
-VERSION = 3
+VERSION = 4
 
 #: Per pass list (by entry name): the fields that belong to the material, not the program.
 MATERIAL_FIELDS: dict[str, tuple[str, ...]] = {
     "uniforms": ("value", "value_from"),
     "samplers": ("sid", "image", "collada_states", "states"),
 }
+
+
+#: The fields of a channel value or a sampler's own part that name an entry of a table.
+_TABLE_FIELDS: tuple[tuple[str, str], ...] = (
+    ("image", "images"), ("collada_states", "sampler_states"), ("states", "sampler_states"))
+
+#: The manifest's tables by id (what `referenced` collects, `ProgramTable.tables` lists).
+TABLES: tuple[str, ...] = ("programs", "techniques", "sampler_states", "images")
 
 
 #: Render state that is a material's value, not a feature: the blend constant a
@@ -121,7 +143,8 @@ def _split_entry(e: dict, fields: tuple[str, ...]) -> tuple[dict, dict]:
 
 def derived(kind: str, entry: dict, values: dict | None) -> dict | None:
     """The material part a program's uniform or sampler takes from the material's
-    profile_COMMON `values` (None when it takes none): version 3's one copy of them."""
+    profile_COMMON `values` (None when it takes none): version 3's one copy of them.
+    `values` are whole, their ids resolved (`material_values`), as the compiler has them."""
     if values is None:
         return None
     if kind == "uniforms":
@@ -241,9 +264,11 @@ class ProgramTable:
         self.programs: dict[str, dict] = {}
         self.techniques: dict[str, dict] = {}
         self.states: dict[str, dict] = {}  # the manifest's sampler_states
+        self.images: dict[str, dict] = {}
         self._ids: dict[str, str] = {}
         self._technique_ids: dict[tuple, str] = {}
         self._state_ids: dict[str, str] = {}
+        self._image_ids: dict[str, str] = {}
 
     def program(self, target: str, passes: list[dict]) -> str:
         """The id of a program (its passes' program parts), listed once in `programs`."""
@@ -252,8 +277,8 @@ class ProgramTable:
         return pid
 
     def sampler_states(self, states: dict | str) -> str:
-        """The id of a sampler's states in a target's spelling, listed once in
-        `sampler_states` (a library repeats a handful over thousands of materials)."""
+        """The id of a sampler's states, in a target's spelling or COLLADA's, listed once
+        in `sampler_states` (a library repeats a handful over thousands of materials)."""
         if not isinstance(states, dict):
             return states  # already an id
         quick = repr(sorted(states.items()))
@@ -263,15 +288,52 @@ class ProgramTable:
             self.states.setdefault(sid, states)
         return sid
 
+    def image(self, image: dict | str | None) -> str | None:
+        """The id of a sampler's image (id, uri, path, exists...), listed once in `images`."""
+        if not isinstance(image, dict):
+            return image  # already an id (or no image)
+        quick = repr(sorted(image.items()))
+        iid = self._image_ids.get(quick)
+        if iid is None:
+            iid = self._image_ids[quick] = _content_id(image)
+            self.images.setdefault(iid, image)
+        return iid
+
+    def _named(self, e: dict) -> dict:
+        """A channel value or a sampler's own part with its image and states named by id."""
+        if not any(isinstance(e.get(k), dict) for k, _ in _TABLE_FIELDS):
+            return e
+        out = dict(e)
+        for key, table in _TABLE_FIELDS:
+            if isinstance(out.get(key), dict):
+                out[key] = (self.image if table == "images" else self.sampler_states)(out[key])
+        return out
+
+    def values(self, values: dict | None) -> dict | None:
+        """A material's profile_COMMON values as written: each texture's image and COLLADA
+        sampler states named by id (`material_values` reads them back)."""
+        if not values:
+            return values
+        return {name: self._named(v) if isinstance(v, dict) else v
+                for name, v in values.items()}
+
     def own_pass(self, own: dict) -> dict:
-        """A material's part of a pass with its sampler states named by id."""
+        """A material's part of a pass with its samplers' images and states named by id."""
         samplers = own.get("samplers")
         if not samplers:
             return own
-        named = {name: ({**e, "states": self.sampler_states(e["states"])}
-                        if isinstance(e.get("states"), dict) else e)
+        named = {name: self._named(e) if isinstance(e, dict) else e
                  for name, e in samplers.items()}
         return {**own, "samplers": named}
+
+    def target(self, rest: dict, program: str | None, owns: list[dict]) -> dict:
+        """A material target entry as written: `rest` (its technique) and the program id;
+        its own pass parts only where one of them is not empty (a reader takes `{}` for
+        each program pass where `passes` is left out)."""
+        owns = [self.own_pass(o) for o in owns]
+        if any(owns):
+            return {**rest, "program": program, "passes": owns}
+        return {**rest, "program": program}
 
     def technique(self, technique: dict | str | None) -> str | None:
         """The id of a target's technique choice, listed once in `techniques`."""
@@ -300,19 +362,54 @@ class ProgramTable:
                 rest["technique"] = self.technique(rest["technique"])
             parts = [split_pass(p, material.get("values")) for p in entry.get("passes", [])]
             if not parts:  # nothing compiled (errors): no program to name
-                targets[tname] = {**rest, "program": None, "passes": []}
+                targets[tname] = self.target(rest, None, [])
                 continue
             pid = self.program(tname, [p for p, _ in parts])
-            targets[tname] = {**rest, "program": pid,
-                              "passes": [self.own_pass(o) for _, o in parts]}
-        return {**material, "targets": targets}
+            targets[tname] = self.target(rest, pid, [o for _, o in parts])
+        out = {**material, "targets": targets}
+        if material.get("values"):
+            out["values"] = self.values(material["values"])
+        return out
 
-    def manifest(self, head: dict, documents: list[dict]) -> dict:
-        """The whole manifest: `head` (fxc, targets), the programs, the documents."""
-        return {**head, "format": FORMAT, "version": VERSION,
-                "programs": dict(sorted(self.programs.items())),
-                "sampler_states": dict(sorted(self.states.items())),
-                "techniques": dict(sorted(self.techniques.items())), "documents": documents}
+    def tables(self, only: dict[str, set[str]] | None = None) -> dict[str, dict]:
+        """The manifest's tables by id, sorted; with `only` (`referenced`'s sets), just
+        the ids in them (a document's own subset, `fxc.compile.compile_each`)."""
+        out = {}
+        for name, table in (("programs", self.programs), ("sampler_states", self.states),
+                            ("techniques", self.techniques), ("images", self.images)):
+            keys = sorted(table if only is None else only.get(name, ()))
+            out[name] = {k: table[k] for k in keys}
+        return out
+
+    def manifest(self, head: dict, documents: list[dict],
+                 only: dict[str, set[str]] | None = None) -> dict:
+        """The whole manifest: `head` (fxc, targets), the tables, the documents."""
+        return {**head, "format": FORMAT, "version": VERSION, **self.tables(only),
+                "documents": documents}
+
+
+def referenced(material: dict, into: dict[str, set[str]] | None = None
+               ) -> dict[str, set[str]]:
+    """The ids a written material entry names, per table (`TABLES`), added to `into`."""
+    found = into if into is not None else {name: set() for name in TABLES}
+    for v in (material.get("values") or {}).values():
+        if isinstance(v, dict):
+            _referenced_fields(v, found)
+    for t in (material.get("targets") or {}).values():
+        if t.get("program") is not None:
+            found["programs"].add(t["program"])
+        if isinstance(t.get("technique"), str):
+            found["techniques"].add(t["technique"])
+        for own in t.get("passes") or ():
+            for e in (own.get("samplers") or {}).values():
+                _referenced_fields(e, found)
+    return found
+
+
+def _referenced_fields(e: dict, found: dict[str, set[str]]) -> None:
+    for key, table in _TABLE_FIELDS:
+        if isinstance(e.get(key), str):
+            found[table].add(e[key])
 
 
 def program_files(programs: dict) -> set[str]:
@@ -342,24 +439,49 @@ def material_passes(manifest: dict, material: dict, target: str) -> list[dict]:
     if not entry or entry.get("program") is None:
         return []
     program = manifest["programs"][entry["program"]]
+    values = material_values(manifest, material)
+    owns = entry.get("passes")
+    if owns is None:  # every own part empty: left out
+        owns = [{}] * len(program["passes"])
+    return [join_pass(p, _own_in(o, manifest), values)
+            for p, o in zip(program["passes"], owns)]
+
+
+def material_values(manifest: dict, material: dict) -> dict | None:
+    """A material's profile_COMMON `values` with each texture's `image` and
+    `collada_states` ids replaced by their entries (None when it has no values)."""
     values = material.get("values")
-    states = manifest.get("sampler_states") or {}
-    return [join_pass(p, _states_in(o, states), values)
-            for p, o in zip(program["passes"], entry["passes"])]
+    if not values:
+        return values
+    return {name: _resolved(v, manifest) if isinstance(v, dict) else v
+            for name, v in values.items()}
 
 
-def _states_in(own: dict, states: dict) -> dict:
-    """A material's pass part with its sampler states' ids replaced by the states."""
+def _resolved(e: dict, manifest: dict) -> dict:
+    """A channel value or a sampler's own part with its ids replaced by (copies of) the
+    entries they name in the manifest's tables."""
+    out = e
+    for key, table in _TABLE_FIELDS:
+        ref = e.get(key)
+        if isinstance(ref, str):
+            if out is e:
+                out = dict(e)
+            out[key] = dict(manifest[table][ref])
+    return out
+
+
+def _own_in(own: dict, manifest: dict) -> dict:
+    """A material's pass part with its samplers' ids replaced by what they name."""
     samplers = own.get("samplers")
     if not samplers:
         return own
-    return {**own, "samplers": {
-        name: ({**e, "states": states[e["states"]]} if isinstance(e.get("states"), str)
-               else e) for name, e in samplers.items()}}
+    return {**own, "samplers": {name: _resolved(e, manifest) if isinstance(e, dict) else e
+                                for name, e in samplers.items()}}
 
 
 def expand(manifest: dict) -> dict:
-    """The manifest with every material target's full passes, and no `programs`.
+    """The manifest with every material target's full passes and values (every id
+    resolved), and none of the tables.
 
     The view for reading one material at a time (a tool, a test, a person): `compact`
     of it gives the written manifest back.
@@ -374,9 +496,11 @@ def expand(manifest: dict) -> dict:
                 if isinstance(rest.get("technique"), str):
                     rest["technique"] = manifest["techniques"][rest["technique"]]
                 targets[tname] = {**rest, "passes": material_passes(manifest, mat, tname)}
-            materials.append({**mat, "targets": targets})
+            full = {**mat, "targets": targets}
+            if mat.get("values"):
+                full["values"] = material_values(manifest, mat)
+            materials.append(full)
         documents.append({**doc, "materials": materials})
     head = {k: v for k, v in manifest.items()
-            if k not in ("programs", "sampler_states", "techniques", "documents", "format",
-                         "version")}
+            if k not in (*TABLES, "documents", "format", "version")}
     return {**head, "documents": documents}

@@ -34,7 +34,7 @@ def test_manifest_shape_and_files(tmp_path: Path) -> None:
     out = tmp_path / "out"
     written, diags = compile_materials(_items(), out, list(TARGET_NAMES))
     assert json.loads((out / "manifest.json").read_text()) == written
-    assert (written["format"], written["version"]) == ("fxc-manifest", 3)
+    assert (written["format"], written["version"]) == ("fxc-manifest", 4)
     manifest = expand(written)
     assert compact(manifest) == written  # the material/program split loses nothing
     assert manifest["fxc"]["version"] and manifest["targets"] == list(TARGET_NAMES)
@@ -61,7 +61,7 @@ def test_manifest_shape_and_files(tmp_path: Path) -> None:
         pid = w_red["targets"][tname]["program"]
         assert pid == w_blue["targets"][tname]["program"]
         assert written["programs"][pid]["target"] == tname
-        own = w_red["targets"][tname]["passes"][0]
+        (own,) = w_red["targets"][tname].get("passes", [{}])  # left out when empty
         assert set(own) <= {"samplers", "states"}  # the values are the material's `values`
         assert "uniforms" not in own and "semantic" not in json.dumps(own)
     assert w_red["values"] != w_blue["values"]

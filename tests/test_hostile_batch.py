@@ -313,8 +313,8 @@ def _files(value) -> set[str]:
 
 def _compiled(run: Run) -> tuple[list[dict], dict, dict[str, bytes], dict]:
     """(the good documents' entries, the programs they name, the files those name, the
-    manifest's other fields, of `techniques` and `sampler_states` those they name) of one
-    compile run."""
+    manifest's other fields, of `techniques`, `sampler_states` and `images` those they
+    name) of one compile run."""
     manifest = json.loads((run.out / "manifest.json").read_text(encoding="utf-8"))
     docs = _good_documents(manifest["documents"])
     ids = set().union(*map(_programs, docs))
@@ -323,12 +323,21 @@ def _compiled(run: Run) -> tuple[list[dict], dict, dict[str, bytes], dict]:
     targets = [t for d in docs for mat in d["materials"]
                for t in (mat.get("targets") or {}).values()]
     named = {t["technique"] for t in targets if t.get("technique")}
-    states = {e["states"] for t in targets for p in t.get("passes") or ()
-              for e in (p.get("samplers") or {}).values() if isinstance(e.get("states"), str)}
+    # what names a sampler state set or an image: a texture's channel value, a sampler's
+    # own part (its states in the target's spelling; a hand-written one's image, COLLADA's)
+    parts = [v for d in docs for mat in d["materials"]
+             for v in (mat.get("values") or {}).values()]
+    parts += [e for t in targets for p in t.get("passes") or ()
+              for e in (p.get("samplers") or {}).values()]
+    states = {e[k] for e in parts for k in ("states", "collada_states")
+              if isinstance(e.get(k), str)}
+    images = {e["image"] for e in parts if isinstance(e.get("image"), str)}
     head = {k: v for k, v in manifest.items() if k not in ("documents", "programs",
-                                                           "techniques", "sampler_states")}
+                                                           "techniques", "sampler_states",
+                                                           "images")}
     head["techniques"] = {i: manifest["techniques"][i] for i in sorted(named)}
     head["sampler_states"] = {i: manifest["sampler_states"][i] for i in sorted(states)}
+    head["images"] = {i: manifest["images"][i] for i in sorted(images)}
     return docs, programs, files, head
 
 

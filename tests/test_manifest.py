@@ -16,7 +16,17 @@ import jsonschema
 import pytest
 
 from fxc.compile import compile_materials, manifest_bytes
-from fxc.manifest import compact, expand, join_pass, material_passes, split_pass
+from fxc.generate import generate_parts
+from fxc.manifest import (
+    ProgramTable,
+    compact,
+    expand,
+    join_pass,
+    material_passes,
+    material_values,
+    referenced,
+    split_pass,
+)
 from fxc.pipeline import resolve_files
 from fxc.resources import data_dir
 
@@ -97,10 +107,11 @@ def test_materials_carry_their_own_values_only(library_build) -> None:
     # the channel values once; per target the program, technique and sampler states by id
     assert sum(sizes) / n < 1500, sum(sizes) / n
     assert len(manifest["sampler_states"]) < 20 and len(manifest["techniques"]) == 3
+    assert 0 < len(manifest["images"]) <= 8  # bench/library.py's images, each listed once
     sids = set()
     for m in mats:
         for tname in TARGETS:
-            own = m["targets"][tname]["passes"][0]
+            (own,) = m["targets"][tname].get("passes", [{}])  # left out when empty
             assert "uniforms" not in own
             assert all(set(e) == {"states"} and e["states"] in manifest["sampler_states"]
                        for e in own.get("samplers", {}).values())
@@ -161,6 +172,162 @@ def test_channel_entries_come_from_the_values_and_disagreement_is_kept_whole() -
     assert "states" not in own and program["states"] == {"blend": {"constant": None}}
     assert join_pass(program, own, values) == full
     assert join_pass(program, own) != full  # the values are needed to read it back
+
+
+def _shared_texture_library(n: int) -> str:
+    """n materials as an exporter writes them (each its own effect, surface and sampler
+    sids, colours) whose diffuse textures all read one image with the same states."""
+    shadings = ("lambert", "phong", "blinn")
+    effects, materials = [], []
+    for i in range(n):
+        sh = shadings[i % 3]
+        effects.append(
+            f'<effect id="fx{i}"><profile_COMMON>'
+            f'<newparam sid="file{i}-surface"><surface type="2D"><init_from>shared'
+            f'</init_from></surface></newparam>'
+            f'<newparam sid="file{i}-sampler"><sampler2D><source>file{i}-surface</source>'
+            '<wrap_s>CLAMP</wrap_s><wrap_t>MIRROR</wrap_t><minfilter>LINEAR</minfilter>'
+            '</sampler2D></newparam>'
+            f'<technique sid="common"><{sh}>'
+            f'<emission><color>{i / n:.3f} 0.1 0.2 1</color></emission>'
+            f'<diffuse><texture texture="file{i}-sampler" texcoord="UVSET0"/></diffuse>'
+            f'</{sh}></technique></profile_COMMON></effect>')
+        materials.append(f'<material id="m{i}" name="m{i}"><instance_effect url="#fx{i}"/>'
+                         "</material>")
+    return ('<?xml version="1.0"?>\n<COLLADA xmlns="http://www.collada.org/2005/11/'
+            'COLLADASchema" version="1.4.1">\n<library_images><image id="shared">'
+            "<init_from>textures/shared.png</init_from></image></library_images>\n"
+            f"<library_effects>{''.join(effects)}</library_effects>\n"
+            f"<library_materials>{''.join(materials)}</library_materials>\n</COLLADA>\n")
+
+
+def test_a_shared_image_and_sampler_states_are_listed_once_and_expand_whole(tmp_path) -> None:
+    """Version 4: a texture's image and COLLADA sampler states are ids into `images` and
+    `sampler_states`, each listed once however many materials read them, and every
+    material's full passes read back are exactly those the compiler built (the
+    generator's joined program, version 3's shape), its values those it bound."""
+    n = 30
+    (tmp_path / "textures").mkdir()
+    (tmp_path / "textures" / "shared.png").write_bytes(b"\x89PNG\r\n\x1a\n")
+    (tmp_path / "lib.dae").write_text(_shared_texture_library(n))
+    (doc,) = resolve_files([tmp_path / "lib.dae"], tmp_path)
+    manifest, _ = _compile([tmp_path / "lib.dae"], tmp_path, tmp_path / "out")
+    _validate(manifest)
+    text = (tmp_path / "out" / "manifest.json").read_text()
+    assert text.count('"textures/shared.png"') == 2  # one image entry: its uri and path
+    assert text.count('"wrap_s"') == 1 and text.count('"MIRROR"') == 1  # one COLLADA set
+    (image_id,) = manifest["images"]
+    assert manifest["images"][image_id]["path"] == "textures/shared.png"
+    mats = manifest["documents"][0]["materials"]
+    assert len(mats) == n
+    (collada_id,) = {m["values"]["diffuse"]["collada_states"] for m in mats}
+    assert manifest["sampler_states"][collada_id]["wrap_t"] == "MIRROR"
+    assert {m["values"]["diffuse"]["image"] for m in mats} == {image_id}
+    spelled = {e["states"] for m in mats for t in m["targets"].values()
+               for e in t["passes"][0]["samplers"].values()}
+    assert len(manifest["sampler_states"]) == 1 + len(spelled) and len(spelled) == 3
+    full = expand(manifest)
+    checked = 0
+    for mat, written, expanded in zip(doc.materials, mats, full["documents"][0]["materials"]):
+        for t in TARGETS:
+            variant, binding = generate_parts(mat.for_target(t), t)
+            program = manifest["programs"][written["targets"][t]["program"]]
+            built = {"sid": None, "stages": program["passes"][0]["stages"],
+                     **variant.joined(binding).interface_json()}
+            assert expanded["targets"][t]["passes"] == [built], (mat.id, t)
+            assert material_passes(manifest, written, t) == [built]
+            assert expanded["values"] == material_values(manifest, written) == \
+                binding.values
+            (sampler,) = built["samplers"]
+            assert sampler["image"]["path"] == "textures/shared.png"
+            assert sampler["collada_states"]["wrap_s"] == "CLAMP"
+            assert sampler["sid"] == f"{mat.id.replace('m', 'file')}-sampler"
+            checked += 1
+    assert checked == n * len(TARGETS)
+    assert compact(full) == manifest
+    assert referenced(mats[0])["images"] == {image_id}
+    assert referenced(mats[0])["sampler_states"] == {collada_id} | {
+        e["states"] for t in mats[0]["targets"].values()
+        for e in t["passes"][0]["samplers"].values()}
+
+
+def test_own_passes_are_left_out_only_when_all_empty() -> None:
+    """A target whose own parts are all empty writes no `passes` (one `{}` per program
+    pass is read back); one non-empty part keeps them all, in pass order."""
+    table = ProgramTable()
+    assert table.target({"technique": "t"}, "p", [{}, {}]) == {"technique": "t",
+                                                                "program": "p"}
+    assert table.target({}, None, []) == {"program": None}
+    constant = {"states": {"blend": {"constant": [0.5, 0.5, 0.5, 1.0]}}}
+    assert table.target({}, "p", [{}, constant]) == {"program": "p",
+                                                     "passes": [{}, constant]}
+    a = {"sid": "a", "stages": {}, "uniforms": [], "samplers": [],
+         "states": {"blend": {"enable": False}}}
+    b = {**a, "sid": "b", "states": {"blend": {"enable": True,
+                                              "constant": [0.5, 0.5, 0.5, 1.0]}}}
+    for passes in ([a, {**a, "sid": "b"}], [a, b]):
+        full = {"format": "fxc-manifest", "version": 4, "documents": [{"materials": [
+            {"id": "m", "targets": {"glsl": {"technique": None, "passes": passes}}}]}]}
+        written = compact(full)
+        entry = written["documents"][0]["materials"][0]["targets"]["glsl"]
+        assert ("passes" in entry) == (passes[1] is b)
+        if passes[1] is b:
+            assert entry["passes"] == [{}, {"states": {"blend": {
+                "constant": [0.5, 0.5, 0.5, 1.0]}}}]
+        mat = written["documents"][0]["materials"][0]
+        assert material_passes(written, mat, "glsl") == passes
+        assert compact(expand(written)) == written
+
+
+BLEND_CONSTANT = """<?xml version="1.0"?>
+<COLLADA xmlns="http://www.collada.org/2005/11/COLLADASchema" version="1.4.1">
+<library_effects>
+ <effect id="glass"><profile_COMMON><technique sid="t"><lambert>
+  <diffuse><color>0.2 0.4 0.6 1</color></diffuse>
+  <transparent opaque="RGB_ZERO"><color>0.5 0.5 0.5 1</color></transparent>
+  <transparency><float>0.8</float></transparency>
+ </lambert></technique></profile_COMMON></effect>
+ <effect id="matte"><profile_COMMON><technique sid="t"><lambert>
+  <diffuse><color>0.2 0.4 0.6 1</color></diffuse>
+ </lambert></technique></profile_COMMON></effect>
+</library_effects>
+<library_materials>
+ <material id="glass"><instance_effect url="#glass"/></material>
+ <material id="matte"><instance_effect url="#matte"/></material>
+</library_materials>
+</COLLADA>
+"""
+
+
+def test_a_blend_constant_keeps_the_own_passes(tmp_path) -> None:
+    """A transparent colour's blend constant is the material's own on every target:
+    `passes` stays there; a material with nothing of its own writes none."""
+    (tmp_path / "b.dae").write_text(BLEND_CONSTANT)
+    manifest, _ = _compile([tmp_path / "b.dae"], tmp_path, None)
+    _validate(manifest)
+    glass, matte = manifest["documents"][0]["materials"]
+    for t in TARGETS:
+        (own,) = glass["targets"][t]["passes"]
+        assert own["states"]["blend"]["constant"] == pytest.approx([0.4] * 4)  # t.rgb·tr, lum·tr
+        assert "passes" not in matte["targets"][t]
+        (full,) = material_passes(manifest, glass, t)
+        assert full["states"]["blend"]["constant"] == own["states"]["blend"]["constant"]
+        (plain,) = material_passes(manifest, matte, t)
+        assert plain["stages"] and "uniforms" in plain
+    assert compact(expand(manifest)) == manifest
+
+
+def test_a_library_material_costs_a_few_hundred_bytes(tmp_path) -> None:
+    """bench/library.py's 2000-material seed-1 library (as the issue measures it): a
+    material entry of compact JSON averaged 917 bytes in version 3 (its textures' image
+    and COLLADA states repeated, an empty own pass per target), 785 in version 4."""
+    path = library.write_library(tmp_path, 2000, 1)
+    manifest, _ = _compile([path], tmp_path, None)
+    mats = manifest["documents"][0]["materials"]
+    sizes = [len(json.dumps(m, sort_keys=True, separators=(",", ":"), ensure_ascii=False))
+             for m in mats]
+    assert len(mats) == 2000
+    assert sum(sizes) / len(mats) < 800, sum(sizes) / len(mats)
 
 
 PARAMS = """<?xml version="1.0"?>
