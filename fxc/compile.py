@@ -22,7 +22,7 @@ from .atomic import link_atomic, remove_stale, write_atomic
 from .diagnostics import make
 from .generate import GeneratedProgram, MaterialBinding, ProgramVariant, generate_parts
 from .manifest import TABLES, ProgramTable, program_files, referenced
-from .manifest_stream import ManifestStream
+from .manifest_stream import EncodedTables, ManifestStream
 from .model import PROGRAMMABLE_PROFILES, Diagnostic, ResolvedMaterial
 from .passes import build_stage, cross_check, stage_path
 from .targets import Target, load_target
@@ -416,6 +416,7 @@ def compile_each(items: Iterable[Item], folder_of: Callable[[int, str], Path],
     writer = _Writer(None, per_document=True)
     run, head, notes = _start(targets, writer, None)
     run_errors = [d for d in notes if d.severity == "error"]  # FXC116: each document's too
+    encoded = EncodedTables()  # a program many documents name is encoded once
 
     def opened(i: int, item: Item) -> _Document:
         writer.reported.clear()  # tool-missing errors once per document, as alone
@@ -432,16 +433,16 @@ def compile_each(items: Iterable[Item], folder_of: Callable[[int, str], Path],
         writer.place(doc.folder, outputs, doc.diags)
         doc.end()
         if doc.stream is not None:
-            _finish(doc.stream, manifest, doc.diags, skip=("documents",))
+            _finish(doc.stream, manifest, doc.diags, skip=("documents",), encoded=encoded)
         on_document(DocumentOutput(doc.index, doc.folder, tuple(programs), frozenset(outputs),
                                    tuple(run_errors + doc.diags)))
     return notes
 
 
 def _finish(stream: ManifestStream, manifest: dict, diags: list[Diagnostic],
-            skip: tuple[str, ...] = ()) -> None:
+            skip: tuple[str, ...] = (), encoded: EncodedTables | None = None) -> None:
     try:
-        stream.finish({k: v for k, v in manifest.items() if k not in skip})
+        stream.finish({k: v for k, v in manifest.items() if k not in skip}, encoded)
     except OSError as exc:
         stream.abort()
         diags.append(make("error", "FXC117", f"could not write manifest.json: {exc.strerror}"))

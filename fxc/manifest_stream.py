@@ -34,6 +34,37 @@ def dumps(value) -> str:
     return _ENCODE(value)
 
 
+class EncodedTables:
+    """Table entries (`fxc.manifest.TABLES`: programs, techniques...) encoded once per run.
+
+    Why: `fxc build` writes each program into the manifest of every document that names
+    it, and encoding it again each time was most of writing those manifests (the CTS
+    corpus: 145 programs over 430 documents). An id is a hash of its entry's content, so
+    the text of (table, id) never changes within a run. The bytes are `dumps`' own.
+    """
+
+    def __init__(self) -> None:
+        self.texts: dict[tuple[str, str], str] = {}
+
+    def table(self, name: str, entries: dict) -> str:
+        parts = []
+        for key in sorted(entries):
+            text = self.texts.get((name, key))
+            if text is None:
+                text = self.texts[name, key] = dumps(entries[key])
+            parts.append(dumps(key) + ":" + text)
+        return "{" + ",".join(parts) + "}"
+
+    def object(self, value: dict) -> str:
+        """`dumps(value)` for a manifest's top level, its tables from the encoded texts."""
+        from .manifest import TABLES
+
+        return "{" + ",".join(
+            dumps(k) + ":" + (self.table(k, v) if k in TABLES and isinstance(v, dict)
+                              else dumps(v))
+            for k, v in sorted(value.items())) + "}"
+
+
 class ManifestStream:
     """Opened on the manifest's path; then per document `material(...)` for each of its
     entries and `end_document`; then `finish` (or `abort`). A failed write (a full disk)
@@ -82,11 +113,12 @@ class ManifestStream:
         self._spool()
         self.count += 1
 
-    def finish(self, rest: dict) -> None:
-        """Write the other top-level keys and move the file into place."""
+    def finish(self, rest: dict, encoded: EncodedTables | None = None) -> None:
+        """Write the other top-level keys (the tables' texts from `encoded`, when given)
+        and move the file into place."""
         if any(k <= "documents" for k in rest):
             raise ValueError("manifest keys must sort after 'documents' to be streamed")
-        tail = dumps(rest)
+        tail = dumps(rest) if encoded is None else encoded.object(rest)
         self._write("]" + ("," + tail[1:] if len(tail) > 2 else "}") + "\n")
         if self.error is None:
             try:

@@ -427,3 +427,20 @@ def test_a_generator_of_documents_is_read_a_group_at_a_time(tmp_path, monkeypatc
     compile_materials(lazily(), tmp_path, TARGETS, keep_documents=False)
     assert len(seen) > 5 and asked == list(range(len(items)))
     assert all(last_asked == last_in_group for last_asked, last_in_group in seen)
+
+
+def test_tables_encoded_once_are_the_same_bytes(tmp_path) -> None:
+    """`fxc build` encodes each table entry once per run (EncodedTables) and splices the
+    texts into every document's manifest: the result must be `dumps`' bytes exactly, on
+    the whole corpus's tables, asked twice (the second time every text is a hit) and for
+    a subset of them."""
+    from fxc.manifest_stream import EncodedTables, dumps
+
+    manifest, _ = compile_materials(_corpus_items(), None, TARGETS)
+    rest = {k: v for k, v in manifest.items() if k != "documents"}
+    assert len(rest["programs"]) > 100 and rest["images"] and rest["sampler_states"]
+    encoded = EncodedTables()
+    assert encoded.object(rest) == dumps(rest)
+    assert encoded.object(rest) == dumps(rest)
+    some = {**rest, "programs": dict(list(rest["programs"].items())[::3]), "images": {}}
+    assert encoded.object(some) == dumps(some)
