@@ -907,9 +907,10 @@ _WARM_BODY = "void main() { gl_Position = vec4(0.0); }\n"
 _warming: list = []
 
 
-def warm_up(targets) -> None:
-    """Build glslang's built-in symbol tables for `targets` (Targets or names) on a thread
-    of their own, now, once per process.
+def warm_up(targets, languages: tuple[str, ...] = ()) -> None:
+    """Build glslang's built-in symbol tables for `targets` (Targets or names), and for
+    the desktop GLSL of each `#version` line of `languages`, on a thread of their own,
+    now, once per process.
 
     Why: the first compile of a GLSL version builds them, 40-120 ms each (Vulkan's
     SPIR-V 4.50 the most), which is most of what compiling one small document costs;
@@ -918,7 +919,8 @@ def warm_up(targets) -> None:
     reported. Native backend and two cores or more only. The thread is joined at exit, as
     glslang must not be running while the process tears down its static objects; the
     `fxc` command does not wait for it (`fxc.cli.run`): when every stage was cached, the
-    tables were never needed.
+    tables were never needed. A process that forks after it (`fxc build`'s workers) hands
+    the tables built to its children.
     """
     if _warming or backend() != "native" or _workers_default() < 2:
         return
@@ -930,6 +932,7 @@ def warm_up(targets) -> None:
         opts = _native_options(t.glslang_args)
         if opts is not None:
             jobs.append((f"{t.version_line}\n{_WARM_BODY}", opts, t.spirv))
+    jobs += [(f"{line}\n{_WARM_BODY}", (0, 0, 0), False) for line in languages]
     if not jobs:
         return
     import atexit

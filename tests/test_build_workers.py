@@ -112,15 +112,19 @@ def test_a_worker_that_dies_costs_its_document_only(tree: Path, capsys, monkeypa
 
 
 def test_a_bug_in_a_worker_is_fxc090_for_its_chunk(tree: Path, capsys, monkeypatch) -> None:
+    """compile_each raising in a worker costs what it had been given and not finished
+    (at most its chunk); the worker starts again and the other documents are built."""
     import fxc.compile
 
     real = fxc.compile.compile_each
 
     def buggy(items, folder_of, targets, on_document):
-        items = list(items)
-        if any(item[0].endswith("copy1.dae") for item in items):
-            raise RuntimeError("a bug")
-        return real(items, folder_of, targets, on_document)
+        def watched():
+            for item in items:
+                if item[0].endswith("copy1.dae"):
+                    raise RuntimeError("a bug")
+                yield item
+        return real(watched(), folder_of, targets, on_document)
 
     monkeypatch.setattr(fxc.compile, "compile_each", buggy)
     rc, err = _build("out", 2, capsys)

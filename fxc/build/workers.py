@@ -8,9 +8,10 @@ every N gives the same files; the parent takes the results back in the documents
 so the index, the diagnostics and the exit status are the same too.
 
 Workers are forked (fxc already imported, the configuration and limits in place, no
-threads running yet) and fed chunks of documents as they ask, so a slow document does not
-hold the others back. Where fork is not the platform's way (Windows, macOS), one process
-builds everything. A worker that dies (a native library crashing on a hostile input, the
+threads running yet, glslang's tables built) and fed chunks of documents as they ask, so a
+slow document does not hold the others back; each runs one compile for all of its chunks,
+so a program is generated, compiled and written once per worker. Where fork is not the
+platform's way (Windows, macOS), one process builds everything. A worker that dies (a native library crashing on a hostile input, the
 kernel's OOM killer) costs only the document it was on: it gets FXC090, writes no state,
 so the next build tries it again; the rest of its chunk goes to another worker.
 """
@@ -80,20 +81,26 @@ def _chunks(stale: list[Stale], workers: int) -> deque[list[Stale]]:
     return deque(stale[i:i + size] for i in range(0, len(stale), size))
 
 
-def _work(conn, root: Path, outdir: Path, targets: list[str], config: dict,
-          warm_up: bool) -> None:
-    """A worker: build each chunk the parent sends, one message per document as it is
-    done, then one for the chunk; until the parent sends None."""
-    from ..compile import compile_each
+def _work(conn, root: Path, outdir: Path, targets: list[str], config: dict) -> None:
+    """A worker: one `compile_each` for its whole life (each distinct program generated,
+    compiled and written once per worker, whatever the chunks), its documents asked from
+    the parent a chunk at a time as it needs them ("next"; None: no more), one message
+    per document as it is done, one at the end ("done")."""
+    from .. import compile as fxcompile
 
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # the parent stops the build
     glslang.set_workers(1)  # the other cores are the other workers'
-    if warm_up:
-        glslang.warm_up(targets)
-    while True:
-        chunk = conn.recv()
-        if chunk is None:
-            return
+    fxcompile.GROUP_MATERIALS = 1  # a document at a time: a group must not hoard chunks
+
+    def documents():
+        while True:
+            conn.send(("next",))
+            chunk = conn.recv()
+            if chunk is None:
+                return
+            yield from chunk
+
+    while True:  # again after a bug, with the documents still to come
         runs, hits = _stage_runs(), cache.STATS["stage_hits"]
         pending: dict[int, _Pending] = {}
 
@@ -103,31 +110,37 @@ def _work(conn, root: Path, outdir: Path, targets: list[str], config: dict,
             conn.send(("document", p.k, res, notes))
 
         try:
-            notes = compile_each(_read_stale(chunk, root, pending),
-                                 lambda n, _s, pending=pending: outdir / pending[n].rel,
-                                 targets, done)
+            notes = fxcompile.compile_each(
+                _read_stale(documents(), root, pending),
+                lambda n, _s, pending=pending: outdir / pending[n].rel, targets, done)
         except Exception as exc:  # noqa: BLE001 - a bug: the parent reports it per document
             conn.send(("failed", f"{type(exc).__name__}: {exc}"))
             continue
-        conn.send(("chunk", notes, _stage_runs() - runs, cache.STATS["stage_hits"] - hits))
+        conn.send(("done", notes, _stage_runs() - runs, cache.STATS["stage_hits"] - hits))
+        return
 
 
 @dataclass
 class _Worker:
     process: multiprocessing.process.BaseProcess
     conn: object
-    chunk: list[Stale] = field(default_factory=list)  # what it has not reported yet
+    sent: list[Stale] = field(default_factory=list)  # given it, not reported yet, in order
 
 
 class _Pool:
     """The parent's side: start workers, feed them chunks, take their results."""
 
-    def __init__(self, stale: list[Stale], n: int, args: tuple, finished: Finished) -> None:
+    def __init__(self, stale: list[Stale], n: int, args: tuple, finished: Finished,
+                 warm_up: bool) -> None:
         self.ctx = multiprocessing.get_context("fork")
-        glslang.warmed()  # no glslang thread may be running in a process that forks
+        if warm_up:  # glslang's tables built here, once, and inherited by every worker
+            # (the targets', and GLSL 1.10's: a profile_GLSL text without #version)
+            glslang.warm_up(args[2], languages=("#version 110",))
         # imported once here, not once per worker (Jinja2, the generator, the readers,
-        # the hand-written path: 0.1-0.2 s each worker would spend before its first document)
+        # the hand-written path: 0.1-0.2 s each worker would spend before its first
+        # document), while the warm-up runs
         from .. import compile, pipeline, programmable  # noqa: F401
+        glslang.warmed()  # no glslang thread may be running in a process that forks
         self.chunks = _chunks(stale, n)
         self.args = args
         self.finished = finished
@@ -141,13 +154,7 @@ class _Pool:
         proc = self.ctx.Process(target=_work, args=(theirs, *self.args), daemon=True)
         proc.start()
         theirs.close()  # only the worker holds its end: its death is EOF here
-        w = _Worker(proc, mine)
-        self.live.append(w)
-        self._feed(w)
-
-    def _feed(self, w: _Worker) -> None:
-        w.chunk = self.chunks.popleft() if self.chunks else []
-        w.conn.send(w.chunk or None)
+        self.live.append(_Worker(proc, mine))
 
     def run(self) -> Totals:
         from multiprocessing.connection import wait
@@ -169,28 +176,28 @@ class _Pool:
             msg = w.conn.recv()
         except (EOFError, OSError):
             return self._died(w)
-        if msg[0] == "document":
+        kind = msg[0]
+        if kind == "next":
+            chunk = self.chunks.popleft() if self.chunks else None
+            w.sent += chunk or []
+            w.conn.send(chunk)
+        elif kind == "document":
             _, k, res, notes = msg
-            w.chunk = [s for s in w.chunk if s[0] != k]
+            w.sent = [s for s in w.sent if s[0] != k]
             self.totals.doc_notes[k] = notes
             self.finished(k, res)
-            return None
-        if msg[0] == "failed":
-            self._lost(w.chunk, f"raised {msg[1]}")
-        else:
-            self._lost(w.chunk, "did not report it")  # none, unless compile_each has a bug
+        elif kind == "failed":  # compile_each raised: what it had not finished
+            self._lost(w.sent, f"raised {msg[1]}")
+            w.sent = []
+        else:  # done
             _, notes, compiled, hits = msg
+            self._lost(w.sent, "did not report it")  # none, unless compile_each has a bug
             self.totals.notes.update(dict.fromkeys(notes))
             self.totals.compiled += compiled
             self.totals.from_cache += hits
-        w.chunk = []
-        if not self.chunks:
-            w.conn.send(None)
             w.process.join()
             w.conn.close()
             self.live.remove(w)
-        else:
-            self._feed(w)
         return None
 
     def _died(self, w: _Worker) -> None:
@@ -200,10 +207,10 @@ class _Pool:
         code = w.process.exitcode
         how = (f"stopped by signal {-code}" if code is not None and code < 0
                else f"exited with status {code}")
-        if w.chunk:  # the first unreported document is the one it was on
-            self._lost(w.chunk[:1], how)
-            if w.chunk[1:]:
-                self.chunks.appendleft(w.chunk[1:])
+        if w.sent:  # documents are built in the order given: the first is the one it was on
+            self._lost(w.sent[:1], how)
+            if w.sent[1:]:
+                self.chunks.appendleft(w.sent[1:])
         if self.chunks:
             self._start()
 
@@ -220,5 +227,6 @@ def build_in_workers(stale: list[Stale], n: int, root: Path, outdir: Path,
                      warm_up: bool = False) -> Totals:
     """Build the `stale` documents in `n` worker processes; `finished` is called in the
     parent as each is done (in the order they finish: the caller orders by input place).
-    `warm_up`: each worker builds glslang's tables while it reads (`glslang.warm_up`)."""
-    return _Pool(stale, n, (root, outdir, targets, config, warm_up), finished).run()
+    `warm_up`: glslang's tables are built before the workers start, which inherit them
+    (`glslang.warm_up`), rather than by each worker as it first compiles."""
+    return _Pool(stale, n, (root, outdir, targets, config), finished, warm_up).run()
