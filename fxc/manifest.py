@@ -251,6 +251,20 @@ def program_id(target: str, passes: list[dict]) -> str:
     return hashlib.sha256(text.encode("utf-8")).hexdigest()[:16]
 
 
+def _listed(value: dict | str | None, ids: dict[str, str], table: dict[str, dict]
+            ) -> str | None:
+    """The content id of a flat dict, listed once in `table`; an id (or None) as it is.
+    `ids` maps the dict's repr, far cheaper than its canonical JSON, to the id found."""
+    if not isinstance(value, dict):
+        return value
+    quick = repr(sorted(value.items()))
+    found = ids.get(quick)
+    if found is None:
+        found = ids[quick] = _content_id(value)
+        table.setdefault(found, value)
+    return found
+
+
 class ProgramTable:
     """The programs met so far; splits each material as it comes (`add`).
 
@@ -279,25 +293,11 @@ class ProgramTable:
     def sampler_states(self, states: dict | str) -> str:
         """The id of a sampler's states, in a target's spelling or COLLADA's, listed once
         in `sampler_states` (a library repeats a handful over thousands of materials)."""
-        if not isinstance(states, dict):
-            return states  # already an id
-        quick = repr(sorted(states.items()))
-        sid = self._state_ids.get(quick)
-        if sid is None:
-            sid = self._state_ids[quick] = _content_id(states)
-            self.states.setdefault(sid, states)
-        return sid
+        return _listed(states, self._state_ids, self.states)
 
     def image(self, image: dict | str | None) -> str | None:
         """The id of a sampler's image (id, uri, path, exists...), listed once in `images`."""
-        if not isinstance(image, dict):
-            return image  # already an id (or no image)
-        quick = repr(sorted(image.items()))
-        iid = self._image_ids.get(quick)
-        if iid is None:
-            iid = self._image_ids[quick] = _content_id(image)
-            self.images.setdefault(iid, image)
-        return iid
+        return _listed(image, self._image_ids, self.images)
 
     def _named(self, e: dict) -> dict:
         """A channel value or a sampler's own part with its image and states named by id."""
