@@ -15,7 +15,6 @@ import filecmp
 import os
 import re
 import stat
-import tempfile
 from pathlib import Path
 from typing import BinaryIO
 
@@ -36,16 +35,30 @@ def check_replaceable(path: Path) -> os.stat_result | None:
     return st
 
 
+_CREATE = os.O_WRONLY | os.O_CREAT | os.O_EXCL | getattr(os, "O_CLOEXEC", 0)
+
+
 def temporary_for(path: Path) -> tuple[str, BinaryIO]:
-    """A new temporary file beside `path`, open for writing (its folder made if missing:
-    asked only then, as a build writes thousands of files into folders that exist)."""
-    prefix = f".{path.name}.{os.getpid()}."
-    try:
-        fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=prefix, suffix=".tmp")
-    except FileNotFoundError:
-        path.parent.mkdir(parents=True, exist_ok=True)
-        fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=prefix, suffix=".tmp")
-    return tmp, os.fdopen(fd, "wb")
+    """A new temporary file beside `path`, open for writing, private until it is renamed
+    (mode 0600, as mkstemp makes them: callers chmod the finished file). Named by hand,
+    not by `tempfile.mkstemp`, which costs several times the system call in Python (a
+    build writes thousands); its folder is made only when missing, for the same reason."""
+    prefix = f"{path.parent}/.{path.name}.{os.getpid()}."
+    made = False
+    for _ in range(100):
+        tmp = f"{prefix}{os.urandom(4).hex()}.tmp"
+        try:
+            fd = os.open(tmp, _CREATE, 0o600)
+        except FileExistsError:
+            continue
+        except FileNotFoundError:
+            if made:
+                raise
+            path.parent.mkdir(parents=True, exist_ok=True)
+            made = True
+            continue
+        return tmp, os.fdopen(fd, "wb")
+    raise FileExistsError(errno.EEXIST, "no free temporary name", prefix)
 
 
 def discard(tmp: str) -> None:

@@ -21,8 +21,11 @@ bytes did not change alone, which an engine comparing mtimes would take for "sti
 from __future__ import annotations
 
 import os
+import re
 from collections.abc import Iterable
 from pathlib import Path
+
+_SPECIAL = re.compile(r"[ #$\n\r]")  # what `escape` changes or refuses
 
 
 class DepfileError(ValueError):
@@ -31,6 +34,8 @@ class DepfileError(ValueError):
 
 def escape(path: str) -> str:
     """One path in depfile syntax."""
+    if not _SPECIAL.search(path):
+        return path  # the common case: nothing to escape (a build writes thousands)
     if "\n" in path or "\r" in path:
         raise DepfileError(f"{path!r}: a file name with a line break cannot be in a depfile")
     out = []
@@ -53,7 +58,22 @@ def escape(path: str) -> str:
 def as_run(path: Path, cwd: Path | None = None) -> str:
     """`path` as the build names it: relative to `cwd` (default: the current directory)
     when it lies inside it, else absolute."""
-    return _as_run(path, Path(os.path.realpath(cwd or os.getcwd())))
+    return _as_run(path, _here(cwd))
+
+
+_REAL_CWD: dict[str, Path] = {}
+
+
+def _here(cwd: Path | None) -> Path:
+    """The real path of `cwd` (default: the current directory), looked up once per
+    directory: a build names thousands of files relative to it."""
+    where = str(cwd or os.getcwd())
+    found = _REAL_CWD.get(where)
+    if found is None:
+        if len(_REAL_CWD) > 64:
+            _REAL_CWD.clear()
+        found = _REAL_CWD[where] = Path(os.path.realpath(where))
+    return found
 
 
 def _as_run(path: Path, here: Path) -> str:
@@ -86,7 +106,7 @@ def write(depfile: Path, target: str, files: Iterable[Path], cwd: Path | None = 
     """Write the depfile for `target` listing `files` (missing ones left out), atomically."""
     from .compile import write_atomic
 
-    here = Path(os.path.realpath(cwd or os.getcwd()))  # once, not per file
+    here = _here(cwd)  # once, not per file
     write_atomic(Path(depfile), render(target, (_as_run(f, here) for f in existing(files))))
 
 

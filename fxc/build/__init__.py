@@ -54,6 +54,9 @@ STATE = ".fxc-build.json"
 INDEX = "index.json"
 STATE_VERSION = 2
 RACY_NS = 2_000_000_000  # a file changed this close to when its fingerprint was taken
+#: Besides the targets', the GLSL whose glslang tables a build makes before it reads: 1.10,
+#: a profile_GLSL text's language when it has no #version (`glslang.warm_up`).
+WARM_LANGUAGES = ("#version 110",)
 
 
 @dataclass(frozen=True)
@@ -239,8 +242,9 @@ def _record(p: _Pending, out: DocumentOutput, config: dict
     folder, path, loader = out.folder, p.path, p.loader
     _prune(folder, set(out.outputs))
     found = depfile.existing(list(loader.found))
-    if not found or found[0] != Path(os.path.realpath(path)):
-        found = [q for q in (Path(os.path.realpath(path)),) if q.is_file()] + found
+    real = Path(os.path.realpath(path))
+    if not found or found[0] != real:
+        found = [q for q in (real,) if q.is_file()] + found
     manifest_path = folder / "manifest.json"
     try:
         depfile.write(folder / "manifest.json.d", depfile.as_run(manifest_path), found)
@@ -310,6 +314,38 @@ def build(inputs: Sequence[Path], outdir: Path, root: Path,
         if progress is not None:
             progress(len(results), len(inputs), res)
 
+    if not (outdir / INDEX).exists():  # a first build here: its stages are likely new
+        glslang.warm_up(targets, languages=WARM_LANGUAGES)  # overlaps the scan below
+    stale, new, folders = _scan(inputs, outdir, root, config, finished)
+    in_workers = 0, 0  # stages compiled and read from the cache in worker processes
+    if stale:
+        from .workers import build_in_workers, workers_for
+
+        n = workers_for(jobs or glslang.WORKERS, len(stale))
+        if n > 1:
+            totals = build_in_workers(stale, n, root, outdir, list(targets), config, finished,
+                                      warm_up=new)
+            notes.update(dict.fromkeys(totals.ordered_notes()))
+            in_workers = totals.compiled, totals.from_cache
+        else:
+            if new:  # glslang's tables built while the documents are read
+                glslang.warm_up(targets, languages=WARM_LANGUAGES)
+            _build_here(stale, root, outdir, list(targets), config, finished, notes)
+    results_list = [results[k] for k in sorted(results)]
+    _forget_deleted(outdir, folders)
+    remove_stale(outdir)  # a killed build's index temporary (document folders: compile's)
+    write_atomic(outdir / INDEX, _index(results_list))
+    return BuildResult(tuple(results_list), _stage_runs() - runs0 + in_workers[0],
+                       cache.STATS["stage_hits"] - hits0 + in_workers[1],
+                       time.perf_counter() - start,
+                       tuple(d for d in notes if d.file is None))
+
+
+def _scan(inputs: Sequence[Path], outdir: Path, root: Path, config: dict,
+          finished: Callable[[int, DocumentResult], None]
+          ) -> tuple[list[tuple[int, Path, str]], bool, set[Path]]:
+    """Each input up to date (`finished` with its stored result) or stale: (the stale
+    ones, whether one of them was never built, every input's output folder)."""
     stale: list[tuple[int, Path, str]] = []
     new = False  # a document built for the first time: its stages are likely not cached
     folders = set()
@@ -323,28 +359,7 @@ def build(inputs: Sequence[Path], outdir: Path, root: Path,
         else:
             stale.append((k, path, rel))
             new = new or state is None
-    in_workers = 0, 0  # stages compiled and read from the cache in worker processes
-    if stale:
-        from .workers import build_in_workers, workers_for
-
-        n = workers_for(jobs or glslang.WORKERS, len(stale))
-        if n > 1:
-            totals = build_in_workers(stale, n, root, outdir, list(targets), config, finished,
-                                      warm_up=new)
-            notes.update(dict.fromkeys(totals.ordered_notes()))
-            in_workers = totals.compiled, totals.from_cache
-        else:
-            if new:  # glslang's tables built while the documents are read
-                glslang.warm_up(targets)
-            _build_here(stale, root, outdir, list(targets), config, finished, notes)
-    results_list = [results[k] for k in sorted(results)]
-    _forget_deleted(outdir, folders)
-    remove_stale(outdir)  # a killed build's index temporary (document folders: compile's)
-    write_atomic(outdir / INDEX, _index(results_list))
-    return BuildResult(tuple(results_list), _stage_runs() - runs0 + in_workers[0],
-                       cache.STATS["stage_hits"] - hits0 + in_workers[1],
-                       time.perf_counter() - start,
-                       tuple(d for d in notes if d.file is None))
+    return stale, new, folders
 
 
 def _build_here(stale: list[tuple[int, Path, str]], root: Path, outdir: Path,

@@ -30,7 +30,7 @@ from pathlib import Path
 from .. import cache, glslang
 from ..diagnostics import make
 from ..model import Diagnostic
-from . import DocumentResult, _Pending, _read_stale, _record, _stage_runs
+from . import WARM_LANGUAGES, DocumentResult, _Pending, _read_stale, _record, _stage_runs
 
 #: Fewer stale documents a worker than this are not worth its start (its own glslang
 #: symbol tables, its own generated variants): they are built in the parent.
@@ -134,8 +134,7 @@ class _Pool:
                  warm_up: bool) -> None:
         self.ctx = multiprocessing.get_context("fork")
         if warm_up:  # glslang's tables built here, once, and inherited by every worker
-            # (the targets', and GLSL 1.10's: a profile_GLSL text without #version)
-            glslang.warm_up(args[2], languages=("#version 110",))
+            glslang.warm_up(args[2], languages=WARM_LANGUAGES)
         # imported once here, not once per worker (Jinja2, the generator, the readers,
         # the hand-written path: 0.1-0.2 s each worker would spend before its first
         # document), while the warm-up runs
