@@ -272,7 +272,9 @@ def run() -> None:
     (`glslang.warm_up`) still building tables that nothing needed (all cached). `os._exit`
     after the streams are flushed, as the warm-up must not be running while the process
     tears down glslang's static objects; every output is already whole (written
-    atomically). Python callers of `main()` keep the ordinary exit, which waits."""
+    atomically). Python callers of `main()` keep the ordinary exit, which waits; so does
+    the command under FXC_WARM_UP=0 (no warm-up), for a profiler or coverage of it, whose
+    data an `os._exit` would lose."""
     rc = main()
     glslang = sys.modules.get("fxc.glslang")  # not imported by `inspect`
     if glslang is not None and glslang.warming():

@@ -904,6 +904,9 @@ def link_program(vertex: str, fragment: str, target) -> tuple[bool, list[Diagnos
 
 # --- warm-up: glslang's built-in symbol tables, built while Python reads the documents
 _WARM_BODY = "void main() { gl_Position = vec4(0.0); }\n"
+#: FXC_WARM_UP=0: no warm-up thread, so the `fxc` command always exits through Python's
+#: own shutdown (a profiler or coverage run of it keeps its data; see fxc.cli.run).
+ENV_WARM_UP = "FXC_WARM_UP"
 _warming: list = []
 
 
@@ -922,7 +925,8 @@ def warm_up(targets, languages: tuple[str, ...] = ()) -> None:
     tables were never needed. A process that forks after it (`fxc build`'s workers) hands
     the tables built to its children.
     """
-    if _warming or backend() != "native" or _workers_default() < 2:
+    if _warming or backend() != "native" or _workers_default() < 2 or \
+            os.environ.get(ENV_WARM_UP, "").strip() == "0":
         return
     from .targets import load_target
 
