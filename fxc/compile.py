@@ -420,10 +420,7 @@ def compile_each(items: Iterable[Item], folder_of: Callable[[int, str], Path],
 
     def opened(i: int, item: Item) -> _Document:
         writer.reported.clear()  # tool-missing errors once per document, as alone
-        doc = _Document(item, None, False)
-        doc.folder = folder_of(i, item[0])
-        doc.stream = _open_stream(doc.folder, doc.diags)
-        return doc
+        return _Document.in_folder(item, folder_of(i, item[0]))
 
     for doc in _documents(run, items, opened):
         # the document's subset of every table: what its materials name, as alone
@@ -469,9 +466,18 @@ class _Document:
         self.stream = stream
         self.entries: list[dict] | None = [] if keep else None
         self.index = -1
-        self.folder: Path | None = None
+        self.folder: Path | None = None  # where a document of its own goes (`in_folder`)
         # the ids its materials name, per table (`fxc.manifest.referenced`)
         self.named: dict[str, set[str]] = {name: set() for name in TABLES}
+
+    @classmethod
+    def in_folder(cls, item: Item, folder: Path) -> _Document:
+        """A document whose manifest is a stream of its own into `folder` (`compile_each`);
+        a problem opening it is the document's first diagnostic after the reader's."""
+        doc = cls(item, None, False)
+        doc.folder = folder
+        doc.stream = _open_stream(folder, doc.diags)
+        return doc
 
     def add(self, run: _Compilation, i: int, lo: int, hi: int) -> None:
         self.index = i

@@ -34,7 +34,7 @@ from .interface import (
     TRANSFORMS,
     Block,
 )
-from .manifest import derived, material_states, merge_tree, split_states
+from .manifest import derived_sampler, derived_uniform, material_states, merge_tree, split_states
 from .model import (
     CHANNELS,
     DEFAULT_SAMPLER_STATES,
@@ -153,14 +153,14 @@ class ProgramVariant(_Program):
         """The one material's full program: this variant with `binding`'s values put in."""
         uniforms = []
         for u in self.uniforms:
-            own = derived("uniforms", u.to_json(), binding.values)
+            own = derived_uniform(u.to_json(), binding.values)
             if own is not None:
                 u = replace(u, value=tuple(own["value"]),
                             source={**u.source, "param": own.get("source", {}).get("param")},
                             semantic=own.get("semantic"))
             uniforms.append(u)
         samplers = tuple(replace(s, values=SamplerValues(
-            **(derived("samplers", s.to_json(), binding.values) or {}),
+            **(derived_sampler(s.to_json(), binding.values) or {}),
             **binding.samplers[s.name])) for s in self.samplers)
         info = replace(self.info, uniforms=tuple(uniforms), samplers=samplers,
                        states=merge_tree(self.states, binding.states))

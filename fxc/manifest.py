@@ -141,34 +141,47 @@ def _split_entry(e: dict, fields: tuple[str, ...]) -> tuple[dict, dict]:
     return program, own
 
 
-def derived(kind: str, entry: dict, values: dict | None) -> dict | None:
-    """The material part a program's uniform or sampler takes from the material's
-    profile_COMMON `values` (None when it takes none): version 3's one copy of them.
-    `values` are whole, their ids resolved (`material_values`), as the compiler has them."""
-    if values is None:
+def derived_uniform(entry: dict, values: dict) -> dict | None:
+    """What a uniform fed by a profile_COMMON channel takes from the material's values:
+    the value (the uniform's `default` where the material does not set the channel), and
+    the newparam and semantic it came from."""
+    source = entry.get("source")
+    if not isinstance(source, dict) or "channel" not in source:
         return None
-    if kind == "uniforms":
-        source = entry.get("source")
-        if not isinstance(source, dict) or "channel" not in source:
-            return None
-        v = values.get(source["channel"])
-        if not isinstance(v, dict) or "value" not in v:  # a channel the material lacks
-            return {"value": list(entry["default"])} if "default" in entry else None
-        value = v["value"]
-        out: dict = {"value": list(value) if isinstance(value, list) else [value]}
-        if v.get("param") is not None:
-            out["source"] = {"param": v["param"]}
-        if v.get("semantic") is not None:
-            out["semantic"] = v["semantic"]
-        return out
-    if kind == "samplers":
-        channels = entry.get("channels")
-        v = values.get(channels[0]) if isinstance(channels, list) and channels else None
-        if not isinstance(v, dict) or "sampler_sid" not in v:
-            return None
-        return {"sid": v["sampler_sid"], "image": v.get("image"),
-                "collada_states": v.get("collada_states")}
-    return None
+    v = values.get(source["channel"])
+    if not isinstance(v, dict) or "value" not in v:  # a channel the material lacks
+        return {"value": list(entry["default"])} if "default" in entry else None
+    value = v["value"]
+    out: dict = {"value": list(value) if isinstance(value, list) else [value]}
+    if v.get("param") is not None:
+        out["source"] = {"param": v["param"]}
+    if v.get("semantic") is not None:
+        out["semantic"] = v["semantic"]
+    return out
+
+
+def derived_sampler(entry: dict, values: dict) -> dict | None:
+    """What a sampler feeding a profile_COMMON channel (its first) takes from the
+    material's values: the COLLADA sampler's sid, its image and its states."""
+    channels = entry.get("channels")
+    v = values.get(channels[0]) if isinstance(channels, list) and channels else None
+    if not isinstance(v, dict) or "sampler_sid" not in v:
+        return None
+    return {"sid": v["sampler_sid"], "image": v.get("image"),
+            "collada_states": v.get("collada_states")}
+
+
+#: Per pass list that takes a material part from the values: how (`derived`).
+_DERIVED = {"uniforms": derived_uniform, "samplers": derived_sampler}
+
+
+def derived(kind: str, entry: dict, values: dict | None) -> dict | None:
+    """The material part a program's uniform or sampler (`kind`: the pass list it is in)
+    takes from the material's profile_COMMON `values` (None when it takes none): version
+    3's one copy of them. `values` are whole, their ids resolved (`material_values`), as
+    the compiler has them."""
+    how = _DERIVED.get(kind)
+    return None if values is None or how is None else how(entry, values)
 
 
 def _less_derived(mine: dict, from_values: dict | None) -> dict | None:
