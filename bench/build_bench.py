@@ -15,7 +15,8 @@ build` again, nothing changed; (e) cold with `-j 1` and with `-j` every core; (f
 inspect` of the same inputs, the parse-and-resolve floor. Then one small document through
 `fxc compile`, cold and with its programs cached, against `fxc inspect` of it.
 
-Run: `.venv/bin/python bench/build_bench.py [--materials N] [--seed S]`. Not a test.
+Run: `.venv/bin/python bench/build_bench.py [--materials N] [--seed S] [--times 3]` (each fxc
+row is the median of `--times` runs). Not a test.
 """
 
 from __future__ import annotations
@@ -106,6 +107,14 @@ def measure(argvs: list[list[str]], cwd: Path) -> dict:
         return json.loads(out.read_text())
 
 
+def median(make, times: int) -> dict:
+    """`make(k)` run `times` times (k = 0, 1...: each its own folders): the median wall
+    time and the highest peak memory. The machine is shared: one run can be 30% off."""
+    runs = [make(k) for k in range(times)]
+    return {"seconds": statistics.median(r["seconds"] for r in runs),
+            "peak_kib": max(r["peak_kib"] for r in runs), "rc": max(r["rc"] for r in runs)}
+
+
 def shaders_of(outdir: Path) -> list[Path]:
     """One file per distinct shader (content-named) across every document's tree."""
     seen: dict[str, Path] = {}
@@ -171,20 +180,25 @@ def row(label: str, m: dict, floor: dict | None = None) -> str:
     return f"  {label:<44} {m['seconds']:8.2f} s {ratio}  peak {mem}{mem_ratio}  rc {m['rc']}"
 
 
-def bench_set(title: str, name: str, docs: list[str], cwd: Path, tmp: Path) -> None:
+def bench_set(title: str, name: str, docs: list[str], cwd: Path, tmp: Path,
+              times: int) -> None:
     cores = len(os.sched_getaffinity(0))
-    print(f"\n== {title}: {len(docs)} document(s), {cores} core(s) ==", flush=True)
-    inspect = measure([[*FXC, "inspect", *docs]], cwd)
-    cache = tmp / f"{name}-cache"
-    out = tmp / f"{name}-out"
-    cold = measure([[*FXC, "build", *docs, "-o", str(out), "--cache-dir", str(cache)]], cwd)
-    again = measure([[*FXC, "build", *docs, "-o", str(out), "--cache-dir", str(cache)]], cwd)
-    j1 = measure([[*FXC, "build", *docs, "-o", str(tmp / f"{name}-j1"), "-j", "1",
-                   "--cache-dir", str(tmp / f"{name}-c1")]], cwd)
-    jn = measure([[*FXC, "build", *docs, "-o", str(tmp / f"{name}-jn"), "-j", str(cores),
-                   "--cache-dir", str(tmp / f"{name}-cn")]], cwd)
-    warm = measure([[*FXC, "build", *docs, "-o", str(tmp / f"{name}-warm"),
-                     "--cache-dir", str(cache)]], cwd)
+    print(f"\n== {title}: {len(docs)} document(s), {cores} core(s); fxc rows: median of "
+          f"{times} ==", flush=True)
+
+    def build(out: str, cache: str, *extra: str):
+        return lambda k: measure([[*FXC, "build", *docs, "-o", str(tmp / f"{out}{k}"),
+                                   "--cache-dir", str(tmp / f"{cache}{k}"), *extra]], cwd)
+
+    inspect = median(lambda k: measure([[*FXC, "inspect", *docs]], cwd), times)
+    cold = median(build(f"{name}-out", f"{name}-cache"), times)
+    out, cache = tmp / f"{name}-out0", tmp / f"{name}-cache0"
+    again = median(lambda k: measure([[*FXC, "build", *docs, "-o", str(out), "--cache-dir",
+                                       str(cache)]], cwd), times)
+    j1 = median(build(f"{name}-j1-", f"{name}-c1-", "-j", "1"), times)
+    jn = median(build(f"{name}-jn-", f"{name}-cn-", "-j", str(cores)), times)
+    warm = median(lambda k: measure([[*FXC, "build", *docs, "-o", str(tmp / f"{name}-w{k}"),
+                                      "--cache-dir", str(cache)]], cwd), times)
     shaders = shaders_of(out)
     tools = measure(tool_commands(shaders), cwd)
     materials, programs, size = counts(out)
@@ -216,19 +230,13 @@ def small_document(tmp: Path) -> None:
     doc = REPO / "examples" / "spheres-1.4.1.dae"
     cwd = doc.parent
     print(f"\n== one small document: {doc.relative_to(REPO)} (median of 5) ==")
-
-    def median(make) -> dict:
-        runs = [make(k) for k in range(5)]
-        return {"seconds": statistics.median(r["seconds"] for r in runs),
-                "peak_kib": max(r["peak_kib"] for r in runs), "rc": max(r["rc"] for r in runs)}
-
-    inspect = median(lambda k: measure([[*FXC, "inspect", doc.name]], cwd))
+    inspect = median(lambda k: measure([[*FXC, "inspect", doc.name]], cwd), 5)
     cold = median(lambda k: measure([[*FXC, "compile", doc.name, "-o", str(tmp / f"s{k}"),
-                                      "--cache-dir", str(tmp / f"sc{k}")]], cwd))
+                                      "--cache-dir", str(tmp / f"sc{k}")]], cwd), 5)
     measure([[*FXC, "compile", doc.name, "-o", str(tmp / "sw"), "--cache-dir",
               str(tmp / "swc")]], cwd)
     warm = median(lambda k: measure([[*FXC, "compile", doc.name, "-o", str(tmp / f"w{k}"),
-                                      "--cache-dir", str(tmp / "swc")]], cwd))
+                                      "--cache-dir", str(tmp / "swc")]], cwd), 5)
     print(row("fxc inspect", inspect))
     print(row("fxc compile, cold (empty cache)", cold, inspect) + "   (target <= 3x)")
     print(row("fxc compile, programs cached", warm, inspect) + "   (target <= 2x)")
@@ -240,6 +248,7 @@ def main() -> None:
     ap.add_argument("--seed", type=int, default=1)
     ap.add_argument("--skip-corpus", action="store_true")
     ap.add_argument("--skip-library", action="store_true")
+    ap.add_argument("--times", type=int, default=3, help="runs of each fxc row (median)")
     a = ap.parse_args()
     warm_bytecode()
     env = subprocess.run([*FXC, "--version"], capture_output=True, text=True).stdout.strip()
@@ -251,12 +260,12 @@ def main() -> None:
         if not a.skip_corpus:
             root = corpus_dir()
             bench_set("CTS corpus", "cts", [str(p.relative_to(root)) for p in all_documents()],
-                      root, tmp)
+                      root, tmp, a.times)
         if not a.skip_library:
             lib = tmp / "library"
             write_library(lib, a.materials, a.seed)
             bench_set(f"library of {a.materials} materials (seed {a.seed})", "library",
-                      ["library.dae"], lib, tmp)
+                      ["library.dae"], lib, tmp, a.times)
         small_document(tmp)
 
 
