@@ -64,6 +64,8 @@ MATERIAL_FIELDS: dict[str, tuple[str, ...]] = {
 _TABLE_FIELDS: tuple[tuple[str, str], ...] = (
     ("image", "images"), ("collada_states", "sampler_states"), ("states", "sampler_states"))
 
+_TABLE_FIELD_NAMES = frozenset(key for key, _ in _TABLE_FIELDS)
+
 #: The manifest's tables by id (what `referenced` collects, `ProgramTable.tables` lists).
 TABLES: tuple[str, ...] = ("programs", "techniques", "sampler_states", "images")
 
@@ -314,6 +316,8 @@ class ProgramTable:
 
     def _named(self, e: dict) -> dict:
         """A channel value or a sampler's own part with its image and states named by id."""
+        if not e.keys() & _TABLE_FIELD_NAMES:  # most values (colours, floats): at C speed
+            return e
         if not any(isinstance(e.get(k), dict) for k, _ in _TABLE_FIELDS):
             return e
         out = dict(e)
@@ -420,6 +424,8 @@ def referenced(material: dict, into: dict[str, set[str]] | None = None
 
 
 def _referenced_fields(e: dict, found: dict[str, set[str]]) -> None:
+    if not e.keys() & _TABLE_FIELD_NAMES:
+        return
     for key, table in _TABLE_FIELDS:
         if isinstance(e.get(key), str):
             found[table].add(e[key])
