@@ -89,7 +89,8 @@ def _work(conn, root: Path, outdir: Path, targets: list[str], config: dict) -> N
     from .. import compile as fxcompile
 
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # the parent stops the build
-    glslang.set_workers(1)  # the other cores are the other workers'
+    if glslang.backend() == "native":  # the other cores are the other workers'
+        glslang.set_workers(1)  # (tool processes, the fallback, mostly wait: not limited)
     fxcompile.GROUP_MATERIALS = 1  # a document at a time: a group must not hoard chunks
 
     def documents():
