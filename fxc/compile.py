@@ -21,7 +21,7 @@ from . import __version__, glslang
 from .atomic import link_atomic, remove_stale, write_atomic
 from .diagnostics import make
 from .generate import GeneratedProgram, MaterialBinding, ProgramVariant, generate_parts
-from .manifest import TABLES, ProgramTable, program_files, referenced
+from .manifest import TABLES, ProgramTable, program_files
 from .manifest_stream import EncodedTables, ManifestStream
 from .model import PROGRAMMABLE_PROFILES, Diagnostic, ResolvedMaterial
 from .passes import build_stage, cross_check, stage_path
@@ -266,7 +266,7 @@ class _Compilation:
             {"technique": self.table.technique({"profile": tm.profile,
                                                 "technique": tm.technique,
                                                 "reason": tm.technique_reason})},
-            pid, [binding.pass_json()])
+            pid, [binding.pass_json()], t.name, binding.values)
 
     def _program(self, variant: ProgramVariant, t: Target) -> tuple[str, list[Diagnostic]]:
         """The variant's program id (listed in the table once) and its stages' checks."""
@@ -483,7 +483,7 @@ class _Document:
         self.index = i
         for j in range(lo, hi):
             entry = run.material(i, j, self.materials[j], self.source, self.diags)
-            referenced(entry, self.named)
+            run.table.referenced(entry, self.named)
             if self.stream is not None:
                 self.stream.material(entry)
             if self.entries is not None:

@@ -34,10 +34,13 @@ technique's, one stored whole) are content ids: `image` into `images` (null stay
 one table of sampler state sets whatever their spelling, which the field naming one says
 (`collada_states` or `states`). A target whose own parts are all empty leaves out
 `passes` (a reader takes one empty own part per program pass, `{}`); one non-empty part
-keeps them all. `referenced` lists the ids a written material names per table, so that a
-subset of the materials goes with its subset of the tables (`fxc.compile.compile_each`).
-bench/library.py's 2000-material seed-1 library went from 917 to 785 bytes a material
-on average (textured 1475 to 1109, untextured 694 to 656).
+keeps them all. A sampler a texture channel feeds writes no target states either: they
+follow from the channel's COLLADA states, so `sampler_spellings` lists each state set's
+spelling once per target ("<COLLADA states id>/<target>": the spelling's id), which is
+what leaves most targets' own parts empty. `referenced` lists the ids a written material
+names per table, so that a subset of the materials goes with its subset of the tables
+(`fxc.compile.compile_each`). bench/library.py's 2000-material seed-1 library went from
+917 to 710 bytes a material on average (textured 1475 to 846, untextured 694 to 656).
 
 `material_passes` joins them back into the full pass dicts an engine (or fxc's own
 renderer) binds, every id resolved (`material_values`: the values with theirs), exactly
@@ -67,7 +70,8 @@ _TABLE_FIELDS: tuple[tuple[str, str], ...] = (
 _TABLE_FIELD_NAMES = frozenset(key for key, _ in _TABLE_FIELDS)
 
 #: The manifest's tables by id (what `referenced` collects, `ProgramTable.tables` lists).
-TABLES: tuple[str, ...] = ("programs", "techniques", "sampler_states", "images")
+TABLES: tuple[str, ...] = ("programs", "techniques", "sampler_states", "images",
+                           "sampler_spellings")
 
 
 #: Render state that is a material's value, not a feature: the blend constant a
@@ -294,6 +298,8 @@ class ProgramTable:
         self.techniques: dict[str, dict] = {}
         self.states: dict[str, dict] = {}  # the manifest's sampler_states
         self.images: dict[str, dict] = {}
+        # "<COLLADA states id>/<target>" -> that target's spelling of them (a states id)
+        self.spellings: dict[str, str] = {}
         self._ids: dict[str, str] = {}
         self._technique_ids: dict[tuple, str] = {}
         self._state_ids: dict[str, str] = {}
@@ -343,14 +349,55 @@ class ProgramTable:
                  for name, e in samplers.items()}
         return {**own, "samplers": named}
 
-    def target(self, rest: dict, program: str | None, owns: list[dict]) -> dict:
+    def target(self, rest: dict, program: str | None, owns: list[dict],
+               tname: str | None = None, values: dict | None = None) -> dict:
         """A material target entry as written: `rest` (its technique) and the program id;
         its own pass parts only where one of them is not empty (a reader takes `{}` for
-        each program pass where `passes` is left out)."""
+        each program pass where `passes` is left out). With the target's name and the
+        material's profile_COMMON `values`, a channel-fed sampler's states in the
+        target's spelling are left out too (`_spelled`)."""
+        if program is not None and tname is not None and values:
+            passes = self.programs[program]["passes"]
+            owns = [self._spelled(tname, p, o, values) for p, o in zip(passes, owns)]
         owns = [self.own_pass(o) for o in owns]
         if any(owns):
             return {**rest, "program": program, "passes": owns}
         return {**rest, "program": program}
+
+    def _spelled(self, tname: str, program_pass: dict, own: dict, values: dict) -> dict:
+        """`own` less the target-spelled states of each sampler a texture channel feeds:
+        they follow from the channel's COLLADA states, so they are listed once per state
+        set and target in `sampler_spellings` ("<COLLADA states id>/<target>": the
+        spelling's id), not per material. Where the table already says otherwise, the
+        sampler keeps its own (it never does: the mapping is fxc's, per target)."""
+        samplers = own.get("samplers")
+        if not samplers:
+            return own
+        kept = dict(samplers)
+        for e, v in _channel_samplers(program_pass, values):
+            mine = kept.get(e.get("name"))
+            if not isinstance(mine, dict) or mine.get("derived") is False or \
+                    not isinstance(mine.get("states"), (dict, str)):
+                continue
+            key = f"{self.sampler_states(v['collada_states'])}/{tname}"
+            sid = self.sampler_states(mine["states"])
+            if self.spellings.setdefault(key, sid) != sid:
+                continue
+            rest = {k: x for k, x in mine.items() if k != "states"}
+            if rest:
+                kept[e["name"]] = rest
+            else:
+                del kept[e["name"]]
+        out = {k: x for k, x in own.items() if k != "samplers"}
+        if kept:
+            out["samplers"] = kept
+        return out
+
+    def referenced(self, material: dict, into: dict[str, set[str]] | None = None
+                   ) -> dict[str, set[str]]:
+        """`referenced` of a material this table wrote, its spellings included."""
+        return referenced(material, into, {"programs": self.programs,
+                                           "sampler_spellings": self.spellings})
 
     def technique(self, technique: dict | str | None) -> str | None:
         """The id of a target's technique choice, listed once in `techniques`."""
@@ -382,7 +429,8 @@ class ProgramTable:
                 targets[tname] = self.target(rest, None, [])
                 continue
             pid = self.program(tname, [p for p, _ in parts])
-            targets[tname] = self.target(rest, pid, [o for _, o in parts])
+            targets[tname] = self.target(rest, pid, [o for _, o in parts], tname,
+                                         material.get("values"))
         out = {**material, "targets": targets}
         if material.get("values"):
             out["values"] = self.values(material["values"])
@@ -393,7 +441,8 @@ class ProgramTable:
         the ids in them (a document's own subset, `fxc.compile.compile_each`)."""
         out = {}
         for name, table in (("programs", self.programs), ("sampler_states", self.states),
-                            ("techniques", self.techniques), ("images", self.images)):
+                            ("techniques", self.techniques), ("images", self.images),
+                            ("sampler_spellings", self.spellings)):
             keys = sorted(table if only is None else only.get(name, ()))
             out[name] = {k: table[k] for k in keys}
         return out
@@ -405,10 +454,25 @@ class ProgramTable:
                 "documents": documents}
 
 
-def referenced(material: dict, into: dict[str, set[str]] | None = None
-               ) -> dict[str, set[str]]:
-    """The ids a written material entry names, per table (`TABLES`), added to `into`."""
+def _channel_samplers(program_pass: dict, values: dict):
+    """(program sampler, channel value) for each sampler of a pass that a texture channel
+    feeds, whose value carries the COLLADA sampler (sid and states): the samplers whose
+    material part the values give (`derived_sampler`), target-spelled states included."""
+    for e in program_pass.get("samplers") or ():
+        chans = e.get("channels") if isinstance(e, dict) else None
+        if isinstance(chans, list) and chans:
+            v = values.get(chans[0])
+            if isinstance(v, dict) and "sampler_sid" in v and v.get("collada_states"):
+                yield e, v
+
+
+def referenced(material: dict, into: dict[str, set[str]] | None = None,
+               tables: dict | None = None) -> dict[str, set[str]]:
+    """The ids a written material entry names, per table (`TABLES`), added to `into`;
+    with the `programs` and `sampler_spellings` they are in (`tables`), its spellings."""
     found = into if into is not None else {name: set() for name in TABLES}
+    if tables is not None and tables.get("sampler_spellings"):
+        _referenced_spellings(material, found, tables)
     for v in (material.get("values") or {}).values():
         if isinstance(v, dict):
             _referenced_fields(v, found)
@@ -421,6 +485,32 @@ def referenced(material: dict, into: dict[str, set[str]] | None = None
             for e in (own.get("samplers") or {}).values():
                 _referenced_fields(e, found)
     return found
+
+
+def _referenced_spellings(material: dict, found: dict[str, set[str]], tables: dict) -> None:
+    values = material.get("values") or {}
+    for tname, t in (material.get("targets") or {}).items():
+        if t.get("program") is None:
+            continue
+        owns = t.get("passes")
+        for k, p in enumerate(tables["programs"][t["program"]]["passes"]):
+            own = owns[k] if owns is not None else {}
+            for _name, key in _spelling_keys(p, own, values, tname):
+                sid = tables["sampler_spellings"].get(key)
+                if sid is not None:
+                    found["sampler_spellings"].add(key)
+                    found["sampler_states"].add(sid)
+
+
+def _spelling_keys(program_pass: dict, own: dict, values: dict, tname: str):
+    """(sampler name, `sampler_spellings` key) of each sampler of a written pass whose
+    target-spelled states were left out (`ProgramTable._spelled`)."""
+    samplers = own.get("samplers") or {}
+    for e, v in _channel_samplers(program_pass, values):
+        mine = samplers.get(e.get("name")) or {}
+        if "states" not in mine and mine.get("derived") is not False and \
+                isinstance(v["collada_states"], str):
+            yield e["name"], f"{v['collada_states']}/{tname}"
 
 
 def _referenced_fields(e: dict, found: dict[str, set[str]]) -> None:
@@ -462,8 +552,26 @@ def material_passes(manifest: dict, material: dict, target: str) -> list[dict]:
     owns = entry.get("passes")
     if owns is None:  # every own part empty: left out
         owns = [{}] * len(program["passes"])
-    return [join_pass(p, _own_in(o, manifest), values)
+    written = material.get("values") or {}
+    return [join_pass(p, _own_in(_respelled(o, p, written, manifest, target), manifest),
+                      values)
             for p, o in zip(program["passes"], owns)]
+
+
+def _respelled(own: dict, program_pass: dict, values: dict, manifest: dict,
+               target: str) -> dict:
+    """`own` with the target-spelled sampler states `ProgramTable._spelled` left out put
+    back, as ids (`_own_in` resolves them), from `sampler_spellings`."""
+    spellings = manifest.get("sampler_spellings")
+    if not spellings:
+        return own
+    samplers = None
+    for name, key in _spelling_keys(program_pass, own, values, target):
+        if key in spellings:
+            if samplers is None:
+                samplers = dict(own.get("samplers") or {})
+            samplers[name] = {**samplers.get(name, {}), "states": spellings[key]}
+    return own if samplers is None else {**own, "samplers": samplers}
 
 
 def material_values(manifest: dict, material: dict) -> dict | None:

@@ -313,8 +313,8 @@ def _files(value) -> set[str]:
 
 def _compiled(run: Run) -> tuple[list[dict], dict, dict[str, bytes], dict]:
     """(the good documents' entries, the programs they name, the files those name, the
-    manifest's other fields, of `techniques`, `sampler_states` and `images` those they
-    name) of one compile run."""
+    manifest's other fields, of `techniques`, `sampler_states`, `images` and
+    `sampler_spellings` those they name) of one compile run."""
     manifest = json.loads((run.out / "manifest.json").read_text(encoding="utf-8"))
     docs = _good_documents(manifest["documents"])
     ids = set().union(*map(_programs, docs))
@@ -332,9 +332,24 @@ def _compiled(run: Run) -> tuple[list[dict], dict, dict[str, bytes], dict]:
     states = {e[k] for e in parts for k in ("states", "collada_states")
               if isinstance(e.get(k), str)}
     images = {e["image"] for e in parts if isinstance(e.get("image"), str)}
+    # a sampler a texture channel feeds takes its target states from sampler_spellings,
+    # by the channel's COLLADA states: "<their id>/<target>"
+    spellings = {}
+    for d in docs:
+        for mat in d["materials"]:
+            for tname, t in (mat.get("targets") or {}).items():
+                for ps in manifest["programs"][t["program"]]["passes"] if t.get("program") \
+                        else ():
+                    for e in ps.get("samplers") or ():
+                        v = (mat.get("values") or {}).get((e.get("channels") or [None])[0])
+                        key = f"{(v or {}).get('collada_states')}/{tname}"
+                        if key in manifest["sampler_spellings"]:
+                            spellings[key] = manifest["sampler_spellings"][key]
+    states |= set(spellings.values())
     head = {k: v for k, v in manifest.items() if k not in ("documents", "programs",
                                                            "techniques", "sampler_states",
-                                                           "images")}
+                                                           "images", "sampler_spellings")}
+    head["sampler_spellings"] = dict(sorted(spellings.items()))
     head["techniques"] = {i: manifest["techniques"][i] for i in sorted(named)}
     head["sampler_states"] = {i: manifest["sampler_states"][i] for i in sorted(states)}
     head["images"] = {i: manifest["images"][i] for i in sorted(images)}

@@ -76,7 +76,8 @@ def test_schema_rejects_interface_repeated_under_a_material(tmp_path) -> None:
     manifest, _ = _compile([REPO / "examples" / "spheres-1.4.1.dae"], REPO, None)
     bad = json.loads(json.dumps(manifest))
     entry = bad["documents"][0]["materials"][0]["targets"]["glsl"]
-    entry["passes"][0]["attributes"] = [{"name": "fx_position", "type": "vec4", "location": 0}]
+    entry.setdefault("passes", [{}])[0]["attributes"] = [
+        {"name": "fx_position", "type": "vec4", "location": 0}]
     with pytest.raises(jsonschema.ValidationError):
         jsonschema.validate(bad, SCHEMA, cls=jsonschema.Draft202012Validator)
     bad = json.loads(json.dumps(manifest))
@@ -223,8 +224,10 @@ def test_a_shared_image_and_sampler_states_are_listed_once_and_expand_whole(tmp_
     (collada_id,) = {m["values"]["diffuse"]["collada_states"] for m in mats}
     assert manifest["sampler_states"][collada_id]["wrap_t"] == "MIRROR"
     assert {m["values"]["diffuse"]["image"] for m in mats} == {image_id}
-    spelled = {e["states"] for m in mats for t in m["targets"].values()
-               for e in t["passes"][0]["samplers"].values()}
+    # the targets' spellings of that set: once each in sampler_spellings, not per material
+    assert all("passes" not in t for m in mats for t in m["targets"].values())
+    assert set(manifest["sampler_spellings"]) == {f"{collada_id}/{t}" for t in TARGETS}
+    spelled = set(manifest["sampler_spellings"].values())
     assert len(manifest["sampler_states"]) == 1 + len(spelled) and len(spelled) == 3
     full = expand(manifest)
     checked = 0
@@ -246,9 +249,10 @@ def test_a_shared_image_and_sampler_states_are_listed_once_and_expand_whole(tmp_
     assert checked == n * len(TARGETS)
     assert compact(full) == manifest
     assert referenced(mats[0])["images"] == {image_id}
-    assert referenced(mats[0])["sampler_states"] == {collada_id} | {
-        e["states"] for t in mats[0]["targets"].values()
-        for e in t["passes"][0]["samplers"].values()}
+    assert referenced(mats[0])["sampler_states"] == {collada_id}
+    named = referenced(mats[0], tables=manifest)
+    assert named["sampler_states"] == {collada_id} | spelled
+    assert named["sampler_spellings"] == set(manifest["sampler_spellings"])
 
 
 def test_own_passes_are_left_out_only_when_all_empty() -> None:
@@ -320,14 +324,16 @@ def test_a_blend_constant_keeps_the_own_passes(tmp_path) -> None:
 def test_a_library_material_costs_a_few_hundred_bytes(tmp_path) -> None:
     """bench/library.py's 2000-material seed-1 library (as the issue measures it): a
     material entry of compact JSON averaged 917 bytes in version 3 (its textures' image
-    and COLLADA states repeated, an empty own pass per target), 785 in version 4."""
+    and COLLADA states repeated, an empty own pass per target), 785 in version 4 as first
+    written, 710 since a sampler's target states are listed once per state set and target
+    (`sampler_spellings`): 656 untextured, 846 textured."""
     path = library.write_library(tmp_path, 2000, 1)
     manifest, _ = _compile([path], tmp_path, None)
     mats = manifest["documents"][0]["materials"]
     sizes = [len(json.dumps(m, sort_keys=True, separators=(",", ":"), ensure_ascii=False))
              for m in mats]
     assert len(mats) == 2000
-    assert sum(sizes) / len(mats) < 800, sum(sizes) / len(mats)
+    assert sum(sizes) / len(mats) < 730, sum(sizes) / len(mats)
 
 
 PARAMS = """<?xml version="1.0"?>
