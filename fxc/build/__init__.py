@@ -97,6 +97,7 @@ class BuildResult:
 
 
 Progress = Callable[[int, int, DocumentResult], None]
+Finished = Callable[[int, DocumentResult], None]  # a document done: its input place, result
 
 
 # --------------------------------------------------------------------------- fingerprints
@@ -342,8 +343,7 @@ def build(inputs: Sequence[Path], outdir: Path, root: Path,
 
 
 def _scan(inputs: Sequence[Path], outdir: Path, root: Path, config: dict,
-          finished: Callable[[int, DocumentResult], None]
-          ) -> tuple[list[tuple[int, Path, str]], bool, set[Path]]:
+          finished: Finished) -> tuple[list[tuple[int, Path, str]], bool, set[Path]]:
     """Each input up to date (`finished` with its stored result) or stale: (the stale
     ones, whether one of them was never built, every input's output folder)."""
     stale: list[tuple[int, Path, str]] = []
@@ -363,8 +363,7 @@ def _scan(inputs: Sequence[Path], outdir: Path, root: Path, config: dict,
 
 
 def _build_here(stale: list[tuple[int, Path, str]], root: Path, outdir: Path,
-                targets: list[str], config: dict, finished: Callable[[int, DocumentResult],
-                                                                     None],
+                targets: list[str], config: dict, finished: Finished,
                 notes: dict[Diagnostic, None]) -> None:
     """The stale documents compiled in this process, in one run (`compile_each`)."""
     from ..compile import compile_each

@@ -23,24 +23,30 @@ import os
 import signal
 import sys
 from collections import deque
-from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 
 from .. import cache, glslang
 from ..diagnostics import make
 from ..model import Diagnostic
-from . import WARM_LANGUAGES, DocumentResult, _Pending, _read_stale, _record, _stage_runs
+from . import (
+    WARM_LANGUAGES,
+    DocumentResult,
+    Finished,
+    _Pending,
+    _read_stale,
+    _record,
+    _stage_runs,
+)
 
-#: Fewer stale documents a worker than this are not worth its start (its own glslang
-#: symbol tables, its own generated variants): they are built in the parent.
+#: Fewer stale documents a worker than this are not worth its start (a fork, and the
+#: variants and compiles each worker does for itself): they are built in the parent.
 MIN_DOCUMENTS = 8
 #: Documents handed to a worker at a time: small enough to balance, large enough that
 #: the distinct texts of a chunk still share their compiles.
 MAX_CHUNK = 16
 
 Stale = tuple[int, Path, str]  # its place among the inputs, its path, its folder in OUTDIR
-Finished = Callable[[int, DocumentResult], None]
 
 
 def workers_for(jobs: int | None, stale: int) -> int:
