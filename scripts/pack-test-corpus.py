@@ -1,11 +1,11 @@
 #!/usr/bin/env python3
-"""Build tests/data/corpus/corpus.tar.xz from a `shared/corpus` folder, reproducibly.
+"""Build tests/data/corpus/corpus.tar.xz from the reference corpus folder, reproducibly.
 
     scripts/pack-test-corpus.py SOURCE           # SOURCE: the reference corpus folder
     scripts/pack-test-corpus.py SOURCE --check   # does the committed archive match it?
 
 SOURCE is named, never assumed: the project reads nothing outside its checkout (the
-reference copy lives beside it, as `../shared/corpus`, only where a maintainer has it).
+reference copy lives outside it, only where a maintainer has it).
 
 What goes in (paths relative to SOURCE, layout kept): `pairs.tsv`, `MANIFEST.tsv`,
 `README.md`; every file under `cts/` except the `Blessed/` folders (accepted renderings,
@@ -52,7 +52,7 @@ def select(source: Path) -> list[str]:
     for folder in FOLDERS:
         base = source / folder
         if not base.is_dir():
-            raise SystemExit(f"{base} is missing: is {source} a shared/corpus folder?")
+            raise SystemExit(f"{base} is missing: is {source} a reference corpus folder?")
         for dirpath, dirnames, filenames in os.walk(base):
             dirnames[:] = [d for d in dirnames if d != "Blessed" and not d.startswith(".")]
             for f in filenames:
@@ -102,7 +102,7 @@ def tar_stream(source: Path) -> tuple[bytes, dict]:
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("source", type=Path,
-                    help="the reference corpus folder (a shared/corpus layout)")
+                    help="the reference corpus folder (its cts/, glsl/, pairs.tsv layout)")
     ap.add_argument("-o", "--output", type=Path, default=ARCHIVE,
                     help="the archive to write (default: %(default)s)")
     ap.add_argument("--check", action="store_true",

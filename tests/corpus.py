@@ -1,12 +1,12 @@
 """The conformance corpus the tests read, carried in the repository as one archive.
 
-`tests/data/corpus/corpus.tar.xz` (built by `scripts/pack-test-corpus.py` from a
-`shared/corpus` folder; see `tests/data/corpus/README.md`) holds the CTS effect cases,
-the two RenderMonkey documents, `pairs.tsv` and `MANIFEST.tsv`, laid out as in
-`shared/corpus`, plus `INDEX.json` (every file's size and sha256, and the number of
-documents per top-level folder). The `.dae` files are ~34 MB as files but share most of
-their bytes, so the archive is ~0.3 MB: committing the files themselves would bloat every
-clone for no gain.
+`tests/data/corpus/corpus.tar.xz` (built by `scripts/pack-test-corpus.py` from the
+reference corpus, kept outside the repository; see `tests/data/corpus/README.md`) holds
+the CTS effect cases, the two RenderMonkey documents, `pairs.tsv` and `MANIFEST.tsv`,
+laid out as in the reference corpus, plus `INDEX.json` (every file's size and sha256,
+and the number of documents per top-level folder). The `.dae` files are ~34 MB as files
+but share most of their bytes, so the archive is ~0.3 MB: committing the files
+themselves would bloat every clone for no gain.
 
 `corpus_dir()` unpacks it once into `tests/_output/corpus-<sha256 prefix>/` (git-ignored)
 and returns that folder. Unpacking is safe (members must be plain files or folders with
@@ -125,7 +125,7 @@ def unpack(archive: Path, dest: Path) -> Path:
 
 @functools.cache
 def corpus_dir() -> Path:
-    """The unpacked corpus, laid out as `shared/corpus` (`cts/StandardDataSets/...`,
+    """The unpacked corpus, laid out as the reference corpus (`cts/StandardDataSets/...`,
     `glsl/...`, `pairs.tsv`), unpacked on first use."""
     if not ARCHIVE.is_file():
         raise AssertionError(f"the test corpus {ARCHIVE} is missing; rebuild it with "

@@ -34,7 +34,7 @@ pack = _load_pack_script()
 
 
 def fake_corpus(root: Path) -> Path:
-    """A miniature reference corpus (the shared/corpus layout), with what the pack
+    """A miniature reference corpus (the reference corpus's layout), with what the pack
     script must leave out."""
     files = {
         "pairs.tsv": "case_local_path\tcompare\ncts/A/a\tequal\n",
