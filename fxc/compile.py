@@ -20,7 +20,7 @@ from pathlib import Path
 from . import __version__, glslang
 from .atomic import link_atomic, remove_stale, write_atomic
 from .diagnostics import make
-from .generate import GeneratedProgram, MaterialBinding, ProgramVariant, generate_parts
+from .generate import MaterialBinding, ProgramVariant, generate_parts
 from .manifest import TABLES, ProgramTable, program_files
 from .manifest_stream import EncodedTables, ManifestStream
 from .model import PROGRAMMABLE_PROFILES, Diagnostic, ResolvedMaterial
@@ -93,7 +93,7 @@ class _Writer:
                                                                    file=path))
         assert file is not None  # a trusted text is always written
         if refl is not None:
-            diags += _cross_check(prog, stage, refl, target, rel)
+            diags += cross_check(prog.info, stage, refl, target, rel)
         self.done[rel] = (file.to_json(), diags)
         return self.done[rel]
 
@@ -109,12 +109,6 @@ class _Writer:
                 d = Diagnostic(d.severity, d.code, d.message, None, None)
             out.append(d)
         return out
-
-
-def _cross_check(prog: ProgramVariant | GeneratedProgram, stage: str, refl,
-                 target: Target, rel: str) -> list[Diagnostic]:
-    """Compare glslang's reflection with the interface the generator promised (FXC105)."""
-    return cross_check(prog.info, stage, refl, target, rel)
 
 
 def _own(owners: dict | None, key: tuple, diags: list[Diagnostic], mark: int) -> None:

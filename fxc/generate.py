@@ -4,7 +4,7 @@ The shader text depends only on the effect's *features*: the shading model, whic
 channels are textures (and from which texcoord set and sampler), and how transparency is
 blended. Colours and floats are uniforms, so every material of an effect, and every effect
 with the same features, shares one program; the values an engine uploads are in
-`GeneratedProgram.uniforms` (and `values`). The uniform and attribute names are a contract,
+`GeneratedProgram.info.uniforms` (and `values`). The uniform and attribute names are a contract,
 documented in docs/shader-interface.md; every name is the same on every target. A program's
 pass is `fxc.passes`' types, the ones the hand-written path (`fxc.programmable`) builds
 too; its names (`UniformInfo`, `SamplerInfo`...) are importable from here as before.
@@ -89,34 +89,6 @@ class _Program:
     fragment: str
     info: PassInfo
 
-    @property
-    def uniforms(self) -> tuple[UniformInfo, ...]:
-        return self.info.uniforms
-
-    @property
-    def blocks(self) -> tuple[BlockInfo, ...]:
-        return self.info.blocks
-
-    @property
-    def samplers(self) -> tuple[SamplerInfo, ...]:
-        return self.info.samplers
-
-    @property
-    def attributes(self) -> tuple[AttributeInfo, ...]:
-        return self.info.attributes
-
-    @property
-    def outputs(self) -> tuple[OutputInfo, ...]:
-        return self.info.outputs
-
-    @property
-    def states(self) -> dict:
-        return self.info.states
-
-    @property
-    def requires(self) -> tuple[str, ...]:
-        return self.info.requires
-
 
 def _interface(info: PassInfo) -> dict:
     """The pass's manifest JSON less its sid and stage files (the compiler adds those)."""
@@ -152,7 +124,7 @@ class ProgramVariant(_Program):
     def joined(self, binding: MaterialBinding) -> GeneratedProgram:
         """The one material's full program: this variant with `binding`'s values put in."""
         uniforms = []
-        for u in self.uniforms:
+        for u in self.info.uniforms:
             own = derived_uniform(u.to_json(), binding.values)
             if own is not None:
                 u = replace(u, value=tuple(own["value"]),
@@ -161,9 +133,9 @@ class ProgramVariant(_Program):
             uniforms.append(u)
         samplers = tuple(replace(s, values=SamplerValues(
             **(derived_sampler(s.to_json(), binding.values) or {}),
-            **binding.samplers[s.name])) for s in self.samplers)
+            **binding.samplers[s.name])) for s in self.info.samplers)
         info = replace(self.info, uniforms=tuple(uniforms), samplers=samplers,
-                       states=merge_tree(self.states, binding.states))
+                       states=merge_tree(self.info.states, binding.states))
         return GeneratedProgram(target=self.target, vertex=self.vertex,
                                 fragment=self.fragment, info=info, values=binding.values,
                                 diagnostics=binding.diagnostics)

@@ -115,7 +115,7 @@ def test_blend_matches_formula(mode: str, textured: bool, target: str) -> None:
                              transparent=(0.2, 0.4, 0.6, 0.7), transparency=tr), target)
     plan = plan_blend(mode, t_obj, per_pixel=textured, transparent=(0.2, 0.4, 0.6, 0.7),
                       transparency=tr)
-    blend = prog.states["blend"]
+    blend = prog.info.states["blend"]
     assert {k: v for k, v in blend.items() if k != "vk"} == plan.state
     assert ALPHA_LINES[plan.alpha] in prog.fragment
     assert ("fx_frag_factor = vec4(fxFactor" in prog.fragment) == (plan.factor is not None)
@@ -148,24 +148,24 @@ def test_blend_matches_formula(mode: str, textured: bool, target: str) -> None:
         assert vk["srcColorBlendFactor"] == vk_blend_factor(blend["src_color"])
         assert vk["dstAlphaBlendFactor"] == vk_blend_factor(blend["dst_alpha"])
         if blend["dual_source"]:
-            assert "dualSrcBlend" in prog.requires
+            assert "dualSrcBlend" in prog.info.requires
 
 
 @pytest.mark.parametrize("target", TARGET_NAMES)
 def test_opaque_is_not_blended(target: str) -> None:
     prog = generate(material("lambert"), target)
-    assert prog.states["blend"]["enable"] is False
-    assert prog.states["depth"]["write_enable"] is True
-    assert prog.states["transparency"] == {"mode": None, "method": "opaque"}
+    assert prog.info.states["blend"]["enable"] is False
+    assert prog.info.states["depth"]["write_enable"] is True
+    assert prog.info.states["transparency"] == {"mode": None, "method": "opaque"}
 
 
 def test_rgb_colour_uses_constant_blend_colour() -> None:
     prog = generate(material("lambert", mode="RGB_ONE", transparent=(0.2, 0.4, 0.6, 0.7),
                              transparency=0.5), "gles2")
-    k = prog.states["blend"]["constant"]
+    k = prog.info.states["blend"]["constant"]
     np.testing.assert_allclose(k[:3], [0.1, 0.2, 0.3])
     np.testing.assert_allclose(k[3], np.dot([0.1, 0.2, 0.3], LUM))
-    assert prog.states["transparency"]["method"] == "constant"
+    assert prog.info.states["transparency"]["method"] == "constant"
     assert "fxTransparent" not in prog.fragment  # the blend unit does it all
     assert not prog.diagnostics
 
@@ -178,4 +178,4 @@ def test_methods_per_target() -> None:
     }
     for (target, mode, textured), method in want.items():
         prog = generate(material("blinn", textured=textured, mode=mode), target)
-        assert prog.states["transparency"]["method"] == method, (target, mode, textured)
+        assert prog.info.states["transparency"]["method"] == method, (target, mode, textured)

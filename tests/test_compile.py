@@ -135,4 +135,4 @@ def test_double_sided_extra_turns_culling_off() -> None:
     for extras, cull in (({}, True), ({"double_sided": {"MAX3D": False}}, True),
                          ({"double_sided": {"MAX3D": False, "GOOGLEEARTH": True}}, False)):
         prog = generate(replace(base, extras=extras), "glsl")
-        assert prog.states["raster"]["cull_enable"] is cull, extras
+        assert prog.info.states["raster"]["cull_enable"] is cull, extras

@@ -25,12 +25,13 @@ from pathlib import Path
 import pytest
 
 from fxc import glslang, limits
-from fxc.compile import _cross_check, compile_materials
+from fxc.compile import compile_materials
 from fxc.diagnostic_help import HELP, SEVERITY, markdown
 from fxc.diagnostics import CODES
 from fxc.generate import generate
 from fxc.glslang import ReflectedBlock, Reflection
 from fxc.model import Diagnostic
+from fxc.passes import cross_check
 from fxc.pipeline import resolve_files
 from fxc.targets import load_target
 
@@ -275,10 +276,10 @@ def test_fxc105_reflection_disagrees():
     (mat,) = docs[0].materials
     target = load_target("vulkan")
     prog = generate(mat.for_target("vulkan"), target)
-    block = prog.blocks[0]
+    block = prog.info.blocks[0]
     refl = Reflection(blocks=(ReflectedBlock(block.name, block.size + 16, block.set,
                                              block.binding),))
-    (d,) = _cross_check(prog, "fragment", refl, target, "shaders/x.vulkan.frag")
+    (d,) = cross_check(prog.info, "fragment", refl, target, "shaders/x.vulkan.frag")
     assert (d.code, d.severity, d.file) == ("FXC105", "error", "shaders/x.vulkan.frag")
     assert block.name in d.message
 

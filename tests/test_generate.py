@@ -85,8 +85,8 @@ def test_same_features_same_text_different_values() -> None:
     for t in TARGET_NAMES:
         pa, pb = generate(a, t), generate(b, t)
         assert (pa.vertex, pa.fragment) == (pb.vertex, pb.fragment)
-        ua = {u.name: u.value for u in pa.uniforms}
-        ub = {u.name: u.value for u in pb.uniforms}
+        ua = {u.name: u.value for u in pa.info.uniforms}
+        ub = {u.name: u.value for u in pb.info.uniforms}
         assert ua["fx_transparent"] == (1.0, 0.0, 0.0, 0.3)
         assert ub["fx_transparency"] == (0.5,)
 
@@ -103,9 +103,9 @@ def test_reserved_words_cover_every_language() -> None:
 
 def test_sampler_names_come_from_channels_not_sids() -> None:
     prog = generate(CASES["lambert_reserved_names"], "vulkan")
-    names = [s.name for s in prog.samplers]
+    names = [s.name for s in prog.info.samplers]
     assert names == ["fx_emission_sampler", "fx_ambient_sampler", "fx_diffuse_sampler"]
-    assert [s.sid for s in prog.samplers] == ["fx_emission", "a__b-c", "texture2D"]
+    assert [s.sid for s in prog.info.samplers] == ["fx_emission", "a__b-c", "texture2D"]
     for n in names:
         assert f"uniform sampler2D {n};" in prog.fragment
     assert "texture2D;" not in prog.fragment and "a__b" not in prog.fragment
@@ -121,7 +121,7 @@ def test_materials_differing_in_sids_and_values_share_one_program() -> None:
     for target in TARGET_NAMES:
         pa, pb = generate(a, target), generate(b, target)
         assert (pa.vertex, pa.fragment) == (pb.vertex, pb.fragment), target
-        assert pa.samplers[0].sid == "samp624" and pb.samplers[0].sid == "file9-sampler"
+        assert pa.info.samplers[0].sid == "samp624" and pb.info.samplers[0].sid == "file9-sampler"
         assert pa.values != pb.values
 
 
@@ -130,7 +130,7 @@ def test_materials_differing_in_sids_and_values_share_one_program() -> None:
 
 def test_material_block_layout_is_fixed() -> None:
     prog = generate(material("constant"), "glsl")
-    mat = [u for u in prog.uniforms if u.block == "FxMaterial"]
+    mat = [u for u in prog.info.uniforms if u.block == "FxMaterial"]
     assert [u.name for u in mat] == [
         "fx_emission", "fx_ambient", "fx_diffuse", "fx_specular", "fx_reflective",
         "fx_transparent", "fx_shininess", "fx_reflectivity", "fx_transparency",
@@ -146,43 +146,43 @@ def test_values_kept_even_where_unused() -> None:
                                    "shininess": number("shininess", 7.0)})
     prog = generate(m, "gles2")
     v = prog.values
-    applied = {u.source["channel"]: u.applied for u in prog.uniforms if "channel" in u.source}
+    applied = {u.source["channel"]: u.applied for u in prog.info.uniforms if "channel" in u.source}
     assert v["reflective"]["value"] == [0.9, 0.9, 0.9, 1.0] and not applied["reflective"]
     assert v["reflectivity"]["value"] == 0.25 and v["index_of_refraction"]["value"] == 1.5
     assert v["shininess"]["value"] == 7.0 and not applied["shininess"]
     assert applied["diffuse"] and applied["ambient"] and applied["emission"]
     assert v["specular"]["kind"] == "texture" and v["specular"]["image"]["path"]
     # a channel the material does not set is not in its values; the uniform has the default
-    uni = {u.name: u for u in prog.uniforms}
+    uni = {u.name: u for u in prog.info.uniforms}
     assert "transparency" not in v and uni["fx_transparency"].value == (1.0,)
     assert uni["fx_transparency"].default == (1.0,) and uni["fx_reflective"].default == \
         (0.0, 0.0, 0.0, 1.0)
     assert {d.code for d in prog.diagnostics} == {"FXC113"}
-    assert not prog.samplers  # specular is not part of lambert: nothing sampled
+    assert not prog.info.samplers  # specular is not part of lambert: nothing sampled
 
 
 def test_attributes_and_locations() -> None:
     prog = generate(CASES["phong_two_sets_shared_sampler"], "vulkan")
-    assert [(a.name, a.location, a.semantic, a.input_set) for a in prog.attributes] == [
+    assert [(a.name, a.location, a.semantic, a.input_set) for a in prog.info.attributes] == [
         ("fx_position", 0, "POSITION", 0), ("fx_normal", 1, "NORMAL", 0),
         ("fx_texcoord0", 2, "TEXCOORD", 0), ("fx_texcoord1", 3, "TEXCOORD", 1)]
     # samplers in channel order (emission, ambient, diffuse, ...), one per distinct sampler
-    ambient, shared = prog.samplers
+    ambient, shared = prog.info.samplers
     assert ambient.name == "fx_ambient_sampler" and (ambient.set, ambient.binding) == (1, 1)
     assert ambient.sid == "gl_Ambient map"
     assert shared.name == "fx_diffuse_sampler" and shared.channels == ("diffuse", "specular")
     assert shared.texcoord_sets == (0, 1) and (shared.set, shared.binding) == (1, 2)
     assert "layout(location = 3) in vec2 fx_texcoord1;" in prog.vertex
     constant = generate(material("constant"), "glsl")
-    assert [a.name for a in constant.attributes] == ["fx_position"]
+    assert [a.name for a in constant.info.attributes] == ["fx_position"]
 
 
 def test_texcoord_set_beyond_attribute_limit() -> None:
     m = material("lambert", extra={"diffuse": texture("diffuse", input_set=7)})
     prog = generate(m, "gles2")  # 8 attributes: 2 + 7 does not fit
-    assert [a.location for a in prog.attributes] == [0, 1, 2]
+    assert [a.location for a in prog.info.attributes] == [0, 1, 2]
     assert "FXC114" in {d.code for d in prog.diagnostics}
-    assert [a.location for a in generate(m, "glsl").attributes] == [0, 1, 9]
+    assert [a.location for a in generate(m, "glsl").info.attributes] == [0, 1, 9]
 
 
 def test_gles2_sampler_state_fallbacks() -> None:
@@ -190,20 +190,20 @@ def test_gles2_sampler_state_fallbacks() -> None:
                      mipmap_bias=0.5, border_color=(1.0, 0.0, 0.0, 1.0))
     m = material("lambert", extra={"diffuse": texture("diffuse", sampler("s", states=states))})
     gl = generate(m, "glsl")
-    assert gl.samplers[0].states["GL_TEXTURE_WRAP_S"] == "GL_CLAMP_TO_BORDER"
-    assert gl.samplers[0].states["GL_TEXTURE_BORDER_COLOR"] == [1.0, 0.0, 0.0, 1.0]
-    assert gl.samplers[0].states["GL_TEXTURE_LOD_BIAS"] == 0.5
+    assert gl.info.samplers[0].states["GL_TEXTURE_WRAP_S"] == "GL_CLAMP_TO_BORDER"
+    assert gl.info.samplers[0].states["GL_TEXTURE_BORDER_COLOR"] == [1.0, 0.0, 0.0, 1.0]
+    assert gl.info.samplers[0].states["GL_TEXTURE_LOD_BIAS"] == 0.5
     es = generate(m, "gles2")
-    st = es.samplers[0].states
+    st = es.info.samplers[0].states
     assert st["GL_TEXTURE_WRAP_S"] == "GL_CLAMP_TO_EDGE"
     assert st["GL_TEXTURE_WRAP_T"] == "GL_MIRRORED_REPEAT"
     assert "GL_TEXTURE_LOD_BIAS" not in st
     assert "GL_TEXTURE_WRAP_R" not in st  # not an ES 2.0 enum: GL_INVALID_ENUM if set
-    assert gl.samplers[0].states["GL_TEXTURE_WRAP_R"] == "GL_REPEAT"
+    assert gl.info.samplers[0].states["GL_TEXTURE_WRAP_R"] == "GL_REPEAT"
     msgs = [d.message for d in es.diagnostics if d.code == "FXC111"]
     assert len(msgs) == 3 and any("BORDER" in m for m in msgs)
     vk = generate(m, "vulkan")
-    vs = vk.samplers[0].states
+    vs = vk.info.samplers[0].states
     assert vs["addressModeU"] == "VK_SAMPLER_ADDRESS_MODE_CLAMP_TO_BORDER"
     assert vs["borderColor"] == "VK_BORDER_COLOR_FLOAT_OPAQUE_BLACK"  # nearest fixed colour
     assert {d.code for d in vk.diagnostics} == {"FXC111"}  # custom border + mirror once
@@ -214,14 +214,14 @@ def test_filters_and_anisotropy() -> None:
                      magfilter="NEAREST", max_anisotropy=8)
     m = material("lambert", extra={"diffuse": texture("diffuse", sampler("s", states=states))})
     gl = generate(m, "glsl")
-    st = gl.samplers[0].states
+    st = gl.info.samplers[0].states
     assert st["GL_TEXTURE_MIN_FILTER"] == "GL_LINEAR" and st["GL_TEXTURE_MAG_FILTER"] == \
         "GL_NEAREST"
     assert st["GL_TEXTURE_MAX_ANISOTROPY_EXT"] == 8.0
-    assert gl.requires == ("GL_EXT_texture_filter_anisotropic",)
-    vk = generate(m, "vulkan").samplers[0].states
+    assert gl.info.requires == ("GL_EXT_texture_filter_anisotropic",)
+    vk = generate(m, "vulkan").info.samplers[0].states
     assert vk["anisotropyEnable"] and vk["maxLod"] == 0.25
-    default = generate(material("lambert", textured=True), "glsl").samplers[0].states
+    default = generate(material("lambert", textured=True), "glsl").info.samplers[0].states
     assert default["GL_TEXTURE_MIN_FILTER"] == "GL_LINEAR_MIPMAP_LINEAR"
 
 
@@ -241,7 +241,7 @@ def test_unknown_mode_falls_back_to_a_one() -> None:
     prog = generate(replace(material("lambert", mode="A_ONE"), transparent_mode="A_HALF"),
                     "glsl")
     assert [d.code for d in prog.diagnostics] == ["FXC115"]
-    assert prog.states["transparency"]["mode"] == "A_ONE"
+    assert prog.info.states["transparency"]["mode"] == "A_ONE"
 
 
 def test_no_shading_model_is_an_error_not_a_crash() -> None:
@@ -258,10 +258,10 @@ def test_relocated_texcoord_sets_take_no_fitting_sets_slot() -> None:
                                    "diffuse": texture("diffuse", input_set=0)})
     for tname in TARGET_NAMES:
         prog = generate(m, tname)
-        locs = [a.location for a in prog.attributes]
+        locs = [a.location for a in prog.info.attributes]
         assert len(locs) == len(set(locs)), (tname, [(a.name, a.location)
                                                      for a in prog.attributes])
-        assert {a.name: a.location for a in prog.attributes}["fx_texcoord0"] == 2
+        assert {a.name: a.location for a in prog.info.attributes}["fx_texcoord0"] == 2
 
 
 def test_predefined_macros_never_reach_the_text() -> None:
@@ -276,10 +276,10 @@ def test_predefined_macros_never_reach_the_text() -> None:
 def test_mip_min_level_reaches_every_target() -> None:
     states = replace(DEFAULT_SAMPLER_STATES, mipmap_minlevel=2)
     m = material("lambert", extra={"diffuse": texture("diffuse", sampler("s", states=states))})
-    assert generate(m, "glsl").samplers[0].states["GL_TEXTURE_MIN_LOD"] == 2.0
-    assert generate(m, "vulkan").samplers[0].states["minLod"] == 2.0
+    assert generate(m, "glsl").info.samplers[0].states["GL_TEXTURE_MIN_LOD"] == 2.0
+    assert generate(m, "vulkan").info.samplers[0].states["minLod"] == 2.0
     es = generate(m, "gles2")
-    assert "GL_TEXTURE_MIN_LOD" not in es.samplers[0].states
+    assert "GL_TEXTURE_MIN_LOD" not in es.info.samplers[0].states
     assert any("mipmap_minlevel" in d.message for d in es.diagnostics if d.code == "FXC111")
 
 
@@ -332,5 +332,5 @@ def test_materials_with_the_same_features_share_one_variant_object() -> None:
         assert va is vb and va is not vc
         assert ba.values["diffuse"]["sampler_sid"] == "samp1"
         assert bb.values["diffuse"]["sampler_sid"] == "file9-sampler"
-        assert va.joined(bb).samplers[0].sid == "file9-sampler"
+        assert va.joined(bb).info.samplers[0].sid == "file9-sampler"
         assert "samp1" not in repr(va.interface) and "file9" not in repr(vb.interface)

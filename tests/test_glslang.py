@@ -84,28 +84,28 @@ def test_reflection_matches_the_generated_interface(target: str) -> None:
     prog = generate(material("blinn", textured=True, mode="RGB_ONE"), target)
     refl, diags = glslang.reflect(prog.fragment, "fragment", target)
     assert refl is not None, diags
-    for u in prog.uniforms:
+    for u in prog.info.uniforms:
         r = refl.uniform(u.name)
         if u.block == "FxTransforms":
             assert r is None  # a vertex-stage block
             continue
         assert r is not None and (r.block, r.offset) == (u.block, u.offset), u.name
         assert r.type == u.type and r.array_size == (u.array_size or 1)
-    for b in prog.blocks:
+    for b in prog.info.blocks:
         if b.stage == "fragment":
             rb = refl.block(b.name)
             assert rb.size == b.size
             if target == "vulkan":
                 assert (rb.set, rb.binding) == (b.set, b.binding)
-    assert [s.name for s in refl.samplers] == [s.name for s in prog.samplers]
+    assert [s.name for s in refl.samplers] == [s.name for s in prog.info.samplers]
     if target == "vulkan":
         assert [(s.set, s.binding) for s in refl.samplers] == \
-            [(s.set, s.binding) for s in prog.samplers]
+            [(s.set, s.binding) for s in prog.info.samplers]
         assert [(o.name, o.location, o.index) for o in refl.outputs] == \
             [("fx_frag_color", 0, 0), ("fx_frag_factor", 0, 1)]
         vrefl, _ = glslang.reflect(prog.vertex, "vertex", target)
         assert [(v.name, v.location) for v in vrefl.inputs] == \
-            [(a.name, a.location) for a in prog.attributes]
+            [(a.name, a.location) for a in prog.info.attributes]
 
 
 def _empty_path(tmp_path: Path) -> dict:

@@ -43,14 +43,14 @@ def test_engine_blocks_match_the_contract() -> None:
 
 def test_generated_and_rewritten_programs_use_the_contract() -> None:
     prog = generate(material("phong", extra={"diffuse": texture("diffuse")}), "vulkan")
-    assert [(a.name, a.location) for a in prog.attributes] == [
+    assert [(a.name, a.location) for a in prog.info.attributes] == [
         (interface.POSITION.name, interface.POSITION.location),
         (interface.NORMAL.name, interface.NORMAL.location),
         (interface.texcoord_name(0), interface.TEXCOORD.location)]
-    blocks = {b.name: b for b in prog.blocks}
+    blocks = {b.name: b for b in prog.info.blocks}
     assert {interface.TRANSFORMS.name, interface.LIGHTS.name, interface.MATERIAL_BLOCK} <= \
         set(blocks)
-    members = [u.name for u in prog.uniforms if u.block == interface.TRANSFORMS.name]
+    members = [u.name for u in prog.info.uniforms if u.block == interface.TRANSFORMS.name]
     assert members == [m.name for m in interface.TRANSFORMS.members]
     table = data.interface()
     assert table[interface.TRANSFORMS.name]["members"][0]["name"] == "fx_world_view"
