@@ -477,7 +477,8 @@ class _Document:
         self.index = i
         for j in range(lo, hi):
             entry = run.material(i, j, self.materials[j], self.source, self.diags)
-            run.table.referenced(entry, self.named)
+            if self.folder is not None:  # a manifest of its own: the tables' subset it names
+                run.table.referenced(entry, self.named)
             if self.stream is not None:
                 self.stream.material(entry)
             if self.entries is not None:

@@ -24,6 +24,7 @@ import tempfile
 from pathlib import Path
 
 from .atomic import check_replaceable, discard, temporary_for
+from .manifest import TABLES
 
 SPOOL_BYTES = 8 << 20
 _ENCODE = json.JSONEncoder(sort_keys=True, separators=(",", ":"), ensure_ascii=False).encode
@@ -57,8 +58,6 @@ class EncodedTables:
 
     def object(self, value: dict) -> str:
         """`dumps(value)` for a manifest's top level, its tables from the encoded texts."""
-        from .manifest import TABLES
-
         return "{" + ",".join(
             dumps(k) + ":" + (self.table(k, v) if k in TABLES and isinstance(v, dict)
                               else dumps(v))
