@@ -296,20 +296,21 @@ GROUP_MATERIALS = 2000
 Slice = tuple[int, Item, int, int]  # document index, item, materials [lo, hi)
 
 
-def _groups(items: Iterable[Item]) -> Iterator[list[Slice]]:
-    """Slices of documents, about GROUP_MATERIALS materials a group; a large document is
-    cut into several, a document without materials is a slice of its own and counts as
-    one (so a group of empty documents is bounded too)."""
+def _groups(items: Iterable[Item], per_group: int | None = None) -> Iterator[list[Slice]]:
+    """Slices of documents, about `per_group` (GROUP_MATERIALS) materials a group; a large
+    document is cut into several, a document without materials is a slice of its own and
+    counts as one (so a group of empty documents is bounded too)."""
+    limit = per_group or GROUP_MATERIALS
     group: list[Slice] = []
     size = 0
     for i, item in zip(count(), items):
         n = len(item[2])
         lo = 0
         while True:
-            hi = min(n, lo + GROUP_MATERIALS - size)
+            hi = min(n, lo + limit - size)
             group.append((i, item, lo, hi))
             size += max(hi - lo, 1 if n == 0 else 0)
-            if size >= GROUP_MATERIALS:
+            if size >= limit:
                 yield group
                 group, size = [], 0
             if hi >= n:
@@ -333,10 +334,11 @@ def _start(targets: list[str], writer: _Writer, owners) -> tuple[_Compilation, d
 
 
 def _documents(run: _Compilation, items: Iterable[Item],
-               opened: Callable[[int, Item], _Document]) -> Iterator[_Document]:
+               opened: Callable[[int, Item], _Document], per_group: int | None = None
+               ) -> Iterator[_Document]:
     """Every document compiled, group by group, each yielded when its last slice is done."""
     doc: _Document | None = None
-    for group in _groups(items):
+    for group in _groups(items, per_group):
         run.generate_all(group)
         for i, item, lo, hi in group:
             if lo == 0:
@@ -400,13 +402,15 @@ class DocumentOutput:
 
 
 def compile_each(items: Iterable[Item], folder_of: Callable[[int, str], Path],
-                 targets: list[str], on_document: Callable[[DocumentOutput], None]
-                 ) -> list[Diagnostic]:
+                 targets: list[str], on_document: Callable[[DocumentOutput], None],
+                 per_group: int | None = None) -> list[Diagnostic]:
     """Compile each document into a folder of its own, `folder_of(index, source)`: exactly
     the files `compile_materials([item], folder, ...)` writes for it alone, in one run for
     all of them (each distinct text generated, compiled and checked once, written once
     and hard-linked into the other folders that need it). `on_document` is called as each
-    is done; returns the diagnostics about the run rather than a document (FXC106...)."""
+    is done; returns the diagnostics about the run rather than a document (FXC106...).
+    `per_group`: materials read before they are generated (default GROUP_MATERIALS); a
+    build worker reads 1, so that it asks for documents only as it needs them."""
     writer = _Writer(None, per_document=True)
     run, head, notes = _start(targets, writer, None)
     run_errors = [d for d in notes if d.severity == "error"]  # FXC116: each document's too
@@ -416,7 +420,7 @@ def compile_each(items: Iterable[Item], folder_of: Callable[[int, str], Path],
         writer.reported.clear()  # tool-missing errors once per document, as alone
         return _Document.in_folder(item, folder_of(i, item[0]))
 
-    for doc in _documents(run, items, opened):
+    for doc in _documents(run, items, opened, per_group):
         # the document's subset of every table: what its materials name, as alone
         manifest = run.table.manifest(head, [], only=doc.named)
         programs = manifest["programs"]

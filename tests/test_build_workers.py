@@ -118,13 +118,13 @@ def test_a_bug_in_a_worker_is_fxc090_for_its_chunk(tree: Path, capsys, monkeypat
 
     real = fxc.compile.compile_each
 
-    def buggy(items, folder_of, targets, on_document):
+    def buggy(items, folder_of, targets, on_document, **options):
         def watched():
             for item in items:
                 if item[0].endswith("copy1.dae"):
                     raise RuntimeError("a bug")
                 yield item
-        return real(watched(), folder_of, targets, on_document)
+        return real(watched(), folder_of, targets, on_document, **options)
 
     monkeypatch.setattr(fxc.compile, "compile_each", buggy)
     rc, err = _build("out", 2, capsys)

@@ -97,7 +97,6 @@ def _work(conn, root: Path, outdir: Path, targets: list[str], config: dict) -> N
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # the parent stops the build
     if glslang.backend() == "native":  # the other cores are the other workers'
         glslang.set_workers(1)  # (tool processes, the fallback, mostly wait: not limited)
-    fxcompile.GROUP_MATERIALS = 1  # a document at a time: a group must not hoard chunks
 
     def documents():
         while True:
@@ -119,7 +118,8 @@ def _work(conn, root: Path, outdir: Path, targets: list[str], config: dict) -> N
         try:
             notes = fxcompile.compile_each(
                 _read_stale(documents(), root, pending),
-                lambda n, _s, pending=pending: outdir / pending[n].rel, targets, done)
+                lambda n, _s, pending=pending: outdir / pending[n].rel, targets, done,
+                per_group=1)  # a document at a time: a group must not hoard chunks
         except Exception as exc:  # noqa: BLE001 - a bug: the parent reports it per document
             conn.send(("failed", f"{type(exc).__name__}: {exc}"))
             continue
