@@ -102,12 +102,25 @@ def existing(files: Iterable[Path]) -> list[Path]:
     return [f for f in files if f.is_file()]
 
 
+def under(folder_run: str, rel: str) -> str:
+    """The name of `rel` (a relative POSIX path without links) inside a folder the build
+    names `folder_run` (`as_run` of it): one realpath per build instead of one per file
+    when the folder lies outside the current directory."""
+    return rel if folder_run == "." else f"{folder_run.rstrip('/')}/{rel}"
+
+
 def write(depfile: Path, target: str, files: Iterable[Path], cwd: Path | None = None) -> None:
     """Write the depfile for `target` listing `files` (missing ones left out), atomically."""
-    from .compile import write_atomic
+    write_checked(depfile, target, existing(files), cwd)
+
+
+def write_checked(depfile: Path, target: str, files: Iterable[Path],
+                  cwd: Path | None = None) -> None:
+    """`write` of files the caller has just found to exist (`existing`): not checked again."""
+    from .atomic import write_atomic
 
     here = _here(cwd)  # once, not per file
-    write_atomic(Path(depfile), render(target, (_as_run(f, here) for f in existing(files))))
+    write_atomic(Path(depfile), render(target, (_as_run(f, here) for f in files)))
 
 
 def touch(target: Path) -> None:

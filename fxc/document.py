@@ -306,8 +306,11 @@ class Loader:
     """Loads documents at most once each, refuses anything outside the asset root, and
     collects every diagnostic of loading and URI work in `diagnostics`, in order."""
 
-    def __init__(self, root: Path | str, limits: Limits | None = None) -> None:
-        self.root = Path(root).resolve()
+    def __init__(self, root: Path | str, limits: Limits | None = None, *,
+                 root_is_real: bool = False) -> None:
+        # root_is_real: the caller resolved it already (`fxc build`: one Loader per
+        # document, the same root; resolving a path is a system call per component)
+        self.root = Path(root) if root_is_real else Path(root).resolve()
         self.limits = limits or current_limits()
         self.include_bytes: dict[_Loc, int] = {}  # per document: included bytes read so far
         self._big_lines: dict[etree._Element, int] = {}  # of the document parsed last

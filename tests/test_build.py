@@ -274,10 +274,10 @@ def test_stale_documents_are_compiled_without_their_parse_trees(tree: Path) -> N
     it found (the depfile's input) but lets the parse trees go once it is resolved, so a
     group of many small documents does not hold them all (CTS corpus: 188 -> 88 MiB)."""
     docs = sorted((tree / "assets").rglob("*.dae"))
-    stale = [(k, p, p.name) for k, p in enumerate(docs)]
+    stale = [fxbuild.Stale(k, p, p.name, p.resolve()) for k, p in enumerate(docs)]
     pending: dict = {}
     items = list(fxbuild._read_stale(stale, (tree / "assets").resolve(), pending))
     assert len(items) == len(docs) == len(pending) and any(it[2] for it in items)
     for p in pending.values():
         assert not p.loader._docs and not p.loader._parsed
-        assert Path(os.path.realpath(p.path)) in p.loader.found
+        assert Path(os.path.realpath(p.stale.path)) in p.loader.found

@@ -90,10 +90,10 @@ def test_the_summary_counts_the_workers_compiles(tree: Path, capsys) -> None:
 def test_a_worker_that_dies_costs_its_document_only(tree: Path, capsys, monkeypatch) -> None:
     record = fxbuild._record
 
-    def dying(p, out, config):
-        if p.path.name == "copy3.dae":
+    def dying(p, out, *args):
+        if p.stale.path.name == "copy3.dae":
             os.kill(os.getpid(), signal.SIGKILL)
-        return record(p, out, config)
+        return record(p, out, *args)
 
     monkeypatch.setattr(workers, "_record", dying)
     rc, err = _build("out", 2, capsys)

@@ -34,10 +34,10 @@ import hashlib
 import json
 import os
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, NamedTuple
 
 from .. import __version__, cache, depfile, glslang
 from ..diagnostics import strict as strict_diags
@@ -193,65 +193,75 @@ def _diag(d: dict) -> Diagnostic:
 
 
 def _prune(folder: Path, keep: set[str]) -> None:
-    """Remove the shader files an earlier build of this document wrote and this one did not."""
-    shaders = folder / "shaders"
-    if not shaders.is_dir():
+    """Remove the shader files an earlier build of this document wrote and this one did not.
+    (os.scandir: a file's kind comes with its name, no stat per file.)"""
+    try:
+        entries = list(os.scandir(folder / "shaders"))
+    except OSError:  # none, or not a folder
         return
-    for f in shaders.iterdir():
+    for f in entries:
         if f.is_file() and f"shaders/{f.name}" not in keep and not f.name.startswith("."):
             try:
-                f.unlink()
+                os.unlink(f.path)
             except OSError:
                 pass
+
+
+class Stale(NamedTuple):
+    """A document this build must compile (its state is missing or out of date)."""
+
+    k: int  # its place among the inputs
+    path: Path  # as given
+    rel: str  # its folder in OUTDIR
+    real: Path  # its path with links resolved, found once: a deep path is a dozen lstats
 
 
 @dataclass
 class _Pending:
     """A stale document between being read and its output being done."""
 
-    k: int  # its place among the inputs
-    path: Path
-    rel: str
+    stale: Stale
     loader: Loader  # what it found is the document's dependencies
     taken: int  # time.time_ns() before it was read
     doc: ResolvedDocument
 
 
-def _read_stale(stale: list[tuple[int, Path, str]], root: Path,
-                pending: dict[int, _Pending]):
-    """The stale documents as compile items, each read when the compile asks for it."""
+def _read_stale(stale: Iterable[Stale], root: Path, pending: dict[int, _Pending]):
+    """The stale documents as compile items, each read when the compile asks for it
+    (`root`: the asset root, links resolved)."""
     from ..document import Loader
     from ..pipeline import resolve_file
 
-    for n, (k, path, rel) in enumerate(stale):
+    for n, s in enumerate(stale):
         taken = time.time_ns()
-        loader = Loader(root)  # one per document: what it found is this document's deps
-        doc = resolve_file(loader, path)
+        # one per document: what it found is this document's deps
+        loader = Loader(root, root_is_real=True)
+        doc = resolve_file(loader, s.path)
         loader.forget_documents()  # its parse trees: a group holds many documents
-        pending[n] = _Pending(k, path, rel, loader, taken, doc)
+        pending[n] = _Pending(s, loader, taken, doc)
         yield doc.source, doc.collada_version, list(doc.materials), list(doc.diagnostics)
 
 
-def _record(p: _Pending, out: DocumentOutput, config: dict
+def _record(p: _Pending, out: DocumentOutput, config: dict, outdir_run: str
             ) -> tuple[DocumentResult, list[Diagnostic]]:
     """After a document's tree is written (`out`: a compile.DocumentOutput): prune what an
-    earlier build left there, write its depfile and its state."""
+    earlier build left there, write its depfile and its state. `outdir_run`: OUTDIR as the
+    depfile names it (`depfile.as_run`, found once per build, not once per document)."""
     from ..atomic import write_atomic
 
     notes = [d for d in out.diagnostics if d.file is None and d.severity == "info"]
     mine = [d for d in out.diagnostics if d not in notes]
-    folder, path, loader = out.folder, p.path, p.loader
+    folder, real, loader, rel = out.folder, p.stale.real, p.loader, p.stale.rel
     _prune(folder, set(out.outputs))
     found = depfile.existing(list(loader.found))
-    real = Path(os.path.realpath(path))
     if not found or found[0] != real:
         found = [q for q in (real,) if q.is_file()] + found
-    manifest_path = folder / "manifest.json"
     try:
-        depfile.write(folder / "manifest.json.d", depfile.as_run(manifest_path), found)
+        depfile.write_checked(folder / "manifest.json.d",
+                              depfile.under(outdir_run, f"{rel}/manifest.json"), found)
     except (depfile.DepfileError, OSError) as exc:
         mine.append(depfile.problem(folder / "manifest.json.d", exc))
-    result = DocumentResult(p.doc.source, f"{p.rel}/manifest.json", True,
+    result = DocumentResult(p.doc.source, f"{rel}/manifest.json", True,
                             len(p.doc.materials), out.programs, tuple(mine))
     deps = [fingerprint(q) for q in found]
     # a file changed while this build read it: its hash may be of bytes the output does not
@@ -343,10 +353,10 @@ def build(inputs: Sequence[Path], outdir: Path, root: Path,
 
 
 def _scan(inputs: Sequence[Path], outdir: Path, root: Path, config: dict,
-          finished: Finished) -> tuple[list[tuple[int, Path, str]], bool, set[Path]]:
+          finished: Finished) -> tuple[list[Stale], bool, set[Path]]:
     """Each input up to date (`finished` with its stored result) or stale: (the stale
     ones, whether one of them was never built, every input's output folder)."""
-    stale: list[tuple[int, Path, str]] = []
+    stale: list[Stale] = []
     new = False  # a document built for the first time: its stages are likely not cached
     folders = set()
     for k, path in enumerate(inputs):
@@ -357,27 +367,28 @@ def _scan(inputs: Sequence[Path], outdir: Path, root: Path, config: dict,
         if _fresh(state, config, real, outdir / rel):
             finished(k, _from_state(state, rel))
         else:
-            stale.append((k, path, rel))
+            stale.append(Stale(k, path, rel, real))
             new = new or state is None
     return stale, new, folders
 
 
-def _build_here(stale: list[tuple[int, Path, str]], root: Path, outdir: Path,
+def _build_here(stale: list[Stale], root: Path, outdir: Path,
                 targets: list[str], config: dict, finished: Finished,
                 notes: dict[Diagnostic, None]) -> None:
     """The stale documents compiled in this process, in one run (`compile_each`)."""
     from ..compile import compile_each
 
     pending: dict[int, _Pending] = {}
+    outdir_run = depfile.as_run(outdir)
 
     def done(out: DocumentOutput) -> None:
         p = pending.pop(out.index)
-        res, more = _record(p, out, config)
+        res, more = _record(p, out, config, outdir_run)
         notes.update(dict.fromkeys(more))
-        finished(p.k, res)
+        finished(p.stale.k, res)
 
     run_notes = compile_each(_read_stale(stale, root, pending),
-                             lambda n, _source: outdir / pending[n].rel, targets, done)
+                             lambda n, _source: outdir / pending[n].stale.rel, targets, done)
     notes.update(dict.fromkeys(run_notes))
 
 

@@ -26,13 +26,14 @@ from collections import deque
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from .. import cache, glslang
+from .. import cache, depfile, glslang
 from ..diagnostics import make
 from ..model import Diagnostic
 from . import (
     WARM_LANGUAGES,
     DocumentResult,
     Finished,
+    Stale,
     _Pending,
     _read_stale,
     _record,
@@ -45,8 +46,11 @@ MIN_DOCUMENTS = 8
 #: Documents handed to a worker at a time: small enough to balance, large enough that
 #: the distinct texts of a chunk still share their compiles.
 MAX_CHUNK = 16
-
-Stale = tuple[int, Path, str]  # its place among the inputs, its path, its folder in OUTDIR
+#: Materials a worker's compile reads before it generates them (`compile_each`'s
+#: per_group): about a chunk's, so that a group asks for at most one chunk ahead (a worker
+#: must not sit on documents another could take), while generating and checking a group
+#: at a time costs less than a material at a time.
+GROUP_MATERIALS = MAX_CHUNK
 
 
 def workers_for(jobs: int | None, stale: int) -> int:
@@ -106,20 +110,21 @@ def _work(conn, root: Path, outdir: Path, targets: list[str], config: dict) -> N
                 return
             yield from chunk
 
+    outdir_run = depfile.as_run(outdir)
     while True:  # again after a bug, with the documents still to come
         runs, hits = _stage_runs(), cache.STATS["stage_hits"]
         pending: dict[int, _Pending] = {}
 
         def done(out, pending=pending) -> None:
             p = pending.pop(out.index)
-            res, notes = _record(p, out, config)
-            conn.send(("document", p.k, res, notes))
+            res, notes = _record(p, out, config, outdir_run)
+            conn.send(("document", p.stale.k, res, notes))
 
         try:
             notes = fxcompile.compile_each(
                 _read_stale(documents(), root, pending),
-                lambda n, _s, pending=pending: outdir / pending[n].rel, targets, done,
-                per_group=1)  # a document at a time: a group must not hoard chunks
+                lambda n, _s, pending=pending: outdir / pending[n].stale.rel, targets, done,
+                per_group=GROUP_MATERIALS)
         except Exception as exc:  # noqa: BLE001 - a bug: the parent reports it per document
             conn.send(("failed", f"{type(exc).__name__}: {exc}"))
             continue
@@ -189,7 +194,7 @@ class _Pool:
             w.conn.send(chunk)
         elif kind == "document":
             _, k, res, notes = msg
-            w.sent = [s for s in w.sent if s[0] != k]
+            w.sent = [s for s in w.sent if s.k != k]
             self.totals.doc_notes[k] = notes
             self.finished(k, res)
         elif kind == "failed":  # compile_each raised: what it had not finished
@@ -221,7 +226,7 @@ class _Pool:
             self._start()
 
     def _lost(self, docs: list[Stale], how: str) -> None:
-        for k, _path, rel in docs:
+        for k, _path, rel, _real in docs:
             d = make("error", "FXC090", f"internal error: the worker process building this "
                      f"document {how}; its output was not updated (the next build tries "
                      "again); please report it with this input", file=rel)
