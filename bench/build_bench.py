@@ -12,11 +12,14 @@ process (and each SPIR-V module through spirv-val); (b) the same stages through 
 one process per (target, stage kind), where glslc is installed (GLSL ES 1.00 stages are
 left out: glslc compiles no ES below 3.10); (c) `fxc build` cold, empty cache; (d) `fxc
 build` again, nothing changed; (e) cold with `-j 1` and with `-j` every core; (f) `fxc
-inspect` of the same inputs, the parse-and-resolve floor. Then one small document through
-`fxc compile`, cold and with its programs cached, against `fxc inspect` of it.
+inspect` of the same inputs, the parse-and-resolve floor; and two `fxc inspect` at once,
+which shows how much two processes really get of this machine (what bounds `-j`). Then
+one small document through `fxc compile`, cold and with its programs cached, against
+`fxc inspect` of it.
 
 Run: `.venv/bin/python bench/build_bench.py [--materials N] [--seed S] [--times 3]` (each fxc
-row is the median of `--times` runs). Not a test.
+row, and (b), is the median of `--times` runs, taken in rounds: one run of every row, then
+the next, so that the machine's drift falls on every row alike). Not a test.
 """
 
 from __future__ import annotations
@@ -24,6 +27,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import shlex
 import shutil
 import statistics
 import subprocess
@@ -107,12 +111,19 @@ def measure(argvs: list[list[str]], cwd: Path) -> dict:
         return json.loads(out.read_text())
 
 
-def median(make, times: int) -> dict:
-    """`make(k)` run `times` times (k = 0, 1...: each its own folders): the median wall
-    time and the highest peak memory. The machine is shared: one run can be 30% off."""
-    runs = [make(k) for k in range(times)]
-    return {"seconds": statistics.median(r["seconds"] for r in runs),
-            "peak_kib": max(r["peak_kib"] for r in runs), "rc": max(r["rc"] for r in runs)}
+def interleaved(rows: dict, times: int) -> dict[str, dict]:
+    """Each row `make(k)` run `times` times (k = 0, 1...: each its own folders), run k of
+    every row before run k + 1 of any: the machine is shared and its speed drifts by
+    tens of percent within a minute, so a row's runs taken together at one moment would
+    compare moments rather than commands. Per row: the median wall time, the highest
+    peak memory."""
+    runs: dict[str, list[dict]] = {name: [] for name in rows}
+    for k in range(times):
+        for name, make in rows.items():
+            runs[name].append(make(k))
+    return {name: {"seconds": statistics.median(r["seconds"] for r in rs),
+                   "peak_kib": max(r["peak_kib"] for r in rs),
+                   "rc": max(r["rc"] for r in rs)} for name, rs in runs.items()}
 
 
 def shaders_of(outdir: Path) -> list[Path]:
@@ -160,6 +171,12 @@ def glslc_commands(shaders: list[Path], tmp: Path) -> tuple[list[list[str]], int
     return cmds, sum(len(f) for f in groups.values()), skipped
 
 
+def two_at_once(argv: list[str]) -> list[str]:
+    """One command that runs `argv` twice at the same time and waits for both."""
+    one = shlex.join(argv)
+    return ["sh", "-c", f"{one} >/dev/null 2>&1 & {one} >/dev/null 2>&1 & wait"]
+
+
 def counts(outdir: Path) -> tuple[int, int, int]:
     """(materials, distinct programs, manifest bytes) over a build's output."""
     index = json.loads((outdir / "index.json").read_bytes())
@@ -190,15 +207,30 @@ def bench_set(title: str, name: str, docs: list[str], cwd: Path, tmp: Path,
         return lambda k: measure([[*FXC, "build", *docs, "-o", str(tmp / f"{out}{k}"),
                                    "--cache-dir", str(tmp / f"{cache}{k}"), *extra]], cwd)
 
-    inspect = median(lambda k: measure([[*FXC, "inspect", *docs]], cwd), times)
-    cold = median(build(f"{name}-out", f"{name}-cache"), times)
     out, cache = tmp / f"{name}-out0", tmp / f"{name}-cache0"
-    again = median(lambda k: measure([[*FXC, "build", *docs, "-o", str(out), "--cache-dir",
-                                       str(cache)]], cwd), times)
-    j1 = median(build(f"{name}-j1-", f"{name}-c1-", "-j", "1"), times)
-    jn = median(build(f"{name}-jn-", f"{name}-cn-", "-j", str(cores)), times)
-    warm = median(lambda k: measure([[*FXC, "build", *docs, "-o", str(tmp / f"{name}-w{k}"),
-                                      "--cache-dir", str(cache)]], cwd), times)
+    glslc: list = []  # its commands, made once the first cold build wrote the shaders
+
+    def with_glslc(k: int) -> dict:
+        if not glslc:
+            glslc.extend(glslc_commands(shaders_of(out), tmp / name))
+        return measure(glslc[0], cwd)
+
+    rows = {
+        "inspect": lambda k: measure([[*FXC, "inspect", *docs]], cwd),
+        "cold": build(f"{name}-out", f"{name}-cache"),
+        "again": lambda k: measure([[*FXC, "build", *docs, "-o", str(out), "--cache-dir",
+                                     str(cache)]], cwd),
+        "j1": build(f"{name}-j1-", f"{name}-c1-", "-j", "1"),
+        "jn": build(f"{name}-jn-", f"{name}-cn-", "-j", str(cores)),
+        "warm": lambda k: measure([[*FXC, "build", *docs, "-o", str(tmp / f"{name}-w{k}"),
+                                    "--cache-dir", str(cache)]], cwd),
+        "both": lambda k: measure([two_at_once([*FXC, "inspect", *docs])], cwd),
+    }
+    if shutil.which("glslc"):
+        rows["glslc"] = with_glslc
+    m = interleaved(rows, times)
+    inspect, cold, again, j1, jn, warm, both = (m[k] for k in (
+        "inspect", "cold", "again", "j1", "jn", "warm", "both"))
     shaders = shaders_of(out)
     tools = measure(tool_commands(shaders), cwd)
     materials, programs, size = counts(out)
@@ -213,14 +245,23 @@ def bench_set(title: str, name: str, docs: list[str], cwd: Path, tmp: Path,
     print(f"      -j 1 / -j {cores}: {j1['seconds'] / jn['seconds']:.2f}")
     print(row(f"(a) {len(shaders)} tool processes (glslangValidator/spirv-val)", tools,
               inspect))
-    if shutil.which("glslc"):
-        cmds, n, skipped = glslc_commands(shaders, tmp / name)
-        g = measure(cmds, cwd)
+    if "glslc" in m:
+        cmds, n, skipped = glslc
+        g = m["glslc"]
         print(row(f"(b) glslc, {len(cmds)} processes, {n} stages", g, inspect))
         print(f"      ({skipped} GLSL ES 1.00 stages left out: glslc has no ES < 3.10; "
               "rc != 0 means glslc refused some stages fxc's glslang accepts)")
+        beyond = cold["seconds"] - inspect["seconds"]
+        print(f"  compiling beyond parsing and resolving, (c) - (f): {beyond:.2f} s against "
+              f"(b)'s {g['seconds']:.2f} s ({beyond / g['seconds']:.2f}x; target: below 1)")
     else:
         print("  (b) skipped: glslc not installed (Debian 12: apt-get install glslc)")
+    print(f"  whole build (c) against (a): {tools['seconds'] / cold['seconds']:.1f}x faster "
+          "(target: 3x)")
+    print(row("    two `fxc inspect` at once (the machine)", both, inspect))
+    print("      two processes at once give here: "
+          f"{2 * inspect['seconds'] / both['seconds']:.2f}x the work of one in the same time "
+          "(2.00 where two cores are really free); -j's gain is bounded by it")
     print(f"  targets: cold/inspect {cold['seconds'] / inspect['seconds']:.2f} (<= 2), "
           f"cold mem/inspect mem {cold['peak_kib'] / inspect['peak_kib']:.2f} (<= 2), "
           f"no-change/inspect {again['seconds'] / inspect['seconds']:.2f} (<= 0.5)")
@@ -230,13 +271,15 @@ def small_document(tmp: Path) -> None:
     doc = REPO / "examples" / "spheres-1.4.1.dae"
     cwd = doc.parent
     print(f"\n== one small document: {doc.relative_to(REPO)} (median of 5) ==")
-    inspect = median(lambda k: measure([[*FXC, "inspect", doc.name]], cwd), 5)
-    cold = median(lambda k: measure([[*FXC, "compile", doc.name, "-o", str(tmp / f"s{k}"),
-                                      "--cache-dir", str(tmp / f"sc{k}")]], cwd), 5)
     measure([[*FXC, "compile", doc.name, "-o", str(tmp / "sw"), "--cache-dir",
               str(tmp / "swc")]], cwd)
-    warm = median(lambda k: measure([[*FXC, "compile", doc.name, "-o", str(tmp / f"w{k}"),
-                                      "--cache-dir", str(tmp / "swc")]], cwd), 5)
+    m = interleaved({
+        "inspect": lambda k: measure([[*FXC, "inspect", doc.name]], cwd),
+        "cold": lambda k: measure([[*FXC, "compile", doc.name, "-o", str(tmp / f"s{k}"),
+                                    "--cache-dir", str(tmp / f"sc{k}")]], cwd),
+        "warm": lambda k: measure([[*FXC, "compile", doc.name, "-o", str(tmp / f"w{k}"),
+                                    "--cache-dir", str(tmp / "swc")]], cwd)}, 5)
+    inspect, cold, warm = m["inspect"], m["cold"], m["warm"]
     print(row("fxc inspect", inspect))
     print(row("fxc compile, cold (empty cache)", cold, inspect) + "   (target <= 3x)")
     print(row("fxc compile, programs cached", warm, inspect) + "   (target <= 2x)")
