@@ -9,8 +9,9 @@ high-water mark of the whole benchmark), for two input sets:
 
 Steps per set: (a) each distinct stage fxc emitted through its own glslangValidator
 process (and each SPIR-V module through spirv-val); (b) the same stages through `glslc`,
-one process per (target, stage kind), where glslc is installed (GLSL ES 1.00 stages are
-left out: glslc compiles no ES below 3.10); (c) `fxc build` cold, empty cache; (d) `fxc
+one process per (target, stage kind), where glslc is installed; glslc compiles no ES
+below 3.10, so the GLSL ES 1.00 stages go through one glslangValidator per stage kind
+(printed apart and with the rest: the target compares the same stages); (c) `fxc build` cold, empty cache; (d) `fxc
 build` again, nothing changed; (e) cold with `-j 1` and with `-j` every core; (f) `fxc
 inspect` of the same inputs, the parse-and-resolve floor; and two `fxc inspect` at once,
 which shows how much two processes really get of this machine (what bounds `-j`). Then
@@ -147,18 +148,22 @@ def tool_commands(shaders: list[Path]) -> list[list[str]]:
     return cmds
 
 
-def glslc_commands(shaders: list[Path], tmp: Path) -> tuple[list[list[str]], int, int]:
-    """One glslc per (target, stage kind); (commands, stages given, ES stages left out)."""
+def glslc_commands(shaders: list[Path], tmp: Path
+                   ) -> tuple[list[list[str]], int, list[list[str]], int]:
+    """One glslc per (target, stage kind), and for the GLSL ES 1.00 stages glslc cannot
+    take one glslangValidator per stage kind (it compiles each file given as a unit of its
+    own): (glslc commands, their stages, glslangValidator commands, their stages)."""
     groups: dict[tuple[str, str], list[str]] = {}
-    skipped = 0
+    es: dict[str, list[str]] = {}
     for p in shaders:
         if p.suffix == ".spv":
             continue
         target, ext = p.name.split(".")[1], p.suffix[1:]
         if target == "gles2":
-            skipped += 1
+            es.setdefault(ext, []).append(str(p))
             continue
         groups.setdefault((target, ext), []).append(str(p))
+    es_cmds = [["glslangValidator", *files] for _ext, files in sorted(es.items())]
     cmds = []
     for (target, ext), files in sorted(groups.items()):
         env = "vulkan1.0" if target == "vulkan" else "opengl"
@@ -168,7 +173,7 @@ def glslc_commands(shaders: list[Path], tmp: Path) -> tuple[list[list[str]], int
         cmds.append(["sh", "-c", f"cd {folder} && glslc --target-env={env} -fshader-stage="
                      f"{'vertex' if ext == 'vert' else 'fragment'} -fauto-bind-uniforms "
                      f"-fauto-map-locations -c " + " ".join(files)])
-    return cmds, sum(len(f) for f in groups.values()), skipped
+    return cmds, sum(len(f) for f in groups.values()), es_cmds, sum(len(f) for f in es.values())
 
 
 def two_at_once(argv: list[str]) -> list[str]:
@@ -210,10 +215,10 @@ def bench_set(title: str, name: str, docs: list[str], cwd: Path, tmp: Path,
     out, cache = tmp / f"{name}-out0", tmp / f"{name}-cache0"
     glslc: list = []  # its commands, made once the first cold build wrote the shaders
 
-    def with_glslc(k: int) -> dict:
+    def with_glslc(k: int, es: bool = False) -> dict:
         if not glslc:
             glslc.extend(glslc_commands(shaders_of(out), tmp / name))
-        return measure(glslc[0], cwd)
+        return measure(glslc[0] + (glslc[2] if es else []), cwd)
 
     rows = {
         "inspect": lambda k: measure([[*FXC, "inspect", *docs]], cwd),
@@ -228,6 +233,7 @@ def bench_set(title: str, name: str, docs: list[str], cwd: Path, tmp: Path,
     }
     if shutil.which("glslc"):
         rows["glslc"] = with_glslc
+        rows["glslc+es"] = lambda k: with_glslc(k, es=True)
     m = interleaved(rows, times)
     inspect, cold, again, j1, jn, warm, both = (m[k] for k in (
         "inspect", "cold", "again", "j1", "jn", "warm", "both"))
@@ -246,14 +252,17 @@ def bench_set(title: str, name: str, docs: list[str], cwd: Path, tmp: Path,
     print(row(f"(a) {len(shaders)} tool processes (glslangValidator/spirv-val)", tools,
               inspect))
     if "glslc" in m:
-        cmds, n, skipped = glslc
-        g = m["glslc"]
+        cmds, n, es_cmds, n_es = glslc
+        g, all_stages = m["glslc"], m["glslc+es"]
         print(row(f"(b) glslc, {len(cmds)} processes, {n} stages", g, inspect))
-        print(f"      ({skipped} GLSL ES 1.00 stages left out: glslc has no ES < 3.10; "
-              "rc != 0 means glslc refused some stages fxc's glslang accepts)")
+        print(row(f"    and the {n_es} GLSL ES 1.00 stages glslc has no ES < 3.10 for: "
+                  f"{len(es_cmds)} glslangValidator", all_stages, inspect))
+        print("      (rc != 0 means a tool refused some stages fxc's glslang accepts)")
         beyond = cold["seconds"] - inspect["seconds"]
         print(f"  compiling beyond parsing and resolving, (c) - (f): {beyond:.2f} s against "
-              f"(b)'s {g['seconds']:.2f} s ({beyond / g['seconds']:.2f}x; target: below 1)")
+              f"(b)'s {all_stages['seconds']:.2f} s for the same {n + n_es} stages "
+              f"({beyond / all_stages['seconds']:.2f}x; target: below 1), "
+              f"{g['seconds']:.2f} s for glslc's {n} ({beyond / g['seconds']:.2f}x)")
     else:
         print("  (b) skipped: glslc not installed (Debian 12: apt-get install glslc)")
     print(f"  whole build (c) against (a): {tools['seconds'] / cold['seconds']:.1f}x faster "
