@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import io
 import json
 import os
 import shutil
@@ -238,6 +239,31 @@ def test_progress_on_a_terminal_is_one_line(tree: Path) -> None:
     assert proc.returncode == 0
     assert f"[{len(ALL)}/{len(ALL)}]" in text and "\r" in text and "doc/s" in text
     assert text.rstrip().splitlines()[-1].lstrip("\r ").startswith("fxc build:")
+
+
+def test_progress_elsewhere_is_a_plain_line_now_and_then(tree: Path, capsys,
+                                                         monkeypatch) -> None:
+    """Not on a terminal (a CI log): a plain line with the counts at most every
+    PLAIN_EVERY seconds, none for the last document (the summary follows), none at all in a
+    build shorter than that."""
+    from fxc.build import cli as build_cli
+
+    run_build()
+    quiet = capsys.readouterr().err.splitlines()
+    assert not any("doc/s" in line for line in quiet) and quiet[-1].startswith("fxc build:")
+    monkeypatch.setattr(build_cli, "PLAIN_EVERY", 0.0)  # a line at every document
+    assert main(["build", "assets", "-o", "out2", "--no-cache", "-j", "1"]) == 0
+    lines = [line for line in capsys.readouterr().err.splitlines() if "doc/s" in line]
+    n = len(ALL)
+    assert [line.split()[2] for line in lines] == [f"[{k}/{n}]" for k in range(1, n)]
+    assert all(line.startswith("fxc build: [") and "\r" not in line and " rebuilt  assets/"
+               in line for line in lines), lines
+    stream = io.StringIO()  # the same, driven by hand: `every` apart
+    progress = build_cli._Progress(stream, every=3600.0)
+    doc = fxbuild.DocumentResult("a.dae", "a.dae/manifest.json", True, 1, (), ())
+    for k in range(1, 4):
+        progress(k, 5, doc)
+    assert stream.getvalue() == ""
 
 
 def test_a_deleted_output_is_written_again(tree: Path, capsys) -> None:

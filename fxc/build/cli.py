@@ -1,8 +1,10 @@
 """`fxc build`'s command line, and the cache options `fxc compile` (and `fxc lint`) share.
 
 Progress: on a terminal, one line rewritten with `\\r` (documents done of all, rate, how
-many rebuilt, the current file); otherwise nothing but the diagnostics and the summary,
-because a CI log of ten thousand documents wants the problems, not a line per document.
+many rebuilt, the current file). Elsewhere (a CI log, a pipe) a plain line of the same
+counts at most every `PLAIN_EVERY` seconds, so a long build shows it is alive and how far
+it got, while a CI log of ten thousand documents still holds the problems rather than a
+line per document; a build shorter than that prints only the diagnostics and the summary.
 """
 
 from __future__ import annotations
@@ -55,30 +57,41 @@ def _jobs(value: str) -> int:
     return parse(value)
 
 
-class _Progress:
-    """The one-line terminal display; silent when stderr is not a terminal."""
+#: Seconds between two plain progress lines when stderr is not a terminal.
+PLAIN_EVERY = 10.0
 
-    def __init__(self) -> None:
-        self.tty = sys.stderr.isatty()
-        self.start = time.perf_counter()
+
+class _Progress:
+    """The one-line terminal display, or plain lines now and then (`PLAIN_EVERY`)."""
+
+    def __init__(self, stream=None, every: float | None = None) -> None:
+        self.stream = stream or sys.stderr
+        self.tty = self.stream.isatty()
+        self.start = self.last = time.perf_counter()
+        self.every = PLAIN_EVERY if every is None else every
         self.rebuilt = 0
         self.shown = False
 
     def __call__(self, done: int, total: int, doc: DocumentResult) -> None:
         self.rebuilt += doc.rebuilt
-        if not self.tty:
+        now = time.perf_counter()
+        line = (f"[{done}/{total}] {done / max(now - self.start, 1e-9):.1f} doc/s, "
+                f"{self.rebuilt} rebuilt  {doc.source}")
+        if self.tty:
+            width = shutil.get_terminal_size((80, 20)).columns - 1
+            self.stream.write("\r" + line[:width].ljust(width))
+            self.shown = True
+        elif now - self.last >= self.every and done < total:  # the summary says the end
+            self.stream.write(f"fxc build: {line}\n")
+            self.last = now
+        else:
             return
-        rate = done / max(time.perf_counter() - self.start, 1e-9)
-        width = shutil.get_terminal_size((80, 20)).columns - 1
-        line = f"[{done}/{total}] {rate:.1f} doc/s, {self.rebuilt} rebuilt  {doc.source}"
-        sys.stderr.write("\r" + line[:width].ljust(width))
-        sys.stderr.flush()
-        self.shown = True
+        self.stream.flush()
 
     def clear(self) -> None:
         if self.shown:
             width = shutil.get_terminal_size((80, 20)).columns - 1
-            sys.stderr.write("\r" + " " * width + "\r")
+            self.stream.write("\r" + " " * width + "\r")
 
 
 def summary(result: BuildResult) -> str:
