@@ -11,10 +11,11 @@ Steps per set: (a) each distinct stage fxc emitted through its own glslangValida
 process (and each SPIR-V module through spirv-val); (b) the same stages through `glslc`,
 one process per (target, stage kind), where glslc is installed; glslc compiles no ES
 below 3.10, so the GLSL ES 1.00 stages go through one glslangValidator per stage kind
-(printed apart and with the rest: the target compares the same stages); (c) `fxc build` cold, empty cache; (d) `fxc
-build` again, nothing changed; (e) cold with `-j 1` and with `-j` every core; (f) `fxc
-inspect` of the same inputs, the parse-and-resolve floor; and two `fxc inspect` at once,
-which shows how much two processes really get of this machine (what bounds `-j`). Then
+(printed apart and with the rest: the target compares the same stages); (c) `fxc build`
+cold, empty cache; (d) `fxc build` again, nothing changed; (e) cold with `-j 1` and with
+`-j` every core; (f) `fxc inspect` of the same inputs, the parse-and-resolve floor; and
+two `fxc inspect` at once, which shows how much two processes really get of this machine
+(what bounds `-j`). Then
 one small document through `fxc compile`, cold and with its programs cached, against
 `fxc inspect` of it.
 
@@ -43,7 +44,7 @@ from library import write_library  # noqa: E402
 
 from corpus import all_documents, corpus_dir  # noqa: E402  (the tests' one unpacker)
 
-FXC = [sys.executable, "-m", "fxc.cli"]
+FXC = [sys.executable, "-m", "fxc"]  # what the `fxc` command runs (fxc.__main__)
 _WRAP = """
 import json, os, resource, subprocess, sys, threading, time
 

@@ -268,16 +268,16 @@ def main(argv: list[str] | None = None) -> int:
 
 
 def run() -> None:
-    """The `fxc` command: `main()`, then exit, without waiting for a glslang warm-up
-    (`glslang.warm_up`) still building tables that nothing needed (all cached). `os._exit`
-    after the streams are flushed, as the warm-up must not be running while the process
-    tears down glslang's static objects; every output is already whole (written
-    atomically). Python callers of `main()` keep the ordinary exit, which waits; so does
-    the command under FXC_WARM_UP=0 (no warm-up), for a profiler or coverage of it, whose
-    data an `os._exit` would lose."""
+    """`main()`, then exit, without waiting for a glslang warm-up (`fxc.glslang_warm`)
+    still building tables that nothing needed (all cached). `os._exit` after the streams
+    are flushed, as the warm-up must not be running while the process tears down glslang's
+    static objects; every output is already whole (written atomically). Python callers of
+    `main()` keep the ordinary exit, which waits; so does the command under FXC_WARM_UP=0
+    (no warm-up), for a profiler or coverage of it, whose data an `os._exit` would lose.
+    The `fxc` command is `fxc.__main__.run`, which starts the warm-up first."""
     rc = main()
-    glslang = sys.modules.get("fxc.glslang")  # not imported by `inspect`
-    if glslang is not None and glslang.warming():
+    warm = sys.modules.get("fxc.glslang_warm")  # not imported by `inspect`
+    if warm is not None and warm.warming():
         for stream in (sys.stdout, sys.stderr):
             try:
                 stream.flush()

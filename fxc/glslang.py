@@ -40,7 +40,7 @@ import tempfile
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 
-from . import cache, limits
+from . import cache, glslang_warm, limits
 from .diagnostics import make
 from .model import Diagnostic
 
@@ -188,7 +188,7 @@ def clear_cache() -> None:
 
 # --------------------------------------------------------------------------- backends
 
-ENV_BACKEND = "FXC_GLSLANG"  # cli | native; unset or anything else: native when built
+ENV_BACKEND = glslang_warm.ENV_BACKEND  # cli | native; unset or anything else: native
 _native_state: list = []  # [module or None, why it did not import]
 
 
@@ -262,12 +262,6 @@ def _native_missing(file: str | None = None) -> Diagnostic:
                 "'native', to fall back to glslangValidator)", file=file)
 
 
-# glslang's EShClient / EShTargetClientVersion / EShTargetLanguageVersion values for the
-# --target-env values fxc's profiles may name (ShaderLang.h, glslang 12)
-_VULKAN_ENVS = {"vulkan1.0": (1 << 22, 1 << 16), "vulkan1.1": ((1 << 22) | (1 << 12), 0x10300),
-                "vulkan1.2": ((1 << 22) | (2 << 12), 0x10500),
-                "vulkan1.3": ((1 << 22) | (3 << 12), 0x10600)}
-_CLIENT_VULKAN = 1  # EShClientVulkan
 # Longer texts go to glslangValidator: glslang recurses once per level of the syntax tree,
 # and a text of this many characters cannot nest deeper than the 512 MiB stack the
 # extension compiles on (native/glslang_ext.cpp says why); a longer one could, and would
@@ -276,32 +270,11 @@ NATIVE_MAX_TEXT = 1 << 18
 _REFLECT_ALL_BLOCK_VARIABLES = 1 << 4  # EShReflectionAllBlockVariables
 
 
-def _native_options(args: tuple[str, ...]) -> tuple[int, int, int] | None:
-    """(client, client version, SPIR-V version) for glslangValidator `args`, or None when
-    they ask for something the extension does not do (that job then runs the CLI)."""
-    if not args:
-        return 0, 0, 0
-    vulkan, env = False, "vulkan1.0"
-    it = iter(args)
-    for a in it:
-        if a == "-V":
-            vulkan = True
-        elif a == "--target-env":
-            env = next(it, "")
-            if env not in _VULKAN_ENVS:
-                return None
-        else:
-            return None
-    if not vulkan:
-        return None
-    return (_CLIENT_VULKAN, *_VULKAN_ENVS[env])
+_native_options = glslang_warm.native_options
 
 
 def _workers_default() -> int:
-    try:
-        return len(os.sched_getaffinity(0)) or 1
-    except (AttributeError, OSError):
-        return os.cpu_count() or 1
+    return glslang_warm.cpus()
 
 
 WORKERS: int | None = None  # `fxc compile -j N`; None: the CPU count (see `prefetch`)
@@ -903,67 +876,22 @@ def link_program(vertex: str, fragment: str, target) -> tuple[bool, list[Diagnos
 
 
 # --- warm-up: glslang's built-in symbol tables, built while Python reads the documents
-_WARM_BODY = "void main() { gl_Position = vec4(0.0); }\n"
-#: FXC_WARM_UP=0: no warm-up thread, so the `fxc` command always exits through Python's
-#: own shutdown (a profiler or coverage run of it keeps its data; see fxc.cli.run).
-ENV_WARM_UP = "FXC_WARM_UP"
-_warming: list = []
+ENV_WARM_UP = glslang_warm.ENV_WARM_UP
 
 
 def warm_up(targets, languages: tuple[str, ...] = ()) -> None:
     """Build glslang's built-in symbol tables for `targets` (Targets or names), and for
     the desktop GLSL of each `#version` line of `languages`, on a thread of their own,
-    now, once per process.
-
-    Why: the first compile of a GLSL version builds them, 40-120 ms each (Vulkan's
-    SPIR-V 4.50 the most), which is most of what compiling one small document costs;
-    glslang does it in C++ with the GIL released, so started before the documents are read
-    it overlaps reading, resolving and generating on another core. Nothing is cached or
-    reported. Native backend and two cores or more only. The thread is joined at exit, as
-    glslang must not be running while the process tears down its static objects; the
-    `fxc` command does not wait for it (`fxc.cli.run`): when every stage was cached, the
-    tables were never needed. A process that forks after it (`fxc build`'s workers) hands
-    the tables built to its children.
-    """
-    if _warming or backend() != "native" or _workers_default() < 2 or \
-            os.environ.get(ENV_WARM_UP, "").strip() == "0":
-        return
-    from .targets import load_target
-
-    jobs = []
-    for target in targets:
-        t = load_target(target) if isinstance(target, str) else target
-        opts = _native_options(t.glslang_args)
-        if opts is not None:
-            jobs.append((f"{t.version_line}\n{_WARM_BODY}", opts, t.spirv))
-    jobs += [(f"{line}\n{_WARM_BODY}", (0, 0, 0), False) for line in languages]
-    if not jobs:
-        return
-    import atexit
-    import threading
-
-    mod = _native_module()
-
-    def run() -> None:
-        for text, opts, spirv in jobs:  # not through _glslang_native: not a counted run
-            try:
-                mod.compile([("warm-up.vert", STAGES["vertex"], text)], *opts, -1, spirv)
-            except (RuntimeError, ValueError):
-                return
-
-    thread = threading.Thread(target=run, name="fxc-glslang-warm-up", daemon=True)
-    thread.start()
-    _warming.append(thread)
-    atexit.register(thread.join)
+    now, once per process (`fxc.glslang_warm.start`, which says why)."""
+    glslang_warm.start(targets, languages)
 
 
 def warming() -> bool:
     """Whether a warm-up is still building glslang's tables."""
-    return any(thread.is_alive() for thread in _warming)
+    return glslang_warm.warming()
 
 
 def warmed() -> None:
     """Wait for a warm-up still running: before a fork (a child must not inherit glslang's
     lock held by a thread it does not have)."""
-    for thread in _warming:
-        thread.join()
+    glslang_warm.wait()

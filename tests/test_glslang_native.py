@@ -17,7 +17,8 @@ from pathlib import Path
 
 import pytest
 
-from fxc import glslang
+from fxc import build as fxbuild
+from fxc import glslang, glslang_warm
 from fxc.compile import compile_materials
 from fxc.pipeline import resolve_files
 
@@ -304,31 +305,55 @@ def test_warm_up_counts_and_caches_nothing(monkeypatch, tmp_path: Path) -> None:
     (in memory or on disk), and it runs once per process at most."""
     from fxc import cache
 
-    monkeypatch.setattr(glslang, "_warming", [])
-    monkeypatch.setattr(glslang, "_workers_default", lambda: 2)
+    monkeypatch.setattr(glslang_warm, "_threads", [])
+    monkeypatch.setattr(glslang_warm, "cpus", lambda: 2)
     runs = dict(glslang.RUNS)
     glslang.clear_cache()
     with cache.using(tmp_path / "cache"):
         glslang.warm_up(TARGETS)
-        assert len(glslang._warming) == 1
+        assert len(glslang_warm._threads) == 1
         glslang.warm_up(TARGETS)  # once
-        assert len(glslang._warming) == 1
+        assert len(glslang_warm._threads) == 1
         glslang.warmed()
         assert not glslang.warming()
     assert glslang.RUNS == runs
     assert not (tmp_path / "cache").exists()
 
 
+def test_the_command_warms_up_for_what_it_compiles(tmp_path: Path) -> None:
+    """`fxc.__main__` starts the warm-up from the raw arguments (glslang_warm.command_plan)
+    for the commands that compile and their targets, a build only into an OUTDIR without an
+    index (as fxc.build decides), and never for help, other commands or a usage error."""
+    plan = glslang_warm.command_plan
+    every = tuple(TARGETS)
+    assert plan(["compile", "a.dae", "-o", "out"]) == (every, ())
+    assert plan(["lint", "a.dae", "--target", "gles2"]) == (("gles2",), ())
+    assert plan(["compile", "a.dae", "--target=vulkan", "--target", "glsl"]) == \
+        (("vulkan", "glsl"), ())
+    out = tmp_path / "out"
+    assert plan(["build", "assets", "-o", str(out)]) == (every, glslang_warm.BUILD_LANGUAGES)
+    assert plan(["build", "assets", f"--output={out}", "--target", "glsl"]) == \
+        (("glsl",), glslang_warm.BUILD_LANGUAGES)
+    out.mkdir()
+    (out / fxbuild.INDEX).write_text("{}")  # built before: its stages are likely cached
+    assert plan(["build", "assets", f"-o{out}"]) is None
+    for argv in ([], ["inspect", "a.dae"], ["preview", "a.dae"], ["--version"],
+                 ["compile", "--help"], ["compile", "a.dae", "--target", "metal"],
+                 ["build", "assets"]):
+        assert plan(argv) is None, argv
+
+
 def test_fxc_command_exits_with_a_warm_up_running(tmp_path: Path) -> None:
     """`fxc compile` of a document whose stages are all cached need not wait for the
-    warm-up (fxc.cli.run leaves with os._exit once the streams are flushed): its output,
+    warm-up (`fxc.__main__` starts it first; fxc.cli.run leaves with os._exit once the
+    streams are flushed): its output,
     messages and exit status are those of the cold run, which needed the tables."""
     doc = REPO / "examples" / "spheres-1.4.1.dae"
     env = {**os.environ, "FXC_CACHE_DIR": str(tmp_path / "cache")}
     runs = []
     for k in range(2):  # cold, then every stage cached
         runs.append(subprocess.run(
-            [sys.executable, "-m", "fxc.cli", "compile", str(doc), "-o", str(tmp_path / f"o{k}")],
+            [sys.executable, "-m", "fxc", "compile", str(doc), "-o", str(tmp_path / f"o{k}")],
             capture_output=True, env=env, cwd=REPO, check=False))
     assert [r.returncode for r in runs] == [0, 0]
     assert runs[0].stderr.replace(b"o0", b"o1") == runs[1].stderr

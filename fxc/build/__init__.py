@@ -39,7 +39,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, NamedTuple
 
-from .. import __version__, cache, depfile, glslang
+from .. import __version__, cache, depfile, glslang, glslang_warm
 from ..diagnostics import strict as strict_diags
 from ..model import Diagnostic, ResolvedDocument
 
@@ -51,12 +51,12 @@ if TYPE_CHECKING:
 # command line is parsed: `fxc inspect` must not pay for them.
 
 STATE = ".fxc-build.json"
-INDEX = "index.json"
+INDEX = glslang_warm.BUILD_INDEX  # "index.json" (the `fxc` command's warm-up checks it too)
 STATE_VERSION = 2
 RACY_NS = 2_000_000_000  # a file changed this close to when its fingerprint was taken
 #: Besides the targets', the GLSL whose glslang tables a build makes before it reads: 1.10,
 #: a profile_GLSL text's language when it has no #version (`glslang.warm_up`).
-WARM_LANGUAGES = ("#version 110",)
+WARM_LANGUAGES = glslang_warm.BUILD_LANGUAGES
 
 
 @dataclass(frozen=True)

@@ -1,0 +1,175 @@
+"""glslang's built-in symbol tables, built on a thread before the first compile needs them.
+
+The first compile of a GLSL version builds its tables: about 0.2 s for fxc's three targets,
+Vulkan's SPIR-V 4.50 most of it (`fxc.glslang` has the numbers). That is the longest step
+of a cold `fxc compile` of a small document, and glslang does it in C++ with the GIL
+released, so it can overlap Python reading, resolving and generating on another core.
+
+Why a module of its own, importing only the target profiles and the native module: the
+`fxc` command (`fxc.__main__`) starts the warm-up first thing, from its raw arguments
+(`for_command`), before the rest of fxc loads (the model, lxml, Jinja2: 0.1-0.3 s that
+the tables are then built alongside). `fxc.glslang.warm_up` is the same start for Python
+callers and for the commands themselves (a second start is a no-op).
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Iterable, Sequence
+from pathlib import Path
+
+#: FXC_WARM_UP=0: no warm-up thread, so the `fxc` command always exits through Python's
+#: own shutdown (a profiler or coverage run of it keeps its data; see fxc.cli.run).
+ENV_WARM_UP = "FXC_WARM_UP"
+ENV_BACKEND = "FXC_GLSLANG"  # cli | native; unset or anything else: native when built
+BODY = "void main() { gl_Position = vec4(0.0); }\n"
+#: Besides the targets', the GLSL whose tables a build makes before it reads: 1.10, a
+#: profile_GLSL text's language when it has no #version.
+BUILD_LANGUAGES = ("#version 110",)
+#: What `fxc build` writes last in OUTDIR: where it is missing, the build is a first one
+#: and its stages are likely not cached (`fxc.build` warms up then, and only then).
+BUILD_INDEX = "index.json"
+
+_threads: list = []
+
+# glslang's EShClient / EShTargetClientVersion / EShTargetLanguageVersion values for the
+# --target-env values fxc's profiles may name (ShaderLang.h, glslang 12)
+_VULKAN_ENVS = {"vulkan1.0": (1 << 22, 1 << 16), "vulkan1.1": ((1 << 22) | (1 << 12), 0x10300),
+                "vulkan1.2": ((1 << 22) | (2 << 12), 0x10500),
+                "vulkan1.3": ((1 << 22) | (3 << 12), 0x10600)}
+_CLIENT_VULKAN = 1  # EShClientVulkan
+
+
+def native_options(args: Sequence[str]) -> tuple[int, int, int] | None:
+    """(client, client version, SPIR-V version) for glslangValidator `args`, or None when
+    they ask for something the extension does not do (that job then runs the CLI)."""
+    if not args:
+        return 0, 0, 0
+    vulkan, env = False, "vulkan1.0"
+    it = iter(args)
+    for a in it:
+        if a == "-V":
+            vulkan = True
+        elif a == "--target-env":
+            env = next(it, "")
+            if env not in _VULKAN_ENVS:
+                return None
+        else:
+            return None
+    if not vulkan:
+        return None
+    return (_CLIENT_VULKAN, *_VULKAN_ENVS[env])
+
+
+def cpus() -> int:
+    try:
+        return len(os.sched_getaffinity(0)) or 1
+    except (AttributeError, OSError):
+        return os.cpu_count() or 1
+
+
+def _native_module():
+    if os.environ.get(ENV_BACKEND, "").strip().lower() == "cli":
+        return None  # the tool processes build their own tables
+    try:
+        from . import _glslang  # type: ignore[attr-defined]
+    except ImportError:
+        return None
+    return _glslang
+
+
+def start(targets: Iterable, languages: Sequence[str] = ()) -> None:
+    """Build the tables of `targets` (Targets or names) and of the desktop GLSL of each
+    `#version` line of `languages` on a thread of their own, now, once per process.
+
+    Nothing is cached or reported. Native backend and two cores or more only. The thread
+    is joined at exit, as glslang must not be running while the process tears down its
+    static objects; the `fxc` command does not wait for it (`fxc.cli.run`): when every
+    stage was cached, the tables were never needed. A process that forks after it
+    (`fxc build`'s workers, after `wait`) hands the tables built to its children."""
+    if _threads or os.environ.get(ENV_WARM_UP, "").strip() == "0" or cpus() < 2:
+        return
+    mod = _native_module()
+    if mod is None:
+        return
+    from .targets import load_target
+
+    jobs = []
+    for target in targets:
+        t = load_target(target) if isinstance(target, str) else target
+        opts = native_options(t.glslang_args)
+        if opts is not None:
+            jobs.append((f"{t.version_line}\n{BODY}", opts, t.spirv))
+    jobs += [(f"{line}\n{BODY}", (0, 0, 0), False) for line in languages]
+    if not jobs:
+        return
+    import atexit
+    import threading
+
+    def run() -> None:
+        for text, opts, spirv in jobs:  # not through fxc.glslang: not a counted run
+            try:
+                mod.compile([("warm-up.vert", "vert", text)], *opts, -1, spirv)
+            except (RuntimeError, ValueError):
+                return
+
+    thread = threading.Thread(target=run, name="fxc-glslang-warm-up", daemon=True)
+    thread.start()
+    _threads.append(thread)
+    atexit.register(thread.join)
+
+
+def warming() -> bool:
+    """Whether a warm-up is still building glslang's tables."""
+    return any(thread.is_alive() for thread in _threads)
+
+
+def wait() -> None:
+    """Wait for a warm-up still running: before a fork (a child must not inherit glslang's
+    lock held by a thread it does not have)."""
+    for thread in _threads:
+        thread.join()
+
+
+_COMPILING = ("compile", "lint", "build")
+
+
+def command_plan(argv: Sequence[str]) -> tuple[tuple[str, ...], tuple[str, ...]] | None:
+    """(targets, languages) to warm up for an `fxc` command line, or None: the commands
+    that compile (compile, lint, build), their `--target`s (default: every target), and
+    for a build only when OUTDIR has no index yet, as `fxc.build.build` decides. Read from
+    the raw arguments, before argparse (which needs the rest of fxc): anything this does not
+    understand warms up all targets or nothing; the command parses it properly anyway."""
+    if not argv or argv[0] not in _COMPILING or any(a in ("-h", "--help") for a in argv):
+        return None
+    targets: list[str] = []
+    output: str | None = None
+    it = iter(argv[1:])
+    for a in it:
+        if a == "--":
+            break
+        if a == "--target" or a.startswith("--target="):
+            targets.append(a.partition("=")[2] if "=" in a else next(it, ""))
+        elif a in ("-o", "--output"):
+            output = next(it, None)
+        elif a.startswith("--output="):
+            output = a.partition("=")[2]
+        elif a.startswith("-o") and len(a) > 2:
+            output = a[2:]
+    from .targets import TARGET_NAMES
+
+    if any(t not in TARGET_NAMES for t in targets):
+        return None  # a usage error, which argparse reports
+    chosen = tuple(dict.fromkeys(targets)) or TARGET_NAMES
+    if argv[0] != "build":
+        return chosen, ()
+    if not output or (Path(output) / BUILD_INDEX).exists():
+        return None
+    return chosen, BUILD_LANGUAGES
+
+
+def for_command(argv: Sequence[str]) -> None:
+    """`start` for an `fxc` command line that compiles (`command_plan`)."""
+    plan = command_plan(argv)
+    if plan is not None:
+        start(*plan)
