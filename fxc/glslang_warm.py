@@ -156,16 +156,14 @@ def command_plan(argv: Sequence[str]) -> tuple[tuple[str, ...], tuple[str, ...]]
             output = a.partition("=")[2]
         elif a.startswith("-o") and len(a) > 2:
             output = a[2:]
+    if argv[0] == "build" and (not output or (Path(output) / BUILD_INDEX).exists()):
+        return None  # checked first: a no-change build needs no target profile loaded
     from .targets import TARGET_NAMES
 
     if any(t not in TARGET_NAMES for t in targets):
         return None  # a usage error, which argparse reports
     chosen = tuple(dict.fromkeys(targets)) or TARGET_NAMES
-    if argv[0] != "build":
-        return chosen, ()
-    if not output or (Path(output) / BUILD_INDEX).exists():
-        return None
-    return chosen, BUILD_LANGUAGES
+    return chosen, BUILD_LANGUAGES if argv[0] == "build" else ()
 
 
 def for_command(argv: Sequence[str]) -> None:

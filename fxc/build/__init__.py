@@ -179,8 +179,9 @@ def _fresh(state: dict | None, config: dict, source: Path, folder: Path) -> bool
     taken = state.get("taken_ns", 0)
     if not all(_unchanged(d, taken) for d in deps):
         return False
-    if not all(os.path.isfile(folder / rel) for rel in ("manifest.json", "manifest.json.d",
-                                                        *state.get("outputs", ()))):
+    here = str(folder)  # joined as text: a no-change build checks thousands of files
+    if not all(os.path.isfile(f"{here}/{rel}") for rel in ("manifest.json", "manifest.json.d",
+                                                           *state.get("outputs", ()))):
         return False  # an output was deleted: write it again
     return not any(os.path.lexists(p) for p in state.get("missing", ()))
 
@@ -325,6 +326,7 @@ def build(inputs: Sequence[Path], outdir: Path, root: Path,
         if progress is not None:
             progress(len(results), len(inputs), res)
 
+    had_outdir = outdir.exists()  # else no earlier build left trees to forget
     if not (outdir / INDEX).exists():  # a first build here: its stages are likely new
         glslang.warm_up(targets, languages=WARM_LANGUAGES)  # overlaps the scan below
     stale, new, folders = _scan(inputs, outdir, root, config, finished)
@@ -343,7 +345,8 @@ def build(inputs: Sequence[Path], outdir: Path, root: Path,
                 glslang.warm_up(targets, languages=WARM_LANGUAGES)
             _build_here(stale, root, outdir, list(targets), config, finished, notes)
     results_list = [results[k] for k in sorted(results)]
-    _forget_deleted(outdir, folders)
+    if had_outdir:
+        _forget_deleted(outdir, folders)
     remove_stale(outdir)  # a killed build's index temporary (document folders: compile's)
     write_atomic(outdir / INDEX, _index(results_list))
     return BuildResult(tuple(results_list), _stage_runs() - runs0 + in_workers[0],
@@ -396,7 +399,7 @@ def _forget_deleted(outdir: Path, kept: set[Path]) -> None:
     """Remove the output tree of every document an earlier build made whose source file is
     gone (not merely left out of this build's inputs: a partial build keeps the rest).
     Only files fxc wrote are removed, and folders only when that leaves them empty."""
-    for state_path in sorted(outdir.rglob(STATE)):  # listed before anything is removed
+    for state_path in _states_under(outdir):  # listed before anything is removed
         folder = state_path.parent
         state = _read_state(state_path)
         if folder in kept or state is None or not state.get("deps"):
@@ -414,6 +417,12 @@ def _forget_deleted(outdir: Path, kept: set[Path]) -> None:
                 d.rmdir()
             except OSError:
                 pass
+
+
+def _states_under(outdir: Path) -> list[Path]:
+    """Every document state file in OUTDIR, sorted (os.walk: a third of Path.rglob's time
+    on a tree of a thousand folders, which a no-change build walks)."""
+    return sorted(Path(top) / STATE for top, _dirs, files in os.walk(outdir) if STATE in files)
 
 
 def _stage_runs() -> int:
