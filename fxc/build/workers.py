@@ -46,11 +46,6 @@ MIN_DOCUMENTS = 8
 #: Documents handed to a worker at a time: small enough to balance, large enough that
 #: the distinct texts of a chunk still share their compiles.
 MAX_CHUNK = 16
-#: Materials a worker's compile reads before it generates them (`compile_each`'s
-#: per_group): about a chunk's, so that a group asks for at most one chunk ahead (a worker
-#: must not sit on documents another could take), while generating and checking a group
-#: at a time costs less than a material at a time.
-GROUP_MATERIALS = MAX_CHUNK
 
 
 def workers_for(jobs: int | None, stale: int) -> int:
@@ -120,11 +115,14 @@ def _work(conn, root: Path, outdir: Path, targets: list[str], config: dict) -> N
             res, notes = _record(p, out, config, outdir_run)
             conn.send(("document", p.stale.k, res, notes))
 
+        # per_group=1, a material at a time: a crash is then its document's alone (with 16
+        # a group, 2-3% less time, a crash in a group's compiles could not be told from
+        # its neighbours'), and a group does not sit on chunks another worker could take
         try:
             notes = fxcompile.compile_each(
                 _read_stale(documents(), root, pending),
                 lambda n, _s, pending=pending: outdir / pending[n].stale.rel, targets, done,
-                per_group=GROUP_MATERIALS)
+                per_group=1)
         except Exception as exc:  # noqa: BLE001 - a bug: the parent reports it per document
             conn.send(("failed", f"{type(exc).__name__}: {exc}"))
             continue
