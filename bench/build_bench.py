@@ -259,22 +259,31 @@ def bench_set(title: str, name: str, docs: list[str], cwd: Path, tmp: Path,
         print(row(f"    and the {n_es} GLSL ES 1.00 stages glslc has no ES < 3.10 for: "
                   f"{len(es_cmds)} glslangValidator", all_stages, inspect))
         print("      (rc != 0 means a tool refused some stages fxc's glslang accepts)")
-        beyond = cold["seconds"] - inspect["seconds"]
-        print(f"  compiling beyond parsing and resolving, (c) - (f): {beyond:.2f} s against "
-              f"(b)'s {all_stages['seconds']:.2f} s for the same {n + n_es} stages "
-              f"({beyond / all_stages['seconds']:.2f}x; target: below 1), "
-              f"{g['seconds']:.2f} s for glslc's {n} ({beyond / g['seconds']:.2f}x)")
     else:
         print("  (b) skipped: glslc not installed (Debian 12: apt-get install glslc)")
-    print(f"  whole build (c) against (a): {tools['seconds'] / cold['seconds']:.1f}x faster "
-          "(target: 3x)")
     print(row("    two `fxc inspect` at once (the machine)", both, inspect))
     print("      two processes at once give here: "
           f"{2 * inspect['seconds'] / both['seconds']:.2f}x the work of one in the same time "
           "(2.00 where two cores are really free); -j's gain is bounded by it")
-    print(f"  targets: cold/inspect {cold['seconds'] / inspect['seconds']:.2f} (<= 2), "
-          f"cold mem/inspect mem {cold['peak_kib'] / inspect['peak_kib']:.2f} (<= 2), "
-          f"no-change/inspect {again['seconds'] / inspect['seconds']:.2f} (<= 0.5)")
+    if name == "cts":
+        cts_targets(inspect, cold, again, tools, m.get("glslc+es"))
+    else:
+        print(f"  targets: cold/inspect {cold['seconds'] / inspect['seconds']:.2f} (<= 2), "
+              f"cold mem/inspect mem {cold['peak_kib'] / inspect['peak_kib']:.2f} (<= 2), "
+              f"{programs} programs for {materials} materials (dozens), "
+              f"no-change/inspect {again['seconds'] / inspect['seconds']:.2f} (<= 0.5)")
+
+
+def cts_targets(inspect: dict, cold: dict, again: dict, tools: dict, b: dict | None) -> None:
+    """The issue's targets on the CTS corpus: what compiling costs beyond parsing and
+    resolving ((c) - (f)) below (b), the whole build 3x faster than (a), no-change at
+    most half of (f)."""
+    beyond = cold["seconds"] - inspect["seconds"]
+    against_b = (f"{beyond / b['seconds']:.2f}x (b)'s {b['seconds']:.2f} s (< 1)" if b
+                 else "(b) not measured")
+    print(f"  targets: (c) - (f) {beyond:.2f} s, {against_b}; (a)/(c) "
+          f"{tools['seconds'] / cold['seconds']:.1f}x (>= 3); no-change/inspect "
+          f"{again['seconds'] / inspect['seconds']:.2f} (<= 0.5)")
 
 
 def small_document(tmp: Path) -> None:
