@@ -275,7 +275,12 @@ def run() -> None:
     `main()` keep the ordinary exit, which waits; so does the command under FXC_WARM_UP=0
     (no warm-up), for a profiler or coverage of it, whose data an `os._exit` would lose.
     The `fxc` command is `fxc.__main__.run`, which starts the warm-up first."""
-    rc = main()
+    try:
+        rc = main()
+    except SystemExit as exc:  # argparse: a usage error (2) or --help (0)
+        if not isinstance(exc.code, int | None):
+            raise
+        rc = exc.code or 0
     warm = sys.modules.get("fxc.glslang_warm")  # not imported by `inspect`
     if warm is not None and warm.warming():
         for stream in (sys.stdout, sys.stderr):

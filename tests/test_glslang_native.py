@@ -343,6 +343,18 @@ def test_the_command_warms_up_for_what_it_compiles(tmp_path: Path) -> None:
         assert plan(argv) is None, argv
 
 
+def test_the_command_keeps_its_usage_errors_with_a_warm_up_running(tmp_path: Path) -> None:
+    """`fxc compile` without its arguments starts the warm-up (the plan sees a compile) and
+    then fails argparse: exit 2 and argparse's message, as without the warm-up; --help 0."""
+    for argv, rc, text in ((["compile"], 2, b"the following arguments are required"),
+                           (["compile", "--help"], 0, b"usage: fxc compile")):
+        proc = subprocess.run([sys.executable, "-m", "fxc", *argv], capture_output=True,
+                              cwd=tmp_path, env={**os.environ, "PYTHONPATH": str(REPO)},
+                              check=False)
+        assert proc.returncode == rc and text in proc.stderr + proc.stdout, proc
+        assert b"Traceback" not in proc.stderr
+
+
 def test_fxc_command_exits_with_a_warm_up_running(tmp_path: Path) -> None:
     """`fxc compile` of a document whose stages are all cached need not wait for the
     warm-up (`fxc.__main__` starts it first; fxc.cli.run leaves with os._exit once the
