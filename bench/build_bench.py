@@ -208,13 +208,35 @@ def bench_set(title: str, name: str, docs: list[str], cwd: Path, tmp: Path,
     cores = len(os.sched_getaffinity(0))
     print(f"\n== {title}: {len(docs)} document(s), {cores} core(s); fxc rows: median of "
           f"{times} ==", flush=True)
+    rows, glslc, out = set_rows(name, docs, cwd, tmp, cores)
+    m = interleaved(rows, times)
+    shaders = shaders_of(out)
+    m["tools"] = measure(tool_commands(shaders), cwd)  # once: the slow baseline
+    materials, programs, size = counts(out)
+    print(f"  materials {materials}, distinct programs {programs} (all targets), distinct "
+          f"stage files {len(shaders)}, manifest {size / max(materials, 1):.0f} bytes/material")
+    report_fxc_rows(m, cores, len(shaders))
+    report_glslc(m, glslc)
+    inspect, cold, again = m["inspect"], m["cold"], m["again"]
+    if name == "cts":
+        cts_targets(inspect, cold, again, m["tools"], m.get("glslc+es"))
+    else:
+        print(f"  targets: cold/inspect {cold['seconds'] / inspect['seconds']:.2f} (<= 2), "
+              f"cold mem/inspect mem {cold['peak_kib'] / inspect['peak_kib']:.2f} (<= 2), "
+              f"{programs} programs for {materials} materials (dozens), "
+              f"no-change/inspect {again['seconds'] / inspect['seconds']:.2f} (<= 0.5)")
 
+
+def set_rows(name: str, docs: list[str], cwd: Path, tmp: Path, cores: int
+             ) -> tuple[dict, list, Path]:
+    """The rows to take in rounds (`interleaved`), the glslc commands (made once the first
+    cold build wrote the shaders) and the first cold build's OUTDIR."""
     def build(out: str, cache: str, *extra: str):
         return lambda k: measure([[*FXC, "build", *docs, "-o", str(tmp / f"{out}{k}"),
                                    "--cache-dir", str(tmp / f"{cache}{k}"), *extra]], cwd)
 
     out, cache = tmp / f"{name}-out0", tmp / f"{name}-cache0"
-    glslc: list = []  # its commands, made once the first cold build wrote the shaders
+    glslc: list = []
 
     def with_glslc(k: int, es: bool = False) -> dict:
         if not glslc:
@@ -235,43 +257,35 @@ def bench_set(title: str, name: str, docs: list[str], cwd: Path, tmp: Path,
     if shutil.which("glslc"):
         rows["glslc"] = with_glslc
         rows["glslc+es"] = lambda k: with_glslc(k, es=True)
-    m = interleaved(rows, times)
-    inspect, cold, again, j1, jn, warm, both = (m[k] for k in (
-        "inspect", "cold", "again", "j1", "jn", "warm", "both"))
-    shaders = shaders_of(out)
-    tools = measure(tool_commands(shaders), cwd)
-    materials, programs, size = counts(out)
-    print(f"  materials {materials}, distinct programs {programs} (all targets), distinct "
-          f"stage files {len(shaders)}, manifest {size / max(materials, 1):.0f} bytes/material")
+    return rows, glslc, out
+
+
+def report_fxc_rows(m: dict, cores: int, stage_files: int) -> None:
+    inspect, j1, jn, both = m["inspect"], m["j1"], m["jn"], m["both"]
     print(row("(f) fxc inspect (the floor)", inspect))
-    print(row("(c) fxc build, cold, empty cache", cold, inspect))
-    print(row("(d) fxc build, nothing changed", again, inspect))
-    print(row("    fxc build, new OUTDIR, warm cache", warm, inspect))
+    print(row("(c) fxc build, cold, empty cache", m["cold"], inspect))
+    print(row("(d) fxc build, nothing changed", m["again"], inspect))
+    print(row("    fxc build, new OUTDIR, warm cache", m["warm"], inspect))
     print(row("(e) fxc build, cold, -j 1", j1, inspect))
     print(row(f"(e) fxc build, cold, -j {cores}", jn, inspect))
     print(f"      -j 1 / -j {cores}: {j1['seconds'] / jn['seconds']:.2f}")
-    print(row(f"(a) {len(shaders)} tool processes (glslangValidator/spirv-val)", tools,
+    print(row(f"(a) {stage_files} tool processes (glslangValidator/spirv-val)", m["tools"],
               inspect))
-    if "glslc" in m:
-        cmds, n, es_cmds, n_es = glslc
-        g, all_stages = m["glslc"], m["glslc+es"]
-        print(row(f"(b) glslc, {len(cmds)} processes, {n} stages", g, inspect))
-        print(row(f"    and the {n_es} GLSL ES 1.00 stages glslc has no ES < 3.10 for: "
-                  f"{len(es_cmds)} glslangValidator", all_stages, inspect))
-        print("      (rc != 0 means a tool refused some stages fxc's glslang accepts)")
-    else:
-        print("  (b) skipped: glslc not installed (Debian 12: apt-get install glslc)")
     print(row("    two `fxc inspect` at once (the machine)", both, inspect))
     print("      two processes at once give here: "
           f"{2 * inspect['seconds'] / both['seconds']:.2f}x the work of one in the same time "
           "(2.00 where two cores are really free); -j's gain is bounded by it")
-    if name == "cts":
-        cts_targets(inspect, cold, again, tools, m.get("glslc+es"))
-    else:
-        print(f"  targets: cold/inspect {cold['seconds'] / inspect['seconds']:.2f} (<= 2), "
-              f"cold mem/inspect mem {cold['peak_kib'] / inspect['peak_kib']:.2f} (<= 2), "
-              f"{programs} programs for {materials} materials (dozens), "
-              f"no-change/inspect {again['seconds'] / inspect['seconds']:.2f} (<= 0.5)")
+
+
+def report_glslc(m: dict, glslc: list) -> None:
+    if "glslc" not in m:
+        print("  (b) skipped: glslc not installed (Debian 12: apt-get install glslc)")
+        return
+    cmds, n, es_cmds, n_es = glslc
+    print(row(f"(b) glslc, {len(cmds)} processes, {n} stages", m["glslc"], m["inspect"]))
+    print(row(f"    and the {n_es} GLSL ES 1.00 stages glslc has no ES < 3.10 for: "
+              f"{len(es_cmds)} glslangValidator", m["glslc+es"], m["inspect"]))
+    print("      (rc != 0 means a tool refused some stages fxc's glslang accepts)")
 
 
 def cts_targets(inspect: dict, cold: dict, again: dict, tools: dict, b: dict | None) -> None:
