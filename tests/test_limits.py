@@ -282,8 +282,10 @@ def test_includes_are_bounded_in_depth_count_and_bytes(tmp_path, capsys) -> None
     assert out["exit"] == 1 and good["materials"]
     (d,) = _diags(fan, "FXC028")  # at the directive that passed the count, in its file
     assert "include_count" in d["message"] and d["file"] == "f14.glsl" and d["line"] >= 2
+    assert ", in a source of fan.dae;" in d["message"]  # a shared file: whose source it was
     (d,) = _diags(many, "FXC028")
     assert "shader_source_bytes" in d["message"] and d["file"] == "many.dae" and d["line"]
+    assert "in a source of" not in d["message"]  # the document itself: named as the file
     out = _inspect(tmp_path, "fan.dae", capsys=capsys, limits=("include_depth=3",))
     (d,) = _diags(out["documents"][0], "FXC028")
     assert "include_depth" in d["message"] and d["file"] == "f2.glsl"

@@ -88,8 +88,11 @@ class Budget:
 
 def _refuse(doc: Document, budget: Budget, message: str, where: Origin) -> tuple:
     if not budget.spent:
-        doc.diag_at("error", "FXC028", f"{message}; this and later #include directives of "
-                    "the source are not expanded", where)
+        # at the directive, which may be in a shared included file: then the document
+        # whose source it was is named too (a batch's log lists many documents)
+        of = "" if where.file == doc.display else f", in a source of {doc.display}"
+        doc.diag_at("error", "FXC028", f"{message}{of}; this and later #include directives "
+                    "of the source are not expanded", where)
     budget.spent = True
     return ()
 
