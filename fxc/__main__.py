@@ -16,7 +16,10 @@ import sys
 def run() -> None:
     from .glslang_warm import for_command
 
-    for_command(sys.argv[1:])
+    try:
+        for_command(sys.argv[1:])
+    except Exception:  # noqa: BLE001 - only a head start: the command itself reports problems
+        pass
     from .cli import run as cli_run
 
     cli_run()
