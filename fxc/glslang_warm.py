@@ -110,7 +110,7 @@ def start(targets: Iterable, languages: Sequence[str] = ()) -> None:
         for text, opts, spirv in jobs:  # not through fxc.glslang: not a counted run
             try:
                 mod.compile([("warm-up.vert", "vert", text)], *opts, -1, spirv)
-            except (RuntimeError, ValueError):
+            except Exception:  # noqa: BLE001 - a head start only: the compiles report it
                 return
 
     thread = threading.Thread(target=run, name="fxc-glslang-warm-up", daemon=True)
