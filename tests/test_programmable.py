@@ -805,6 +805,19 @@ def test_link_errors_are_at_a_document_line(tmp_path, fragment, code, at):
         [d.format() for d in diags]
 
 
+def test_an_unsupported_version_is_at_its_version_line(tmp_path):
+    """glslang says `version not supported` with no string or line (fxc writes the
+    #version first): it is put at the text's own #version line, not at the <shader>."""
+    doc = write(tmp_path, one_pass_effect(LINK_VS + """
+  <code sid="fs">
+#version 999
+void main() { gl_FragColor = vec4(1.0); }
+</code>"""))
+    _, diags = compile_docs(tmp_path, [doc.name], tmp_path / "out", ["glsl"])
+    (d,) = [d for d in diags if "version not supported" in d.message]
+    assert (d.code, d.file, d.line) == ("FXC304", doc.name, line_of(doc, "#version 999"))
+
+
 PORTABLE = one_pass_effect("""
   <code sid="vs">
 #ifdef GL_ES

@@ -165,7 +165,7 @@ def _map(msgs, src: sources.StageSource, generated: str, code_error: str, what: 
     out = []
     for msg in msgs:
         names = tuple(_user_name(n, back) for n in sources.link_names(msg.text, msg.detail))
-        at = sources.where(src, msg.string, msg.line, generated, names)
+        at = sources.where(src, msg.string, msg.line, generated, names, msg.text)
         if msg.severity == "error":
             out.append(make("error", code_error, f"glslang ({what}, {src.stage}): {msg.text}",
                             at))

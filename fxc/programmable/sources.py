@@ -56,6 +56,9 @@ class StageSource:
     profile: str | None  # core | compatibility | es | None, as the #version line says
     extensions: tuple[tuple[str, Origin], ...]
     origin: Origin | None  # the <shader> element
+    # the text's own #version line: fxc writes the version first, so glslang's messages
+    # about it ("version not supported") come without a line of their own
+    version_at: Origin | None = None
 
     def version_line(self) -> str:
         if self.es and self.version >= 300:
@@ -140,7 +143,8 @@ def assemble(shader: Shader, code: tuple[CodeBlock, ...], profile_kind: str,
                               f"#version {number} {prof or ''}".rstrip() + "; compiled as "
                               "desktop GLSL", where))
     return StageSource(stage or shader.stage.lower(), "\n".join(lines) + "\n", tuple(files),
-                       number, es, prof, tuple(extensions), shader.origin)
+                       number, es, prof, tuple(extensions), shader.origin,
+                       version[2] if version is not None else None)
 
 
 def render(src: StageSource, version_line: str, prelude: list[str] | None = None,
@@ -166,19 +170,26 @@ def render(src: StageSource, version_line: str, prelude: list[str] | None = None
 
 
 def where(src: StageSource, string: int | None, line: int | None, generated: str,
-          names: tuple[str, ...] = ()) -> Origin:
-    """The file and line a glslang message (string K, line N) is about.
+          names: tuple[str, ...] = (), text: str = "") -> Origin:
+    """The file and line a glslang message (string K, line N; `text`) is about.
 
-    A link message (`Linking fragment stage: ...`) has neither: it is about the stage as a
-    whole, so it is put at the first line of the stage's own text that has one of `names`
-    (`f(` for a function name, the identifier for others: what the message names), else
-    at the `<shader>` element.
+    A message about the `#version` (`version not supported`) has neither: it is put at
+    the text's own `#version` line. A link message (`Linking fragment stage: ...`) has
+    neither either: it is about the stage as a whole, so it is put at the first line of
+    the stage's own text that has one of `names` (`f(` for a function name, the
+    identifier for others: what the message names), else at the `<shader>` element.
     """
     if string is not None and 1 <= string <= len(src.files):
         return Origin(src.files[string - 1], line)
     if string is None and line is None:
+        if src.version_at is not None and _about_version(text):
+            return src.version_at
         return _link_origin(src, names) or Origin(generated, line)
     return Origin(generated, line)
+
+
+def _about_version(text: str) -> bool:
+    return text.startswith("version not supported") or "#version" in text
 
 
 def link_names(text: str, detail: tuple[str, ...] = ()) -> tuple[str, ...]:
