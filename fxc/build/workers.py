@@ -81,9 +81,15 @@ def _cpus() -> int:
         return os.cpu_count() or 1
 
 
-def _chunks(stale: list[Stale], workers: int) -> deque[list[Stale]]:
-    size = max(1, min(MAX_CHUNK, len(stale) // (workers * 4)))
-    return deque(stale[i:i + size] for i in range(0, len(stale), size))
+def _next_chunk(todo: deque[Stale], workers: int) -> list[Stale] | None:
+    """The next documents for a worker that asks: a share of what is left that shrinks as
+    the build nears its end (at most MAX_CHUNK, a quarter of each worker's share of the
+    rest), so the workers finish together instead of one waiting on another's last
+    chunk; None when nothing is left."""
+    if not todo:
+        return None
+    size = max(1, min(MAX_CHUNK, len(todo) // (max(workers, 1) * 4)))
+    return [todo.popleft() for _ in range(min(size, len(todo)))]
 
 
 def _work(conn, root: Path, outdir: Path, targets: list[str], config: dict) -> None:
@@ -150,12 +156,12 @@ class _Pool:
         # document), while the warm-up runs
         from .. import compile, pipeline, programmable  # noqa: F401
         glslang.warmed()  # no glslang thread may be running in a process that forks
-        self.chunks = _chunks(stale, n)
+        self.todo: deque[Stale] = deque(stale)  # not yet given to a worker, in order
         self.args = args
         self.finished = finished
         self.totals = Totals()
         self.live: list[_Worker] = []
-        for _ in range(min(n, len(self.chunks))):
+        for _ in range(min(n, len(self.todo))):
             self._start()
 
     def _start(self) -> None:
@@ -187,7 +193,7 @@ class _Pool:
             return self._died(w)
         kind = msg[0]
         if kind == "next":
-            chunk = self.chunks.popleft() if self.chunks else None
+            chunk = _next_chunk(self.todo, len(self.live))
             w.sent += chunk or []
             w.conn.send(chunk)
         elif kind == "document":
@@ -219,8 +225,8 @@ class _Pool:
         if w.sent:  # documents are built in the order given: the first is the one it was on
             self._lost(w.sent[:1], how)
             if w.sent[1:]:
-                self.chunks.appendleft(w.sent[1:])
-        if self.chunks:
+                self.todo.extendleft(reversed(w.sent[1:]))
+        if self.todo:
             self._start()
 
     def _lost(self, docs: list[Stale], how: str) -> None:
