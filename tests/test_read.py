@@ -71,13 +71,18 @@ def test_every_value_form(tmp_path):
 
 def test_bad_numbers_are_diagnostics_not_crashes(tmp_path):
     body = """<library_effects><effect id="fx"><newparam sid="f"><float3>1 x 2</float3>
-      </newparam><profile_COMMON><technique sid="t"><lambert>
+      </newparam><newparam sid="g"><float>INF</float></newparam>
+      <profile_COMMON><technique sid="t"><lambert>
       <diffuse><color>0.1 0.2</color></diffuse></lambert></technique></profile_COMMON>
       </effect></library_effects>"""
     (doc,) = resolve_files([write(tmp_path, body)], tmp_path)
     found = {(d.code, d.severity) for d in doc.diagnostics}
-    assert ("FXC020", "error") in found  # "x" is no float
+    assert ("FXC020", "error") in found  # "x" is no float, INF no value
     assert ("FXC037", "warning") in found  # two values are no colour
+    # the refused text is reported once: not again as an element fxc does not read
+    assert [d.line for d in doc.diagnostics if d.code == "FXC020"] == [4, 5]
+    assert not any(d.code == "FXC021" for d in doc.diagnostics), \
+        [d.format() for d in doc.diagnostics]
 
 
 def test_non_finite_numbers_are_refused(tmp_path):

@@ -212,6 +212,15 @@ def read_value(doc: Document, el: etree._Element) -> ParamValue:
     return None
 
 
+def reads_as_value(doc: Document, el: etree._Element) -> bool:
+    """Whether `read_value` knows this kind of element: when it still gave None, its text
+    was refused and that was reported (FXC020: INF, a word for a number...), so the
+    element is not to be reported again as one fxc does not read."""
+    tag = _GLES2_ALIASES.get(doc.local(el), doc.local(el))
+    return bool(_NUMERIC.match(tag)) or tag in _SAMPLERS or tag in _STRINGS or \
+        tag in ("surface", "array", "usertype", "color")
+
+
 def read_sampler(doc: Document, el: etree._Element) -> Sampler:
     states: dict = {}
     source = image_url = None
@@ -293,7 +302,8 @@ def read_newparam(doc: Document, el: etree._Element, scope: str) -> Param | None
         return None
     vel = _value_child(doc, el)
     value = read_value(doc, vel) if vel is not None else None
-    if vel is not None and value is None and doc.local(vel) not in ("extra",):
+    if vel is not None and value is None and doc.local(vel) not in ("extra",) and \
+            not reads_as_value(doc, vel):
         doc.diag("warning", "FXC021", f"<newparam sid={sid!r}> holds <{doc.local(vel)}>, "
                  "which fxc does not read as a value", vel)
     return Param(
