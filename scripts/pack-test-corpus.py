@@ -73,7 +73,8 @@ def make_index(source: Path, names: list[str]) -> bytes:
                  for f in FOLDERS}
     index = {
         "format": 1,
-        "about": "fxc test corpus: a selection of shared/corpus, made by "
+        "about": "fxc test corpus: a selection of the reference corpus (the COLLADA "
+                 "conformance suite's effect cases and more), made by "
                  "scripts/pack-test-corpus.py; see tests/data/corpus/README.md",
         "documents": documents,
         "files": files,
