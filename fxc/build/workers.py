@@ -8,12 +8,14 @@ every N gives the same files; the parent takes the results back in the documents
 so the index, the diagnostics and the exit status are the same too.
 
 Workers are forked (fxc already imported, the configuration and limits in place, no
-threads running yet, glslang's tables built) and fed chunks of documents as they ask, so a
-slow document does not hold the others back; each runs one compile for all of its chunks,
-so a program is generated, compiled and written once per worker. Where fork is not the
-platform's way (Windows, macOS), one process builds everything. A worker that dies (a native library crashing on a hostile input, the
-kernel's OOM killer) costs only the document it was on: it gets FXC090, writes no state,
-so the next build tries it again; the rest of its chunk goes to another worker.
+threads running yet, glslang's tables built) and fed documents as they ask, a share of
+what is left that shrinks toward the end, so a slow document does not hold the others back
+and the workers finish together; each runs one compile for all it is given, so a program
+is generated, compiled and written once per worker. Where fork is not the platform's way
+(Windows, macOS), one process builds everything. A worker that dies (a native library
+crashing on a hostile input, the kernel's OOM killer) costs only the document it was on:
+it gets FXC090, writes no state, so the next build tries it again; the rest of what it
+was given goes to another worker.
 """
 
 from __future__ import annotations
