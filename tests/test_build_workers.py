@@ -66,8 +66,11 @@ def test_workers_write_what_one_process_writes(tree: Path, capsys) -> None:
     one, two = _files(tree / "one"), _files(tree / "two")
     assert len(one) > 11 * 3 and one == two
     # the second build in the same place is still a no-op
-    rc, _ = _build("two", 2, capsys)
-    assert rc == rc2
+    capsys.readouterr()
+    rc = main(["build", "assets", "-o", "two", "--no-cache", "-j", "2"])
+    summary = capsys.readouterr().err.strip().splitlines()[-1]
+    assert rc == rc2 and "(0 rebuilt, 11 up to date)" in summary, summary
+    assert _files(tree / "two") == two
 
 
 def _summary(out: str, jobs: int, capsys) -> str:
@@ -130,6 +133,7 @@ def test_a_bug_in_a_worker_is_fxc090_for_its_chunk(tree: Path, capsys, monkeypat
     rc, err = _build("out", 2, capsys)
     assert rc == 1 and "Traceback" not in err
     index = json.loads((tree / "out" / "index.json").read_bytes())
+    assert len(index["documents"]) == 11  # every document finished, failed or not
     failed = {d["source"] for d in index["documents"] if d["status"] == "errors"}
     assert "assets/copy1.dae" in failed and len(failed) <= workers.MAX_CHUNK
     assert "raised RuntimeError: a bug" in err

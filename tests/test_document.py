@@ -955,6 +955,8 @@ def test_loader_keeps_only_the_documents_used_last(tmp_path: Path, monkeypatch) 
     gone = weakref.ref(first)
     assert loader.load(paths[1]) is not None
     assert loader.load(paths[0]) is first  # used again: now the most recent
+    assert loader.load(paths[2]) is not None  # one more: d1, the least recent, goes
+    assert loader.load(paths[0]) is first  # d0 was used since: kept
     for p in paths[2:]:
         assert loader.load(p) is not None
     del first

@@ -327,22 +327,20 @@ def build(inputs: Sequence[Path], outdir: Path, root: Path,
             progress(len(results), len(inputs), res)
 
     had_outdir = outdir.exists()  # else no earlier build left trees to forget
-    if not (outdir / INDEX).exists():  # a first build here: its stages are likely new
-        glslang.warm_up(targets, languages=WARM_LANGUAGES)  # overlaps the scan below
     stale, new, folders = _scan(inputs, outdir, root, config, finished)
+    if new:  # a document never built: its stages are likely not cached. The tables are
+        # built while the documents are read, or before the workers fork, who inherit them
+        glslang.warm_up(targets, languages=WARM_LANGUAGES)
     in_workers = 0, 0  # stages compiled and read from the cache in worker processes
     if stale:
         from .workers import build_in_workers, workers_for
 
         n = workers_for(jobs or glslang.WORKERS, len(stale))
         if n > 1:
-            totals = build_in_workers(stale, n, root, outdir, list(targets), config, finished,
-                                      warm_up=new)
+            totals = build_in_workers(stale, n, root, outdir, list(targets), config, finished)
             notes.update(dict.fromkeys(totals.ordered_notes()))
             in_workers = totals.compiled, totals.from_cache
         else:
-            if new:  # glslang's tables built while the documents are read
-                glslang.warm_up(targets, languages=WARM_LANGUAGES)
             _build_here(stale, root, outdir, list(targets), config, finished, notes)
     results_list = [results[k] for k in sorted(results)]
     if had_outdir:
@@ -401,8 +399,10 @@ def _forget_deleted(outdir: Path, kept: set[Path]) -> None:
     Only files fxc wrote are removed, and folders only when that leaves them empty."""
     for state_path in _states_under(outdir):  # listed before anything is removed
         folder = state_path.parent
+        if folder in kept:  # this build's input: its state is read by _scan already
+            continue
         state = _read_state(state_path)
-        if folder in kept or state is None or not state.get("deps"):
+        if state is None or not state.get("deps"):
             continue
         if os.path.lexists(state["deps"][0]["path"]):
             continue

@@ -21,18 +21,16 @@ was given goes to another worker.
 from __future__ import annotations
 
 import multiprocessing
-import os
 import signal
 import sys
 from collections import deque
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from .. import cache, depfile, glslang
+from .. import cache, depfile, glslang, glslang_warm
 from ..diagnostics import make
 from ..model import Diagnostic
 from . import (
-    WARM_LANGUAGES,
     DocumentResult,
     Finished,
     Stale,
@@ -53,9 +51,8 @@ MAX_CHUNK = 16
 def workers_for(jobs: int | None, stale: int) -> int:
     """How many worker processes a build of `stale` documents with `-j jobs` (None: one
     per CPU) uses; 1: none, the parent builds them."""
-    jobs = jobs or _cpus()
-    if jobs < 2 or sys.platform != "linux" or "fork" not in \
-            multiprocessing.get_all_start_methods():
+    jobs = jobs or glslang_warm.cpus()
+    if jobs < 2 or sys.platform != "linux":  # Linux: fork is there
         return 1
     return max(1, min(jobs, stale // MIN_DOCUMENTS))
 
@@ -74,13 +71,6 @@ class Totals:
         out = dict.fromkeys(d for k in sorted(self.doc_notes) for d in self.doc_notes[k])
         out.update(self.notes)
         return list(out)
-
-
-def _cpus() -> int:
-    try:
-        return len(os.sched_getaffinity(0)) or 1
-    except (AttributeError, OSError):
-        return os.cpu_count() or 1
 
 
 def _next_chunk(todo: deque[Stale], workers: int) -> list[Stale] | None:
@@ -146,18 +136,17 @@ class _Worker:
 
 
 class _Pool:
-    """The parent's side: start workers, feed them chunks, take their results."""
+    """The parent's side: start workers, feed them documents, take their results."""
 
-    def __init__(self, stale: list[Stale], n: int, args: tuple, finished: Finished,
-                 warm_up: bool) -> None:
+    def __init__(self, stale: list[Stale], n: int, args: tuple, finished: Finished) -> None:
         self.ctx = multiprocessing.get_context("fork")
-        if warm_up:  # glslang's tables built here, once, and inherited by every worker
-            glslang.warm_up(args[2], languages=WARM_LANGUAGES)
         # imported once here, not once per worker (Jinja2, the generator, the readers,
         # the hand-written path: 0.1-0.2 s each worker would spend before its first
-        # document), while the warm-up runs
+        # document), while a warm-up the build started runs
         from .. import compile, pipeline, programmable  # noqa: F401
-        glslang.warmed()  # no glslang thread may be running in a process that forks
+        # no glslang thread may be running in a process that forks; the tables it built
+        # are every worker's
+        glslang.warmed()
         self.todo: deque[Stale] = deque(stale)  # not yet given to a worker, in order
         self.args = args
         self.finished = finished
@@ -240,10 +229,9 @@ class _Pool:
 
 
 def build_in_workers(stale: list[Stale], n: int, root: Path, outdir: Path,
-                     targets: list[str], config: dict, finished: Finished, *,
-                     warm_up: bool = False) -> Totals:
+                     targets: list[str], config: dict, finished: Finished) -> Totals:
     """Build the `stale` documents in `n` worker processes; `finished` is called in the
     parent as each is done (in the order they finish: the caller orders by input place).
-    `warm_up`: glslang's tables are built before the workers start, which inherit them
-    (`glslang.warm_up`), rather than by each worker as it first compiles."""
-    return _Pool(stale, n, (root, outdir, targets, config), finished, warm_up).run()
+    A glslang warm-up running (`glslang.warm_up`) is waited for before the workers start,
+    which inherit its tables."""
+    return _Pool(stale, n, (root, outdir, targets, config), finished).run()
