@@ -212,14 +212,6 @@ def read_value(doc: Document, el: etree._Element) -> ParamValue:
     return None
 
 
-def reads_as_value(doc: Document, el: etree._Element) -> bool:
-    """Whether `read_value` knows this kind of element: when it still gave None, its text
-    was refused and that was reported (FXC020: INF, a word for a number...), so the
-    element is not to be reported again as one fxc does not read."""
-    tag = _GLES2_ALIASES.get(doc.local(el), doc.local(el))
-    return bool(_NUMERIC.match(tag)) or tag in _SAMPLERS or tag in _STRINGS or \
-        tag in ("surface", "array", "usertype", "color")
-
 
 def read_sampler(doc: Document, el: etree._Element) -> Sampler:
     states: dict = {}
@@ -301,9 +293,12 @@ def read_newparam(doc: Document, el: etree._Element, scope: str) -> Param | None
         doc.diag("warning", "FXC021", "<newparam> without a sid cannot be referenced; ignored", el)
         return None
     vel = _value_child(doc, el)
+    said = len(doc.loader.diagnostics)
     value = read_value(doc, vel) if vel is not None else None
+    # no value and nothing said why (a refused text says so itself: FXC020): an element
+    # fxc does not read
     if vel is not None and value is None and doc.local(vel) not in ("extra",) and \
-            not reads_as_value(doc, vel):
+            len(doc.loader.diagnostics) == said:
         doc.diag("warning", "FXC021", f"<newparam sid={sid!r}> holds <{doc.local(vel)}>, "
                  "which fxc does not read as a value", vel)
     return Param(
