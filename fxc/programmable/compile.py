@@ -160,12 +160,14 @@ def _user_name(name: str, back: dict[str, str]) -> str:
 def _map(msgs, src: sources.StageSource, generated: str, code_error: str, what: str,
          renamed: dict[str, str] | None = None) -> list[Diagnostic]:
     """glslang's messages on a stage's text (the user's, or the rewrite for a target, whose
-    `renamed` maps user symbols to the names written) at the document's lines."""
+    `renamed` maps user symbols to the names written) at the document's lines. Only on
+    the user's own text (`renamed` None) is the #version the user's."""
     back = {new: old for old, new in (renamed or {}).items()}
     out = []
     for msg in msgs:
         names = tuple(_user_name(n, back) for n in sources.link_names(msg.text, msg.detail))
-        at = sources.where(src, msg.string, msg.line, generated, names, msg.text)
+        at = sources.where(src, msg.string, msg.line, generated, names,
+                           about_version=renamed is None and sources.about_version(msg.text))
         if msg.severity == "error":
             out.append(make("error", code_error, f"glslang ({what}, {src.stage}): {msg.text}",
                             at))

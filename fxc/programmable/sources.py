@@ -170,26 +170,28 @@ def render(src: StageSource, version_line: str, prelude: list[str] | None = None
 
 
 def where(src: StageSource, string: int | None, line: int | None, generated: str,
-          names: tuple[str, ...] = (), text: str = "") -> Origin:
-    """The file and line a glslang message (string K, line N; `text`) is about.
+          names: tuple[str, ...] = (), about_version: bool = False) -> Origin:
+    """The file and line a glslang message (string K, line N) is about.
 
-    A message about the `#version` (`version not supported`) has neither: it is put at
-    the text's own `#version` line. A link message (`Linking fragment stage: ...`) has
-    neither either: it is about the stage as a whole, so it is put at the first line of
-    the stage's own text that has one of `names` (`f(` for a function name, the
-    identifier for others: what the message names), else at the `<shader>` element.
+    A message about the user's `#version` (`about_version`: `version not supported`) has
+    neither: it is put at the text's own `#version` line. A link message (`Linking
+    fragment stage: ...`) has neither either: it is about the stage as a whole, so it is
+    put at the first line of the stage's own text that has one of `names` (`f(` for a
+    function name, the identifier for others: what the message names), else at the
+    `<shader>` element.
     """
     if string is not None and 1 <= string <= len(src.files):
         return Origin(src.files[string - 1], line)
     if string is None and line is None:
-        if src.version_at is not None and _about_version(text):
+        if about_version and src.version_at is not None:
             return src.version_at
         return _link_origin(src, names) or Origin(generated, line)
     return Origin(generated, line)
 
 
-def _about_version(text: str) -> bool:
-    return text.startswith("version not supported") or "#version" in text
+def about_version(text: str) -> bool:
+    """Whether a glslang message is about the text's #version line."""
+    return text.startswith(("version not supported", "#version"))
 
 
 def link_names(text: str, detail: tuple[str, ...] = ()) -> tuple[str, ...]:
