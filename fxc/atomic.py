@@ -43,10 +43,9 @@ def temporary_for(path: Path) -> tuple[str, BinaryIO]:
     (mode 0600, as mkstemp makes them: callers chmod the finished file). Named by hand,
     not by `tempfile.mkstemp`, which costs several times the system call in Python (a
     build writes thousands); its folder is made only when missing, for the same reason."""
-    prefix = f"{path.parent}/.{path.name}.{os.getpid()}."
     made = False
     for _ in range(100):
-        tmp = f"{prefix}{os.urandom(4).hex()}.tmp"
+        tmp = _temporary_name(path)
         try:
             fd = os.open(tmp, _CREATE, 0o600)
         except FileExistsError:
@@ -58,7 +57,12 @@ def temporary_for(path: Path) -> tuple[str, BinaryIO]:
             made = True
             continue
         return tmp, os.fdopen(fd, "wb")
-    raise FileExistsError(errno.EEXIST, "no free temporary name", prefix)
+    raise FileExistsError(errno.EEXIST, "no free temporary name", str(path))
+
+
+def _temporary_name(path: Path) -> str:
+    """`.<name>.<pid>.<random>.tmp` beside `path`: what `remove_stale` knows (`_TEMP`)."""
+    return f"{path.parent}/.{path.name}.{os.getpid()}.{os.urandom(4).hex()}.tmp"
 
 
 def discard(tmp: str) -> None:
@@ -117,7 +121,7 @@ def link_atomic(first: Path, path: Path) -> None:
             return  # already this file, or the same bytes: left alone, its mtime too
     except OSError:
         pass
-    tmp = f"{path.parent}/.{path.name}.{os.getpid()}.{os.urandom(4).hex()}.tmp"
+    tmp = _temporary_name(path)
     try:
         os.link(first, tmp)
     except OSError:

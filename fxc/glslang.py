@@ -876,8 +876,6 @@ def link_program(vertex: str, fragment: str, target) -> tuple[bool, list[Diagnos
 
 
 # --- warm-up: glslang's built-in symbol tables, built while Python reads the documents
-ENV_WARM_UP = glslang_warm.ENV_WARM_UP
-
 
 def warm_up(targets, languages: tuple[str, ...] = ()) -> None:
     """Build glslang's built-in symbol tables for `targets` (Targets or names), and for

@@ -301,7 +301,7 @@ class ProgramTable:
         # "<COLLADA states id>/<target>" -> that target's spelling of them (a states id)
         self.spellings: dict[str, str] = {}
         self._ids: dict[str, str] = {}
-        self._technique_ids: dict[tuple, str] = {}
+        self._technique_ids: dict[str, str] = {}
         self._state_ids: dict[str, str] = {}
         self._image_ids: dict[str, str] = {}
 
@@ -401,14 +401,7 @@ class ProgramTable:
 
     def technique(self, technique: dict | str | None) -> str | None:
         """The id of a target's technique choice, listed once in `techniques`."""
-        if not isinstance(technique, dict):
-            return technique  # already an id (or none)
-        quick = tuple(sorted((k, repr(v)) for k, v in technique.items()))
-        tid = self._technique_ids.get(quick)
-        if tid is None:
-            tid = self._technique_ids[quick] = _content_id(technique)
-            self.techniques.setdefault(tid, technique)
-        return tid
+        return _listed(technique, self._technique_ids, self.techniques)
 
     def _id(self, target: str, passes: list[dict]) -> str:
         quick = repr((target, passes))

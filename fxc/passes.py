@@ -154,14 +154,6 @@ class SamplerInfo:
         return self.values.sid if self.values is not None else None
 
     @property
-    def image(self) -> dict | None:
-        return self.values.image if self.values is not None else None
-
-    @property
-    def collada_states(self) -> dict | None:
-        return self.values.collada_states if self.values is not None else {}
-
-    @property
     def states(self) -> dict:
         return self.values.states if self.values is not None else {}
 

@@ -75,17 +75,17 @@ class _Progress:
     def __call__(self, done: int, total: int, doc: DocumentResult) -> None:
         self.rebuilt += doc.rebuilt
         now = time.perf_counter()
+        if not self.tty and (now - self.last < self.every or done == total):
+            return  # a plain line now and then; the summary says the end
         line = (f"[{done}/{total}] {done / max(now - self.start, 1e-9):.1f} doc/s, "
                 f"{self.rebuilt} rebuilt  {doc.source}")
         if self.tty:
             width = shutil.get_terminal_size((80, 20)).columns - 1
             self.stream.write("\r" + line[:width].ljust(width))
             self.shown = True
-        elif now - self.last >= self.every and done < total:  # the summary says the end
+        else:
             self.stream.write(f"fxc build: {line}\n")
             self.last = now
-        else:
-            return
         self.stream.flush()
 
     def clear(self) -> None:
