@@ -271,7 +271,8 @@ class _Compilation:
         for stage, text in (("vertex", variant.vertex), ("fragment", variant.fragment)):
             stages[stage], sdiags = self.writer.stage(text, stage, t, variant)
             diags += sdiags
-        pid = self.table.program(t.name, [{"sid": None, "stages": stages, **variant.interface}])
+        pass_json = {"sid": None, "stages": stages, **variant.interface_json()}
+        pid = self.table.program(t.name, [pass_json])
         self.variants[id(variant)] = (variant, pid, diags)
         return pid, diags
 

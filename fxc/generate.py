@@ -89,10 +89,9 @@ class _Program:
     fragment: str
     info: PassInfo
 
-
-def _interface(info: PassInfo) -> dict:
-    """The pass's manifest JSON less its sid and stage files (the compiler adds those)."""
-    return {k: v for k, v in info.to_json().items() if k not in ("sid", "stages")}
+    def interface_json(self) -> dict:
+        """The pass's manifest JSON less its sid and stage files (the compiler adds those)."""
+        return {k: v for k, v in self.info.to_json().items() if k not in ("sid", "stages")}
 
 
 @dataclass(frozen=True)
@@ -102,10 +101,6 @@ class GeneratedProgram(_Program):
     values: dict
     diagnostics: tuple[Diagnostic, ...] = ()
 
-    def interface_json(self) -> dict:
-        """The pass description of the manifest, less the stage file paths."""
-        return _interface(self.info)
-
 
 @dataclass(frozen=True, eq=False)
 class ProgramVariant(_Program):
@@ -114,12 +109,11 @@ class ProgramVariant(_Program):
     images or states, render states without the blend constant).
 
     Built once per distinct variant (`generate_parts` keeps them), so a library of
-    thousands of materials builds a few dozen. `interface` is the manifest's program part
-    of the pass, less its stage files: what `fxc.manifest.split_pass` leaves in the program
-    for the joined pass (a test holds the two to each other). Compared by identity.
+    thousands of materials builds a few dozen. Its `interface_json` is the manifest's
+    program part of the pass, less its stage files: what `fxc.manifest.split_pass` leaves
+    in the program for the joined pass (a test holds the two to each other). Compared by
+    identity.
     """
-
-    interface: dict
 
     def joined(self, binding: MaterialBinding) -> GeneratedProgram:
         """The one material's full program: this variant with `binding`'s values put in."""
@@ -658,7 +652,7 @@ def _build_variant(plan: _Plan) -> ProgramVariant:
     })
     info = PassInfo(None, {}, tuple(uniforms), tuple(blocks), samplers, attributes, outputs,
                     states, tuple(sorted(set(requires))))
-    return ProgramVariant(t.name, vertex, fragment, info, _interface(info))
+    return ProgramVariant(t.name, vertex, fragment, info)
 
 
 def _default(channel: str) -> tuple:

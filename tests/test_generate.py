@@ -311,7 +311,7 @@ def test_variant_and_binding_are_the_manifests_split_of_the_joined_pass() -> Non
             variant, binding = generate_parts(tm, t)
             full = {"sid": None, "stages": {}, **variant.joined(binding).interface_json()}
             program, own = split_pass(full, binding.values)
-            assert program == {"sid": None, "stages": {}, **variant.interface}, tm.id
+            assert program == {"sid": None, "stages": {}, **variant.interface_json()}, tm.id
             assert own == binding.pass_json(), tm.id
             checked += 1
     assert checked > 1000
@@ -333,4 +333,4 @@ def test_materials_with_the_same_features_share_one_variant_object() -> None:
         assert ba.values["diffuse"]["sampler_sid"] == "samp1"
         assert bb.values["diffuse"]["sampler_sid"] == "file9-sampler"
         assert va.joined(bb).info.samplers[0].sid == "file9-sampler"
-        assert "samp1" not in repr(va.interface) and "file9" not in repr(vb.interface)
+        assert "samp1" not in repr(va.interface_json()) and "file9" not in repr(vb.interface_json())
