@@ -21,7 +21,9 @@ one small document through `fxc compile`, cold and with its programs cached, aga
 
 Run: `.venv/bin/python bench/build_bench.py [--materials N] [--seed S] [--times 3]` (each fxc
 row, and (b), is the median of `--times` runs, taken in rounds: one run of every row, then
-the next, so that the machine's drift falls on every row alike). Not a test.
+the next, so that the machine's drift falls on every row alike; the peak memory of a
+build's process tree comes from one more round, sampled and not timed: see `measure`).
+Not a test.
 """
 
 from __future__ import annotations
@@ -35,6 +37,7 @@ import statistics
 import subprocess
 import sys
 import tempfile
+from collections.abc import Callable
 from pathlib import Path
 
 REPO = Path(__file__).resolve().parents[1]
@@ -69,18 +72,19 @@ rc, tree_peak = 0, 0
 for c in cmds["argv"]:
     proc = subprocess.Popen(c, cwd=cmds["cwd"], stdout=subprocess.DEVNULL,
                             stderr=subprocess.DEVNULL)
-    while True:
+    while cmds["sample"]:
         tree_peak = max(tree_peak, tree_pss_kib(proc.pid))
         try:
             proc.wait(timeout=0.05)  # returns as soon as it ends: no latency per command
             break
         except subprocess.TimeoutExpired:
             pass
+    proc.wait()
     rc = max(rc, proc.returncode)
 dt = time.perf_counter() - t0
 peak = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss
-# the largest one process reached (exact) or all of a build's processes at once (sampled
-# every 50 ms), whichever is more
+# the largest one process reached (exact) or, when sampled, all of a build's processes at
+# once (every 50 ms), whichever is more
 json.dump({"seconds": dt, "peak_kib": max(peak, tree_peak), "rc": rc},
           open(sys.argv[2], "w"))
 """
@@ -101,31 +105,43 @@ def warm_bytecode() -> None:
                    check=True, stdout=subprocess.DEVNULL)
 
 
-def measure(argvs: list[list[str]], cwd: Path) -> dict:
+def measure(argvs: list[list[str]], cwd: Path, sample: bool = False) -> dict:
     """Run commands in sequence in a wrapper process: wall seconds and peak memory (the
-    largest child's peak RSS, or the sampled PSS of a command's whole process tree, such
-    as `fxc build`'s workers, when that is more)."""
+    largest child's peak RSS; with `sample`, also the PSS of a command's whole process
+    tree, such as `fxc build`'s workers, read every 50 ms, when that is more).
+
+    Why timing runs do not sample: reading /proc/PID/smaps_rollup of three processes 20
+    times a second takes CPU from what it measures, and on two cores a build that keeps
+    both busy pays for it (0.2 s, 12%, on the CTS build) while a one-process `inspect`
+    does not (the sampler has the other core). `interleaved` takes the memory in a round
+    of its own."""
     with tempfile.TemporaryDirectory() as tmp:
         spec, out = Path(tmp) / "cmds.json", Path(tmp) / "out.json"
-        spec.write_text(json.dumps({"argv": argvs, "cwd": str(cwd)}))
+        spec.write_text(json.dumps({"argv": argvs, "cwd": str(cwd), "sample": sample}))
         subprocess.run([sys.executable, "-c", _WRAP, str(spec), str(out)], check=True,
                        env=_env())
         return json.loads(out.read_text())
 
 
-def interleaved(rows: dict, times: int) -> dict[str, dict]:
-    """Each row `make(k)` run `times` times (k = 0, 1...: each its own folders), run k of
-    every row before run k + 1 of any: the machine is shared and its speed drifts by
-    tens of percent within a minute, so a row's runs taken together at one moment would
-    compare moments rather than commands. Per row: the median wall time, the highest
-    peak memory."""
+Row = tuple[list[list[str]], Path]  # the commands of one measurement and their folder
+
+
+def interleaved(rows: dict[str, Callable[[int], Row]], times: int) -> dict[str, dict]:
+    """Each row's commands `make(k)` measured `times` times (k = 0, 1...: each its own
+    folders), run k of every row before run k + 1 of any: the machine is shared and its
+    speed drifts by tens of percent within a minute, so a row's runs taken together at
+    one moment would compare moments rather than commands. Then one more round, k =
+    `times`, sampled for memory (`measure`), not timed. Per row: the median wall time of
+    the timed runs, the highest peak memory of all."""
     runs: dict[str, list[dict]] = {name: [] for name in rows}
     for k in range(times):
         for name, make in rows.items():
-            runs[name].append(make(k))
+            runs[name].append(measure(*make(k)))
+    peaks = {name: measure(*make(times), sample=True) for name, make in rows.items()}
     return {name: {"seconds": statistics.median(r["seconds"] for r in rs),
-                   "peak_kib": max(r["peak_kib"] for r in rs),
-                   "rc": max(r["rc"] for r in rs)} for name, rs in runs.items()}
+                   "peak_kib": max(r["peak_kib"] for r in [*rs, peaks[name]]),
+                   "rc": max(r["rc"] for r in [*rs, peaks[name]])}
+            for name, rs in runs.items()}
 
 
 def shaders_of(outdir: Path) -> list[Path]:
@@ -231,28 +247,28 @@ def set_rows(name: str, docs: list[str], cwd: Path, tmp: Path, cores: int
              ) -> tuple[dict, list, Path]:
     """The rows to take in rounds (`interleaved`), the glslc commands (made once the first
     cold build wrote the shaders) and the first cold build's OUTDIR."""
-    def build(out: str, cache: str, *extra: str):
-        return lambda k: measure([[*FXC, "build", *docs, "-o", str(tmp / f"{out}{k}"),
-                                   "--cache-dir", str(tmp / f"{cache}{k}"), *extra]], cwd)
+    def build(out: str, cache: str, *extra: str) -> Callable[[int], Row]:
+        return lambda k: ([[*FXC, "build", *docs, "-o", str(tmp / f"{out}{k}"),
+                            "--cache-dir", str(tmp / f"{cache}{k}"), *extra]], cwd)
 
     out, cache = tmp / f"{name}-out0", tmp / f"{name}-cache0"
     glslc: list = []
 
-    def with_glslc(k: int, es: bool = False) -> dict:
+    def with_glslc(k: int, es: bool = False) -> Row:
         if not glslc:
             glslc.extend(glslc_commands(shaders_of(out), tmp / name))
-        return measure(glslc[0] + (glslc[2] if es else []), cwd)
+        return glslc[0] + (glslc[2] if es else []), cwd
 
     rows = {
-        "inspect": lambda k: measure([[*FXC, "inspect", *docs]], cwd),
+        "inspect": lambda k: ([[*FXC, "inspect", *docs]], cwd),
         "cold": build(f"{name}-out", f"{name}-cache"),
-        "again": lambda k: measure([[*FXC, "build", *docs, "-o", str(out), "--cache-dir",
-                                     str(cache)]], cwd),
+        "again": lambda k: ([[*FXC, "build", *docs, "-o", str(out), "--cache-dir",
+                              str(cache)]], cwd),
         "j1": build(f"{name}-j1-", f"{name}-c1-", "-j", "1"),
         "jn": build(f"{name}-jn-", f"{name}-cn-", "-j", str(cores)),
-        "warm": lambda k: measure([[*FXC, "build", *docs, "-o", str(tmp / f"{name}-w{k}"),
-                                    "--cache-dir", str(cache)]], cwd),
-        "both": lambda k: measure([two_at_once([*FXC, "inspect", *docs])], cwd),
+        "warm": lambda k: ([[*FXC, "build", *docs, "-o", str(tmp / f"{name}-w{k}"),
+                             "--cache-dir", str(cache)]], cwd),
+        "both": lambda k: ([two_at_once([*FXC, "inspect", *docs])], cwd),
     }
     if shutil.which("glslc"):
         rows["glslc"] = with_glslc
@@ -307,11 +323,11 @@ def small_document(tmp: Path) -> None:
     measure([[*FXC, "compile", doc.name, "-o", str(tmp / "sw"), "--cache-dir",
               str(tmp / "swc")]], cwd)
     m = interleaved({
-        "inspect": lambda k: measure([[*FXC, "inspect", doc.name]], cwd),
-        "cold": lambda k: measure([[*FXC, "compile", doc.name, "-o", str(tmp / f"s{k}"),
-                                    "--cache-dir", str(tmp / f"sc{k}")]], cwd),
-        "warm": lambda k: measure([[*FXC, "compile", doc.name, "-o", str(tmp / f"w{k}"),
-                                    "--cache-dir", str(tmp / "swc")]], cwd)}, 5)
+        "inspect": lambda k: ([[*FXC, "inspect", doc.name]], cwd),
+        "cold": lambda k: ([[*FXC, "compile", doc.name, "-o", str(tmp / f"s{k}"),
+                             "--cache-dir", str(tmp / f"sc{k}")]], cwd),
+        "warm": lambda k: ([[*FXC, "compile", doc.name, "-o", str(tmp / f"w{k}"),
+                             "--cache-dir", str(tmp / "swc")]], cwd)}, 5)
     inspect, cold, warm = m["inspect"], m["cold"], m["warm"]
     print(row("fxc inspect", inspect))
     print(row("fxc compile, cold (empty cache)", cold, inspect) + "   (target <= 3x)")
