@@ -114,9 +114,11 @@ def test_a_worker_that_dies_costs_its_document_only(tree: Path, capsys, monkeypa
     assert "1 rebuilt" in capsys.readouterr().err.strip().splitlines()[-1]
 
 
-def test_a_bug_in_a_worker_is_fxc090_for_its_chunk(tree: Path, capsys, monkeypatch) -> None:
-    """compile_each raising in a worker costs what it had been given and not finished
-    (at most its chunk); the worker starts again and the other documents are built."""
+def test_a_bug_in_a_worker_is_fxc090_for_its_document(tree: Path, capsys, monkeypatch
+                                                     ) -> None:
+    """compile_each raising in a worker costs the document it was on: what else it had
+    been given (the rest of its chunk, the chunk it asked for ahead) goes back to the
+    parent; the worker starts again and the other documents are built."""
     import fxc.compile
 
     real = fxc.compile.compile_each
@@ -135,5 +137,5 @@ def test_a_bug_in_a_worker_is_fxc090_for_its_chunk(tree: Path, capsys, monkeypat
     index = json.loads((tree / "out" / "index.json").read_bytes())
     assert len(index["documents"]) == 11  # every document finished, failed or not
     failed = {d["source"] for d in index["documents"] if d["status"] == "errors"}
-    assert "assets/copy1.dae" in failed and len(failed) <= workers.MAX_CHUNK
+    assert failed == {"assets/copy1.dae"}
     assert "raised RuntimeError: a bug" in err

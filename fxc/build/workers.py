@@ -20,10 +20,12 @@ was given goes to another worker.
 
 from __future__ import annotations
 
+import gc
 import multiprocessing
 import signal
 import sys
 from collections import deque
+from collections.abc import Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -84,10 +86,40 @@ def _next_chunk(todo: deque[Stale], workers: int) -> list[Stale] | None:
     return [todo.popleft() for _ in range(min(size, len(todo)))]
 
 
+class _Feed:
+    """A worker's documents, asked of the parent a share at a time, the next share asked
+    for as soon as one arrives: it is there when this one is done, instead of the worker
+    waiting a round trip for each (1-2 ms, the parent sharing the cores with the workers).
+    The parent keeps what it gave in order (`_Worker.sent`), so the first it has not been
+    told about is still the one the worker is on."""
+
+    def __init__(self, conn) -> None:
+        self.conn = conn
+        self.asked = False  # a request the parent has not answered yet
+
+    def documents(self) -> Iterator[Stale]:
+        while True:
+            if not self.asked:
+                self.conn.send(("next",))
+            chunk = self.conn.recv()
+            if chunk is None:
+                self.asked = False
+                return
+            self.conn.send(("next",))
+            self.asked = True
+            yield from chunk
+
+    def drop(self) -> None:
+        """Forget the share asked for ahead (a run that raised): the parent takes it back."""
+        if self.asked:
+            self.conn.recv()
+            self.asked = False
+
+
 def _work(conn, root: Path, outdir: Path, targets: list[str], config: dict) -> None:
     """A worker: one `compile_each` for its whole life (each distinct program generated,
     compiled and written once per worker, whatever the chunks), its documents asked from
-    the parent a chunk at a time as it needs them ("next"; None: no more), one message
+    the parent a chunk at a time, one ahead (`_Feed`; "next", None: no more), one message
     per document as it is done, one at the end ("done")."""
     from .. import compile as fxcompile
 
@@ -95,14 +127,7 @@ def _work(conn, root: Path, outdir: Path, targets: list[str], config: dict) -> N
     if glslang.backend() == "native":  # the other cores are the other workers'
         glslang.set_workers(1)  # (tool processes, the fallback, mostly wait: not limited)
 
-    def documents():
-        while True:
-            conn.send(("next",))
-            chunk = conn.recv()
-            if chunk is None:
-                return
-            yield from chunk
-
+    feed = _Feed(conn)
     outdir_run = depfile.as_run(outdir)
     while True:  # again after a bug, with the documents still to come
         runs, hits = _stage_runs(), cache.STATS["stage_hits"]
@@ -118,10 +143,11 @@ def _work(conn, root: Path, outdir: Path, targets: list[str], config: dict) -> N
         # its neighbours'), and a group does not sit on chunks another worker could take
         try:
             notes = fxcompile.compile_each(
-                _read_stale(documents(), root, pending),
+                _read_stale(feed.documents(), root, pending),
                 lambda n, _s, pending=pending: outdir / pending[n].stale.rel, targets, done,
                 per_group=1)
         except Exception as exc:  # noqa: BLE001 - a bug: the parent reports it per document
+            feed.drop()  # the parent gives what this run did not start to whoever asks
             conn.send(("failed", f"{type(exc).__name__}: {exc}"))
             continue
         conn.send(("done", notes, _stage_runs() - runs, cache.STATS["stage_hits"] - hits))
@@ -152,8 +178,15 @@ class _Pool:
         self.finished = finished
         self.totals = Totals()
         self.live: list[_Worker] = []
-        for _ in range(min(n, len(self.todo))):
-            self._start()
+        # what is here now lives as long as the workers: out of their garbage collector's
+        # sight, whose passes over it would copy every page of it into each of them; the
+        # parent (a pipeline's own Python process, through the API) collects it as before
+        gc.freeze()
+        try:
+            for _ in range(min(n, len(self.todo))):
+                self._start()
+        finally:
+            gc.unfreeze()
 
     def _start(self) -> None:
         mine, theirs = self.ctx.Pipe()
@@ -192,8 +225,10 @@ class _Pool:
             w.sent = [s for s in w.sent if s.k != k]
             self.totals.doc_notes[k] = notes
             self.finished(k, res)
-        elif kind == "failed":  # compile_each raised: what it had not finished
-            self._lost(w.sent, f"raised {msg[1]}")
+        elif kind == "failed":  # compile_each raised on the first document not reported;
+            # the rest it was given (the share asked for ahead too) goes to whoever asks
+            self._lost(w.sent[:1], f"raised {msg[1]}")
+            self.todo.extendleft(reversed(w.sent[1:]))
             w.sent = []
         else:  # done
             _, notes, compiled, hits = msg
