@@ -31,10 +31,11 @@ import base64
 import hashlib
 import json
 import os
-import tempfile
 from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
+
+from .atomic import write_atomic
 
 ENV_DIR = "FXC_CACHE_DIR"
 FORMAT = "v1"
@@ -144,31 +145,18 @@ def read_entry(name: str) -> dict | None:
 
 
 def write_entry(name: str, value: dict) -> None:
-    """Store `value` under `name`: a temporary file in the entry's folder, then os.replace."""
+    """Store `value` under `name`: a temporary file in the entry's folder, then os.replace
+    (`fxc.atomic.write_atomic`)."""
     directory = _directory[0]
     if directory is None:
         return
     payload = json.dumps(value, sort_keys=True, separators=(",", ":")).encode("utf-8")
     data = _MAGIC + hashlib.sha256(payload).hexdigest().encode("ascii") + b"\n" + payload
-    path = entry_path(directory, name)
-    tmp = None
-    try:
-        path.parent.mkdir(parents=True, exist_ok=True)
-        fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=".tmp-")
-        with os.fdopen(fd, "wb") as f:
-            f.write(data)
-        os.chmod(tmp, 0o644)
-        os.replace(tmp, path)
-        tmp = None
+    try:  # its folder made when missing; an identical entry (another build's) left alone
+        write_atomic(entry_path(directory, name), data)
         STATS["stores"] += 1
     except OSError:
         pass  # a read-only or full cache costs speed, never a build
-    finally:
-        if tmp is not None:
-            try:
-                os.unlink(tmp)
-            except OSError:
-                pass
 
 
 # --------------------------------------------------------------------------- glslang results

@@ -746,8 +746,6 @@ def prefetch(jobs, workers: int | None = None) -> None:
     afterwards in the callers' order, so the output does not depend on the order they
     finish or on the number of workers.
     """
-    from concurrent.futures import ThreadPoolExecutor
-
     todo = []
     seen = set()
     for text, stage, target in jobs:
@@ -761,6 +759,10 @@ def prefetch(jobs, workers: int | None = None) -> None:
         n = cpus if backend() == "native" else min(8, cpus * 2)
     if len(todo) < 2 or n < 2:
         return
+    # imported here: a build worker (one thread) never gets this far, and the import
+    # (with logging's) is 15 ms each worker would pay
+    from concurrent.futures import ThreadPoolExecutor
+
     with ThreadPoolExecutor(max_workers=n) as pool:
         list(pool.map(lambda job: _compile(*job), todo))
 

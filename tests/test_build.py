@@ -163,6 +163,26 @@ def test_depfile_paths_outside_cwd_are_absolute(tmp_path: Path, monkeypatch) -> 
     assert depfile.as_run(tmp_path / "y.dae") == (tmp_path / "y.dae").as_posix()
 
 
+def test_real_paths_are_realpath(tmp_path: Path, monkeypatch) -> None:
+    """The scan's cached realpath names what os.path.realpath names: through linked
+    folders and files, `..` after a link, paths that do not exist, relative ones."""
+    (tmp_path / "a" / "b").mkdir(parents=True)
+    (tmp_path / "a" / "b" / "x.dae").write_text("x")
+    (tmp_path / "elsewhere" / "deep").mkdir(parents=True)
+    (tmp_path / "elsewhere" / "deep" / "y.dae").write_text("y")
+    (tmp_path / "a" / "linked").symlink_to(tmp_path / "elsewhere" / "deep")
+    (tmp_path / "a" / "b" / "file-link.dae").symlink_to(tmp_path / "a" / "b" / "x.dae")
+    (tmp_path / "a" / "loop").symlink_to(tmp_path / "a" / "loop")
+    monkeypatch.chdir(tmp_path / "a")
+    paths = ["b/x.dae", "./b//x.dae", "linked/y.dae", "linked/../deep/y.dae",
+             "b/file-link.dae", "b/none.dae", "linked/none/z.dae", "loop/x.dae",
+             str(tmp_path / "a" / "linked" / "y.dae"), "../a/b/x.dae"]
+    real = fxbuild.RealPaths()
+    for p in paths * 2:  # the second time from what the first found
+        assert real.real(p) == Path(os.path.realpath(p)), p
+    assert real.real("linked/y.dae") == tmp_path.resolve() / "elsewhere" / "deep" / "y.dae"
+
+
 def _deps(path: Path) -> list[str]:
     """The dependencies a depfile lists (this writer's one-per-line layout)."""
     lines = path.read_text().splitlines()[1:]

@@ -148,7 +148,7 @@ def test_processes_filling_one_cache_at_once(tmp_path: Path) -> None:
     assert all(r["damaged"] == 0 for r in first)
     manifests = {(tmp_path / "a" / str(k) / "manifest.json").read_bytes() for k in range(3)}
     assert len(manifests) == 1
-    assert not [p for p in cdir.rglob(".tmp-*")]  # no temporary file left behind
+    assert not [p for p in cdir.rglob(".*.tmp")]  # no temporary file left behind
     (warm,) = _children(1, cdir, src, tmp_path / "b")
     assert warm["runs"] == 0 and warm["hits"] > 0 and warm["damaged"] == 0
     assert (tmp_path / "b" / "0" / "manifest.json").read_bytes() in manifests

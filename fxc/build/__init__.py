@@ -353,6 +353,38 @@ def build(inputs: Sequence[Path], outdir: Path, root: Path,
                        tuple(d for d in notes if d.file is None))
 
 
+class RealPaths:
+    """`os.path.realpath` of a build's many inputs, each folder resolved once.
+
+    Why: realpath costs an lstat and some string work per component of a path, a deep
+    asset path has a dozen, and a build's documents share most of their folders (the CTS
+    corpus: 430 documents, 4 times fewer distinct folders than components to resolve). A
+    path with `..` goes to realpath itself: there a link before the `..` changes what it
+    names."""
+
+    def __init__(self) -> None:
+        self.known: dict[str, str] = {"/": "/"}
+
+    def real(self, path: str | Path) -> Path:
+        text = os.fspath(path)
+        if "/../" in f"/{text}/":
+            return Path(os.path.realpath(text))
+        folder, name = os.path.split(os.path.abspath(text))
+        return Path(self._resolve(self._folder(folder), name))
+
+    def _folder(self, folder: str) -> str:
+        hit = self.known.get(folder)
+        if hit is None:
+            parent, name = os.path.split(folder)
+            hit = self.known[folder] = self._resolve(self._folder(parent), name)
+        return hit
+
+    @staticmethod
+    def _resolve(real_parent: str, name: str) -> str:
+        path = os.path.join(real_parent, name)
+        return os.path.realpath(path) if os.path.islink(path) else path
+
+
 def _scan(inputs: Sequence[Path], outdir: Path, root: Path, config: dict,
           finished: Finished) -> tuple[list[Stale], bool, set[Path]]:
     """Each input up to date (`finished` with its stored result) or stale: (the stale
@@ -360,8 +392,9 @@ def _scan(inputs: Sequence[Path], outdir: Path, root: Path, config: dict,
     stale: list[Stale] = []
     new = False  # a document built for the first time: its stages are likely not cached
     folders = set()
+    real_paths = RealPaths()
     for k, path in enumerate(inputs):
-        real = Path(os.path.realpath(path))  # once: a deep path is a dozen lstat calls
+        real = real_paths.real(path)  # once per document, its folders once per build
         rel = _rel(real, path, root)
         folders.add(outdir / rel)
         state = _read_state(outdir / rel / STATE)
