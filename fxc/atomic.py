@@ -21,7 +21,7 @@ from typing import BinaryIO
 _TEMP = re.compile(r"^\..+\.(\d+)\.[^.]+\.tmp$")  # .<name>.<pid>.<random>.tmp
 
 
-def check_replaceable(path: Path) -> os.stat_result | None:
+def check_replaceable(path: str | Path) -> os.stat_result | None:
     """Refuse to replace anything but a regular file (or a link, or nothing); what is
     there now (`os.lstat`), None when nothing is."""
     try:
@@ -43,26 +43,31 @@ def temporary_for(path: Path) -> tuple[str, BinaryIO]:
     (mode 0600, as mkstemp makes them: callers chmod the finished file). Named by hand,
     not by `tempfile.mkstemp`, which costs several times the system call in Python (a
     build writes thousands); its folder is made only when missing, for the same reason."""
+    tmp, fd = _open_temporary(path)
+    return tmp, os.fdopen(fd, "wb")
+
+
+def _open_temporary(path: str | Path) -> tuple[str, int]:
+    """`temporary_for`'s file as a descriptor."""
     made = False
     for _ in range(100):
         tmp = _temporary_name(path)
         try:
-            fd = os.open(tmp, _CREATE, 0o600)
+            return tmp, os.open(tmp, _CREATE, 0o600)
         except FileExistsError:
             continue
         except FileNotFoundError:
             if made:
                 raise
-            path.parent.mkdir(parents=True, exist_ok=True)
+            os.makedirs(os.path.dirname(tmp), exist_ok=True)
             made = True
-            continue
-        return tmp, os.fdopen(fd, "wb")
     raise FileExistsError(errno.EEXIST, "no free temporary name", str(path))
 
 
-def _temporary_name(path: Path) -> str:
+def _temporary_name(path: str | Path) -> str:
     """`.<name>.<pid>.<random>.tmp` beside `path`: what `remove_stale` knows (`_TEMP`)."""
-    return f"{path.parent}/.{path.name}.{os.getpid()}.{os.urandom(4).hex()}.tmp"
+    folder, name = os.path.split(os.fspath(path))
+    return f"{folder or '.'}/.{name}.{os.getpid()}.{os.urandom(4).hex()}.tmp"
 
 
 def discard(tmp: str) -> None:
@@ -72,33 +77,38 @@ def discard(tmp: str) -> None:
         pass
 
 
-def write_atomic(path: Path, data: bytes) -> None:
+def write_atomic(path: str | Path, data: bytes) -> None:
     """Write `data` to `path` via a temporary file in the same directory and os.replace.
 
     An identical existing file is left alone (its mtime too), which keeps incremental
-    builds quiet.
+    builds quiet. (Descriptors, not file objects: a build writes thousands of small
+    files, and a Python file object costs more than the system calls.)
     """
     st = check_replaceable(path)
     try:
         if st is not None and stat.S_ISLNK(st.st_mode):
             st = os.stat(path)  # what the link names
         if st is not None and stat.S_ISREG(st.st_mode) and st.st_size == len(data) \
-                and path.read_bytes() == data:
+                and Path(path).read_bytes() == data:
             return
     except OSError:
         pass
-    tmp, f = temporary_for(path)
+    tmp, fd = _open_temporary(path)
     try:
-        with f:
-            f.write(data)
-        os.chmod(tmp, 0o644)
+        try:
+            view = memoryview(data)
+            while view:
+                view = view[os.write(fd, view):]
+            os.fchmod(fd, 0o644)
+        finally:
+            os.close(fd)
         os.replace(tmp, path)
     except BaseException:
         discard(tmp)
         raise
 
 
-def link_atomic(first: Path, path: Path) -> None:
+def link_atomic(first: str | Path, path: str | Path) -> None:
     """`path` as a hard link to `first`, a whole file already written (a build writes one
     shader into many document trees: one inode, one write), atomically like write_atomic;
     a copy of `first`'s bytes where links are not possible."""
@@ -108,7 +118,7 @@ def link_atomic(first: Path, path: Path) -> None:
     except FileNotFoundError:
         if not os.path.exists(first):
             raise
-        path.parent.mkdir(parents=True, exist_ok=True)
+        os.makedirs(os.path.dirname(path) or ".", exist_ok=True)
         return link_atomic(first, path)
     except FileExistsError:
         pass

@@ -53,7 +53,7 @@ class _Writer:
         self.done: dict[str, tuple[dict, list[Diagnostic]]] = {}
         self.reported: set[tuple[str, str]] = set()
         self.blobs: dict[str, bytes] | None = {} if per_document else None
-        self.placed: dict[str, Path] = {}
+        self.placed: dict[str, str] = {}  # a file's first copy in this run
 
     def _write(self, rel: str, data: bytes, diags: list[Diagnostic]) -> None:
         if self.blobs is not None:
@@ -70,12 +70,13 @@ class _Writer:
         assert self.blobs is not None
         for rel in sorted(rels):
             first = self.placed.get(rel)
+            path = f"{folder}/{rel}"  # text: thousands of links, a Path each cost more
             try:
                 if first is not None:  # on disk already: the bytes are not kept
-                    link_atomic(first, folder / rel)
+                    link_atomic(first, path)
                 elif rel in self.blobs:
-                    write_atomic(folder / rel, self.blobs[rel])
-                    self.placed[rel] = folder / rel
+                    write_atomic(path, self.blobs[rel])
+                    self.placed[rel] = path
                     del self.blobs[rel]  # a build holds each file only until it is written
             except OSError as exc:
                 diags.append(_not_written(rel, exc))

@@ -322,7 +322,7 @@ HELP: dict[str, str] = {
     ),
     "FXC102": (
         "fxc checks every shader with glslang and spirv-val, in process through its native "
-        "extension or through the glslangValidator, spirv-val and spirv-dis programs, and "
+        "extension or through the glslangValidator and spirv-val programs, and "
         "writes no unchecked output, so the tools must be there. Install the Debian "
         "packages glslang-tools and spirv-tools (make setup does), or build the extension "
         "with make setup when FXC_GLSLANG=native asks for it; it is reported once per run."
@@ -333,8 +333,9 @@ HELP: dict[str, str] = {
         "it with the document and the spirv-val message."
     ),
     "FXC104": (
-        "glslangValidator, spirv-val or spirv-dis was found but failed: it crashed, timed "
-        "out, or printed output fxc cannot read. Check the tool runs on its own "
+        "glslangValidator or spirv-val was found but failed: it crashed, timed out, "
+        "printed output fxc cannot read or wrote SPIR-V fxc cannot read. Check the tool "
+        "runs on its own "
         "(glslangValidator --version), and reinstall glslang-tools / spirv-tools if not; "
         "it is reported once per run."
     ),

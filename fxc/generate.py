@@ -408,6 +408,7 @@ def _environment_for(folder: Path | None) -> jinja2.Environment:
         lstrip_blocks=True,
         keep_trailing_newline=True,
         autoescape=False,
+        auto_reload=False,  # fxc's own files: they do not change during a run (2 stats a render)
         bytecode_cache=None if folder is None else _CompiledTemplates(str(folder)),
     )
 

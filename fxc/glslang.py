@@ -2,7 +2,7 @@
 
 Everything here turns tool output into data: messages become `Diagnostic`s that point at
 the generated file and line, and glslang's reflection (`-q`) plus, for SPIR-V, the
-decorations printed by spirv-dis become a `Reflection` (uniforms with block offsets,
+module's own decorations (`fxc.spirv_words`) become a `Reflection` (uniforms with block offsets,
 samplers with set/binding, inputs and outputs with locations).
 
 Two backends, one text format. The native one is `fxc._glslang`, a small extension module
@@ -11,7 +11,7 @@ SPIRV-Tools libraries (the code glslangValidator and spirv-val are built from): 
 what those tools run, in process with the GIL released, and returns what they would have
 printed, so the same parsers below read either and the diagnostics, reflection and SPIR-V
 bytes are identical (tests/test_glslang_native.py holds the two to that). Without the
-extension fxc runs glslangValidator / spirv-val / spirv-dis and says so once per run (info
+extension fxc runs glslangValidator / spirv-val and says so once per run (info
 FXC106). `FXC_GLSLANG=cli` or `=native` forces one (native without the extension is an
 error, never a silent fallback).
 
@@ -40,12 +40,11 @@ import tempfile
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 
-from . import cache, glslang_warm, limits
+from . import cache, glslang_warm, limits, spirv_words
 from .diagnostics import make
 from .model import Diagnostic
 
-PACKAGES = {"glslangValidator": "glslang-tools", "spirv-val": "spirv-tools",
-            "spirv-dis": "spirv-tools"}
+PACKAGES = {"glslangValidator": "glslang-tools", "spirv-val": "spirv-tools"}
 STAGES = {"vertex": "vert", "fragment": "frag", "vert": "vert", "frag": "frag"}
 
 _GL_TYPES = {
@@ -177,8 +176,7 @@ def _cached(key: tuple[str, str, str]) -> _Result | None:
     return hit
 _validate_cache: dict[str, tuple[bool, tuple[_Message, ...]]] = {}
 # runs per tool, for tests and curiosity: the CLIs, and the same work done in process
-RUNS = {"glslangValidator": 0, "spirv-val": 0, "spirv-dis": 0,
-        "native glslang": 0, "native spirv-val": 0, "native spirv-dis": 0}
+RUNS = {"glslangValidator": 0, "spirv-val": 0, "native glslang": 0, "native spirv-val": 0}
 
 
 def clear_cache() -> None:
@@ -241,7 +239,7 @@ def version() -> str:
                      f"{getattr(mod, 'SPIRV_TOOLS_VERSION', '?')}")
         else:
             parts = []
-            for tool in ("glslangValidator", "spirv-val", "spirv-dis"):
+            for tool in ("glslangValidator", "spirv-val"):
                 exe = find_tool(tool)[0]
                 try:
                     out = subprocess.run([exe, "--version"], capture_output=True, timeout=30,
@@ -491,54 +489,6 @@ def _parse_q(out: str) -> tuple[list[ReflectedUniform], list[ReflectedBlock],
     return uniforms, blocks, samplers, ins, outs
 
 
-_DIS = re.compile(r"^\s*(?:%(\d+) = )?(Op\w+)\s*(.*)$")
-
-
-def _parse_dis(text: str) -> dict:
-    """Names, decorations, pointer types and variables from `spirv-dis --raw-id`."""
-    names: dict[str, str] = {}
-    deco: dict[str, dict[str, int]] = {}
-    pointers: dict[str, str] = {}
-    variables: list[tuple[str, str, str]] = []
-    for raw in text.splitlines():
-        m = _DIS.match(raw)
-        if not m:
-            continue
-        rid, op, rest = m.groups()
-        args = rest.split()
-        if op == "OpName":
-            names[args[0][1:]] = rest.split(" ", 1)[1].strip().strip('"')
-        elif op == "OpDecorate" and len(args) >= 3 and args[1] in (
-                "Location", "Binding", "DescriptorSet", "Index"):
-            deco.setdefault(args[0][1:], {})[args[1]] = int(args[2])
-        elif op == "OpTypePointer":
-            pointers[rid] = args[1][1:]
-        elif op == "OpVariable":
-            variables.append((rid, args[0][1:], args[1]))
-    return {"names": names, "deco": deco, "pointers": pointers, "variables": variables}
-
-
-def _spirv_interface(dis: dict) -> tuple[dict, list[ReflectedVariable],
-                                         list[ReflectedVariable]]:
-    """(set/binding by resource name, inputs, outputs) from parsed disassembly."""
-    names, deco, pointers = dis["names"], dis["deco"], dis["pointers"]
-    resources: dict[str, tuple[int | None, int | None]] = {}
-    ins, outs = [], []
-    for var, ptr, cls in dis["variables"]:
-        name = names.get(var, "")
-        d = deco.get(var, {})
-        if cls in ("Uniform", "UniformConstant", "StorageBuffer", "PushConstant"):
-            if not name:
-                name = names.get(pointers.get(ptr, ""), "")
-            resources[name] = (d.get("DescriptorSet"), d.get("Binding"))
-        elif cls == "Input" and "Location" in d:
-            ins.append(ReflectedVariable(name, None, d["Location"], d.get("Index")))
-        elif cls == "Output" and "Location" in d:
-            outs.append(ReflectedVariable(name, None, d["Location"], d.get("Index")))
-    return resources, sorted(ins, key=lambda v: (v.location, v.name)), \
-        sorted(outs, key=lambda v: (v.location, v.index or 0, v.name))
-
-
 # --------------------------------------------------------------------------- compiling
 
 
@@ -647,27 +597,6 @@ def _glslang(units: list[tuple[str, str]], args: tuple[str, ...], spirv: bool,
     return _glslang_cli(units, args, spirv, reflect)  # bounded by fxc.limits
 
 
-def _disassemble(blob: bytes) -> tuple[str | None, Diagnostic | None]:
-    """`spirv-dis --raw-id` of a module: (text, None) or (None, why not)."""
-    mod = _native_module() if backend() == "native" else None
-    if mod is not None:
-        RUNS["native spirv-dis"] += 1
-        try:
-            return mod.disassemble(blob), None
-        except ValueError as exc:
-            return None, make("error", "FXC104", str(exc))
-    problem = missing_tool("spirv-dis")
-    if problem is not None:
-        return None, problem
-    with tempfile.TemporaryDirectory(prefix=_temp_prefix("spirv")) as tmp:
-        d = Path(tmp)
-        (d / "shader.spv").write_bytes(blob)
-        proc, why = _run(["spirv-dis", "--raw-id", "shader.spv"], d)
-    if proc is None or proc.returncode != 0:
-        return None, make("error", "FXC104", why or "spirv-dis failed")
-    return proc.stdout.decode("utf-8", "replace"), None
-
-
 def _compile(text: str, stage: str, target) -> _Result:
     tname, args, spirv = _target_args(target)
     ext = STAGES[stage]
@@ -695,15 +624,17 @@ def _compile(text: str, stage: str, target) -> _Result:
         if blob is None:
             return _Result(False, msgs, tool_problem=make(
                 "error", "FXC104", "glslangValidator reported success but wrote no SPIR-V"))
-        dis, dis_problem = _disassemble(blob)
-        if dis is not None:
-            res, ins, outs = _spirv_interface(_parse_dis(dis))
+        try:  # locations, sets and bindings as the module has them (fxc.spirv_words)
+            res, spv_ins, spv_outs = spirv_words.interface(blob)
+        except ValueError as exc:
+            extra.append(make("error", "FXC104", f"glslang wrote SPIR-V fxc cannot read: {exc}"))
+        else:
+            ins = [ReflectedVariable(n, None, loc, index) for n, loc, index in spv_ins]
+            outs = [ReflectedVariable(n, None, loc, index) for n, loc, index in spv_outs]
             blocks = [ReflectedBlock(b.name, b.size, *res.get(b.name, (None, None)))
                       for b in blocks]
             samplers = [ReflectedSampler(s.name, s.type, *res.get(s.name, (None, s.binding)))
                         for s in samplers]
-        else:
-            extra.append(dis_problem)
     refl = Reflection(tuple(uniforms), tuple(blocks), tuple(samplers), tuple(ins),
                       tuple(outs)) if ok else None
     stopped = _tool_limits() if run.status < 0 else None  # by a signal: maybe a limit
@@ -746,6 +677,12 @@ def prefetch(jobs, workers: int | None = None) -> None:
     afterwards in the callers' order, so the output does not depend on the order they
     finish or on the number of workers.
     """
+    n = workers or WORKERS
+    if n is None:
+        cpus = _workers_default()
+        n = cpus if backend() == "native" else min(8, cpus * 2)
+    if n < 2:  # one thread: each stage is compiled when asked for (a build worker's case)
+        return
     todo = []
     seen = set()
     for text, stage, target in jobs:
@@ -753,11 +690,7 @@ def prefetch(jobs, workers: int | None = None) -> None:
         if key not in seen and _cached(key) is None:
             seen.add(key)
             todo.append((text, stage, target))
-    n = workers or WORKERS
-    if n is None:
-        cpus = _workers_default()
-        n = cpus if backend() == "native" else min(8, cpus * 2)
-    if len(todo) < 2 or n < 2:
+    if len(todo) < 2:
         return
     # imported here: a build worker (one thread) never gets this far, and the import
     # (with logging's) is 15 ms each worker would pay

@@ -7,11 +7,13 @@ that no module guesses paths of its own.
 
 from __future__ import annotations
 
+from functools import cache
 from pathlib import Path
 
 _PACKAGE = Path(__file__).resolve().parent
 
 
+@cache  # an installation does not move while it runs; a build asks once per template
 def data_dir(name: str) -> Path:
     """The directory `name` (e.g. "profiles"), wherever this installation keeps it."""
     for candidate in (_PACKAGE / "_data" / name, _PACKAGE.parent / name):

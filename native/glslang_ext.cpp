@@ -14,7 +14,6 @@
 //     validation only, no SPIR-V) or 1 (EShClientVulkan) with the EShTarget* enums;
 //     `reflect` is the reflection option mask for -q, or -1 for no -q; status is
 //     glslangValidator's exit status (0, 2 compile failed, 3 link failed).
-//   disassemble(module) -> text     `spirv-dis --raw-id` (SPV_ENV_UNIVERSAL_1_5, indented)
 //   validate(module, env) -> (ok, output)   `spirv-val --target-env vulkan1.0` and its
 //     messages as the CLI consumer prints them (stdout part, then stderr part)
 //
@@ -306,32 +305,6 @@ bool words_of(Py_buffer* view, std::vector<uint32_t>* words) {
     return true;
 }
 
-PyObject* py_disassemble(PyObject*, PyObject* args) {
-    Py_buffer view;
-    if (!PyArg_ParseTuple(args, "y*", &view)) return nullptr;
-    std::vector<uint32_t> words;
-    bool sized = words_of(&view, &words);
-    PyBuffer_Release(&view);
-    if (!sized) return nullptr;
-    std::string text, messages;
-    bool ok = false;
-    Py_BEGIN_ALLOW_THREADS
-    spvtools::SpirvTools tools(SPV_ENV_UNIVERSAL_1_5);
-    tools.SetMessageConsumer([&messages](spv_message_level_t, const char*,
-                                         const spv_position_t&, const char* m) {
-        messages += m;
-        messages += '\n';
-    });
-    ok = tools.Disassemble(words.data(), words.size(), &text,
-                           SPV_BINARY_TO_TEXT_OPTION_INDENT);
-    Py_END_ALLOW_THREADS
-    if (!ok) {
-        PyErr_Format(PyExc_ValueError, "spirv-dis failed: %s", messages.c_str());
-        return nullptr;
-    }
-    return PyUnicode_DecodeUTF8(text.data(), (Py_ssize_t)text.size(), "replace");
-}
-
 PyObject* py_validate(PyObject*, PyObject* args) {
     Py_buffer view;
     const char* env_name;
@@ -376,8 +349,6 @@ PyMethodDef methods[] = {
     {"compile", py_compile, METH_VARARGS,
      "compile(units, client, client_version, target_version, reflect, spirv) -> "
      "(status, stdout, modules): glslangValidator -l in process"},
-    {"disassemble", py_disassemble, METH_VARARGS,
-     "disassemble(module) -> text: spirv-dis --raw-id in process"},
     {"validate", py_validate, METH_VARARGS,
      "validate(module, env) -> (ok, output): spirv-val --target-env ENV in process"},
     {nullptr, nullptr, 0, nullptr},
