@@ -268,27 +268,31 @@ def main(argv: list[str] | None = None) -> int:
 
 
 def run() -> None:
-    """`main()`, then exit, without waiting for a glslang warm-up (`fxc.glslang_warm`)
-    still building tables that nothing needed (all cached). `os._exit` after the streams
-    are flushed, as the warm-up must not be running while the process tears down glslang's
-    static objects; every output is already whole (written atomically). Python callers of
-    `main()` keep the ordinary exit, which waits; so does the command under FXC_WARM_UP=0
-    (no warm-up), for a profiler or coverage of it, whose data an `os._exit` would lose.
-    The `fxc` command is `fxc.__main__.run`, which starts the warm-up first."""
+    """`main()`, then leave with `os._exit` once the streams are flushed: the command's
+    outputs are all whole and closed by then (written atomically), and Python's teardown,
+    freeing every object of a build one at a time, took 40-60 ms that nothing needs. It
+    also does not wait for a glslang warm-up (`fxc.glslang_warm`) still building tables
+    that nothing needed (all cached), which must not be running while the process tears
+    down glslang's static objects. The ordinary exit stays where something is watching
+    the process from inside (coverage, cProfile: a trace or profile function is set),
+    whose data the teardown writes, and for Python callers of `main()`. The `fxc` command
+    is `fxc.__main__.run`, which starts the warm-up first."""
     try:
         rc = main()
     except SystemExit as exc:  # argparse: a usage error (2) or --help (0)
         if not isinstance(exc.code, int | None):
             raise
         rc = exc.code or 0
-    warm = sys.modules.get("fxc.glslang_warm")  # not imported by `inspect`
-    if warm is not None and warm.warming():
+    if sys.gettrace() is None and sys.getprofile() is None:
         for stream in (sys.stdout, sys.stderr):
             try:
                 stream.flush()
             except (OSError, ValueError):
                 pass
         os._exit(rc)
+    warm = sys.modules.get("fxc.glslang_warm")  # not imported by `inspect`
+    if warm is not None:
+        warm.wait()  # the ordinary exit tears glslang down: no table may be building
     sys.exit(rc)
 
 
