@@ -19,6 +19,7 @@ is a Diagnostic appended to `Loader.diagnostics`; nothing here prints or raises 
 
 from __future__ import annotations
 
+import hashlib
 import io
 import os
 import posixpath
@@ -307,10 +308,13 @@ class Loader:
     collects every diagnostic of loading and URI work in `diagnostics`, in order."""
 
     def __init__(self, root: Path | str, limits: Limits | None = None, *,
-                 root_is_real: bool = False) -> None:
+                 root_is_real: bool = False, digests: bool = False) -> None:
         # root_is_real: the caller resolved it already (`fxc build`: one Loader per
         # document, the same root; resolving a path is a system call per component)
         self.root = Path(root) if root_is_real else Path(root).resolve()
+        # digests: the sha256 of each file read whole from disk, of the very bytes read
+        # (`fxc build` records them in a document's state rather than reading it again)
+        self.digests: dict[Path, str] | None = {} if digests else None
         self.limits = limits or current_limits()
         self.include_bytes: dict[_Loc, int] = {}  # per document: included bytes read so far
         self._big_lines: dict[etree._Element, int] = {}  # of the document parsed last
@@ -435,7 +439,10 @@ class Loader:
             size = loc.disk.stat().st_size
             if size > lim.file_bytes:
                 raise _Refuse(over("file", size, "file_bytes", lim.file_bytes))
-            return loc.disk.read_bytes()
+            data = loc.disk.read_bytes()
+            if self.digests is not None:
+                self.digests[loc.disk] = hashlib.sha256(data).hexdigest()
+            return data
         parent = _Loc(loc.disk, loc.members[:-1])
         arch = self._archive(parent)
         name = loc.members[-1]

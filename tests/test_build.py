@@ -108,6 +108,40 @@ def test_same_bytes_new_mtime_is_not_a_change(tree: Path, capsys: pytest.Capture
     assert f"{len(IMAGE_USERS)} rebuilt" in rebuilt(capsys)
 
 
+def test_a_state_records_the_bytes_the_document_was_made_from(tree: Path, capsys,
+                                                             monkeypatch) -> None:
+    """A dependency's hash in a state is of the bytes the Loader read and compiled, not
+    read again afterwards: a document edited while it was being built keeps the hash of
+    what its output reflects, its state says to retry, and the next build rebuilds it."""
+    import hashlib
+
+    from fxc.document import Loader
+
+    doc = tree / "assets" / "plain.dae"
+    before = doc.read_bytes()
+    real_read = Loader._read_loc
+
+    def read_then_edit(self, loc):
+        data = real_read(self, loc)
+        if loc.disk.name == "plain.dae" and doc.read_bytes() == before:
+            doc.write_bytes(before + b"<!-- edited while it was built -->\n")
+        return data
+
+    monkeypatch.setattr(Loader, "_read_loc", read_then_edit)
+    run_build()
+    state = json.loads((tree / "out" / "assets" / "plain.dae" / fxbuild.STATE).read_bytes())
+    assert state["deps"][0]["path"].endswith("plain.dae")
+    assert state["deps"][0]["sha256"] == hashlib.sha256(before).hexdigest()
+    assert state["retry"] is True
+    other = json.loads((tree / "out" / "assets" / "wood1.dae" / fxbuild.STATE).read_bytes())
+    assert other["retry"] is False and other["deps"][0]["sha256"] == hashlib.sha256(
+        (tree / "assets" / "wood1.dae").read_bytes()).hexdigest()
+    monkeypatch.setattr(Loader, "_read_loc", real_read)
+    capsys.readouterr()
+    run_build()
+    assert "1 rebuilt" in rebuilt(capsys)
+
+
 def test_a_missing_file_that_appears_rebuilds(tree: Path, capsys: pytest.CaptureFixture
                                               ) -> None:
     doc = tree / "assets" / "late.dae"

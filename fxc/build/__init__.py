@@ -134,10 +134,13 @@ def _sha256(path: Path) -> str:
     return h.hexdigest()
 
 
-def fingerprint(path: Path) -> dict:
+def fingerprint(path: Path, sha256: str | None = None) -> dict:
+    """What a state records of a dependency: its size and mtime now, and the hash of its
+    bytes (`sha256`: of the bytes the document was made from, when the Loader read it
+    whole; else read here)."""
     st = path.stat()
     return {"path": str(path), "size": st.st_size, "mtime_ns": st.st_mtime_ns,
-            "sha256": _sha256(path)}
+            "sha256": sha256 or _sha256(path)}
 
 
 def _unchanged(dep: dict, taken_ns: int) -> bool:
@@ -236,7 +239,7 @@ def _read_stale(stale: Iterable[Stale], root: Path, pending: dict[int, _Pending]
     for n, s in enumerate(stale):
         taken = time.time_ns()
         # one per document: what it found is this document's deps
-        loader = Loader(root, root_is_real=True)
+        loader = Loader(root, root_is_real=True, digests=True)
         doc = resolve_file(loader, s.path)
         loader.forget_documents()  # its parse trees: a group holds many documents
         pending[n] = _Pending(s, loader, taken, doc)
@@ -264,7 +267,8 @@ def _record(p: _Pending, out: DocumentOutput, config: dict, outdir_run: str
         mine.append(depfile.problem(folder / "manifest.json.d", exc))
     result = DocumentResult(p.doc.source, f"{rel}/manifest.json", True,
                             len(p.doc.materials), out.programs, tuple(mine))
-    deps = [fingerprint(q) for q in found]
+    digests = loader.digests or {}
+    deps = [fingerprint(q, digests.get(q)) for q in found]
     # a file changed while this build read it: its hash may be of bytes the output does not
     # reflect, so the next build must not trust it (nor a tool problem, nor a failed write)
     moved = any(d["mtime_ns"] > p.taken for d in deps)
