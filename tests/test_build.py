@@ -213,8 +213,25 @@ def test_real_paths_are_realpath(tmp_path: Path, monkeypatch) -> None:
              str(tmp_path / "a" / "linked" / "y.dae"), "../a/b/x.dae"]
     real = fxbuild.RealPaths()
     for p in paths * 2:  # the second time from what the first found
-        assert real.real(p) == Path(os.path.realpath(p)), p
-    assert real.real("linked/y.dae") == tmp_path.resolve() / "elsewhere" / "deep" / "y.dae"
+        assert real.real(p) == os.path.realpath(p), p
+    assert real.real("linked/y.dae") == str(tmp_path.resolve() / "elsewhere" / "deep" /
+                                            "y.dae")
+
+
+def test_a_document_outside_the_root_gets_fxc007_and_a_home(tree: Path, capsys) -> None:
+    """--root narrower than the inputs: the document outside it is refused (FXC007), its
+    result still has a place in OUTDIR (`_outside/NAME`), and the others build."""
+    (tree / "elsewhere").mkdir()
+    shutil.copy(tree / "assets" / "plain.dae", tree / "elsewhere" / "stray.dae")
+    rc = main(["build", "assets", "elsewhere/stray.dae", "-o", "out", "--no-cache",
+               "--root", "assets"])
+    assert rc == 1
+    assert "FXC007" in capsys.readouterr().err
+    index = json.loads((tree / "out" / fxbuild.INDEX).read_bytes())
+    homes = {d["manifest"]: d["status"] for d in index["documents"]}
+    assert homes.pop("_outside/stray.dae/manifest.json") == "errors"
+    assert sorted(homes) == sorted(f"{name}/manifest.json" for name in ALL)
+    assert set(homes.values()) <= {"ok", "warnings"}
 
 
 def _deps(path: Path) -> list[str]:

@@ -164,15 +164,16 @@ def _config(root: Path, targets: Sequence[str]) -> dict:
             "root": str(root), "limits": current().to_env()}
 
 
-def _read_state(path: Path) -> dict | None:
+def _read_state(path: str | Path) -> dict | None:
     try:
-        state = json.loads(path.read_bytes())
+        with open(path, "rb") as f:
+            state = json.loads(f.read())
     except (OSError, ValueError):
         return None
     return state if isinstance(state, dict) and state.get("version") == STATE_VERSION else None
 
 
-def _fresh(state: dict | None, config: dict, source: Path, folder: Path) -> bool:
+def _fresh(state: dict | None, config: dict, source: str, folder: str) -> bool:
     """Whether the outputs `state` describes are still what a build would write."""
     if state is None or state.get("config") != config or state.get("retry"):
         return False
@@ -182,9 +183,9 @@ def _fresh(state: dict | None, config: dict, source: Path, folder: Path) -> bool
     taken = state.get("taken_ns", 0)
     if not all(_unchanged(d, taken) for d in deps):
         return False
-    here = str(folder)  # joined as text: a no-change build checks thousands of files
-    if not all(os.path.isfile(f"{here}/{rel}") for rel in ("manifest.json", "manifest.json.d",
-                                                           *state.get("outputs", ()))):
+    # joined as text: a no-change build checks thousands of files
+    if not all(os.path.isfile(f"{folder}/{rel}") for rel in ("manifest.json", "manifest.json.d",
+                                                             *state.get("outputs", ()))):
         return False  # an output was deleted: write it again
     return not any(os.path.lexists(p) for p in state.get("missing", ()))
 
@@ -217,7 +218,7 @@ class Stale(NamedTuple):
     k: int  # its place among the inputs
     path: Path  # as given
     rel: str  # its folder in OUTDIR
-    real: Path  # its path with links resolved, found once: a deep path is a dozen lstats
+    real: str  # its path with links resolved, found once (`RealPaths`), as text
 
 
 @dataclass
@@ -255,7 +256,7 @@ def _record(p: _Pending, out: DocumentOutput, config: dict, outdir_run: str
 
     notes = [d for d in out.diagnostics if d.file is None and d.severity == "info"]
     mine = [d for d in out.diagnostics if d not in notes]
-    folder, real, loader, rel = out.folder, p.stale.real, p.loader, p.stale.rel
+    folder, real, loader, rel = out.folder, Path(p.stale.real), p.loader, p.stale.rel
     _prune(folder, set(out.outputs))
     found = depfile.existing(list(loader.found))
     if not found or found[0] != real:
@@ -291,12 +292,12 @@ def _from_state(state: dict, rel: str) -> DocumentResult:
                           tuple(state["programs"]), tuple(_diag(d) for d in state["diagnostics"]))
 
 
-def _rel(real: Path, path: Path, root: Path) -> str:
-    """Where a document's tree goes in OUTDIR (`real`: its path with links resolved)."""
-    try:
-        return real.relative_to(root).as_posix()
-    except ValueError:  # outside the root: compile reports FXC007; its output still has a home
-        return "_outside/" + Path(path).name
+def _rel(real: str, path: Path, inside: str) -> str:
+    """Where a document's tree goes in OUTDIR (`real`: its path with links resolved;
+    `inside`: the asset root's, ending in /)."""
+    if real.startswith(inside):
+        return real[len(inside):]
+    return "_outside/" + Path(path).name  # compile reports FXC007; its output has a home
 
 
 # --------------------------------------------------------------------------- the build
@@ -331,7 +332,7 @@ def build(inputs: Sequence[Path], outdir: Path, root: Path,
             progress(len(results), len(inputs), res)
 
     had_outdir = outdir.exists()  # else no earlier build left trees to forget
-    stale, new, folders = _scan(inputs, outdir, root, config, finished)
+    stale, new, folders = _scan(inputs, outdir, root, config, finished, states=had_outdir)
     if new:  # a document never built: its stages are likely not cached. The tables are
         # built while the documents are read, or before the workers fork, who inherit them
         glslang.warm_up(targets, languages=WARM_LANGUAGES)
@@ -369,12 +370,13 @@ class RealPaths:
     def __init__(self) -> None:
         self.known: dict[str, str] = {"/": "/"}
 
-    def real(self, path: str | Path) -> Path:
+    def real(self, path: str | Path) -> str:
+        """os.path.realpath(path)."""
         text = os.fspath(path)
         if "/../" in f"/{text}/":
-            return Path(os.path.realpath(text))
+            return os.path.realpath(text)
         folder, name = os.path.split(os.path.abspath(text))
-        return Path(self._resolve(self._folder(folder), name))
+        return self._resolve(self._folder(folder), name)
 
     def _folder(self, folder: str) -> str:
         hit = self.known.get(folder)
@@ -390,19 +392,23 @@ class RealPaths:
 
 
 def _scan(inputs: Sequence[Path], outdir: Path, root: Path, config: dict,
-          finished: Finished) -> tuple[list[Stale], bool, set[Path]]:
+          finished: Finished, states: bool = True) -> tuple[list[Stale], bool, set[str]]:
     """Each input up to date (`finished` with its stored result) or stale: (the stale
-    ones, whether one of them was never built, every input's output folder)."""
+    ones, whether one of them was never built, every input's output folder). `states`
+    False: OUTDIR is new, there is no state to read. Paths are text here: Python 3.11's
+    pathlib parses a deep path into parts each time one is made, several per document."""
     stale: list[Stale] = []
     new = False  # a document built for the first time: its stages are likely not cached
-    folders = set()
+    folders: set[str] = set()
     real_paths = RealPaths()
+    out, inside = str(outdir), str(root).rstrip("/") + "/"
     for k, path in enumerate(inputs):
         real = real_paths.real(path)  # once per document, its folders once per build
-        rel = _rel(real, path, root)
-        folders.add(outdir / rel)
-        state = _read_state(outdir / rel / STATE)
-        if _fresh(state, config, real, outdir / rel):
+        rel = _rel(real, path, inside)
+        folder = f"{out}/{rel}"
+        folders.add(folder)
+        state = _read_state(f"{folder}/{STATE}") if states else None
+        if _fresh(state, config, real, folder):
             finished(k, _from_state(state, rel))
         else:
             stale.append(Stale(k, path, rel, real))
@@ -430,13 +436,13 @@ def _build_here(stale: list[Stale], root: Path, outdir: Path,
     notes.update(dict.fromkeys(run_notes))
 
 
-def _forget_deleted(outdir: Path, kept: set[Path]) -> None:
+def _forget_deleted(outdir: Path, kept: set[str]) -> None:
     """Remove the output tree of every document an earlier build made whose source file is
     gone (not merely left out of this build's inputs: a partial build keeps the rest).
     Only files fxc wrote are removed, and folders only when that leaves them empty."""
     for state_path in _states_under(outdir):  # listed before anything is removed
         folder = state_path.parent
-        if folder in kept:  # this build's input: its state is read by _scan already
+        if str(folder) in kept:  # this build's input: its state is read by _scan already
             continue
         state = _read_state(state_path)
         if state is None or not state.get("deps"):
