@@ -210,7 +210,8 @@ def test_real_paths_are_realpath(tmp_path: Path, monkeypatch) -> None:
     monkeypatch.chdir(tmp_path / "a")
     paths = ["b/x.dae", "./b//x.dae", "linked/y.dae", "linked/../deep/y.dae",
              "b/file-link.dae", "b/none.dae", "linked/none/z.dae", "loop/x.dae",
-             str(tmp_path / "a" / "linked" / "y.dae"), "../a/b/x.dae"]
+             str(tmp_path / "a" / "linked" / "y.dae"), "../a/b/x.dae",
+             "/" + str(tmp_path / "a" / "b" / "x.dae")]  # POSIX keeps a leading //
     real = fxbuild.RealPaths()
     for p in paths * 2:  # the second time from what the first found
         assert real.real(p) == os.path.realpath(p), p

@@ -382,7 +382,8 @@ class RealPaths:
         hit = self.known.get(folder)
         if hit is None:
             parent, name = os.path.split(folder)
-            hit = self.known[folder] = self._resolve(self._folder(parent), name)
+            hit = self.known[folder] = (os.path.realpath(folder) if parent == folder  # "//"
+                                        else self._resolve(self._folder(parent), name))
         return hit
 
     @staticmethod
