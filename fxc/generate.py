@@ -439,8 +439,12 @@ def _text(t: Target, fx: Features, vertex_blocks: tuple[BlockDecl, ...],
 def _render(name: str, **context) -> str:
     text = _environment().get_template(name).render(**context)
     # One blank line at most, no trailing blanks: templates stay readable, output stays tidy.
-    text = re.sub(r"[ \t]+\n", "\n", text)
-    text = re.sub(r"\n{3,}", "\n\n", text)
+    # (In C-speed string operations where they do: the two regular expressions this took
+    # were a third of rendering a variant.)
+    if " \n" in text or "\t\n" in text:
+        text = re.sub(r"[ \t]+\n", "\n", text)
+    while "\n\n\n" in text:  # each pass shortens every run of 3 or more newlines
+        text = text.replace("\n\n\n", "\n\n")
     return text.strip("\n") + "\n"
 
 
