@@ -44,7 +44,8 @@ def temporary_for(path: Path) -> tuple[str, BinaryIO]:
     not by `tempfile.mkstemp`, which costs several times the system call in Python (a
     build writes thousands); its folder is made only when missing, for the same reason."""
     tmp, fd = _open_temporary(path)
-    return tmp, os.fdopen(fd, "wb")
+    # a buffer size given: no isatty and fstat to choose one (a build opens thousands)
+    return tmp, os.fdopen(fd, "wb", buffering=1 << 16)
 
 
 def _open_temporary(path: str | Path) -> tuple[str, int]:

@@ -71,7 +71,7 @@ class ManifestStream:
 
     def __init__(self, path: Path) -> None:
         self.path = path
-        check_replaceable(path)
+        self.replaces = check_replaceable(path) is not None  # an old manifest is there
         self.tmp, f = temporary_for(path)
         self.file = f
         self.count = 0
@@ -127,7 +127,7 @@ class ManifestStream:
         if self.error is not None:
             raise self.error
         try:
-            if self.path.is_file() and filecmp.cmp(self.tmp, self.path, shallow=False):
+            if self.replaces and filecmp.cmp(self.tmp, self.path, shallow=False):
                 discard(self.tmp)  # unchanged: keep the old file and its mtime
                 return
         except OSError:
