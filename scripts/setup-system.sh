@@ -1,8 +1,9 @@
 #!/usr/bin/env bash
 # Install the Debian 12 packages fxc needs, and only those that are missing.
 #
-#   glslang-tools, spirv-tools       glslangValidator, spirv-val, spirv-dis (and, in
-#                                    spirv-tools, SPIRV-Tools' headers and static libraries)
+#   glslang-tools, spirv-tools       glslangValidator, spirv-val (and, in spirv-tools,
+#                                    SPIRV-Tools' headers and static libraries; the tests
+#                                    hold fxc's SPIR-V reader to its spirv-dis)
 #   glslang-dev, g++, python3-dev    to build fxc's in-process glslang (fxc/_glslang*.so)
 #   mesa-vulkan-drivers, libvulkan1  lavapipe (software Vulkan) and the Vulkan loader
 #   vulkan-validationlayers          VK_LAYER_KHRONOS_validation for render tests
