@@ -40,9 +40,14 @@ def rebuilt(capsys: pytest.CaptureFixture) -> str:
 def test_cold_then_nothing_changed(tree: Path, capsys: pytest.CaptureFixture) -> None:
     assert run_build() == 0
     assert f"{len(ALL)} rebuilt" in rebuilt(capsys)
-    index = json.loads((tree / "out" / "index.json").read_bytes())
+    text = (tree / "out" / "index.json").read_text()
+    index = json.loads(text)
     assert [d["source"] for d in index["documents"]] == sorted(f"assets/{n}" for n in ALL)
     assert all(d["status"] in ("ok", "warnings") for d in index["documents"])
+    assert index["format"] == "fxc-build-index" and index["version"] == 1
+    # a line per document, each one of them whole
+    assert [json.loads(line.rstrip(",")) for line in text.splitlines()[1:-1]] == \
+        index["documents"]
     before = snapshot(tree / "out")
     assert run_build() == 0
     line = rebuilt(capsys)

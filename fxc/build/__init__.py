@@ -337,6 +337,7 @@ def build(inputs: Sequence[Path], outdir: Path, root: Path,
         # built while the documents are read, or before the workers fork, who inherit them
         glslang.warm_up(targets, languages=WARM_LANGUAGES)
     in_workers = 0, 0  # stages compiled and read from the cache in worker processes
+    exiting: list = []  # worker processes done and still exiting, joined after the index
     if stale:
         from .workers import build_in_workers, workers_for
 
@@ -345,13 +346,18 @@ def build(inputs: Sequence[Path], outdir: Path, root: Path,
             totals = build_in_workers(stale, n, root, outdir, list(targets), config, finished)
             notes.update(dict.fromkeys(totals.ordered_notes()))
             in_workers = totals.compiled, totals.from_cache
+            exiting = totals.exiting
         else:
             _build_here(stale, root, outdir, list(targets), config, finished, notes)
     results_list = [results[k] for k in sorted(results)]
     if had_outdir:
         _forget_deleted(outdir, folders)
     remove_stale(outdir)  # a killed build's index temporary (document folders: compile's)
-    write_atomic(outdir / INDEX, _index(results_list))
+    try:
+        write_atomic(outdir / INDEX, _index(results_list))
+    finally:
+        for process in exiting:
+            process.join()
     return BuildResult(tuple(results_list), _stage_runs() - runs0 + in_workers[0],
                        cache.STATS["stage_hits"] - hits0 + in_workers[1],
                        time.perf_counter() - start,
@@ -474,9 +480,15 @@ def _stage_runs() -> int:
 
 
 def _index(results: Sequence[DocumentResult]) -> bytes:
-    docs = [{"source": r.source, "manifest": r.manifest, "status": r.status,
-             "materials": r.materials, "programs": len(r.programs), "warnings": r.warnings,
-             "errors": r.errors} for r in results]
-    return (json.dumps({"format": "fxc-build-index", "version": 1, "fxc": __version__,
-                        "documents": docs}, sort_keys=True, indent=1) + "\n").encode()
+    """`index.json`, sorted keys, one document a line: json's C encoder per document (an
+    indent= takes the pure-Python one, several times slower, after the last document is
+    built), and still a line each for a person or grep."""
+    docs = ",\n".join(json.dumps(
+        {"source": r.source, "manifest": r.manifest, "status": r.status,
+         "materials": r.materials, "programs": len(r.programs), "warnings": r.warnings,
+         "errors": r.errors}, sort_keys=True) for r in results)
+    head = json.dumps({"format": "fxc-build-index", "version": 1, "fxc": __version__},
+                      sort_keys=True)
+    return ('{"documents": [' + (f"\n{docs}\n" if docs else "") + "], " + head[1:] + "\n"
+            ).encode()
 

@@ -67,6 +67,9 @@ class Totals:
     from_cache: int = 0
     notes: dict[Diagnostic, None] = field(default_factory=dict)  # about the run
     doc_notes: dict[int, list[Diagnostic]] = field(default_factory=dict)  # by input place
+    # the workers that reported all and are still exiting: the caller joins them when it
+    # has written what it writes (a worker's exit, its memory given back, takes ~10 ms)
+    exiting: list[multiprocessing.process.BaseProcess] = field(default_factory=list)
 
     def ordered_notes(self) -> list[Diagnostic]:
         """Each document's notes in input order, then the runs' (as one process has them)."""
@@ -236,7 +239,7 @@ class _Pool:
             self.totals.notes.update(dict.fromkeys(notes))
             self.totals.compiled += compiled
             self.totals.from_cache += hits
-            w.process.join()
+            self.totals.exiting.append(w.process)
             w.conn.close()
             self.live.remove(w)
         return None
@@ -268,5 +271,5 @@ def build_in_workers(stale: list[Stale], n: int, root: Path, outdir: Path,
     """Build the `stale` documents in `n` worker processes; `finished` is called in the
     parent as each is done (in the order they finish: the caller orders by input place).
     A glslang warm-up running (`glslang.warm_up`) is waited for before the workers start,
-    which inherit its tables."""
+    which inherit its tables. The caller joins `Totals.exiting`."""
     return _Pool(stale, n, (root, outdir, targets, config), finished).run()
