@@ -18,8 +18,8 @@ import os
 from collections.abc import Iterable, Sequence
 from pathlib import Path
 
-#: FXC_WARM_UP=0: no warm-up thread, so the `fxc` command always exits through Python's
-#: own shutdown (a profiler or coverage run of it keeps its data; see fxc.cli.run).
+#: FXC_WARM_UP=0: no warm-up thread (to time or profile a command without it; whether
+#: the command exits through Python's shutdown is fxc.cli.run's, by tracer and profiler).
 ENV_WARM_UP = "FXC_WARM_UP"
 ENV_BACKEND = "FXC_GLSLANG"  # cli | native; unset or anything else: native when built
 BODY = "void main() { gl_Position = vec4(0.0); }\n"

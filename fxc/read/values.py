@@ -212,7 +212,6 @@ def read_value(doc: Document, el: etree._Element) -> ParamValue:
     return None
 
 
-
 def read_sampler(doc: Document, el: etree._Element) -> Sampler:
     states: dict = {}
     source = image_url = None
