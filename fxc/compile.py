@@ -12,6 +12,7 @@ becomes diagnostics and the others still compile.
 from __future__ import annotations
 
 import json
+import os
 from collections.abc import Callable, Iterable, Iterator
 from dataclasses import dataclass
 from itertools import count
@@ -68,7 +69,13 @@ class _Writer:
     def place(self, folder: Path, rels: Iterable[str], diags: list[Diagnostic]) -> None:
         """Put the files `rels` (made in this run) into a document's `folder`."""
         assert self.blobs is not None
-        for rel in sorted(rels):
+        rels = sorted(rels)
+        for sub in dict.fromkeys(rel.rpartition("/")[0] for rel in rels if "/" in rel):
+            try:  # made once here, not found missing by the first link into it
+                os.mkdir(f"{folder}/{sub}")
+            except OSError:
+                pass  # there already (a rebuilt tree), or no folder: the writes report it
+        for rel in rels:
             first = self.placed.get(rel)
             path = f"{folder}/{rel}"  # text: thousands of links, a Path each cost more
             try:
@@ -401,6 +408,7 @@ class DocumentOutput:
     programs: tuple[str, ...]  # the ids its materials name
     outputs: frozenset[str]  # its shader files, relative to `folder`
     diagnostics: tuple[Diagnostic, ...]  # its own (the run's notes are returned instead)
+    new_folder: bool = False  # `folder` was made by this run: no earlier files in it
 
 
 def compile_each(items: Iterable[Item], folder_of: Callable[[int, str], Path],
@@ -432,7 +440,7 @@ def compile_each(items: Iterable[Item], folder_of: Callable[[int, str], Path],
         if doc.stream is not None:
             _finish(doc.stream, manifest, doc.diags, skip=("documents",), encoded=encoded)
         on_document(DocumentOutput(doc.index, doc.folder, tuple(programs), frozenset(outputs),
-                                   tuple(run_errors + doc.diags)))
+                                   tuple(run_errors + doc.diags), doc.new_folder))
     return notes
 
 
@@ -445,10 +453,12 @@ def _finish(stream: ManifestStream, manifest: dict, diags: list[Diagnostic],
         diags.append(make("error", "FXC117", f"could not write manifest.json: {exc.strerror}"))
 
 
-def _open_stream(outdir: Path | None, diags: list[Diagnostic]) -> ManifestStream | None:
+def _open_stream(outdir: Path | None, diags: list[Diagnostic], new: bool = False
+                 ) -> ManifestStream | None:
+    """`new`: the folder is not there yet (nothing a killed run left in it to remove)."""
     if outdir is None:  # check only (`fxc lint`, the API without an output folder)
         return None
-    for folder in (outdir, outdir / "shaders"):  # what a killed run left
+    for folder in () if new else (outdir, outdir / "shaders"):  # what a killed run left
         remove_stale(folder)
     try:
         return ManifestStream(outdir / "manifest.json")
@@ -467,6 +477,7 @@ class _Document:
         self.entries: list[dict] | None = [] if keep else None
         self.index = -1
         self.folder: Path | None = None  # where a document of its own goes (`in_folder`)
+        self.new_folder = False  # `folder` was not there before this run
         # the ids its materials name, per table (`fxc.manifest.referenced`)
         self.named: dict[str, set[str]] = {name: set() for name in TABLES}
 
@@ -476,7 +487,8 @@ class _Document:
         a problem opening it is the document's first diagnostic after the reader's."""
         doc = cls(item, None, False)
         doc.folder = folder
-        doc.stream = _open_stream(folder, doc.diags)
+        doc.new_folder = not os.path.isdir(folder)  # a first build: thousands of new ones
+        doc.stream = _open_stream(folder, doc.diags, new=doc.new_folder)
         return doc
 
     def add(self, run: _Compilation, i: int, lo: int, hi: int) -> None:

@@ -28,6 +28,7 @@ import stat
 import zipfile
 import zlib
 from collections import deque
+from collections.abc import Callable
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from urllib.parse import quote, unquote, urljoin, urlsplit
@@ -308,10 +309,14 @@ class Loader:
     collects every diagnostic of loading and URI work in `diagnostics`, in order."""
 
     def __init__(self, root: Path | str, limits: Limits | None = None, *,
-                 root_is_real: bool = False, digests: bool = False) -> None:
+                 root_is_real: bool = False, digests: bool = False,
+                 realpath: Callable[[str], str] = os.path.realpath) -> None:
         # root_is_real: the caller resolved it already (`fxc build`: one Loader per
         # document, the same root; resolving a path is a system call per component)
         self.root = Path(root) if root_is_real else Path(root).resolve()
+        # realpath: os.path.realpath or one that gives the same answers faster, such as
+        # `fxc build`'s, which resolves each folder once for all its documents and images
+        self._realpath = realpath
         # digests: the sha256 of each file read whole from disk, of the very bytes read
         # (`fxc build` records them in a document's state rather than reading it again)
         self.digests: dict[Path, str] | None = {} if digests else None
@@ -378,7 +383,7 @@ class Loader:
         walked into (an archive is a folder in URI space).
         """
         try:  # realpath, not Path.resolve(): 3.11's resolve() also stat()s the result
-            resolved = Path(os.path.realpath(path))
+            resolved = Path(self._realpath(path))
         except (OSError, RuntimeError, ValueError):
             return "bad", None, None
         if not self._inside(resolved):

@@ -75,7 +75,8 @@ class ManifestStream:
         self.tmp, f = temporary_for(path)
         self.file = f
         self.count = 0
-        self._spool()
+        self.materials: tempfile.SpooledTemporaryFile | None = None  # see _spool
+        self.n_materials = 0
         self.error: OSError | None = None  # a failed write (a full disk): raised by finish
         self._write('{"documents":[')
 
@@ -87,29 +88,33 @@ class ManifestStream:
         except OSError as exc:  # the batch goes on; finish() reports it, nothing moves
             self.error = exc
 
-    def _spool(self) -> None:
+    def _spool(self) -> tempfile.SpooledTemporaryFile:
         # a document's materials, until its diagnostics are known: in memory up to
-        # SPOOL_BYTES, then in a temporary file beside the manifest
-        self.materials = tempfile.SpooledTemporaryFile(SPOOL_BYTES, dir=self.path.parent)
-        self.n_materials = 0
+        # SPOOL_BYTES, then in a temporary file beside the manifest; made at its first
+        # material (`fxc build` streams thousands of manifests of one document each)
+        if self.materials is None:
+            self.materials = tempfile.SpooledTemporaryFile(SPOOL_BYTES,
+                                                           dir=self.path.parent)
+        return self.materials
 
     def material(self, entry: dict) -> None:
-        self.materials.write((("," if self.n_materials else "") + dumps(entry))
-                             .encode("utf-8"))
+        self._spool().write((("," if self.n_materials else "") + dumps(entry))
+                            .encode("utf-8"))
         self.n_materials += 1
 
     def end_document(self, source: str, version: str, diagnostics: list[dict]) -> None:
         head = {"collada_version": version, "diagnostics": diagnostics}
         self._write(("," if self.count else "") + dumps(head)[:-1] + ',"materials":[')
-        self.materials.seek(0)
-        if self.error is None:
-            try:
-                shutil.copyfileobj(self.materials, self.file, 1 << 20)
-            except OSError as exc:
-                self.error = exc
-        self.materials.close()
+        if self.materials is not None:
+            self.materials.seek(0)
+            if self.error is None:
+                try:
+                    shutil.copyfileobj(self.materials, self.file, 1 << 20)
+                except OSError as exc:
+                    self.error = exc
+            self.materials.close()
+            self.materials, self.n_materials = None, 0
         self._write('],"source":' + dumps(source) + "}")
-        self._spool()
         self.count += 1
 
     def finish(self, rest: dict, encoded: EncodedTables | None = None) -> None:

@@ -17,7 +17,9 @@ from build_tree import ALL, IMAGE_USERS, INCLUDE_USERS, make_tree, snapshot
 from fxc import build as fxbuild
 from fxc import depfile, glslang
 from fxc.cli import main
+from fxc.document import Loader
 from fxc.manifest import program_files
+from fxc.pipeline import resolve_file
 
 REPO = Path(__file__).resolve().parent.parent
 
@@ -222,6 +224,11 @@ def test_real_paths_are_realpath(tmp_path: Path, monkeypatch) -> None:
         assert real.real(p) == os.path.realpath(p), p
     assert real.real("linked/y.dae") == str(tmp_path.resolve() / "elsewhere" / "deep" /
                                             "y.dae")
+    for bad in ("b/\0x.dae", "linked/\0"):  # refused alike (the Loader: FXC003, "bad")
+        with pytest.raises(ValueError):
+            os.path.realpath(bad)
+        with pytest.raises(ValueError):
+            real.real(bad)
 
 
 def test_a_document_outside_the_root_gets_fxc007_and_a_home(tree: Path, capsys) -> None:
@@ -379,8 +386,15 @@ def test_stale_documents_are_compiled_without_their_parse_trees(tree: Path) -> N
     docs = sorted((tree / "assets").rglob("*.dae"))
     stale = [fxbuild.Stale(k, p, p.name, p.resolve()) for k, p in enumerate(docs)]
     pending: dict = {}
-    items = list(fxbuild._read_stale(stale, (tree / "assets").resolve(), pending))
+    root = (tree / "assets").resolve()
+    items = list(fxbuild._read_stale(stale, root, pending, fxbuild.RealPaths()))
     assert len(items) == len(docs) == len(pending) and any(it[2] for it in items)
     for p in pending.values():
         assert not p.loader._docs and not p.loader._parsed
         assert Path(os.path.realpath(p.stale.path)) in p.loader.found
+        # the build's cached realpath finds what a Loader with os.path.realpath finds
+        plain = Loader(root)
+        resolve_file(plain, p.stale.path)
+        assert list(plain.found) == list(p.loader.found) and plain.found
+        assert list(plain.missing) == list(p.loader.missing)
+        assert plain.diagnostics == p.loader.diagnostics

@@ -33,6 +33,7 @@ from __future__ import annotations
 import hashlib
 import json
 import os
+import stat
 import time
 from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass
@@ -134,11 +135,12 @@ def _sha256(path: Path) -> str:
     return h.hexdigest()
 
 
-def fingerprint(path: Path, sha256: str | None = None) -> dict:
-    """What a state records of a dependency: its size and mtime now, and the hash of its
-    bytes (`sha256`: of the bytes the document was made from, when the Loader read it
-    whole; else read here)."""
-    st = path.stat()
+def fingerprint(path: Path, sha256: str | None = None, st: os.stat_result | None = None
+                ) -> dict:
+    """What a state records of a dependency: its size and mtime now (`st`: what os.stat
+    of it said just now, else asked here), and the hash of its bytes (`sha256`: of the
+    bytes the document was made from, when the Loader read it whole; else read here)."""
+    st = st or path.stat()
     return {"path": str(path), "size": st.st_size, "mtime_ns": st.st_mtime_ns,
             "sha256": sha256 or _sha256(path)}
 
@@ -231,16 +233,18 @@ class _Pending:
     doc: ResolvedDocument
 
 
-def _read_stale(stale: Iterable[Stale], root: Path, pending: dict[int, _Pending]):
+def _read_stale(stale: Iterable[Stale], root: Path, pending: dict[int, _Pending],
+                real_paths: RealPaths):
     """The stale documents as compile items, each read when the compile asks for it
-    (`root`: the asset root, links resolved)."""
+    (`root`: the asset root, links resolved; `real_paths`: the scan's, which knows the
+    documents' folders already, and the images beside them are in the same ones)."""
     from ..document import Loader
     from ..pipeline import resolve_file
 
     for n, s in enumerate(stale):
         taken = time.time_ns()
         # one per document: what it found is this document's deps
-        loader = Loader(root, root_is_real=True, digests=True)
+        loader = Loader(root, root_is_real=True, digests=True, realpath=real_paths.real)
         doc = resolve_file(loader, s.path)
         loader.forget_documents()  # its parse trees: a group holds many documents
         pending[n] = _Pending(s, loader, taken, doc)
@@ -257,10 +261,10 @@ def _record(p: _Pending, out: DocumentOutput, config: dict, outdir_run: str
     notes = [d for d in out.diagnostics if d.file is None and d.severity == "info"]
     mine = [d for d in out.diagnostics if d not in notes]
     folder, real, loader, rel = out.folder, Path(p.stale.real), p.loader, p.stale.rel
-    _prune(folder, set(out.outputs))
-    found = depfile.existing(list(loader.found))
-    if not found or found[0] != real:
-        found = [q for q in (real,) if q.is_file()] + found
+    if not out.new_folder:  # else nothing an earlier build wrote is there
+        _prune(folder, set(out.outputs))
+    existing = _regular_files([real, *loader.found])  # the document first
+    found = list(existing)
     try:
         depfile.write_checked(folder / "manifest.json.d",
                               depfile.under(outdir_run, f"{rel}/manifest.json"), found)
@@ -269,7 +273,7 @@ def _record(p: _Pending, out: DocumentOutput, config: dict, outdir_run: str
     result = DocumentResult(p.doc.source, f"{rel}/manifest.json", True,
                             len(p.doc.materials), out.programs, tuple(mine))
     digests = loader.digests or {}
-    deps = [fingerprint(q, digests.get(q)) for q in found]
+    deps = [fingerprint(q, digests.get(q), existing[q]) for q in found]
     # a file changed while this build read it: its hash may be of bytes the output does not
     # reflect, so the next build must not trust it (nor a tool problem, nor a failed write)
     moved = any(d["mtime_ns"] > p.taken for d in deps)
@@ -285,6 +289,22 @@ def _record(p: _Pending, out: DocumentOutput, config: dict, outdir_run: str
     write_atomic(folder / STATE, json.dumps(state, sort_keys=True, separators=(",", ":"))
                  .encode() + b"\n")
     return result, notes
+
+
+def _regular_files(paths: Iterable[Path]) -> dict[Path, os.stat_result]:
+    """Those of `paths` that are files now, in order, once each, with what os.stat said:
+    `depfile.existing`'s answer (a file deleted after it was read must not become a
+    forever-dirty dependency) and the fingerprint's stat from one system call."""
+    out: dict[Path, os.stat_result] = {}
+    for q in paths:
+        if q not in out:
+            try:
+                st = os.stat(q)
+            except (OSError, ValueError):
+                continue
+            if stat.S_ISREG(st.st_mode):
+                out[q] = st
+    return out
 
 
 def _from_state(state: dict, rel: str) -> DocumentResult:
@@ -332,7 +352,9 @@ def build(inputs: Sequence[Path], outdir: Path, root: Path,
             progress(len(results), len(inputs), res)
 
     had_outdir = outdir.exists()  # else no earlier build left trees to forget
-    stale, new, folders = _scan(inputs, outdir, root, config, finished, states=had_outdir)
+    real_paths = RealPaths()  # the scan's, then the readers' (a worker inherits it)
+    stale, new, folders = _scan(inputs, outdir, root, config, finished, real_paths,
+                                states=had_outdir)
     if new:  # a document never built: its stages are likely not cached. The tables are
         # built while the documents are read, or before the workers fork, who inherit them
         glslang.warm_up(targets, languages=WARM_LANGUAGES)
@@ -343,12 +365,14 @@ def build(inputs: Sequence[Path], outdir: Path, root: Path,
 
         n = workers_for(jobs or glslang.WORKERS, len(stale))
         if n > 1:
-            totals = build_in_workers(stale, n, root, outdir, list(targets), config, finished)
+            totals = build_in_workers(stale, n, root, outdir, list(targets), config,
+                                      finished, real_paths)
             notes.update(dict.fromkeys(totals.ordered_notes()))
             in_workers = totals.compiled, totals.from_cache
             exiting = totals.exiting
         else:
-            _build_here(stale, root, outdir, list(targets), config, finished, notes)
+            _build_here(stale, root, outdir, list(targets), config, finished, notes,
+                        real_paths)
     results_list = [results[k] for k in sorted(results)]
     if had_outdir:
         _forget_deleted(outdir, folders)
@@ -365,13 +389,15 @@ def build(inputs: Sequence[Path], outdir: Path, root: Path,
 
 
 class RealPaths:
-    """`os.path.realpath` of a build's many inputs, each folder resolved once.
+    """`os.path.realpath` of a build's many paths, each folder resolved once: the scan's
+    inputs, then what their readers look up (the document again, its images, external
+    documents; a worker inherits the scan's folders).
 
     Why: realpath costs an lstat and some string work per component of a path, a deep
     asset path has a dozen, and a build's documents share most of their folders (the CTS
     corpus: 430 documents, 4 times fewer distinct folders than components to resolve). A
     path with `..` goes to realpath itself: there a link before the `..` changes what it
-    names."""
+    names; so does one with a NUL, which realpath refuses as it does."""
 
     def __init__(self) -> None:
         self.known: dict[str, str] = {"/": "/"}
@@ -379,7 +405,7 @@ class RealPaths:
     def real(self, path: str | Path) -> str:
         """os.path.realpath(path)."""
         text = os.fspath(path)
-        if "/../" in f"/{text}/":
+        if "/../" in f"/{text}/" or "\0" in text:
             return os.path.realpath(text)
         folder, name = os.path.split(os.path.abspath(text))
         return self._resolve(self._folder(folder), name)
@@ -399,7 +425,8 @@ class RealPaths:
 
 
 def _scan(inputs: Sequence[Path], outdir: Path, root: Path, config: dict,
-          finished: Finished, states: bool = True) -> tuple[list[Stale], bool, set[str]]:
+          finished: Finished, real_paths: RealPaths, states: bool = True
+          ) -> tuple[list[Stale], bool, set[str]]:
     """Each input up to date (`finished` with its stored result) or stale: (the stale
     ones, whether one of them was never built, every input's output folder). `states`
     False: OUTDIR is new, there is no state to read. Paths are text here: Python 3.11's
@@ -407,7 +434,6 @@ def _scan(inputs: Sequence[Path], outdir: Path, root: Path, config: dict,
     stale: list[Stale] = []
     new = False  # a document built for the first time: its stages are likely not cached
     folders: set[str] = set()
-    real_paths = RealPaths()
     out, inside = str(outdir), str(root).rstrip("/") + "/"
     for k, path in enumerate(inputs):
         real = real_paths.real(path)  # once per document, its folders once per build
@@ -425,7 +451,7 @@ def _scan(inputs: Sequence[Path], outdir: Path, root: Path, config: dict,
 
 def _build_here(stale: list[Stale], root: Path, outdir: Path,
                 targets: list[str], config: dict, finished: Finished,
-                notes: dict[Diagnostic, None]) -> None:
+                notes: dict[Diagnostic, None], real_paths: RealPaths) -> None:
     """The stale documents compiled in this process, in one run (`compile_each`)."""
     from ..compile import compile_each
 
@@ -438,7 +464,7 @@ def _build_here(stale: list[Stale], root: Path, outdir: Path,
         notes.update(dict.fromkeys(more))
         finished(p.stale.k, res)
 
-    run_notes = compile_each(_read_stale(stale, root, pending),
+    run_notes = compile_each(_read_stale(stale, root, pending, real_paths),
                              lambda n, _source: outdir / pending[n].stale.rel, targets, done)
     notes.update(dict.fromkeys(run_notes))
 

@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import gc
 import multiprocessing
+import selectors
 import signal
 import sys
 from collections import deque
@@ -35,6 +36,7 @@ from ..model import Diagnostic
 from . import (
     DocumentResult,
     Finished,
+    RealPaths,
     Stale,
     _Pending,
     _read_stale,
@@ -119,7 +121,8 @@ class _Feed:
             self.asked = False
 
 
-def _work(conn, root: Path, outdir: Path, targets: list[str], config: dict) -> None:
+def _work(conn, root: Path, outdir: Path, targets: list[str], config: dict,
+          real_paths: RealPaths) -> None:
     """A worker: one `compile_each` for its whole life (each distinct program generated,
     compiled and written once per worker, whatever the chunks), its documents asked from
     the parent a chunk at a time, one ahead (`_Feed`; "next", None: no more), one message
@@ -146,7 +149,7 @@ def _work(conn, root: Path, outdir: Path, targets: list[str], config: dict) -> N
         # its neighbours'), and a group does not sit on chunks another worker could take
         try:
             notes = fxcompile.compile_each(
-                _read_stale(feed.documents(), root, pending),
+                _read_stale(feed.documents(), root, pending, real_paths),
                 lambda n, _s, pending=pending: outdir / pending[n].stale.rel, targets, done,
                 per_group=1)
         except Exception as exc:  # noqa: BLE001 - a bug: the parent reports it per document
@@ -157,7 +160,7 @@ def _work(conn, root: Path, outdir: Path, targets: list[str], config: dict) -> N
         return
 
 
-@dataclass
+@dataclass(eq=False)  # each is itself: found in `live` by identity
 class _Worker:
     process: multiprocessing.process.BaseProcess
     conn: object
@@ -181,6 +184,11 @@ class _Pool:
         self.finished = finished
         self.totals = Totals()
         self.live: list[_Worker] = []
+        # one selector for the whole build, each worker's end registered while it lives:
+        # the parent wakes once per document a worker reports, and building a selector
+        # per wake (multiprocessing.connection.wait) cost it more than reading the message
+        # (poll: no kernel object a worker forked later would inherit, as epoll's fd)
+        self.selector = selectors.PollSelector()
         # what is here now lives as long as the workers: out of their garbage collector's
         # sight, whose passes over it would copy every page of it into each of them; the
         # parent (a pipeline's own Python process, through the API) collects it as before
@@ -196,21 +204,22 @@ class _Pool:
         proc = self.ctx.Process(target=_work, args=(theirs, *self.args), daemon=True)
         proc.start()
         theirs.close()  # only the worker holds its end: its death is EOF here
-        self.live.append(_Worker(proc, mine))
+        w = _Worker(proc, mine)
+        self.live.append(w)
+        self.selector.register(mine, selectors.EVENT_READ, w)
 
     def run(self) -> Totals:
-        from multiprocessing.connection import wait
-
         try:
             while self.live:
-                for conn in wait([w.conn for w in self.live]):
-                    w = next(w for w in self.live if w.conn is conn)
-                    self._take(w)
+                for key, _events in self.selector.select():
+                    if key.data in self.live:  # not one that left earlier in this round
+                        self._take(key.data)
         finally:
             for w in self.live:
                 w.process.terminate()
             for w in self.live:
                 w.process.join()
+            self.selector.close()
         return self.totals
 
     def _take(self, w: _Worker) -> None:
@@ -240,14 +249,12 @@ class _Pool:
             self.totals.compiled += compiled
             self.totals.from_cache += hits
             self.totals.exiting.append(w.process)
-            w.conn.close()
-            self.live.remove(w)
+            self._leave(w)
         return None
 
     def _died(self, w: _Worker) -> None:
         w.process.join()
-        self.live.remove(w)
-        w.conn.close()
+        self._leave(w)
         code = w.process.exitcode
         how = (f"stopped by signal {-code}" if code is not None and code < 0
                else f"exited with status {code}")
@@ -258,6 +265,11 @@ class _Pool:
         if self.todo:
             self._start()
 
+    def _leave(self, w: _Worker) -> None:
+        self.selector.unregister(w.conn)
+        w.conn.close()
+        self.live.remove(w)
+
     def _lost(self, docs: list[Stale], how: str) -> None:
         for k, _path, rel, _real in docs:
             d = make("error", "FXC090", f"internal error: the worker process building this "
@@ -267,9 +279,11 @@ class _Pool:
 
 
 def build_in_workers(stale: list[Stale], n: int, root: Path, outdir: Path,
-                     targets: list[str], config: dict, finished: Finished) -> Totals:
+                     targets: list[str], config: dict, finished: Finished,
+                     real_paths: RealPaths) -> Totals:
     """Build the `stale` documents in `n` worker processes; `finished` is called in the
     parent as each is done (in the order they finish: the caller orders by input place).
     A glslang warm-up running (`glslang.warm_up`) is waited for before the workers start,
-    which inherit its tables. The caller joins `Totals.exiting`."""
-    return _Pool(stale, n, (root, outdir, targets, config), finished).run()
+    which inherit its tables, as they do the folders `real_paths` resolved (the scan's).
+    The caller joins `Totals.exiting`."""
+    return _Pool(stale, n, (root, outdir, targets, config, real_paths), finished).run()
