@@ -90,8 +90,24 @@ def test_the_summary_counts_the_workers_compiles(tree: Path, capsys) -> None:
     assert 0 < n1 <= n2, (one, two)
 
 
-def test_a_worker_that_dies_costs_its_document_only(tree: Path, capsys, monkeypatch) -> None:
+@pytest.mark.parametrize("reports", ["each", "none before it dies"])
+@pytest.mark.parametrize("earlier", [False, True])
+def test_a_worker_that_dies_costs_its_document_only(tree: Path, capsys, monkeypatch,
+                                                    reports: str, earlier: bool) -> None:
+    """The document it was on gets FXC090; the others are built, the ones the dead worker
+    finished and had not reported included (read back from the states they wrote in this
+    build; `earlier`: every document also has an older state, which does not count)."""
+    if earlier:  # a build with another configuration: its states are all out of date
+        assert main(["build", "assets", "-o", "out", "--no-cache", "-j", "2",
+                     "--limit", "include_depth=32"]) == 0
+    if reports != "each":  # a worker holds every report until it is done
+        monkeypatch.setattr(workers, "REPORT_EVERY", 1000)
+        monkeypatch.setattr(workers, "REPORT_SECONDS", 1000.0)
+    else:
+        monkeypatch.setattr(workers, "REPORT_EVERY", 1)
     record = fxbuild._record
+    state = tree / "out" / "assets" / "copy3.dae" / fxbuild.STATE
+    old = state.read_bytes() if earlier else None
 
     def dying(p, out, *args):
         if p.stale.path.name == "copy3.dae":
@@ -99,15 +115,18 @@ def test_a_worker_that_dies_costs_its_document_only(tree: Path, capsys, monkeypa
         return record(p, out, *args)
 
     monkeypatch.setattr(workers, "_record", dying)
-    rc, err = _build("out", 2, capsys)
+    capsys.readouterr()
+    rc = main(["build", "assets", "-o", "out", "--no-cache", "-j", "2"])
+    err = capsys.readouterr().err
     assert rc == 1
+    assert "(11 rebuilt, 0 up to date)" in err.strip().splitlines()[-1]
     index = json.loads((tree / "out" / "index.json").read_bytes())
     status = {d["source"]: d["status"] for d in index["documents"]}
     assert status.pop("assets/copy3.dae") == "errors"
     assert len(status) == 10 and set(status.values()) <= {"ok", "warnings"}, status
-    assert "FXC090" in err and "stopped by signal 9" in err and "copy3.dae" in err
+    assert err.count("FXC090") == 1 and "stopped by signal 9" in err and "copy3.dae" in err
     assert "Traceback" not in err
-    assert not (tree / "out" / "assets" / "copy3.dae" / fxbuild.STATE).exists()
+    assert (state.read_bytes() if state.exists() else None) == old  # none written now
     monkeypatch.setattr(workers, "_record", record)  # fixed: the next build retries it
     capsys.readouterr()
     assert main(["build", "assets", "-o", "out", "--no-cache", "-j", "2"]) == 0

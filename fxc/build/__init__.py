@@ -140,7 +140,7 @@ def fingerprint(path: Path, sha256: str | None = None, st: os.stat_result | None
     """What a state records of a dependency: its size and mtime now (`st`: what os.stat
     of it said just now, else asked here), and the hash of its bytes (`sha256`: of the
     bytes the document was made from, when the Loader read it whole; else read here)."""
-    st = st or path.stat()
+    st = path.stat() if st is None else st
     return {"path": str(path), "size": st.st_size, "mtime_ns": st.st_mtime_ns,
             "sha256": sha256 or _sha256(path)}
 
@@ -335,6 +335,7 @@ def build(inputs: Sequence[Path], outdir: Path, root: Path,
     from ..atomic import remove_stale, write_atomic
 
     start = time.perf_counter()
+    since_ns = time.time_ns()  # a state written from now on is this build's
     runs0 = _stage_runs()
     hits0 = cache.STATS["stage_hits"]
     root = Path(root).resolve()
@@ -366,7 +367,7 @@ def build(inputs: Sequence[Path], outdir: Path, root: Path,
         n = workers_for(jobs or glslang.WORKERS, len(stale))
         if n > 1:
             totals = build_in_workers(stale, n, root, outdir, list(targets), config,
-                                      finished, real_paths)
+                                      finished, real_paths, since_ns)
             notes.update(dict.fromkeys(totals.ordered_notes()))
             in_workers = totals.compiled, totals.from_cache
             exiting = totals.exiting

@@ -14,8 +14,9 @@ and the workers finish together; each runs one compile for all it is given, so a
 is generated, compiled and written once per worker. Where fork is not the platform's way
 (Windows, macOS), one process builds everything. A worker that dies (a native library
 crashing on a hostile input, the kernel's OOM killer) costs only the document it was on:
-it gets FXC090, writes no state, so the next build tries it again; the rest of what it
-was given goes to another worker.
+it gets FXC090, writes no state, so the next build tries it again; the documents it
+finished and had not reported yet (a worker reports a few at a time) are taken from the
+states they wrote, and the rest of what it was given goes to another worker.
 """
 
 from __future__ import annotations
@@ -25,21 +26,25 @@ import multiprocessing
 import selectors
 import signal
 import sys
+import time
 from collections import deque
 from collections.abc import Iterator
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 from .. import cache, depfile, glslang, glslang_warm
 from ..diagnostics import make
 from ..model import Diagnostic
 from . import (
+    STATE,
     DocumentResult,
     Finished,
     RealPaths,
     Stale,
+    _from_state,
     _Pending,
     _read_stale,
+    _read_state,
     _record,
     _stage_runs,
 )
@@ -50,6 +55,13 @@ MIN_DOCUMENTS = 8
 #: Documents handed to a worker at a time: small enough to balance, large enough that
 #: the distinct texts of a chunk still share their compiles.
 MAX_CHUNK = 16
+#: A worker reports the documents it finished together: when it has this many, or when
+#: the first of them waited REPORT_SECONDS (a progress bar stays current). Each message
+#: wakes the parent, which shares the cores with the workers: one per document cost the
+#: CTS build 450 wake-ups and 75 ms of the parent's CPU, taken from the workers (now 75
+#: and 30 ms).
+REPORT_EVERY = 16
+REPORT_SECONDS = 0.1
 
 
 def workers_for(jobs: int | None, stale: int) -> int:
@@ -121,12 +133,36 @@ class _Feed:
             self.asked = False
 
 
+class _Reports:
+    """A worker's finished documents, sent to the parent a few at a time ("documents").
+
+    Nothing is lost to a worker that dies before it sends them: each was reported to
+    disk first, by its state, which the parent reads back (`_Pool._recovered`)."""
+
+    def __init__(self, conn) -> None:
+        self.conn = conn
+        self.batch: list[tuple[int, DocumentResult, list[Diagnostic]]] = []
+        self.first = 0.0  # when the oldest in the batch was done
+
+    def add(self, k: int, res: DocumentResult, notes: list[Diagnostic]) -> None:
+        if not self.batch:
+            self.first = time.monotonic()
+        self.batch.append((k, res, notes))
+        if len(self.batch) >= REPORT_EVERY or time.monotonic() - self.first >= REPORT_SECONDS:
+            self.flush()
+
+    def flush(self) -> None:
+        if self.batch:
+            self.conn.send(("documents", self.batch))
+            self.batch = []
+
+
 def _work(conn, root: Path, outdir: Path, targets: list[str], config: dict,
           real_paths: RealPaths) -> None:
     """A worker: one `compile_each` for its whole life (each distinct program generated,
     compiled and written once per worker, whatever the chunks), its documents asked from
-    the parent a chunk at a time, one ahead (`_Feed`; "next", None: no more), one message
-    per document as it is done, one at the end ("done")."""
+    the parent a chunk at a time, one ahead (`_Feed`; "next", None: no more), the ones it
+    finished reported a few at a time (`_Reports`), one message at the end ("done")."""
     from .. import compile as fxcompile
 
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # the parent stops the build
@@ -134,6 +170,7 @@ def _work(conn, root: Path, outdir: Path, targets: list[str], config: dict,
         glslang.set_workers(1)  # (tool processes, the fallback, mostly wait: not limited)
 
     feed = _Feed(conn)
+    reports = _Reports(conn)
     outdir_run = depfile.as_run(outdir)
     while True:  # again after a bug, with the documents still to come
         runs, hits = _stage_runs(), cache.STATS["stage_hits"]
@@ -142,7 +179,7 @@ def _work(conn, root: Path, outdir: Path, targets: list[str], config: dict,
         def done(out, pending=pending) -> None:
             p = pending.pop(out.index)
             res, notes = _record(p, out, config, outdir_run)
-            conn.send(("document", p.stale.k, res, notes))
+            reports.add(p.stale.k, res, notes)
 
         # per_group=1, a material at a time: a crash is then its document's alone (with 16
         # a group, 2-3% less time, a crash in a group's compiles could not be told from
@@ -153,9 +190,11 @@ def _work(conn, root: Path, outdir: Path, targets: list[str], config: dict,
                 lambda n, _s, pending=pending: outdir / pending[n].stale.rel, targets, done,
                 per_group=1)
         except Exception as exc:  # noqa: BLE001 - a bug: the parent reports it per document
+            reports.flush()  # then the first the parent has not been told of is this one
             feed.drop()  # the parent gives what this run did not start to whoever asks
             conn.send(("failed", f"{type(exc).__name__}: {exc}"))
             continue
+        reports.flush()
         conn.send(("done", notes, _stage_runs() - runs, cache.STATS["stage_hits"] - hits))
         return
 
@@ -170,7 +209,8 @@ class _Worker:
 class _Pool:
     """The parent's side: start workers, feed them documents, take their results."""
 
-    def __init__(self, stale: list[Stale], n: int, args: tuple, finished: Finished) -> None:
+    def __init__(self, stale: list[Stale], n: int, args: tuple, finished: Finished,
+                 since_ns: int) -> None:
         self.ctx = multiprocessing.get_context("fork")
         # imported once here, not once per worker (Jinja2, the generator, the readers,
         # the hand-written path: 0.1-0.2 s each worker would spend before its first
@@ -181,6 +221,8 @@ class _Pool:
         glslang.warmed()
         self.todo: deque[Stale] = deque(stale)  # not yet given to a worker, in order
         self.args = args
+        self.outdir: Path = args[1]
+        self.since_ns = since_ns  # when this build started: a state since is this build's
         self.finished = finished
         self.totals = Totals()
         self.live: list[_Worker] = []
@@ -232,11 +274,12 @@ class _Pool:
             chunk = _next_chunk(self.todo, len(self.live))
             w.sent += chunk or []
             w.conn.send(chunk)
-        elif kind == "document":
-            _, k, res, notes = msg
-            w.sent = [s for s in w.sent if s.k != k]
-            self.totals.doc_notes[k] = notes
-            self.finished(k, res)
+        elif kind == "documents":
+            reported = {k for k, _res, _notes in msg[1]}
+            w.sent = [s for s in w.sent if s.k not in reported]
+            for k, res, notes in msg[1]:
+                self.totals.doc_notes[k] = notes
+                self.finished(k, res)
         elif kind == "failed":  # compile_each raised on the first document not reported;
             # the rest it was given (the share asked for ahead too) goes to whoever asks
             self._lost(w.sent[:1], f"raised {msg[1]}")
@@ -258,12 +301,26 @@ class _Pool:
         code = w.process.exitcode
         how = (f"stopped by signal {-code}" if code is not None and code < 0
                else f"exited with status {code}")
-        if w.sent:  # documents are built in the order given: the first is the one it was on
-            self._lost(w.sent[:1], how)
-            if w.sent[1:]:
-                self.todo.extendleft(reversed(w.sent[1:]))
+        # documents are built in the order given: those it finished and had not reported
+        # yet have this build's state, and the first without one is the one it was on
+        done = self._recovered(w.sent)
+        if w.sent[done:]:
+            self._lost(w.sent[done:done + 1], how)
+            self.todo.extendleft(reversed(w.sent[done + 1:]))
         if self.todo:
             self._start()
+
+    def _recovered(self, sent: list[Stale]) -> int:
+        """How many of `sent`, from the first, were finished by a worker that died before
+        it reported them: each is `finished` from the state it wrote in this build."""
+        n = 0
+        for s in sent:
+            state = _read_state(f"{self.outdir}/{s.rel}/{STATE}")
+            if state is None or state.get("taken_ns", 0) < self.since_ns:
+                break
+            self.finished(s.k, replace(_from_state(state, s.rel), rebuilt=True))
+            n += 1
+        return n
 
     def _leave(self, w: _Worker) -> None:
         self.selector.unregister(w.conn)
@@ -280,10 +337,12 @@ class _Pool:
 
 def build_in_workers(stale: list[Stale], n: int, root: Path, outdir: Path,
                      targets: list[str], config: dict, finished: Finished,
-                     real_paths: RealPaths) -> Totals:
+                     real_paths: RealPaths, since_ns: int) -> Totals:
     """Build the `stale` documents in `n` worker processes; `finished` is called in the
     parent as each is done (in the order they finish: the caller orders by input place).
     A glslang warm-up running (`glslang.warm_up`) is waited for before the workers start,
     which inherit its tables, as they do the folders `real_paths` resolved (the scan's).
-    The caller joins `Totals.exiting`."""
-    return _Pool(stale, n, (root, outdir, targets, config, real_paths), finished).run()
+    `since_ns`: time.time_ns() when the build started (a state written since is this
+    build's). The caller joins `Totals.exiting`."""
+    return _Pool(stale, n, (root, outdir, targets, config, real_paths), finished,
+                 since_ns).run()
