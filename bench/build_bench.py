@@ -19,7 +19,7 @@ two `fxc inspect` at once, which shows how much two processes really get of this
 one small document through `fxc compile`, cold and with its programs cached, against
 `fxc inspect` of it.
 
-Run: `.venv/bin/python bench/build_bench.py [--materials N] [--seed S] [--times 3]` (each fxc
+Run: `.venv/bin/python bench/build_bench.py [--materials N] [--seed S] [--times 5]` (each fxc
 row, and (b), is the median of `--times` runs, taken in rounds: one run of every row, then
 the next, so that the machine's drift falls on every row alike; the peak memory of a
 build's process tree comes from one more round, sampled and not timed: see `measure`).
@@ -340,7 +340,7 @@ def main() -> None:
     ap.add_argument("--seed", type=int, default=1)
     ap.add_argument("--skip-corpus", action="store_true")
     ap.add_argument("--skip-library", action="store_true")
-    ap.add_argument("--times", type=int, default=3, help="runs of each fxc row (median)")
+    ap.add_argument("--times", type=int, default=5, help="runs of each fxc row (median)")
     a = ap.parse_args()
     warm_bytecode()
     env = subprocess.run([*FXC, "--version"], capture_output=True, text=True).stdout.strip()
