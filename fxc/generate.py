@@ -253,8 +253,12 @@ def _float_value(name: str, ch: ResolvedChannel | None) -> float:
     return float(ch.value[0])
 
 
+@lru_cache(maxsize=4096)
 def _filled(states: SamplerStates | None) -> SamplerStates:
-    """Defaults for any field left None (the resolver fills them; be safe anyway)."""
+    """Defaults for any field left None (the resolver fills them; be safe anyway). Once
+    per distinct states (they are immutable): a textured material asks it twice per
+    sampler and target, and making a new SamplerStates field by field was a tenth of
+    planning it."""
     if states is None:
         return DEFAULT_SAMPLER_STATES
     kw = {k: (getattr(states, k) if getattr(states, k) is not None
