@@ -58,8 +58,8 @@ MAX_CHUNK = 16
 #: A worker reports the documents it finished together: when it has this many, or when
 #: the first of them waited REPORT_SECONDS (a progress bar stays current). Each message
 #: wakes the parent, which shares the cores with the workers: one per document cost the
-#: CTS build 450 wake-ups and 75 ms of the parent's CPU, taken from the workers (now 75
-#: and 30 ms).
+#: CTS build 450 wake-ups and 75 ms of the parent's CPU, taken from the workers (now
+#: 70-80 wake-ups and 30 ms).
 REPORT_EVERY = 16
 REPORT_SECONDS = 0.1
 
