@@ -20,8 +20,10 @@ bytes did not change alone, which an engine comparing mtimes would take for "sti
 
 from __future__ import annotations
 
+import errno
 import os
 import re
+import stat
 from collections.abc import Iterable
 from pathlib import Path
 
@@ -96,10 +98,32 @@ def render(target: str, deps: Iterable[str]) -> bytes:
     return ("\n".join(lines) + "\n").encode("utf-8")
 
 
+_NO_FILE = (errno.ENOENT, errno.ENOTDIR, errno.EBADF, errno.ELOOP)
+
+
 def existing(files: Iterable[Path]) -> list[Path]:
     """The files that exist now, in the order given (the Loader's found list, re-checked:
     a file deleted after it was read must not become a forever-dirty dependency)."""
-    return [f for f in files if f.is_file()]
+    return list(existing_stats(files))
+
+
+def existing_stats(files: Iterable[Path]) -> dict[Path, os.stat_result]:
+    """`existing`, once each, with what os.stat said of each: `fxc build` fingerprints
+    them from the same system call."""
+    out: dict[Path, os.stat_result] = {}
+    for f in files:
+        if f not in out:
+            try:
+                st = os.stat(f)
+            except OSError as exc:  # what Path.is_file() takes for "no file"; others raise
+                if exc.errno in _NO_FILE:
+                    continue
+                raise
+            except ValueError:
+                continue
+            if stat.S_ISREG(st.st_mode):
+                out[f] = st
+    return out
 
 
 def under(folder_run: str, rel: str) -> str:

@@ -33,7 +33,6 @@ from __future__ import annotations
 import hashlib
 import json
 import os
-import stat
 import time
 from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass
@@ -263,7 +262,7 @@ def _record(p: _Pending, out: DocumentOutput, config: dict, outdir_run: str
     folder, real, loader, rel = out.folder, Path(p.stale.real), p.loader, p.stale.rel
     if not out.new_folder:  # else nothing an earlier build wrote is there
         _prune(folder, set(out.outputs))
-    existing = _regular_files([real, *loader.found])  # the document first
+    existing = depfile.existing_stats([real, *loader.found])  # the document first
     found = list(existing)
     try:
         depfile.write_checked(folder / "manifest.json.d",
@@ -289,22 +288,6 @@ def _record(p: _Pending, out: DocumentOutput, config: dict, outdir_run: str
     write_atomic(folder / STATE, json.dumps(state, sort_keys=True, separators=(",", ":"))
                  .encode() + b"\n")
     return result, notes
-
-
-def _regular_files(paths: Iterable[Path]) -> dict[Path, os.stat_result]:
-    """Those of `paths` that are files now, in order, once each, with what os.stat said:
-    `depfile.existing`'s answer (a file deleted after it was read must not become a
-    forever-dirty dependency) and the fingerprint's stat from one system call."""
-    out: dict[Path, os.stat_result] = {}
-    for q in paths:
-        if q not in out:
-            try:
-                st = os.stat(q)
-            except (OSError, ValueError):
-                continue
-            if stat.S_ISREG(st.st_mode):
-                out[q] = st
-    return out
 
 
 def _from_state(state: dict, rel: str) -> DocumentResult:

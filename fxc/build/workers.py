@@ -157,8 +157,19 @@ class _Reports:
             self.batch = []
 
 
-def _work(conn, root: Path, outdir: Path, targets: list[str], config: dict,
-          real_paths: RealPaths) -> None:
+@dataclass(frozen=True)
+class _Job:
+    """What every worker of one build is given, inherited through the fork (not pickled)."""
+
+    root: Path  # the asset root, links resolved
+    outdir: Path
+    targets: list[str]
+    config: dict  # the states' configuration (`fxc.build._config`)
+    real_paths: RealPaths  # the scan's, its folders already resolved
+    since_ns: int  # time.time_ns() when the build started: a state since is this build's
+
+
+def _work(conn, job: _Job) -> None:
     """A worker: one `compile_each` for its whole life (each distinct program generated,
     compiled and written once per worker, whatever the chunks), its documents asked from
     the parent a chunk at a time, one ahead (`_Feed`; "next", None: no more), the ones it
@@ -171,14 +182,14 @@ def _work(conn, root: Path, outdir: Path, targets: list[str], config: dict,
 
     feed = _Feed(conn)
     reports = _Reports(conn)
-    outdir_run = depfile.as_run(outdir)
+    outdir_run = depfile.as_run(job.outdir)
     while True:  # again after a bug, with the documents still to come
         runs, hits = _stage_runs(), cache.STATS["stage_hits"]
         pending: dict[int, _Pending] = {}
 
         def done(out, pending=pending) -> None:
             p = pending.pop(out.index)
-            res, notes = _record(p, out, config, outdir_run)
+            res, notes = _record(p, out, job.config, outdir_run)
             reports.add(p.stale.k, res, notes)
 
         # per_group=1, a material at a time: a crash is then its document's alone (with 16
@@ -186,9 +197,9 @@ def _work(conn, root: Path, outdir: Path, targets: list[str], config: dict,
         # its neighbours'), and a group does not sit on chunks another worker could take
         try:
             notes = fxcompile.compile_each(
-                _read_stale(feed.documents(), root, pending, real_paths),
-                lambda n, _s, pending=pending: outdir / pending[n].stale.rel, targets, done,
-                per_group=1)
+                _read_stale(feed.documents(), job.root, pending, job.real_paths),
+                lambda n, _s, pending=pending: job.outdir / pending[n].stale.rel,
+                job.targets, done, per_group=1)
         except Exception as exc:  # noqa: BLE001 - a bug: the parent reports it per document
             reports.flush()  # then the first the parent has not been told of is this one
             feed.drop()  # the parent gives what this run did not start to whoever asks
@@ -209,8 +220,7 @@ class _Worker:
 class _Pool:
     """The parent's side: start workers, feed them documents, take their results."""
 
-    def __init__(self, stale: list[Stale], n: int, args: tuple, finished: Finished,
-                 since_ns: int) -> None:
+    def __init__(self, stale: list[Stale], n: int, job: _Job, finished: Finished) -> None:
         self.ctx = multiprocessing.get_context("fork")
         # imported once here, not once per worker (Jinja2, the generator, the readers,
         # the hand-written path: 0.1-0.2 s each worker would spend before its first
@@ -220,9 +230,7 @@ class _Pool:
         # are every worker's
         glslang.warmed()
         self.todo: deque[Stale] = deque(stale)  # not yet given to a worker, in order
-        self.args = args
-        self.outdir: Path = args[1]
-        self.since_ns = since_ns  # when this build started: a state since is this build's
+        self.job = job
         self.finished = finished
         self.totals = Totals()
         self.live: list[_Worker] = []
@@ -243,7 +251,7 @@ class _Pool:
 
     def _start(self) -> None:
         mine, theirs = self.ctx.Pipe()
-        proc = self.ctx.Process(target=_work, args=(theirs, *self.args), daemon=True)
+        proc = self.ctx.Process(target=_work, args=(theirs, self.job), daemon=True)
         proc.start()
         theirs.close()  # only the worker holds its end: its death is EOF here
         w = _Worker(proc, mine)
@@ -315,8 +323,8 @@ class _Pool:
         it reported them: each is `finished` from the state it wrote in this build."""
         n = 0
         for s in sent:
-            state = _read_state(f"{self.outdir}/{s.rel}/{STATE}")
-            if state is None or state.get("taken_ns", 0) < self.since_ns:
+            state = _read_state(f"{self.job.outdir}/{s.rel}/{STATE}")
+            if state is None or state.get("taken_ns", 0) < self.job.since_ns:
                 break
             self.finished(s.k, replace(_from_state(state, s.rel), rebuilt=True))
             n += 1
@@ -344,5 +352,5 @@ def build_in_workers(stale: list[Stale], n: int, root: Path, outdir: Path,
     which inherit its tables, as they do the folders `real_paths` resolved (the scan's).
     `since_ns`: time.time_ns() when the build started (a state written since is this
     build's). The caller joins `Totals.exiting`."""
-    return _Pool(stale, n, (root, outdir, targets, config, real_paths), finished,
-                 since_ns).run()
+    job = _Job(root, outdir, targets, config, real_paths, since_ns)
+    return _Pool(stale, n, job, finished).run()
