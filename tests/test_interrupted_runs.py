@@ -137,7 +137,9 @@ def check_whole(out: Path, reference: dict[str, bytes], previous: dict[str, byte
         m = TMP.match(tmp.name)
         assert m, f"{tmp}: not fxc's temporary pattern"
         target = (tmp.parent / m["name"]).relative_to(out).as_posix()
-        assert target in reference, f"{tmp}: the temporary of no output file"
+        # fxc build's state is written atomically too, though tree() leaves it out
+        is_state = m["name"] == STATE
+        assert target in reference or is_state, f"{tmp}: the temporary of no output file"
 
 
 def _named(manifest) -> list[str]:
@@ -306,6 +308,40 @@ def test_build_killed_then_rerun(lib, built, tmp_path, point: int) -> None:
     r = run(cmd)
     assert r.returncode == 0 and "Traceback" not in r.stderr, r.stderr[-3000:]
     assert tree(out) == built, f"rerun after a kill at {seen} files differs"
+    assert leftovers(out) == []
+
+
+_DIE_REPLACING_STATE = """
+import os, signal, sys
+real = os.replace
+def replace(src, dst):  # a worker, or the parent: the whole build dies at its first state
+    if os.path.basename(dst) == {state!r}:
+        os.killpg(os.getpgid(0), signal.SIGKILL)
+    return real(src, dst)
+os.replace = replace
+from fxc.cli import main
+sys.exit(main(sys.argv[1:]))
+"""
+
+
+def test_build_killed_writing_its_state(lib, built, tmp_path) -> None:
+    """The kill lands between a document's state temporary and its os.replace (CI drew
+    this point once by file count): the temporary is fxc's pattern, the document's
+    outputs are whole, and the rerun removes it and gives the reference."""
+    out, cache = tmp_path / "out", tmp_path / "cache"
+    script = _DIE_REPLACING_STATE.format(state=STATE)
+    proc = subprocess.run([sys.executable, "-c", script, "build", str(lib), "-o", str(out),
+                           "--cache-dir", str(cache)], cwd=REPO, env=_env(),
+                          capture_output=True, start_new_session=True)
+    assert proc.returncode == -signal.SIGKILL, proc.stderr[-2000:]
+    states = [t for t in leftovers(out) if TMP.match(t.name)["name"] == STATE]
+    assert states, leftovers(out)
+    json.loads(states[0].read_text(encoding="utf-8"))  # whole: written out before the kill
+    check_whole(out, built, None)
+    r = run(fxc("build", str(lib), "-o", str(out), "--cache-dir", str(cache)))
+    assert r.returncode == 0 and "Traceback" not in r.stderr, r.stderr[-3000:]
+    assert tree(out) == built
+    assert leftovers(out) == []
 
 
 # ------------------------------------------------------------------ fxc preview --out-dir
