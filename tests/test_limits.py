@@ -387,10 +387,12 @@ def test_limit_child_caps_a_running_child() -> None:
     """The thread-safe form: caps set on a child after it started (Popen, then prlimit)."""
     from fxc.limits import limit_child
 
-    code = "import time; time.sleep(0.5); x = bytearray(600 * 1024 * 1024)"
-    proc = subprocess.Popen([sys.executable, "-c", code], stderr=subprocess.PIPE)
+    # the child grows only once told to, after its caps are set: no race with a sleep
+    code = "import sys; sys.stdin.readline(); x = bytearray(600 * 1024 * 1024)"
+    proc = subprocess.Popen([sys.executable, "-c", code], stdin=subprocess.PIPE,
+                            stderr=subprocess.PIPE)
     limit_child(proc.pid, Limits(tool_memory_bytes=256 * MiB))
-    _, err = proc.communicate(timeout=60)
+    _, err = proc.communicate(b"go\n", timeout=60)
     assert proc.returncode != 0 and b"MemoryError" in err
 
 
