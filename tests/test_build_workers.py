@@ -158,3 +158,65 @@ def test_a_bug_in_a_worker_is_fxc090_for_its_document(tree: Path, capsys, monkey
     failed = {d["source"] for d in index["documents"] if d["status"] == "errors"}
     assert failed == {"assets/copy1.dae"}
     assert "raised RuntimeError: a bug" in err
+
+
+_KILLS_ITS_PARENT = """
+import os, signal, sys, time
+from fxc.build import workers
+workers.MIN_DOCUMENTS, workers.MAX_CHUNK = 1, 2
+record, work = workers._record, workers._work
+
+def started(*args):  # every worker, so the test can clean up what outlives the build
+    with open("workers.txt", "a") as f:
+        f.write(f"{os.getpid()}\\n")
+    return work(*args)
+
+def dying(p, out, *args):  # the build's parent SIGKILLed, as a build engine's timeout does
+    if p.stale.path.name == "copy3.dae":
+        parent = os.getppid()
+        os.kill(parent, signal.SIGKILL)
+        while os.getppid() == parent:  # it is gone once this worker is someone else's
+            time.sleep(0.001)
+    return record(p, out, *args)
+
+workers._work, workers._record = started, dying
+from fxc.cli import main
+sys.exit(main(sys.argv[1:]))
+"""
+
+
+def test_workers_do_not_outlive_a_killed_build(tree: Path) -> None:
+    """A build whose parent is SIGKILLed leaves no worker behind: before, they went on
+    writing into OUTDIR, then waited forever for documents, holding the build's stderr
+    open, so reading it to the end (what subprocess.run and ninja do) never returned."""
+    import subprocess
+    import sys
+
+    proc = subprocess.Popen([sys.executable, "-c", _KILLS_ITS_PARENT, "build", "assets", "-o",
+                             "out", "--no-cache", "-j", "2"], cwd=tree,
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                            start_new_session=True)
+    try:
+        _out, err = proc.communicate(timeout=120)  # EOF: every holder of the pipe is gone
+    except subprocess.TimeoutExpired:
+        err = None
+    finally:
+        proc.kill()
+        pids = [int(p) for p in (tree / "workers.txt").read_text().split()]
+        alive = [p for p in pids if _running(p)]
+        for p in alive:
+            os.kill(p, signal.SIGKILL)
+    assert err is not None and not alive, f"workers {alive} outlived their build"
+    assert proc.returncode == -signal.SIGKILL and len(pids) == 2
+    assert b"Traceback" not in err
+    # the worker died with its parent: it did not go on to write the document's state
+    assert not (tree / "out" / "assets" / "copy3.dae" / fxbuild.STATE).exists()
+
+
+def _running(pid: int) -> bool:
+    """Whether `pid` runs (a zombie waiting for init to reap it does not)."""
+    try:
+        with open(f"/proc/{pid}/stat") as f:
+            return f.read().rsplit(")", 1)[1].split()[0] != "Z"
+    except FileNotFoundError:
+        return False

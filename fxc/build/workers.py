@@ -21,8 +21,10 @@ states they wrote, and the rest of what it was given goes to another worker.
 
 from __future__ import annotations
 
+import ctypes
 import gc
 import multiprocessing
+import os
 import selectors
 import signal
 import sys
@@ -62,6 +64,7 @@ MAX_CHUNK = 16
 #: 70-80 wake-ups and 30 ms).
 REPORT_EVERY = 16
 REPORT_SECONDS = 0.1
+PR_SET_PDEATHSIG = 1  # <linux/prctl.h>
 
 
 def workers_for(jobs: int | None, stale: int) -> int:
@@ -169,13 +172,30 @@ class _Job:
     since_ns: int  # time.time_ns() when the build started: a state since is this build's
 
 
-def _work(conn, job: _Job) -> None:
+def _die_with_parent(parent: int) -> None:
+    """A worker must not outlive its build. A parent killed with SIGKILL (a build engine's
+    or CI's timeout, the OOM killer) cannot stop its workers: they went on writing into
+    OUTDIR, then waited forever for their next documents, holding the build's stdout and
+    stderr open, so whoever read those to the end (a pipeline's `subprocess.run`, ninja)
+    waited forever too. The kernel kills the worker when the parent goes (Linux, where
+    workers are used); a parent gone before this call is seen by `getppid`."""
+    libc = ctypes.CDLL(None, use_errno=True)
+    if libc.prctl(PR_SET_PDEATHSIG, signal.SIGKILL, 0, 0, 0) != 0 or os.getppid() != parent:
+        os._exit(1)
+
+
+def _work(conn, job: _Job, parent: int, inherited: list) -> None:
     """A worker: one `compile_each` for its whole life (each distinct program generated,
     compiled and written once per worker, whatever the chunks), its documents asked from
     the parent a chunk at a time, one ahead (`_Feed`; "next", None: no more), the ones it
-    finished reported a few at a time (`_Reports`), one message at the end ("done")."""
+    finished reported a few at a time (`_Reports`), one message at the end ("done").
+    `inherited`: the parent's ends of its own pipe and of the workers forked before it,
+    which the fork copied: closed, so only the parent holds them and its death is EOF."""
     from .. import compile as fxcompile
 
+    _die_with_parent(parent)
+    for c in inherited:
+        c.close()
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # the parent stops the build
     if glslang.backend() == "native":  # the other cores are the other workers'
         glslang.set_workers(1)  # (tool processes, the fallback, mostly wait: not limited)
@@ -251,7 +271,9 @@ class _Pool:
 
     def _start(self) -> None:
         mine, theirs = self.ctx.Pipe()
-        proc = self.ctx.Process(target=_work, args=(theirs, self.job), daemon=True)
+        inherited = [mine, *(w.conn for w in self.live)]
+        proc = self.ctx.Process(target=_work, args=(theirs, self.job, os.getpid(), inherited),
+                                daemon=True)
         proc.start()
         theirs.close()  # only the worker holds its end: its death is EOF here
         w = _Worker(proc, mine)
