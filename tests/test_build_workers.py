@@ -203,14 +203,29 @@ def test_workers_do_not_outlive_a_killed_build(tree: Path) -> None:
     finally:
         proc.kill()
         pids = [int(p) for p in (tree / "workers.txt").read_text().split()]
-        alive = [p for p in pids if _running(p)]
+        alive = _still_running(pids)
         for p in alive:
             os.kill(p, signal.SIGKILL)
     assert err is not None and not alive, f"workers {alive} outlived their build"
-    assert proc.returncode == -signal.SIGKILL and len(pids) == 2
+    # (a worker the kill came before its first step may have written no pid: the EOF
+    # above is the check that covers every one)
+    assert proc.returncode == -signal.SIGKILL and pids
     assert b"Traceback" not in err
     # the worker died with its parent: it did not go on to write the document's state
     assert not (tree / "out" / "assets" / "copy3.dae" / fxbuild.STATE).exists()
+
+
+def _still_running(pids: list[int]) -> list[int]:
+    """Those of `pids` still running after a minute: a worker being killed has closed its
+    files (the EOF) a moment before it is a zombie, longer on a loaded machine."""
+    import time
+
+    for _ in range(600):
+        alive = [p for p in pids if _running(p)]
+        if not alive:
+            break
+        time.sleep(0.1)
+    return alive
 
 
 def _running(pid: int) -> bool:
@@ -220,3 +235,40 @@ def _running(pid: int) -> bool:
             return f.read().rsplit(")", 1)[1].split()[0] != "Z"
     except FileNotFoundError:
         return False
+
+
+def test_a_worker_that_died_after_asking_ahead(tmp_path: Path, monkeypatch) -> None:
+    """A worker asks for its next share ahead, then dies before the parent answers: the
+    answer meets a closed pipe (EPIPE), which is the worker's death as at its EOF (the
+    document it was on FXC090, the rest to another worker), not the build's error (it
+    was `fxc build: error: out: Broken pipe`, one run in ~40 of the death test)."""
+    import multiprocessing
+    import selectors
+    from collections import deque
+
+    ctx = multiprocessing.get_context("fork")
+    proc = ctx.Process(target=os._exit, args=(0,))
+    proc.start()
+    proc.join()  # dead, as a worker killed after its message
+    mine, theirs = ctx.Pipe()
+    theirs.send(("next",))
+    theirs.close()
+    given = [fxbuild.Stale(k, tmp_path / f"d{k}.dae", f"d{k}.dae", f"/d{k}.dae")
+             for k in range(4)]
+    pool = object.__new__(workers._Pool)
+    pool.todo = deque(given[2:])
+    pool.job = workers._Job(tmp_path, tmp_path / "out", ["glsl"], {}, None, 0)
+    results: dict[int, object] = {}
+    pool.finished = lambda k, res: results.__setitem__(k, res)
+    pool.totals = workers.Totals()
+    pool.selector = selectors.PollSelector()
+    w = workers._Worker(proc, mine, sent=list(given[:2]))
+    pool.live = [w]
+    pool.selector.register(mine, selectors.EVENT_READ, w)
+    started: list[int] = []
+    monkeypatch.setattr(pool, "_start", lambda: started.append(1), raising=False)
+    pool._take(w)  # reads "next", answers it: EPIPE
+    assert pool.live == [] and started == [1]  # it left; another starts for the rest
+    (lost,) = results.values()
+    assert list(results) == [0] and "FXC090" in str(lost.diagnostics[0].code)
+    assert [s.k for s in pool.todo] == [1, 2, 3]  # what it held after that, then the rest

@@ -178,9 +178,13 @@ def _die_with_parent(parent: int) -> None:
     OUTDIR, then waited forever for their next documents, holding the build's stdout and
     stderr open, so whoever read those to the end (a pipeline's `subprocess.run`, ninja)
     waited forever too. The kernel kills the worker when the parent goes (Linux, where
-    workers are used); a parent gone before this call is seen by `getppid`."""
+    workers are used); a parent gone before this call is seen by `getppid`. Where prctl
+    is refused (a seccomp sandbox), the worker still ends at its next message to the
+    parent, its pipe's other end closed (`_work`)."""
     libc = ctypes.CDLL(None, use_errno=True)
-    if libc.prctl(PR_SET_PDEATHSIG, signal.SIGKILL, 0, 0, 0) != 0 or os.getppid() != parent:
+    arg = ctypes.c_ulong  # prctl(int option, unsigned long arg2, ...): whole registers
+    libc.prctl(PR_SET_PDEATHSIG, arg(signal.SIGKILL), arg(0), arg(0), arg(0))
+    if os.getppid() != parent:
         os._exit(1)
 
 
@@ -199,7 +203,14 @@ def _work(conn, job: _Job, parent: int, inherited: list) -> None:
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # the parent stops the build
     if glslang.backend() == "native":  # the other cores are the other workers'
         glslang.set_workers(1)  # (tool processes, the fallback, mostly wait: not limited)
+    try:
+        _serve(conn, job, fxcompile)
+    except (EOFError, BrokenPipeError, ConnectionResetError):
+        os._exit(1)  # the parent is gone: no one to tell, and nothing for stderr
 
+
+def _serve(conn, job: _Job, fxcompile) -> None:
+    """`_work`'s loop, for as long as the parent has documents."""
     feed = _Feed(conn)
     reports = _Reports(conn)
     outdir_run = depfile.as_run(job.outdir)
@@ -303,7 +314,10 @@ class _Pool:
         if kind == "next":
             chunk = _next_chunk(self.todo, len(self.live))
             w.sent += chunk or []
-            w.conn.send(chunk)
+            try:
+                w.conn.send(chunk)
+            except OSError:  # it asked ahead, then died (EPIPE): as at its EOF
+                return self._died(w)
         elif kind == "documents":
             reported = {k for k, _res, _notes in msg[1]}
             w.sent = [s for s in w.sent if s.k not in reported]
