@@ -178,7 +178,9 @@ def _die_with_parent(parent: int) -> None:
     OUTDIR, then waited forever for their next documents, holding the build's stdout and
     stderr open, so whoever read those to the end (a pipeline's `subprocess.run`, ninja)
     waited forever too. The kernel kills the worker when the parent goes (Linux, where
-    workers are used); a parent gone before this call is seen by `getppid`. Where prctl
+    workers are used; strictly, when the thread that forked it ends: the one running the
+    build, which joins its workers first); a parent gone before this call is seen by
+    `getppid`. Where prctl
     is refused (a seccomp sandbox), the worker still ends at its next message to the
     parent, its pipe's other end closed (`_work`)."""
     libc = ctypes.CDLL(None, use_errno=True)
@@ -195,8 +197,6 @@ def _work(conn, job: _Job, parent: int, inherited: list) -> None:
     finished reported a few at a time (`_Reports`), one message at the end ("done").
     `inherited`: the parent's ends of its own pipe and of the workers forked before it,
     which the fork copied: closed, so only the parent holds them and its death is EOF."""
-    from .. import compile as fxcompile
-
     _die_with_parent(parent)
     for c in inherited:
         c.close()
@@ -204,13 +204,15 @@ def _work(conn, job: _Job, parent: int, inherited: list) -> None:
     if glslang.backend() == "native":  # the other cores are the other workers'
         glslang.set_workers(1)  # (tool processes, the fallback, mostly wait: not limited)
     try:
-        _serve(conn, job, fxcompile)
+        _serve(conn, job)
     except (EOFError, BrokenPipeError, ConnectionResetError):
         os._exit(1)  # the parent is gone: no one to tell, and nothing for stderr
 
 
-def _serve(conn, job: _Job, fxcompile) -> None:
+def _serve(conn, job: _Job) -> None:
     """`_work`'s loop, for as long as the parent has documents."""
+    from .. import compile as fxcompile
+
     feed = _Feed(conn)
     reports = _Reports(conn)
     outdir_run = depfile.as_run(job.outdir)
