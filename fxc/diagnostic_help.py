@@ -308,6 +308,14 @@ HELP: dict[str, str] = {
         "in the document. The other inputs are still processed. Please report it with the "
         "input file and the message, which names the stage and the exception."
     ),
+    "FXC091": (
+        "fxc build -j N forks worker processes, and none could be kept running: fork "
+        "failed (a process limit, no memory) or each worker died before it took a "
+        "document (the message says how). The build is not lost: the documents left were "
+        "built in fxc's own process, with the same output, only without the parallelism. "
+        "Check the process and memory limits of the environment (ulimit -u, a container's "
+        "pids limit), or build with -j 1 to silence this."
+    ),
     # ------------------------------------------------------------------ FXC1xx generation
     "FXC100": (
         "glslangValidator rejected a shader that fxc generated from profile_COMMON, which "
@@ -701,6 +709,7 @@ SEVERITY: dict[str, tuple[str, ...]] = {
     "FXC051": ("warning",),
     "FXC052": ("error",),
     "FXC090": ("error",),
+    "FXC091": ("warning",),
     "FXC100": ("error",),
     "FXC101": ("warning",),
     "FXC102": ("error",),

@@ -69,6 +69,7 @@ CODES: dict[str, str] = {
     "FXC052": "COLLADA XSD missing or not compilable; schema validation skipped",
     # FXC09x: fxc itself
     "FXC090": "internal error while processing this input (a bug in fxc: please report it)",
+    "FXC091": "fxc build's worker processes could not run; the build went on in one process",
     # FXC1xx: code generation (fxc.generate, fxc.blend, fxc.compile) and tools (fxc.glslang)
     "FXC100": "generated shader rejected by glslang (a bug in fxc: please report it)",
     "FXC101": "glslang warning on a generated shader",

@@ -272,3 +272,37 @@ def test_a_worker_that_died_after_asking_ahead(tmp_path: Path, monkeypatch) -> N
     (lost,) = results.values()
     assert list(results) == [0] and "FXC090" in str(lost.diagnostics[0].code)
     assert [s.k for s in pool.todo] == [1, 2, 3]  # what it held after that, then the rest
+
+
+@pytest.mark.parametrize("how", ["fork refused", "each dies starting"])
+def test_workers_that_cannot_run(tree: Path, capsys, monkeypatch, how: str) -> None:
+    """Workers that cannot be kept running: fork refused (EAGAIN: a process limit), or each
+    one dying before it takes a document, which the pool used to answer with another
+    worker, for ever. The build goes on in its own process: warning FXC091 once, and
+    the same output and status as -j 1."""
+    rc1, err1 = _build("one", 1, capsys)
+    starts: list[int] = []
+    real_start = workers._Pool._start
+
+    def counted(self):
+        starts.append(1)
+        assert len(starts) < 50, "the pool keeps starting workers that die"
+        return real_start(self)
+
+    monkeypatch.setattr(workers._Pool, "_start", counted)
+    if how == "fork refused":
+        def refused(self):
+            raise OSError(11, "Resource temporarily unavailable")
+        monkeypatch.setattr(workers.multiprocessing.process.BaseProcess, "start", refused)
+    else:  # in the worker, as a broken environment would: before its first message
+        monkeypatch.setattr(workers, "_die_with_parent", lambda parent: os._exit(3))
+    rc2, err2 = _build("two", 2, capsys)
+    notes = [line for line in err2.splitlines() if "FXC091" in line]
+    rest = "\n".join(line for line in err2.splitlines() if "FXC091" not in line)
+    assert (rc2, rest) == (rc1, err1)
+    assert len(notes) == 1 and "11 document(s) were built in this process" in notes[0]
+    assert ("could not be started" if how == "fork refused"
+            else "exited with status 3 before taking a document") in notes[0]
+    assert _files(tree / "two") == _files(tree / "one")
+    # the two -j asked for, none after (the first refused: no second try)
+    assert len(starts) == (1 if how == "fork refused" else 2)

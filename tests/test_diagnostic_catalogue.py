@@ -62,6 +62,8 @@ ENVIRONMENT: dict[str, str] = {
     "FXC052": "tests/test_diagnostic_catalogue.py::test_fxc052_schema_unavailable",
     "FXC090": "tests/test_batch_isolation.py::"
               "test_a_bug_in_one_document_is_that_documents_diagnostic",  # a bug, injected
+    # fxc build's workers that cannot run (fork refused, or dying as they start)
+    "FXC091": "tests/test_build_workers.py::test_workers_that_cannot_run",
     # generated shaders are correct by construction: a tool's complaint is a bug, injected
     "FXC100": "tests/test_glslang.py::test_error_points_at_file_and_line",
     "FXC101": "tests/test_diagnostic_catalogue.py::test_fxc101_glslang_warning",

@@ -40,6 +40,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, NamedTuple
 
 from .. import __version__, cache, depfile, glslang, glslang_warm
+from ..diagnostics import make
 from ..diagnostics import strict as strict_diags
 from ..model import Diagnostic, ResolvedDocument
 
@@ -354,6 +355,12 @@ def build(inputs: Sequence[Path], outdir: Path, root: Path,
             notes.update(dict.fromkeys(totals.ordered_notes()))
             in_workers = totals.compiled, totals.from_cache
             exiting = totals.exiting
+            if totals.left:  # no worker could be kept running: the rest here, as -j 1
+                notes[make("warning", "FXC091", f"the build's worker processes "
+                           f"{totals.start_failure}; its other {len(totals.left)} "
+                           "document(s) were built in this process")] = None
+                _build_here(totals.left, root, outdir, list(targets), config, finished,
+                            notes, real_paths)
         else:
             _build_here(stale, root, outdir, list(targets), config, finished, notes,
                         real_paths)

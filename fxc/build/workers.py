@@ -87,6 +87,10 @@ class Totals:
     # the workers that reported all and are still exiting: the caller joins them when it
     # has written what it writes (a worker's exit, its memory given back, takes ~10 ms)
     exiting: list[multiprocessing.process.BaseProcess] = field(default_factory=list)
+    # no worker could be kept running (each one died before it took a document, or fork
+    # failed): what was left, for the caller to build in its own process, and why
+    left: list[Stale] = field(default_factory=list)
+    start_failure: str | None = None
 
     def ordered_notes(self) -> list[Diagnostic]:
         """Each document's notes in input order, then the runs' (as one process has them)."""
@@ -248,6 +252,7 @@ class _Worker:
     process: multiprocessing.process.BaseProcess
     conn: object
     sent: list[Stale] = field(default_factory=list)  # given it, not reported yet, in order
+    took: bool = False  # was given documents: it ran, so another may take its place
 
 
 class _Pool:
@@ -278,20 +283,29 @@ class _Pool:
         gc.freeze()
         try:
             for _ in range(min(n, len(self.todo))):
-                self._start()
+                if not self._start():
+                    break
         finally:
             gc.unfreeze()
 
-    def _start(self) -> None:
+    def _start(self) -> bool:
+        """One more worker; False when fork failed (EAGAIN: a process limit, no memory)."""
         mine, theirs = self.ctx.Pipe()
         inherited = [mine, *(w.conn for w in self.live)]
         proc = self.ctx.Process(target=_work, args=(theirs, self.job, os.getpid(), inherited),
                                 daemon=True)
-        proc.start()
+        try:
+            proc.start()
+        except OSError as exc:
+            mine.close()
+            theirs.close()
+            self.totals.start_failure = f"could not be started ({exc.strerror or exc})"
+            return False
         theirs.close()  # only the worker holds its end: its death is EOF here
         w = _Worker(proc, mine)
         self.live.append(w)
         self.selector.register(mine, selectors.EVENT_READ, w)
+        return True
 
     def run(self) -> Totals:
         try:
@@ -305,6 +319,7 @@ class _Pool:
             for w in self.live:
                 w.process.join()
             self.selector.close()
+        self.totals.left = list(self.todo)  # only where no worker was left to take it
         return self.totals
 
     def _take(self, w: _Worker) -> None:
@@ -316,6 +331,7 @@ class _Pool:
         if kind == "next":
             chunk = _next_chunk(self.todo, len(self.live))
             w.sent += chunk or []
+            w.took = w.took or bool(chunk)
             try:
                 w.conn.send(chunk)
             except OSError:  # it asked ahead, then died (EPIPE): as at its EOF
@@ -353,7 +369,9 @@ class _Pool:
         if w.sent[done:]:
             self._lost(w.sent[done:done + 1], how)
             self.todo.extendleft(reversed(w.sent[done + 1:]))
-        if self.todo:
+        if not w.took:  # it died starting: so would the next (and the next, for ever)
+            self.totals.start_failure = f"{how} before taking a document"
+        elif self.todo:
             self._start()
 
     def _recovered(self, sent: list[Stale]) -> int:
