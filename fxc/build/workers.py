@@ -21,7 +21,6 @@ states they wrote, and the rest of what it was given goes to another worker.
 
 from __future__ import annotations
 
-import ctypes
 import gc
 import multiprocessing
 import os
@@ -50,6 +49,11 @@ from . import (
     _record,
     _stage_runs,
 )
+
+try:
+    import ctypes
+except ImportError:  # a Python built without libffi: a worker ends at its next message
+    ctypes = None
 
 #: Fewer stale documents a worker than this are not worth its start (a fork, and the
 #: variants and compiles each worker does for itself): they are built in the parent.
@@ -187,9 +191,13 @@ def _die_with_parent(parent: int) -> None:
     `getppid`. Where prctl
     is refused (a seccomp sandbox), the worker still ends at its next message to the
     parent, its pipe's other end closed (`_work`)."""
-    libc = ctypes.CDLL(None, use_errno=True)
-    arg = ctypes.c_ulong  # prctl(int option, unsigned long arg2, ...): whole registers
-    libc.prctl(PR_SET_PDEATHSIG, arg(signal.SIGKILL), arg(0), arg(0), arg(0))
+    if ctypes is not None:
+        try:
+            libc = ctypes.CDLL(None, use_errno=True)
+            arg = ctypes.c_ulong  # prctl(int option, unsigned long arg2, ...): registers
+            libc.prctl(PR_SET_PDEATHSIG, arg(signal.SIGKILL), arg(0), arg(0), arg(0))
+        except (OSError, AttributeError):  # no C library to load, or no prctl in it
+            pass
     if os.getppid() != parent:
         os._exit(1)
 
