@@ -50,11 +50,6 @@ from . import (
     _stage_runs,
 )
 
-try:
-    import ctypes
-except ImportError:  # a Python built without libffi: a worker ends at its next message
-    ctypes = None
-
 #: Fewer stale documents a worker than this are not worth its start (a fork, and the
 #: variants and compiles each worker does for itself): they are built in the parent.
 MIN_DOCUMENTS = 8
@@ -188,9 +183,13 @@ def _die_with_parent(parent: int) -> None:
     waited forever too. The kernel kills the worker when the parent goes (Linux, where
     workers are used; strictly, when the thread that forked it ends: the one running the
     build, which joins its workers first); a parent gone before this call is seen by
-    `getppid`. Where prctl
-    is refused (a seccomp sandbox), the worker still ends at its next message to the
-    parent, its pipe's other end closed (`_work`)."""
+    `getppid`. Where prctl is refused (a seccomp sandbox) or ctypes is missing (a Python
+    without libffi), the worker still ends at its next message to the parent, its pipe's
+    other end closed (`_work`)."""
+    try:
+        import ctypes  # imported by the parent before it forks (`_Pool`): no cost here
+    except ImportError:
+        ctypes = None
     if ctypes is not None:
         try:
             libc = ctypes.CDLL(None, use_errno=True)
@@ -272,6 +271,10 @@ class _Pool:
         # the hand-written path: 0.1-0.2 s each worker would spend before its first
         # document), while a warm-up the build started runs
         from .. import compile, pipeline, programmable  # noqa: F401
+        try:  # and what _die_with_parent calls prctl with
+            import ctypes  # noqa: F401
+        except ImportError:
+            pass
         # no glslang thread may be running in a process that forks; the tables it built
         # are every worker's
         glslang.warmed()
