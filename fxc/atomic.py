@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import errno
 import filecmp
+import itertools
 import os
 import re
 import stat
@@ -65,10 +66,32 @@ def _open_temporary(path: str | Path) -> tuple[str, int]:
     raise FileExistsError(errno.EEXIST, "no free temporary name", str(path))
 
 
+class _Names:
+    """This process's part of a temporary's name: its pid and a random token drawn once,
+    then a count (a build names thousands: a getrandom and a getpid each were a tenth of
+    writing a small file). Drawn again in a forked child, which has a pid of its own; the
+    token keeps a reused pid's names apart from what its killed owner left."""
+
+    def __init__(self) -> None:
+        self.reset()
+
+    def reset(self) -> None:
+        self.prefix = f"{os.getpid()}.{os.urandom(4).hex()}"
+        self.count = itertools.count()
+
+    def next(self) -> str:
+        return f"{self.prefix}{next(self.count):x}"
+
+
+_NAMES = _Names()
+if hasattr(os, "register_at_fork"):
+    os.register_at_fork(after_in_child=_NAMES.reset)
+
+
 def _temporary_name(path: str | Path) -> str:
     """`.<name>.<pid>.<random>.tmp` beside `path`: what `remove_stale` knows (`_TEMP`)."""
     folder, name = os.path.split(os.fspath(path))
-    return f"{folder or '.'}/.{name}.{os.getpid()}.{os.urandom(4).hex()}.tmp"
+    return f"{folder or '.'}/.{name}.{_NAMES.next()}.tmp"
 
 
 def discard(tmp: str) -> None:

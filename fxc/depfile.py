@@ -79,7 +79,10 @@ def _here(cwd: Path | None) -> Path:
 
 
 def _as_run(path: Path, here: Path) -> str:
-    p = Path(os.path.abspath(path))
+    a, h = os.path.abspath(path), str(here)
+    if a.startswith(h) and a[len(h):len(h) + 1] == "/":  # the common case, as text (a
+        return a[len(h) + 1:]  # build names thousands: a PurePath made each was most of it)
+    p = Path(a)
     try:
         return p.relative_to(here).as_posix()
     except ValueError:

@@ -44,8 +44,8 @@ import library  # noqa: E402 - bench/library.py: a seeded material library
 
 SEED = 11
 DOCS, MATERIALS = 4, 300
-# fxc.atomic's temporaries: .<name>.<pid of the writer>.<8 random hex digits>.tmp
-TMP = re.compile(r"^\.(?P<name>.+)\.(?P<pid>\d+)\.[A-Za-z0-9_]{8}\.tmp$")
+# fxc.atomic's temporaries: .<name>.<writer's pid>.<a token drawn per process, a count>.tmp
+TMP = re.compile(r"^\.(?P<name>.+)\.(?P<pid>\d+)\.[0-9a-f]{9,}\.tmp$")
 STATE = ".fxc-build.json"  # fxc.build's per-document state
 pytestmark = pytest.mark.slow
 
