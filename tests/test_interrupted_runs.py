@@ -436,3 +436,28 @@ def test_rlimit_is_available_here() -> None:
     """The full-disk tests above depend on RLIMIT_FSIZE: a platform without it fails here
     rather than skipping them silently."""
     assert hasattr(resource, "RLIMIT_FSIZE")
+
+
+def test_a_forked_writer_names_temporaries_by_its_own_pid(tmp_path: Path):
+    """A temporary's name is the writer's pid and a token drawn once per process, then a
+    count: a build's forked workers must draw theirs anew, or their debris would carry the
+    parent's pid and `remove_stale` would keep it while the parent runs."""
+    from fxc import atomic
+
+    target = tmp_path / "manifest.json"
+    r, w = os.pipe()
+    child = os.fork()
+    if child == 0:  # the child only names a temporary and leaves
+        os.close(r)
+        os.write(w, atomic._temporary_name(target).encode())
+        os._exit(0)
+    os.close(w)
+    theirs = os.read(r, 4096).decode()
+    os.close(r)
+    os.waitpid(child, 0)
+    first, second = (atomic._temporary_name(target) for _ in range(2))
+    for name, pid in ((theirs, child), (first, os.getpid()), (second, os.getpid())):
+        m = TMP.match(Path(name).name)
+        assert m and m.group("name") == "manifest.json" and m.group("pid") == str(pid), name
+    assert len({theirs, first, second}) == 3
+    assert theirs.rsplit(".", 2)[1][:8] != first.rsplit(".", 2)[1][:8]  # its own token
