@@ -23,13 +23,11 @@ export PIP_DISABLE_PIP_VERSION_CHECK := 1
 
 # The in-process glslang (fxc.glslang uses it when it imports, else the CLIs): a CPython
 # extension next to the package sources, so the editable install imports it as it is.
+# native/build.py says how it is compiled (the wheel's build hook, hatch_build.py, uses it too).
 CXX        ?= g++
 PY_EXT     := $(shell $(PYTHON) -c 'import sysconfig; print(sysconfig.get_config_var("EXT_SUFFIX"))' 2>/dev/null)
-PY_INC     := $(shell $(PYTHON) -c 'import sysconfig; print(sysconfig.get_paths()["include"])' 2>/dev/null)
 NATIVE     := fxc/_glslang$(PY_EXT)
-NATIVE_SRC := native/glslang_ext.cpp
-NATIVE_LIBS := glslang MachineIndependent GenericCodeGen OSDependent OGLCompiler SPIRV \
-               SPIRV-Tools-opt SPIRV-Tools glslang-default-resource-limits
+NATIVE_SRC := native/glslang_ext.cpp native/build.py
 # rebuilt when Debian's libraries change too (an upgrade of glslang-dev or spirv-tools)
 NATIVE_DEPS := $(wildcard $(foreach l,glslang SPIRV SPIRV-Tools,$(shell $(CXX) -print-file-name=lib$(l).a 2>/dev/null)))
 
@@ -52,16 +50,9 @@ $(STAMP): | system-packages
 	@touch $@
 	@echo "setup: $(VENV) ready"
 
-# -fvisibility=hidden and --exclude-libs: the module exports PyInit__glslang only, so its
-# copies of glslang and SPIRV-Tools never clash with another library's (Vulkan layers).
 $(NATIVE): $(NATIVE_SRC) $(NATIVE_DEPS) | system-packages
 	@test -n '$(PY_EXT)' || { echo "make: '$(PYTHON)' does not run; set PYTHON=/path/to/python3 (>= 3.10)" >&2; exit 1; }
-	@test -f '$(PY_INC)/Python.h' || { echo "make: no Python.h in $(PY_INC); install python3-dev for $(PYTHON)" >&2; exit 1; }
-	$(CXX) -std=c++17 -O2 -fPIC -shared -fvisibility=hidden -Wall -Wextra -I'$(PY_INC)' \
-	    $(NATIVE_SRC) -o $@.tmp -Wl,--start-group $(NATIVE_LIBS:%=-l%) -Wl,--end-group \
-	    -Wl,--exclude-libs,ALL -lpthread
-	@mv -f $@.tmp $@
-	@echo "setup: built $@ (in-process glslang)"
+	CXX='$(CXX)' $(PYTHON) native/build.py $@
 
 demo: setup
 	$(VENV)/bin/fxc inspect examples/*.dae

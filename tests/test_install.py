@@ -125,3 +125,34 @@ def test_installed_fxc_compiles_outside_the_checkout(installed: Path, tmp_path: 
 def test_this_interpreter_is_not_the_installed_one(installed: Path):
     # guards the test itself: the fresh venv must not share site-packages with ours
     assert _site_packages(installed) != Path(sysconfig.get_path("purelib")).resolve()
+
+
+def test_installed_fxc_compiles_in_process(installed: Path, tmp_path: Path):
+    """The wheel carries the in-process glslang (hatch_build.py builds it with
+    native/build.py): the installed fxc imports it from site-packages, says nothing of a
+    fallback to the CLIs (FXC106), and writes what the checkout's fxc writes. Without
+    the hook the wheel was pure Python and every stage cost a glslangValidator process."""
+    site = _site_packages(installed)
+    out = _run([installed / "bin" / "python", "-c",
+                "import fxc._glslang as g; print(g.__file__)"], cwd=tmp_path)
+    assert Path(out.strip()).resolve().is_relative_to(site / "fxc")
+    assets = tmp_path / "assets"
+    shutil.copytree(ROOT / "examples", assets)
+    said = _run([installed / "bin" / "fxc", "compile", "assets", "-v", "-o", "wheel-out"],
+                cwd=tmp_path)
+    assert "FXC106" not in said
+    env = {**os.environ, "FXC_GLSLANG": "native"}  # forced: an error if it is missing
+    proc = subprocess.run([installed / "bin" / "fxc", "compile", "assets", "-o", "forced"],
+                          cwd=tmp_path, env=env, capture_output=True, text=True)
+    assert proc.returncode == 0, proc.stderr
+    subprocess.run([sys.executable, "-m", "fxc", "compile", "assets", "-o", "checkout-out",
+                    "--no-cache"], cwd=tmp_path, check=True, capture_output=True,
+                   env={**os.environ, "PYTHONPATH": str(ROOT)})
+    files = sorted(p.relative_to(tmp_path / "checkout-out")
+                   for p in (tmp_path / "checkout-out").rglob("*") if p.is_file())
+    assert files, "the checkout's fxc wrote nothing"
+    assert sorted(p.relative_to(tmp_path / "wheel-out")
+                  for p in (tmp_path / "wheel-out").rglob("*") if p.is_file()) == files
+    for rel in files:
+        assert (tmp_path / "wheel-out" / rel).read_bytes() == \
+            (tmp_path / "checkout-out" / rel).read_bytes(), rel
