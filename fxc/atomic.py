@@ -68,9 +68,10 @@ def _open_temporary(path: str | Path) -> tuple[str, int]:
 
 class _Names:
     """This process's part of a temporary's name: its pid and a random token drawn once,
-    then a count (a build names thousands: a getrandom and a getpid each were a tenth of
-    writing a small file). Drawn again in a forked child, which has a pid of its own; the
-    token keeps a reused pid's names apart from what its killed owner left."""
+    then a count (a build names thousands; a getpid and a getrandom each were two of the
+    nine system calls of writing a small file). Drawn again in a forked child, which has
+    a pid of its own; the token keeps a reused pid's names apart from what its killed
+    owner left."""
 
     def __init__(self) -> None:
         self.reset()
