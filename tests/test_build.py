@@ -271,7 +271,7 @@ def test_hermetic_compile_from_depfile_inputs(tree: Path, name: str) -> None:
     for dep in _deps(tree / "o.d"):
         (sandbox / dep).parent.mkdir(parents=True, exist_ok=True)
         shutil.copy2(dep, sandbox / dep)
-    proc = subprocess.run([sys.executable, "-m", "fxc.cli", "compile", f"assets/{name}",
+    proc = subprocess.run([sys.executable, "-m", "fxc", "compile", f"assets/{name}",
                            "-o", "o", "--depfile", "o.d", "--no-cache"], cwd=sandbox,
                           capture_output=True, env={**os.environ,
                                                     "PYTHONPATH": str(REPO)})
@@ -305,7 +305,7 @@ def test_progress_on_a_terminal_is_one_line(tree: Path) -> None:
     import pty
 
     leader, follower = pty.openpty()
-    proc = subprocess.run([sys.executable, "-m", "fxc.cli", "build", "assets", "-o", "tty",
+    proc = subprocess.run([sys.executable, "-m", "fxc", "build", "assets", "-o", "tty",
                            "--no-cache"], stderr=follower, stdout=subprocess.DEVNULL,
                           env={**os.environ, "PYTHONPATH": str(REPO)}, timeout=300)
     os.close(follower)

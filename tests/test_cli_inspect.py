@@ -17,7 +17,7 @@ EXAMPLES = sorted((REPO / "examples").glob("*.dae"))
 
 def fxc(*args: str, cwd: Path | None = None) -> subprocess.CompletedProcess:
     env = dict(os.environ, PYTHONPATH=str(REPO))
-    return subprocess.run([sys.executable, "-m", "fxc.cli", *args], capture_output=True,
+    return subprocess.run([sys.executable, "-m", "fxc", *args], capture_output=True,
                           text=True, cwd=cwd or REPO, env=env, check=False)
 
 

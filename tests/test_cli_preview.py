@@ -18,7 +18,7 @@ EXAMPLE = "examples/spheres-1.5.0.dae"
 
 def fxc(*args: str) -> subprocess.CompletedProcess:
     env = dict(os.environ, PYTHONPATH=str(REPO))
-    return subprocess.run([sys.executable, "-m", "fxc.cli", *args], capture_output=True,
+    return subprocess.run([sys.executable, "-m", "fxc", *args], capture_output=True,
                           text=True, cwd=REPO, env=env, check=False)
 
 

@@ -40,7 +40,7 @@ def corpus_builds(tmp_path_factory) -> tuple[Path, Path, subprocess.CompletedPro
     result = None
     for run in ("a", "b"):
         out = tmp_path_factory.mktemp(f"corpus-{run}")
-        result = subprocess.run([sys.executable, "-m", "fxc.cli", "compile", *docs, "-o",
+        result = subprocess.run([sys.executable, "-m", "fxc", "compile", *docs, "-o",
                                  str(out)], cwd=corpus_dir(), env=env, capture_output=True,
                                 text=True, check=False)
         outs.append(out)

@@ -210,7 +210,7 @@ def test_output_does_not_depend_on_jobs(tmp_path: Path) -> None:
     for n in ("1", "8"):  # each with a cold persistent cache of its own (fxc/cache.py)
         env = dict(os.environ, PYTHONPATH=str(REPO), FXC_GLSLANG="native",
                    FXC_CACHE_DIR=str(tmp_path / f"cache-{n}"))
-        proc = subprocess.run([sys.executable, "-m", "fxc.cli", "compile", *names, "-j", n,
+        proc = subprocess.run([sys.executable, "-m", "fxc", "compile", *names, "-j", n,
                                "-o", str(tmp_path / n), "--root", str(REPO)], env=env,
                               capture_output=True, text=True, check=False, cwd=REPO)
         assert "Traceback" not in proc.stderr, proc.stderr

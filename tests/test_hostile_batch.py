@@ -7,8 +7,9 @@ the good documents alone and once over the whole folder, in one invocation. The 
 must exit 1 (an input error, not 3, no traceback), name every hostile input in a
 diagnostic, and give the good documents exactly the output they get alone.
 
-The commands run as a user runs them, in a child process (`python -m fxc.cli`): a crash in
-the native glslang, or a traceback, then shows as what a user sees, not a dead pytest.
+The commands run as a user runs them, in a child process (`python -m fxc`, what the `fxc`
+command runs): a crash in the native glslang, or a traceback, then shows as what a user
+sees, not a dead pytest.
 """
 
 from __future__ import annotations
@@ -177,7 +178,7 @@ def _args(command: str, out: Path) -> list[str]:
 def _fxc(command: str, root: Path, inputs: list[Path], out: Path) -> Run:
     env = dict(os.environ, PYTHONPATH=str(REPO))
     proc = subprocess.run(
-        [sys.executable, "-m", "fxc.cli", *_args(command, out), "--root", str(root),
+        [sys.executable, "-m", "fxc", *_args(command, out), "--root", str(root),
          *map(str, inputs)], capture_output=True, text=True, cwd=REPO, env=env, check=False)
     return Run(proc.returncode, proc.stdout, proc.stderr, out)
 

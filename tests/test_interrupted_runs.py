@@ -51,7 +51,7 @@ pytestmark = pytest.mark.slow
 
 
 def fxc(*args: str, **kw) -> list[str]:
-    return [sys.executable, "-m", "fxc.cli", *args]
+    return [sys.executable, "-m", "fxc", *args]
 
 
 def _env() -> dict:

@@ -164,7 +164,7 @@ def test_json_agrees_with_inspect_on_reading_diagnostics():
     doc = cts_inputs()[0]
     rc, out, _ = run("--format", "json", doc, root=corpus_dir())
     mine = {(d["code"], d["line"], d["message"]) for d in json.loads(out)}
-    r = subprocess.run([sys.executable, "-m", "fxc.cli", "inspect", "--json", "--root",
+    r = subprocess.run([sys.executable, "-m", "fxc", "inspect", "--json", "--root",
                         str(corpus_dir()), doc], capture_output=True, text=True, check=False,
                        env=dict(os.environ, PYTHONPATH=str(REPO)))
     theirs = {(d["code"], d["line"], d["message"])
@@ -521,7 +521,7 @@ def test_explain():
 
 def test_console_script(docs: Path):
     env = dict(os.environ, PYTHONPATH=str(REPO), NO_COLOR="1")
-    r = subprocess.run([sys.executable, "-m", "fxc.cli", "lint", "--no-cache", "--format",
+    r = subprocess.run([sys.executable, "-m", "fxc", "lint", "--no-cache", "--format",
                         "github", "clean.dae", "findings.dae"], cwd=docs, capture_output=True,
                        text=True, env=env, check=False)
     assert r.returncode == 1, r.stderr
