@@ -61,7 +61,10 @@ def build(out: Path) -> Path:
     killed build leaves no half module for Python to import); returns `out`."""
     out.parent.mkdir(parents=True, exist_ok=True)
     tmp = out.with_name(out.name + ".tmp")
-    proc = subprocess.run(command(tmp), capture_output=True, text=True)
+    try:
+        proc = subprocess.run(command(tmp), capture_output=True, text=True)
+    except OSError as exc:  # found on PATH but cannot run (permissions, a broken link)
+        raise NativeBuildError(f"the C++ compiler does not run: {exc}") from None
     if proc.returncode != 0:
         tmp.unlink(missing_ok=True)
         raise NativeBuildError(f"{proc.stderr.strip()[-2000:]}\n(the in-process glslang "
