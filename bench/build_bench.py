@@ -45,7 +45,7 @@ sys.path.insert(0, str(REPO / "tests"))
 sys.path.insert(0, str(REPO / "bench"))
 from library import write_library  # noqa: E402
 
-from corpus import all_documents, corpus_dir  # noqa: E402  (the tests' one unpacker)
+from corpus import all_documents, corpus_dir  # noqa: E402  (the tests' corpus)
 
 FXC = [sys.executable, "-m", "fxc"]  # what the `fxc` command runs (fxc.__main__)
 _WRAP = """

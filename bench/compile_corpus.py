@@ -4,8 +4,8 @@ Both sides are measured in this run, on this machine, so the ratio means somethi
 on a shared, noisy box:
 
 - fxc: the whole job (load, read, resolve, generate, compile, validate, reflect, write)
-  for every document of the carried test corpus (tests/data/corpus/, unpacked by
-  tests/corpus.py, the same copy the tests read), all three targets, in one process;
+  for every document of the carried test corpus (tests/data/corpus/tree/, through
+  tests/corpus.py, the same files the tests read), all three targets, in one process;
 - baseline: what a build would spend just running the tools once per distinct shader that
   fxc emitted — `glslangValidator FILE` for each GLSL / GLSL ES stage,
   `glslangValidator -V` for each Vulkan stage and `spirv-val` for each module — in
@@ -28,7 +28,7 @@ from pathlib import Path
 
 REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO / "tests"))
-from corpus import all_documents, corpus_dir  # noqa: E402  (the tests' one unpacker)
+from corpus import all_documents, corpus_dir  # noqa: E402  (the tests' corpus)
 
 
 def run_fxc(out: Path) -> float:

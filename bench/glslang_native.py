@@ -78,7 +78,7 @@ def first_compile_cost() -> float:
 
 
 def run_fxc(which: str, out: Path, jobs: str | None) -> float:
-    from corpus import all_documents, corpus_dir  # the tests' one unpacker
+    from corpus import all_documents, corpus_dir  # the tests' corpus
 
     root = corpus_dir()
     docs = [str(p.relative_to(root)) for p in all_documents()]

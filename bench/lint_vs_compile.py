@@ -26,7 +26,7 @@ from pathlib import Path
 
 REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO / "tests"))
-from corpus import corpus_dir  # noqa: E402  (the tests' one unpacker)
+from corpus import corpus_dir  # noqa: E402  (the tests' corpus)
 
 
 def documents(root: Path) -> list[str]:
