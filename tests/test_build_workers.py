@@ -18,7 +18,7 @@ import pytest
 from build_tree import ALL, make_tree
 from fxc import build as fxbuild
 from fxc import glslang
-from fxc.build import workers
+from fxc.build import shares, workers
 from fxc.cli import main
 
 
@@ -29,7 +29,7 @@ def tree(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> Path:
         shutil.copy(tmp_path / "assets" / ALL[n % len(ALL)], tmp_path / "assets" / f"copy{n}.dae")
     monkeypatch.chdir(tmp_path)
     monkeypatch.setattr(workers, "MIN_DOCUMENTS", 1)
-    monkeypatch.setattr(workers, "MAX_CHUNK", 2)
+    monkeypatch.setattr(shares, "MAX_CHUNK", 2)
     return tmp_path
 
 
@@ -162,8 +162,8 @@ def test_a_bug_in_a_worker_is_fxc090_for_its_document(tree: Path, capsys, monkey
 
 _KILLS_ITS_PARENT = """
 import os, signal, sys, time
-from fxc.build import workers
-workers.MIN_DOCUMENTS, workers.MAX_CHUNK = 1, 2
+from fxc.build import shares, workers
+workers.MIN_DOCUMENTS, shares.MAX_CHUNK = 1, 2
 record, work = workers._record, workers._work
 
 def started(*args):  # every worker, so the test can clean up what outlives the build
@@ -244,7 +244,6 @@ def test_a_worker_that_died_after_asking_ahead(tmp_path: Path, monkeypatch) -> N
     was `fxc build: error: out: Broken pipe`, one run in ~40 of the death test)."""
     import multiprocessing
     import selectors
-    from collections import deque
 
     ctx = multiprocessing.get_context("fork")
     proc = ctx.Process(target=os._exit, args=(0,))
@@ -256,13 +255,13 @@ def test_a_worker_that_died_after_asking_ahead(tmp_path: Path, monkeypatch) -> N
     given = [fxbuild.Stale(k, tmp_path / f"d{k}.dae", f"d{k}.dae", f"/d{k}.dae")
              for k in range(4)]
     pool = object.__new__(workers._Pool)
-    pool.todo = deque(given[2:])
+    pool.todo = shares.Shares(given[2:], 1)
     pool.job = workers._Job(tmp_path, tmp_path / "out", ["glsl"], {}, None, 0)
     results: dict[int, object] = {}
     pool.finished = lambda k, res: results.__setitem__(k, res)
     pool.totals = workers.Totals()
     pool.selector = selectors.PollSelector()
-    w = workers._Worker(proc, mine, sent=list(given[:2]))
+    w = workers._Worker(proc, mine, 0, sent=list(given[:2]))
     pool.live = [w]
     pool.selector.register(mine, selectors.EVENT_READ, w)
     started: list[int] = []
@@ -271,7 +270,7 @@ def test_a_worker_that_died_after_asking_ahead(tmp_path: Path, monkeypatch) -> N
     assert pool.live == [] and started == [1]  # it left; another starts for the rest
     (lost,) = results.values()
     assert list(results) == [0] and "FXC090" in str(lost.diagnostics[0].code)
-    assert [s.k for s in pool.todo] == [1, 2, 3]  # what it held after that, then the rest
+    assert [s.k for s in pool.todo.ranges[0]] == [1, 2, 3]  # what it held after that, first
 
 
 @pytest.mark.parametrize("how", ["fork refused", "each dies starting"])
