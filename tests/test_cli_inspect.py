@@ -119,6 +119,38 @@ def test_folder_inputs(tmp_path):
     assert r.returncode == 2 and "without .dae or .zae" in r.stderr, r.stderr
 
 
+def _rglob_documents(folder: Path) -> list[Path]:
+    """What find_inputs returned when it was Path.rglob: the reference for the walk."""
+    return sorted(f for f in folder.rglob("*") if f.suffix.lower() in (".dae", ".zae")
+                  and f.is_file() and not any(part.startswith(".") for part in
+                                              f.relative_to(folder).parts))
+
+
+def test_a_folder_walk_finds_what_rglob_found_in_its_order(tmp_path):
+    """find_inputs walks folders with os.scandir: the same files as rglob, in the same
+    (Path) order, which is not the order of their texts ("a-c" < "a/b" as text, but
+    the folder a sorts before a-c), links to folders not followed, links to files
+    taken, hidden files and folders skipped, any case of the suffix."""
+    from fxc.inputs import find_inputs
+
+    root = tmp_path / "assets"
+    for rel in ("a/b/x.dae", "a-c/y.DAE", "a/z.zae", "a.dae/inner.dae", "b/.hidden.dae",
+                ".git/objects/k.dae", "b/.cache/c.dae", "b/w.dae.txt", "c/v.Zae",
+                "outside/o.dae"):
+        (root / rel).parent.mkdir(parents=True, exist_ok=True)
+        (root / rel).write_text("<COLLADA/>")
+    (root / "link-to-folder").symlink_to(root / "outside", target_is_directory=True)
+    (root / "c" / "link.dae").symlink_to(root / "a" / "z.zae")
+    (root / "c" / "broken.dae").symlink_to(root / "nowhere.dae")
+    found = find_inputs([root])
+    assert found == _rglob_documents(root)
+    assert [p.relative_to(root).as_posix() for p in found] == [
+        "a/b/x.dae", "a/z.zae", "a-c/y.DAE", "a.dae/inner.dae", "c/link.dae", "c/v.Zae",
+        "outside/o.dae"]
+    corpus = corpus_dir()
+    assert find_inputs([corpus]) == _rglob_documents(corpus)
+
+
 def test_a_folder_given_to_the_loader_is_named_as_such(tmp_path):
     from fxc.document import Loader
 
