@@ -335,6 +335,15 @@ _MEMBER_NAMES = ("doc.dae", "dir/doc.dae", "../doc.dae", "/abs/doc.dae", "dir\\.
                  "C:/doc.dae", "doc.dae/", "./doc.dae", "d\u00e9/doc.dae", "a" * 300 + ".dae")
 
 
+def _member(name: str, method: int) -> zipfile.ZipInfo:
+    """A member dated 1980-01-01 (ZipInfo's default): a name given as text is dated now,
+    and a mutant made twice across a two-second tick differed in its header."""
+    info = zipfile.ZipInfo(name)
+    info.compress_type = method
+    info.external_attr = 0o600 << 16  # what writestr gives a member named by text
+    return info
+
+
 def zae(data: bytes, rng: random.Random) -> bytes:
     """The document inside a .zae, with an odd manifest or hostile members at times:
     escaping and absolute names, a symlink entry, a duplicate name, a nested zip, a member
@@ -348,20 +357,20 @@ def zae(data: bytes, rng: random.Random) -> bytes:
         warnings.simplefilter("ignore")  # duplicate names: that is the point
         with zipfile.ZipFile(buf, "w", method) as zf:
             if rng.random() < 0.9:
-                zf.writestr("manifest.xml", f"<dae_root>{root}</dae_root>")
-            zf.writestr(name, data)
+                zf.writestr(_member("manifest.xml", method), f"<dae_root>{root}</dae_root>")
+            zf.writestr(_member(name, method), data)
             extra = rng.randrange(6)
             if extra == 0:
                 link = zipfile.ZipInfo("link.dae")
                 link.external_attr = 0o120777 << 16
                 zf.writestr(link, "../secret.dae")
             elif extra == 1:
-                zf.writestr(name, b"<COLLADA/>")
+                zf.writestr(_member(name, method), b"<COLLADA/>")
             elif extra == 2:
                 inner = io.BytesIO()
                 with zipfile.ZipFile(inner, "w") as iz:
-                    iz.writestr(name, data)
-                zf.writestr("inner.zip", inner.getvalue())
+                    iz.writestr(_member(name, zipfile.ZIP_STORED), data)
+                zf.writestr(_member("inner.zip", method), inner.getvalue())
             elif extra == 3:
                 zf.writestr(zipfile.ZipInfo("zeros.glsl"), b"\0" * (4 << 20),
                             compress_type=zipfile.ZIP_DEFLATED)
