@@ -8,6 +8,10 @@ The Python API (`fxc.api`, re-exported here): `load`, `compile_documents`, `buil
 
 from __future__ import annotations
 
+from . import dataclass_code
+
+dataclass_code.install()  # before any fxc module makes its dataclasses
+
 __version__ = "0.1.0"
 
 _API = ("load", "compile_documents", "build_assets", "render_preview", "find_inputs",

@@ -284,6 +284,9 @@ def run() -> None:
             raise
         rc = exc.code or 0
     if sys.gettrace() is None and sys.getprofile() is None:
+        from . import dataclass_code
+
+        dataclass_code.save()  # what atexit would have done
         for stream in (sys.stdout, sys.stderr):
             try:
                 stream.flush()
