@@ -25,7 +25,7 @@ import builtins
 import marshal
 import os
 import sys
-from importlib.util import MAGIC_NUMBER
+from importlib._bootstrap_external import MAGIC_NUMBER  # importlib.util's: 6 ms to import
 from types import CodeType
 
 _MAGIC = MAGIC_NUMBER + b"fxc-dataclass-code 1\n"
