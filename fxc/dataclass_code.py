@@ -14,21 +14,20 @@ other source (another library's dataclasses) goes to the built-in unchanged. Key
 whole text, an entry cannot be stale: an edited class is a new text. `save` (the `fxc`
 command before it leaves, atexit otherwise) rewrites the file of each module that missed,
 with the entries its import used: a module makes all its classes when it is imported, so
-the file stays what the module needs. Written the way Python writes bytecode: not under
--B / PYTHONDONTWRITEBYTECODE, atomically, silently not where the folder is read-only; a
-file of another Python (its magic number) or a damaged one is ignored and replaced.
+the file stays what the module needs (`fxc.pycache_files`: written as bytecode is, a
+file of another Python or a damaged one ignored and replaced). The dataclasses module is
+given its `exec` when it is first imported, not by `install` (that import is 20 ms,
+inspect and re with it, which the `fxc` command's glslang warm-up need not wait for).
 """
 
 from __future__ import annotations
 
 import builtins
-import marshal
-import os
 import sys
-from importlib._bootstrap_external import MAGIC_NUMBER  # importlib.util's: 6 ms to import
 from types import CodeType
 
-_MAGIC = MAGIC_NUMBER + b"fxc-dataclass-code 1\n"
+from . import pycache_files
+
 _SUFFIX = ".dataclasses"
 _builtin_exec = builtins.exec
 
@@ -38,43 +37,29 @@ class _Table:
 
     def __init__(self, path: str) -> None:
         self.path = path
-        self.stored: dict[str, object] = _read(path)
-        self.used: dict[str, object] = {}
+        stored = pycache_files.read(path)
+        self.stored: dict[str, CodeType] = (
+            {k: v for k, v in stored.items() if isinstance(k, str) and isinstance(v, CodeType)}
+            if isinstance(stored, dict) else {})
+        self.used: dict[str, CodeType] = {}
         self.missed = False
 
 
-_tables: dict[str, _Table] = {}  # by module bytecode path
+_tables: dict[str, _Table] = {}  # by file
 STATS = {"compiled": 0, "cached": 0}
-
-
-def _read(path: str) -> dict[str, object]:
-    try:
-        with open(path, "rb") as f:
-            data = f.read()
-    except OSError:
-        return {}
-    if not data.startswith(_MAGIC):
-        return {}
-    try:
-        table = marshal.loads(data[len(_MAGIC):])
-    except (EOFError, ValueError, TypeError):
-        return {}
-    if not isinstance(table, dict):
-        return {}
-    return {k: v for k, v in table.items() if isinstance(k, str) and isinstance(v, CodeType)}
 
 
 def _exec(source, globals=None, locals=None, **kwargs):  # noqa: A002 - exec's names
     """`exec` as the dataclasses module sees it."""
     if type(source) is str and type(globals) is dict and not kwargs:
-        name, cached = globals.get("__name__"), globals.get("__cached__")
-        if (isinstance(name, str) and (name == "fxc" or name.startswith("fxc."))
-                and isinstance(cached, str) and cached.endswith(".pyc")):
-            return _builtin_exec(_code(source, cached[:-4] + _SUFFIX), globals, locals)
+        name = globals.get("__name__")
+        path = pycache_files.path_for(globals, _SUFFIX)
+        if isinstance(name, str) and (name == "fxc" or name.startswith("fxc.")) and path:
+            return _builtin_exec(_code(source, path), globals, locals)
     return _builtin_exec(source, globals, locals, **kwargs)
 
 
-def _code(source: str, path: str):
+def _code(source: str, path: str) -> CodeType:
     table = _tables.get(path)
     if table is None:
         table = _tables[path] = _Table(path)
@@ -89,14 +74,47 @@ def _code(source: str, path: str):
     return code
 
 
-def install() -> None:
-    """Route dataclass method source through the cache (idempotent)."""
-    import atexit
-    import dataclasses
+class _OnImport:
+    """A finder that only watches for the dataclasses module's first import, to give it
+    its `exec` as soon as it has run, then leaves `sys.meta_path`."""
 
+    @staticmethod
+    def find_spec(name, path=None, target=None):
+        if name != "dataclasses":
+            return None
+        sys.meta_path[:] = [f for f in sys.meta_path if f is not _OnImport]
+        from importlib.machinery import PathFinder
+
+        spec = PathFinder.find_spec(name, path, target)
+        loader = getattr(spec, "loader", None)
+        if loader is not None and hasattr(loader, "exec_module"):
+            run = loader.exec_module
+
+            def exec_module(module) -> None:
+                run(module)
+                _patch(module)
+
+            loader.exec_module = exec_module  # this spec's own loader
+        return spec
+
+
+def _patch(dataclasses) -> None:
     if getattr(dataclasses, "exec", None) is not _exec:
         dataclasses.exec = _exec  # a module global: found before the built-in
-        atexit.register(save)
+
+
+def install() -> None:
+    """Route fxc's dataclass method source through the cache (idempotent): now if the
+    dataclasses module is loaded, else when it is."""
+    import atexit
+
+    if "dataclasses" in sys.modules:
+        _patch(sys.modules["dataclasses"])
+    elif _OnImport not in sys.meta_path:
+        sys.meta_path.insert(0, _OnImport)
+    else:
+        return
+    atexit.register(save)
 
 
 def save() -> None:
@@ -105,26 +123,7 @@ def save() -> None:
     if sys.dont_write_bytecode:
         return
     for table in _tables.values():
-        if not table.missed:
-            continue
-        table.missed = False
-        table.stored = dict(table.used)
-        _write(table.path, _MAGIC + marshal.dumps(table.stored))
-
-
-def _write(path: str, data: bytes) -> None:
-    tmp = f"{path}.{os.getpid()}.tmp"
-    try:
-        fd = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o666)
-        try:
-            view = memoryview(data)
-            while view:
-                view = view[os.write(fd, view):]
-        finally:
-            os.close(fd)
-        os.replace(tmp, path)
-    except OSError:
-        try:
-            os.unlink(tmp)
-        except OSError:
-            pass
+        if table.missed:
+            table.missed = False
+            table.stored = dict(table.used)
+            pycache_files.write(table.path, table.stored)

@@ -5,18 +5,20 @@ Vulkan's SPIR-V 4.50 most of it (`fxc.glslang` has the numbers). That is the lon
 of a cold `fxc compile` of a small document, and glslang does it in C++ with the GIL
 released, so it can overlap Python reading, resolving and generating on another core.
 
-Why a module of its own, importing only the target profiles and the native module: the
-`fxc` command (`fxc.__main__`) starts the warm-up first thing, from its raw arguments
-(`for_command`), before the rest of fxc loads (the model, lxml, Jinja2: 0.1-0.3 s that
-the tables are then built alongside). `fxc.glslang.warm_up` is the same start for Python
-callers and for the commands themselves (a second start is a no-op).
+Why a module of its own, importing only the native module (and the target profiles the
+first time, `_known_jobs`): the `fxc` command (`fxc.__main__`) starts the warm-up first
+thing, from its raw arguments (`for_command`), before the rest of fxc loads (the model,
+lxml, Jinja2: 0.1-0.3 s that the tables are then built alongside). `fxc.glslang.warm_up`
+is the same start for Python callers and for the commands themselves (a second start is
+a no-op).
 """
 
 from __future__ import annotations
 
 import os
 from collections.abc import Iterable, Sequence
-from pathlib import Path
+
+from . import pycache_files
 
 #: FXC_WARM_UP=0: no warm-up thread (to time or profile a command without it; whether
 #: the command exits through Python's shutdown is fxc.cli.run's, by tracer and profiler).
@@ -92,6 +94,40 @@ def start(targets: Iterable, languages: Sequence[str] = ()) -> None:
     mod = _native_module()
     if mod is None:
         return
+    targets = list(targets)
+    jobs = _known_jobs(targets)
+    found = jobs is None
+    if found:
+        jobs = _target_jobs(targets)
+    jobs += [(f"{line}\n{BODY}", (0, 0, 0), False) for line in languages]
+    if jobs:
+        import atexit
+        import threading
+
+        def run() -> None:
+            for text, opts, spirv in jobs:  # not through fxc.glslang: not a counted run
+                try:
+                    mod.compile([("warm-up.vert", "vert", text)], *opts, -1, spirv)
+                except Exception:  # noqa: BLE001 - a head start only: the compiles report it
+                    return
+
+        thread = threading.Thread(target=run, name="fxc-glslang-warm-up", daemon=True)
+        thread.start()
+        _threads.append(thread)
+        atexit.register(thread.join)
+    if found:
+        _remember(targets)
+
+
+# What a target's warm-up is, kept beside this module's bytecode (`fxc.pycache_files`)
+# with the (mtime_ns, size) of the profile it came from: with it the `fxc` command starts
+# the thread before it imports the targets (the profiles' TOML, dataclasses: 20-40 ms
+# that the tables then wait on no longer). Only a head start: a job out of date builds
+# tables nobody needs, and each compile still builds what it needs.
+_JOBS_SUFFIX = ".warm-up"
+
+
+def _target_jobs(targets: list) -> list:
     from .targets import load_target
 
     jobs = []
@@ -100,23 +136,49 @@ def start(targets: Iterable, languages: Sequence[str] = ()) -> None:
         opts = native_options(t.glslang_args)
         if opts is not None:
             jobs.append((f"{t.version_line}\n{BODY}", opts, t.spirv))
-    jobs += [(f"{line}\n{BODY}", (0, 0, 0), False) for line in languages]
-    if not jobs:
+    return jobs
+
+
+def _known_jobs(targets: list) -> list | None:
+    """The jobs of target names from this module's file, when every profile is as it was
+    then; None otherwise (or for Target objects, which a caller may have made itself)."""
+    if not all(isinstance(t, str) for t in targets):
+        return None
+    known = pycache_files.read(pycache_files.path_for(globals(), _JOBS_SUFFIX))
+    if not isinstance(known, dict):
+        return None
+    jobs = []
+    for name in targets:
+        entry = known.get(name)
+        try:
+            path, stamp, job = entry
+            st = os.stat(path)
+        except (TypeError, ValueError, OSError):
+            return None
+        if stamp != (st.st_mtime_ns, st.st_size):
+            return None
+        if job is not None:
+            jobs.append(job)
+    return jobs
+
+
+def _remember(targets: list) -> None:
+    if not all(isinstance(t, str) for t in targets):
         return
-    import atexit
-    import threading
+    from .resources import data_dir
 
-    def run() -> None:
-        for text, opts, spirv in jobs:  # not through fxc.glslang: not a counted run
-            try:
-                mod.compile([("warm-up.vert", "vert", text)], *opts, -1, spirv)
-            except Exception:  # noqa: BLE001 - a head start only: the compiles report it
-                return
-
-    thread = threading.Thread(target=run, name="fxc-glslang-warm-up", daemon=True)
-    thread.start()
-    _threads.append(thread)
-    atexit.register(thread.join)
+    path = pycache_files.path_for(globals(), _JOBS_SUFFIX)
+    known = pycache_files.read(path)
+    known = dict(known) if isinstance(known, dict) else {}
+    for name in targets:
+        profile = str(data_dir("profiles") / f"{name}.toml")
+        try:
+            st = os.stat(profile)
+        except OSError:
+            return
+        jobs = _target_jobs([name])
+        known[name] = (profile, (st.st_mtime_ns, st.st_size), jobs[0] if jobs else None)
+    pycache_files.write(path, known)
 
 
 def warming() -> bool:
@@ -156,9 +218,9 @@ def command_plan(argv: Sequence[str]) -> tuple[tuple[str, ...], tuple[str, ...]]
             output = a.partition("=")[2]
         elif a.startswith("-o") and len(a) > 2:
             output = a[2:]
-    if argv[0] == "build" and (not output or (Path(output) / BUILD_INDEX).exists()):
+    if argv[0] == "build" and (not output or os.path.exists(os.path.join(output, BUILD_INDEX))):
         return None  # checked first: a no-change build needs no target profile loaded
-    from .targets import TARGET_NAMES
+    from .target_names import TARGET_NAMES
 
     if any(t not in TARGET_NAMES for t in targets):
         return None  # a usage error, which argparse reports

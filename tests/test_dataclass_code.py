@@ -111,3 +111,24 @@ def test_the_fxc_command_writes_it_before_it_leaves(tmp_path: Path) -> None:
                           capture_output=True, text=True, check=False)
     assert proc.returncode == 0, proc.stderr
     assert any(p.name.startswith("model.") for p in _files(tmp_path))
+
+
+_LATE = r"""
+import json, sys
+import fxc  # installs the cache without importing dataclasses (the warm-up's head start)
+before = "dataclasses" in sys.modules
+import fxc.model  # its first import: given the cache's exec then
+from fxc import dataclass_code
+print(json.dumps({"before": before, "stats": dataclass_code.STATS}))
+"""
+
+
+def test_the_dataclasses_module_imported_after_fxc_gets_it_too(tmp_path: Path) -> None:
+    env = dict(os.environ, PYTHONPATH=str(REPO), PYTHONPYCACHEPREFIX=str(tmp_path))
+    env.pop("PYTHONDONTWRITEBYTECODE", None)
+    runs = [json.loads(subprocess.run([sys.executable, "-c", _LATE], env=env, text=True,
+                                      capture_output=True, check=True).stdout)
+            for _ in range(2)]
+    assert [r["before"] for r in runs] == [False, False]
+    assert runs[0]["stats"]["compiled"] > 20 and runs[0]["stats"]["cached"] == 0
+    assert runs[1]["stats"] == {"compiled": 0, "cached": runs[0]["stats"]["compiled"]}

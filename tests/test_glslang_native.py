@@ -9,6 +9,7 @@ Real tools only: FXC_GLSLANG picks the backend, nothing is mocked.
 
 from __future__ import annotations
 
+import json
 import os
 import subprocess
 import sys
@@ -371,3 +372,54 @@ def test_fxc_command_exits_with_a_warm_up_running(tmp_path: Path) -> None:
     assert runs[0].stderr.replace(b"o0", b"o1") == runs[1].stderr
     assert (tmp_path / "o0" / "manifest.json").read_bytes() == \
         (tmp_path / "o1" / "manifest.json").read_bytes()
+
+
+_STARTS = r"""
+import json, sys
+from fxc import glslang_warm
+glslang_warm.for_command(sys.argv[1:])
+print(json.dumps({"thread": bool(glslang_warm._threads),
+                  "profiles_loaded": "fxc.targets" in sys.modules,
+                  "dataclasses_loaded": "dataclasses" in sys.modules}))
+glslang_warm.wait()
+"""
+
+
+def _start(prefix: Path, *argv: str) -> dict:
+    env = {**os.environ, "PYTHONPATH": str(REPO), "PYTHONPYCACHEPREFIX": str(prefix)}
+    env.pop("PYTHONDONTWRITEBYTECODE", None)
+    env.pop(glslang_warm.ENV_WARM_UP, None)
+    proc = subprocess.run([sys.executable, "-c", _STARTS, *argv], capture_output=True,
+                          text=True, env=env, check=False)
+    assert proc.returncode == 0, proc.stderr
+    return json.loads(proc.stdout)
+
+
+def test_the_warm_up_starts_from_its_remembered_jobs(tmp_path: Path, monkeypatch) -> None:
+    """The first `fxc compile` works out the warm-up's jobs from the target profiles and
+    keeps them beside glslang_warm's bytecode; the next starts its thread from them
+    before the profiles (and their TOML parser, the dataclasses) are loaded. A profile
+    that changed since (its mtime or size) makes it work them out again."""
+    prefix = tmp_path / "pycache"
+    first = _start(prefix, "compile", "a.dae")
+    if glslang_warm.cpus() < 2:  # no warm-up on one core, nothing to remember
+        assert not first["thread"] and not list(prefix.rglob("*.warm-up"))
+        return
+    assert first["thread"] and first["profiles_loaded"]
+    (kept,) = prefix.rglob("glslang_warm.*.warm-up")
+    second = _start(prefix, "compile", "a.dae")
+    assert second == {"thread": True, "profiles_loaded": False, "dataclasses_loaded": False}
+
+    from fxc import pycache_files
+
+    known = pycache_files.read(str(kept))
+    assert set(known) == set(TARGETS)
+    for name in TARGETS:  # what was kept is what the profiles say now
+        assert known[name][2] == (glslang_warm._target_jobs([name]) or [None])[0]
+    path, (mtime_ns, size), job = known["vulkan"]
+    assert path.endswith("vulkan.toml") and size == os.stat(path).st_size
+    known["vulkan"] = (path, (mtime_ns - 1, size), job)  # as if the profile was edited
+    monkeypatch.setattr(sys, "dont_write_bytecode", False)  # this process's: as make's
+    pycache_files.write(str(kept), known)
+    assert _start(prefix, "compile", "a.dae")["profiles_loaded"]
+    assert not _start(prefix, "compile", "a.dae")["profiles_loaded"]  # written again

@@ -14,10 +14,10 @@ except ModuleNotFoundError:  # Python 3.10
     import tomli as tomllib  # type: ignore[no-redef]
 
 from ..resources import data_dir
+from ..target_names import TARGET_NAMES
 from .base import SamplerIssue, StageSpelling, Target
 from .vulkan import VulkanTarget
 
-TARGET_NAMES: tuple[str, ...] = ("glsl", "gles2", "vulkan")
 _CLASSES: dict[str, type[Target]] = {"vulkan": VulkanTarget}
 
 __all__ = ["TARGET_NAMES", "SamplerIssue", "StageSpelling", "Target", "load_target",
