@@ -76,13 +76,17 @@ def _code(source: str, path: str) -> CodeType:
 
 class _OnImport:
     """A finder that only watches for the dataclasses module's first import, to give it
-    its `exec` as soon as it has run, then leaves `sys.meta_path`."""
+    its `exec` as soon as it has run. It finds nothing itself (PathFinder does, as it
+    would next), and leaves `sys.meta_path` once the module has run, not while the
+    import system walks that list."""
 
-    @staticmethod
-    def find_spec(name, path=None, target=None):
-        if name != "dataclasses":
+    seen = False
+
+    @classmethod
+    def find_spec(cls, name, path=None, target=None):
+        if name != "dataclasses" or cls.seen:
             return None
-        sys.meta_path[:] = [f for f in sys.meta_path if f is not _OnImport]
+        cls.seen = True
         from importlib.machinery import PathFinder
 
         spec = PathFinder.find_spec(name, path, target)
@@ -93,6 +97,8 @@ class _OnImport:
             def exec_module(module) -> None:
                 run(module)
                 _patch(module)
+                if cls in sys.meta_path:
+                    sys.meta_path.remove(cls)
 
             loader.exec_module = exec_module  # this spec's own loader
         return spec

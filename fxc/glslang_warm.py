@@ -125,6 +125,11 @@ def start(targets: Iterable, languages: Sequence[str] = ()) -> None:
 # that the tables then wait on no longer). Only a head start: a job out of date builds
 # tables nobody needs, and each compile still builds what it needs.
 _JOBS_SUFFIX = ".warm-up"
+_JOBS_KEY = ""  # not a target's name: what else a job is made of (this module's parts)
+
+
+def _jobs_key() -> tuple:
+    return BODY, tuple(sorted(_VULKAN_ENVS.items())), _CLIENT_VULKAN
 
 
 def _target_jobs(targets: list) -> list:
@@ -145,7 +150,7 @@ def _known_jobs(targets: list) -> list | None:
     if not all(isinstance(t, str) for t in targets):
         return None
     known = pycache_files.read(pycache_files.path_for(globals(), _JOBS_SUFFIX))
-    if not isinstance(known, dict):
+    if not isinstance(known, dict) or known.get(_JOBS_KEY) != _jobs_key():
         return None
     jobs = []
     for name in targets:
@@ -169,7 +174,8 @@ def _remember(targets: list) -> None:
 
     path = pycache_files.path_for(globals(), _JOBS_SUFFIX)
     known = pycache_files.read(path)
-    known = dict(known) if isinstance(known, dict) else {}
+    if not isinstance(known, dict) or known.get(_JOBS_KEY) != _jobs_key():
+        known = {_JOBS_KEY: _jobs_key()}
     for name in targets:
         profile = str(data_dir("profiles") / f"{name}.toml")
         try:

@@ -413,7 +413,8 @@ def test_the_warm_up_starts_from_its_remembered_jobs(tmp_path: Path, monkeypatch
     from fxc import pycache_files
 
     known = pycache_files.read(str(kept))
-    assert set(known) == set(TARGETS)
+    assert set(known) == {*TARGETS, glslang_warm._JOBS_KEY}
+    assert known[glslang_warm._JOBS_KEY] == glslang_warm._jobs_key()
     for name in TARGETS:  # what was kept is what the profiles say now
         assert known[name][2] == (glslang_warm._target_jobs([name]) or [None])[0]
     path, (mtime_ns, size), job = known["vulkan"]
@@ -423,3 +424,7 @@ def test_the_warm_up_starts_from_its_remembered_jobs(tmp_path: Path, monkeypatch
     pycache_files.write(str(kept), known)
     assert _start(prefix, "compile", "a.dae")["profiles_loaded"]
     assert not _start(prefix, "compile", "a.dae")["profiles_loaded"]  # written again
+    known = pycache_files.read(str(kept))
+    known[glslang_warm._JOBS_KEY] = ("an older fxc's warm-up shader",)
+    pycache_files.write(str(kept), known)
+    assert _start(prefix, "compile", "a.dae")["profiles_loaded"]
