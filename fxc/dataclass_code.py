@@ -6,8 +6,10 @@ made, at import. A frozen class of six fields costs 0.84 ms, three quarters of i
 compiling, and fxc has about 130 dataclasses: 30-40 ms of every command's start (a third of
 `fxc inspect` of a small document), every time, for the same source.
 
-How: the dataclasses module calls the built-in `exec` by name, so `install` gives that
-module a global `exec` of its own. For source whose globals are an fxc module's, it runs
+How: the dataclasses module calls the built-in `exec` by name, so `install` has that
+module given a global `exec` of its own (at once if it is loaded, else as soon as its
+first import has run: that import is 20 ms, inspect and re with it, which the `fxc`
+command's glslang warm-up need not wait for). For source whose globals are an fxc module's, it runs
 the code object compiled from exactly that text, kept in a file beside the module's own
 bytecode (its `__cached__` with `.dataclasses` for `.pyc`), compiling what is missing; any
 other source (another library's dataclasses) goes to the built-in unchanged. Keyed on the
@@ -15,9 +17,7 @@ whole text, an entry cannot be stale: an edited class is a new text. `save` (the
 command before it leaves, atexit otherwise) rewrites the file of each module that missed,
 with the entries its import used: a module makes all its classes when it is imported, so
 the file stays what the module needs (`fxc.pycache_files`: written as bytecode is, a
-file of another Python or a damaged one ignored and replaced). The dataclasses module is
-given its `exec` when it is first imported, not by `install` (that import is 20 ms,
-inspect and re with it, which the `fxc` command's glslang warm-up need not wait for).
+file of another Python or a damaged one ignored and replaced).
 """
 
 from __future__ import annotations

@@ -53,10 +53,13 @@ def _documents_below(folder: Path) -> list[Path]:
             name = entry.name
             if name.startswith("."):
                 continue
-            if entry.is_dir(follow_symlinks=False):
-                todo.append((entry.path, (*parts, name)))
-            elif name[-4:].lower() in DOCUMENT_SUFFIXES and entry.is_file():
-                found.append(((*parts, name), entry.path))
+            try:
+                if entry.is_dir(follow_symlinks=False):
+                    todo.append((entry.path, (*parts, name)))
+                elif name[-4:].lower() in DOCUMENT_SUFFIXES and entry.is_file():
+                    found.append(((*parts, name), entry.path))
+            except OSError:  # gone, or not ours to look at, since the folder was listed
+                continue
     found.sort(key=lambda item: item[0])
     return [folder.joinpath(*parts) for parts, _path in found]
 
