@@ -53,9 +53,10 @@ def _exec(source, globals=None, locals=None, **kwargs):  # noqa: A002 - exec's n
     """`exec` as the dataclasses module sees it."""
     if type(source) is str and type(globals) is dict and not kwargs:
         name = globals.get("__name__")
-        path = pycache_files.path_for(globals, _SUFFIX)
-        if isinstance(name, str) and (name == "fxc" or name.startswith("fxc.")) and path:
-            return _builtin_exec(_code(source, path), globals, locals)
+        if isinstance(name, str) and (name == "fxc" or name.startswith("fxc.")):
+            path = pycache_files.path_for(globals, _SUFFIX)
+            if path:
+                return _builtin_exec(_code(source, path), globals, locals)
     return _builtin_exec(source, globals, locals, **kwargs)
 
 
@@ -125,9 +126,7 @@ def install() -> None:
 
 def save() -> None:
     """Write the file of each module whose import compiled something (once: a second
-    call writes only what was compiled since)."""
-    if sys.dont_write_bytecode:
-        return
+    call writes only what was compiled since; `pycache_files.write` honours -B)."""
     for table in _tables.values():
         if table.missed:
             table.missed = False

@@ -95,10 +95,13 @@ def start(targets: Iterable, languages: Sequence[str] = ()) -> None:
     if mod is None:
         return
     targets = list(targets)
-    jobs = _known_jobs(targets)
-    found = jobs is None
-    if found:
-        jobs = _target_jobs(targets)
+    names = all(isinstance(t, str) for t in targets)  # Target objects: a caller's own
+    known = _read_known() if names else {}
+    jobs = _known_jobs(known, targets) if names else None
+    made = None
+    if jobs is None:
+        made = {_name(t): _target_job(t) for t in targets}
+        jobs = [job for job in made.values() if job is not None]
     jobs += [(f"{line}\n{BODY}", (0, 0, 0), False) for line in languages]
     if jobs:
         import atexit
@@ -115,8 +118,8 @@ def start(targets: Iterable, languages: Sequence[str] = ()) -> None:
         thread.start()
         _threads.append(thread)
         atexit.register(thread.join)
-    if found:
-        _remember(targets)
+    if names and made is not None:
+        _remember(known, made)
 
 
 # What a target's warm-up is, kept beside this module's bytecode (`fxc.pycache_files`)
@@ -132,33 +135,35 @@ def _jobs_key() -> tuple:
     return BODY, tuple(sorted(_VULKAN_ENVS.items())), _CLIENT_VULKAN
 
 
-def _target_jobs(targets: list) -> list:
+def _name(target) -> str:
+    return target if isinstance(target, str) else target.name
+
+
+def _target_job(target) -> tuple | None:
+    """The warm-up compile of `target` (a Target or a name), or None (a CLI-only one)."""
     from .targets import load_target
 
-    jobs = []
-    for target in targets:
-        t = load_target(target) if isinstance(target, str) else target
-        opts = native_options(t.glslang_args)
-        if opts is not None:
-            jobs.append((f"{t.version_line}\n{BODY}", opts, t.spirv))
-    return jobs
+    t = load_target(target) if isinstance(target, str) else target
+    opts = native_options(t.glslang_args)
+    return None if opts is None else (f"{t.version_line}\n{BODY}", opts, t.spirv)
 
 
-def _known_jobs(targets: list) -> list | None:
-    """The jobs of target names from this module's file, when every profile is as it was
-    then; None otherwise (or for Target objects, which a caller may have made itself)."""
-    if not all(isinstance(t, str) for t in targets):
-        return None
+def _read_known() -> dict:
+    """This module's file, when it was written by this module as it is now; else {}."""
     known = pycache_files.read(pycache_files.path_for(globals(), _JOBS_SUFFIX))
-    if not isinstance(known, dict) or known.get(_JOBS_KEY) != _jobs_key():
-        return None
+    if isinstance(known, dict) and known.get(_JOBS_KEY) == _jobs_key():
+        return known
+    return {}
+
+
+def _known_jobs(known: dict, names: list[str]) -> list | None:
+    """The jobs of `names` from `known`, when every profile is as it was then; else None."""
     jobs = []
-    for name in targets:
-        entry = known.get(name)
+    for name in names:
         try:
-            path, stamp, job = entry
+            path, stamp, job = known[name]
             st = os.stat(path)
-        except (TypeError, ValueError, OSError):
+        except (KeyError, TypeError, ValueError, OSError):
             return None
         if stamp != (st.st_mtime_ns, st.st_size):
             return None
@@ -167,24 +172,18 @@ def _known_jobs(targets: list) -> list | None:
     return jobs
 
 
-def _remember(targets: list) -> None:
-    if not all(isinstance(t, str) for t in targets):
-        return
+def _remember(known: dict, made: dict[str, tuple | None]) -> None:
     from .resources import data_dir
 
-    path = pycache_files.path_for(globals(), _JOBS_SUFFIX)
-    known = pycache_files.read(path)
-    if not isinstance(known, dict) or known.get(_JOBS_KEY) != _jobs_key():
-        known = {_JOBS_KEY: _jobs_key()}
-    for name in targets:
+    known = {**known, _JOBS_KEY: _jobs_key()}
+    for name, job in made.items():
         profile = str(data_dir("profiles") / f"{name}.toml")
         try:
             st = os.stat(profile)
         except OSError:
             return
-        jobs = _target_jobs([name])
-        known[name] = (profile, (st.st_mtime_ns, st.st_size), jobs[0] if jobs else None)
-    pycache_files.write(path, known)
+        known[name] = (profile, (st.st_mtime_ns, st.st_size), job)
+    pycache_files.write(pycache_files.path_for(globals(), _JOBS_SUFFIX), known)
 
 
 def warming() -> bool:

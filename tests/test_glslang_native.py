@@ -416,7 +416,7 @@ def test_the_warm_up_starts_from_its_remembered_jobs(tmp_path: Path, monkeypatch
     assert set(known) == {*TARGETS, glslang_warm._JOBS_KEY}
     assert known[glslang_warm._JOBS_KEY] == glslang_warm._jobs_key()
     for name in TARGETS:  # what was kept is what the profiles say now
-        assert known[name][2] == (glslang_warm._target_jobs([name]) or [None])[0]
+        assert known[name][2] == glslang_warm._target_job(name)
     path, (mtime_ns, size), job = known["vulkan"]
     assert path.endswith("vulkan.toml") and size == os.stat(path).st_size
     known["vulkan"] = (path, (mtime_ns - 1, size), job)  # as if the profile was edited
