@@ -164,10 +164,8 @@ class Document:
         self._uri = loader._uri(loc)
         self._ids: dict[str, etree._Element] = {}
         again: dict[str, list[etree._Element]] = {}
-        for el in self.elements():
+        for el in self._with_ids():
             ident = el.get("id")
-            if ident is None:
-                continue
             if ident in self._ids:
                 again.setdefault(ident, []).append(el)
             else:
@@ -179,21 +177,20 @@ class Document:
             self.diag("warning", "FXC012", f"id {ident!r} is used {times} {lines} (first at "
                       f"line {self.line(self._ids[ident])}); the first one is used", els[0])
 
-    def elements(self) -> list[etree._Element]:
-        """The document's elements in document order, without the insides of `<extra>`.
+    def _with_ids(self) -> list[etree._Element]:
+        """The document's elements that have an id, in document order, without the
+        insides of `<extra>`.
 
         An `<extra>` holds an application's private data, at times a whole copy of the
         scene with the same ids: those are not ids of this document, so they may neither
         collide with its own (FXC012) nor be found by a URI, and nothing in them is read.
+        One XPath, walked by libxml2: a walk of every element in Python was 0.1-0.2 ms a
+        document, most of what indexing it cost (the CTS corpus: 160,000 elements).
         """
-        extra = self.q("extra")
-        out: list[etree._Element] = []
-        stack = [self.root]
-        while stack:
-            el = stack.pop()
-            out.append(el)
-            stack.extend(c for c in reversed(el) if isinstance(c.tag, str) and c.tag != extra)
-        return out
+        if not self.namespace:
+            return self.root.xpath("//*[@id][not(ancestor-or-self::extra)]")
+        return self.root.xpath("//*[@id][not(ancestor-or-self::c:extra)]",
+                               namespaces={"c": self.namespace})
 
     def __repr__(self) -> str:
         return f"<Document {self.display} COLLADA {self.version}>"
@@ -742,7 +739,10 @@ class Loader:
             return None
         # start tags (with comments and PIs) and attributes (every '='): an upper bound of
         # the nodes libxml2 would build, counted at C speed before it builds any
-        tags = data.count(b"<") - data.count(b"</") + data.count(b"=")
+        # (each is one byte of '<' or '=': no more of them than bytes, and a document of
+        # fewer bytes than the limit needs no count, the common case)
+        tags = (data.count(b"<") - data.count(b"</") + data.count(b"=")
+                if len(data) > self.limits.document_nodes else 0)
         if tags > self.limits.document_nodes:
             self._diag("error", "FXC015", f"the document has up to {tags} elements and "
                        "attributes, more than "
@@ -770,8 +770,7 @@ class Loader:
         except (etree.LxmlError, ValueError) as exc:
             self._diag("error", "FXC001", f"malformed XML: {exc}", display)
             return None
-        self._big_lines = (_big_lines(root, data) if data.count(b"\n") >= _SHORT_LINE
-                           else {})
+        self._big_lines = _big_lines(root, data) if _past_short_lines(root, data) else {}
         info = root.getroottree().docinfo
         refusal = _dtd_refusal(info, root, attempts)
         if refusal:
@@ -789,6 +788,20 @@ _SHORT_LINE = 65535  # libxml2 keeps a node's line in 16 bits: this value means 
 
 _TAG = re.compile(rb"<!--.*?-->|<!\[CDATA\[.*?\]\]>|<\?.*?\?>|<!DOCTYPE[^>]*>"
                   rb"|<([A-Za-z_:][^\s/>]*)", re.S)
+
+
+def _past_short_lines(root: etree._Element, data: bytes) -> bool:
+    """Whether an element may start past line 65,535 (then `_big_lines` finds which).
+
+    libxml2 clamps a line to 65,535, never wraps it, and lines grow in document order: so
+    the last element's line says it, found in a few steps down the last children (where
+    counting the line breaks of every document read its bytes again)."""
+    if len(data) < _SHORT_LINE:  # fewer bytes than line breaks it would take
+        return False
+    el = root
+    while (last := next(el.iterchildren(etree.Element, reversed=True), None)) is not None:
+        el = last
+    return el.sourceline is None or el.sourceline >= _SHORT_LINE
 
 
 def _big_lines(root: etree._Element, data: bytes) -> dict[etree._Element, int]:
