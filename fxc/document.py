@@ -187,10 +187,17 @@ class Document:
         One XPath, walked by libxml2: a walk of every element in Python was 0.1-0.2 ms a
         document, most of what indexing it cost (the CTS corpus: 160,000 elements).
         """
-        if not self.namespace:
-            return self.root.xpath("//*[@id][not(ancestor-or-self::extra)]")
-        return self.root.xpath("//*[@id][not(ancestor-or-self::c:extra)]",
-                               namespaces={"c": self.namespace})
+        ns = {"c": self.namespace} if self.namespace else None
+        with_ids = self.root.xpath("//*[@id]")
+        extra = "c:extra" if ns else "extra"
+        # those in an <extra>, taken out by identity (lxml hands out one proxy per node
+        # while one lives): not `[not(ancestor::c:extra)]`, which walks up from each, and
+        # a document 250 levels deep with an id at each leaf took twice the Python walk
+        hidden = self.root.xpath(f"//{extra}/descendant-or-self::*[@id]", namespaces=ns)
+        if not hidden:
+            return with_ids
+        skip = set(hidden)
+        return [el for el in with_ids if el not in skip]
 
     def __repr__(self) -> str:
         return f"<Document {self.display} COLLADA {self.version}>"

@@ -255,6 +255,24 @@ def test_extra_ids_answer_no_uri(tmp_path) -> None:
     assert "inside an <extra>" in d.message
 
 
+def test_an_extra_and_all_inside_it_have_no_document_ids(tmp_path) -> None:
+    """The <extra> element's own id too, nested extras, and a document id that repeats one
+    of theirs is the document's, without FXC012."""
+    path = write(tmp_path, '<extra id="ex"><technique profile="APP"><extra id="inner">'
+                           '<image id="dup"/></extra><image id="dup2"/></technique></extra>'
+                           '<library_images><image id="dup"/><image id="dup2"/>'
+                           '</library_images>')
+    loader = Loader(tmp_path)
+    doc = loader.load(path)
+    assert doc is not None
+    for ident in ("ex", "inner"):
+        assert doc.by_id(ident) is None
+    for ident in ("dup", "dup2"):
+        found = doc.by_id(ident)
+        assert found is not None and found.getparent().tag.endswith("library_images")
+    assert not [d for d in loader.diagnostics if d.code == "FXC012"]
+
+
 # ----------------------------------------------------------------------- repeated <image id>
 
 
