@@ -39,6 +39,7 @@ from .diagnostics import make
 from .limits import Limits, MiB
 from .limits import current as current_limits
 from .model import Diagnostic, Origin, Severity
+from .real_paths import RealPaths
 
 NAMESPACES = {
     "http://www.collada.org/2005/11/COLLADASchema": "1.4.1",
@@ -314,13 +315,15 @@ class Loader:
 
     def __init__(self, root: Path | str, limits: Limits | None = None, *,
                  root_is_real: bool = False, digests: bool = False,
-                 realpath: Callable[[str], str] = os.path.realpath) -> None:
+                 realpath: Callable[[str], str] | None = None) -> None:
         # root_is_real: the caller resolved it already (`fxc build`: one Loader per
         # document, the same root; resolving a path is a system call per component)
         self.root = Path(root) if root_is_real else Path(root).resolve()
-        # realpath: os.path.realpath or one that gives the same answers faster, such as
-        # `fxc build`'s, which resolves each folder once for all its documents and images
-        self._realpath = realpath
+        # realpath: what gives os.path.realpath's answers; by default each folder is
+        # resolved once for all the documents and images this Loader looks up (a path's
+        # realpath is an lstat per component: `fxc inspect` of the CTS corpus made 9,400
+        # of them); `fxc build` gives the one its scan filled
+        self._realpath = realpath or RealPaths().real
         # digests: the sha256 of each file read whole from disk, of the very bytes read
         # (`fxc build` records them in a document's state rather than reading it again)
         self.digests: dict[Path, str] | None = {} if digests else None
@@ -967,7 +970,7 @@ def _dtd_refusal(info: etree.DocInfo, root: etree._Element, attempts: list[str])
         declared = [*dtd.iterentities(), *dtd.iterelements()]
     if attempts or info.system_url or info.public_id:
         return "DOCTYPE with an external DTD refused"
-    if declared or any(isinstance(n, etree._Entity) for n in root.iter()):
+    if declared or next(root.iter(etree.Entity), None) is not None:  # found by libxml2
         return "DOCTYPE with declarations (entities, elements, attribute defaults) refused"
     return None
 

@@ -43,6 +43,7 @@ from .. import __version__, cache, depfile, glslang, glslang_warm
 from ..diagnostics import make
 from ..diagnostics import strict as strict_diags
 from ..model import Diagnostic, ResolvedDocument
+from ..real_paths import RealPaths
 
 if TYPE_CHECKING:
     from ..compile import DocumentOutput
@@ -377,42 +378,6 @@ def build(inputs: Sequence[Path], outdir: Path, root: Path,
                        cache.STATS["stage_hits"] - hits0 + in_workers[1],
                        time.perf_counter() - start,
                        tuple(d for d in notes if d.file is None))
-
-
-class RealPaths:
-    """`os.path.realpath` of a build's many paths, each folder resolved once: the scan's
-    inputs, then what their readers look up (the document again, its images, external
-    documents; a worker inherits the scan's folders).
-
-    Why: realpath costs an lstat and some string work per component of a path, a deep
-    asset path has a dozen, and a build's documents share most of their folders (the CTS
-    corpus: 430 documents, 4 times fewer distinct folders than components to resolve). A
-    path with `..` goes to realpath itself: there a link before the `..` changes what it
-    names; so does one with a NUL, which realpath refuses as it does."""
-
-    def __init__(self) -> None:
-        self.known: dict[str, str] = {"/": "/"}
-
-    def real(self, path: str | Path) -> str:
-        """os.path.realpath(path)."""
-        text = os.fspath(path)
-        if "/../" in f"/{text}/" or "\0" in text:
-            return os.path.realpath(text)
-        folder, name = os.path.split(os.path.abspath(text))
-        return self._resolve(self._folder(folder), name)
-
-    def _folder(self, folder: str) -> str:
-        hit = self.known.get(folder)
-        if hit is None:
-            parent, name = os.path.split(folder)
-            hit = self.known[folder] = (os.path.realpath(folder) if parent == folder  # "//"
-                                        else self._resolve(self._folder(parent), name))
-        return hit
-
-    @staticmethod
-    def _resolve(real_parent: str, name: str) -> str:
-        path = os.path.join(real_parent, name)
-        return os.path.realpath(path) if os.path.islink(path) else path
 
 
 def _scan(inputs: Sequence[Path], outdir: Path, root: Path, config: dict,
