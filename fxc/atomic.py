@@ -40,10 +40,12 @@ _CREATE = os.O_WRONLY | os.O_CREAT | os.O_EXCL | getattr(os, "O_CLOEXEC", 0)
 
 
 def temporary_for(path: Path) -> tuple[str, BinaryIO]:
-    """A new temporary file beside `path`, open for writing, private until it is renamed
-    (mode 0600, as mkstemp makes them: callers chmod the finished file). Named by hand,
-    not by `tempfile.mkstemp`, which costs several times the system call in Python (a
-    build writes thousands); its folder is made only when missing, for the same reason."""
+    """A new temporary file beside `path`, open for writing, with the mode the finished
+    file keeps: what a new file gets here (0666 less the umask, as a compiler's or `cp`'s
+    outputs; fxc once set 0644 whatever the umask said, a system call per file). Named by
+    hand, not by `tempfile.mkstemp` (which also makes it 0600), which costs several times
+    the system call in Python (a build writes thousands); its folder is made only when
+    missing, for the same reason."""
     tmp, fd = _open_temporary(path)
     # a buffer size given: no isatty and fstat to choose one (a build opens thousands)
     return tmp, os.fdopen(fd, "wb", buffering=1 << 16)
@@ -55,7 +57,7 @@ def _open_temporary(path: str | Path) -> tuple[str, int]:
     for _ in range(100):
         tmp = _temporary_name(path)
         try:
-            return tmp, os.open(tmp, _CREATE, 0o600)
+            return tmp, os.open(tmp, _CREATE, 0o666)  # less the umask
         except FileExistsError:
             continue
         except FileNotFoundError:
@@ -124,7 +126,6 @@ def write_atomic(path: str | Path, data: bytes) -> None:
             view = memoryview(data)
             while view:
                 view = view[os.write(fd, view):]
-            os.fchmod(fd, 0o644)
         finally:
             os.close(fd)
         os.replace(tmp, path)

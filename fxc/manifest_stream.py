@@ -137,7 +137,6 @@ class ManifestStream:
                 return
         except OSError:
             pass
-        os.chmod(self.tmp, 0o644)
         os.replace(self.tmp, self.path)
 
     def abort(self) -> None:

@@ -398,3 +398,17 @@ def test_stale_documents_are_compiled_without_their_parse_trees(tree: Path) -> N
         assert list(plain.found) == list(p.loader.found) and plain.found
         assert list(plain.missing) == list(p.loader.missing)
         assert plain.diagnostics == p.loader.diagnostics
+
+
+@pytest.mark.parametrize("umask", [0o022, 0o027])
+def test_outputs_take_their_mode_from_the_umask(tree: Path, umask: int) -> None:
+    """As a compiler's or `cp`'s do: 0666 less the umask (fxc made every file 0644, and
+    the temporaries it renamed into place 0600)."""
+    old = os.umask(umask)
+    try:
+        assert run_build() == 0
+    finally:
+        os.umask(old)
+    files = [p for p in (tree / "out").rglob("*") if p.is_file()]
+    assert len(files) > len(ALL) * 3  # manifests, depfiles, states, shaders, the index
+    assert {p.stat().st_mode & 0o777 for p in files} == {0o666 & ~umask}
