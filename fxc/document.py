@@ -1051,40 +1051,6 @@ def open_zip(data: bytes, limits: Limits | None = None) -> _Archive:
 # --------------------------------------------------------------------------- roots
 
 
-def default_root(inputs: list[Path], cwd: Path) -> Path:
-    """The asset root when none is given: the cwd, unless inputs lie outside it.
-
-    Then it is the folder of such an input (the common folder of several, and of the cwd too
-    when other inputs lie inside it), so that naming a file elsewhere works and its
-    neighbours are reachable, but nothing above what the user pointed at.
-    """
-    cwd = Path(cwd).resolve()
-    folders: list[str] = []
-    inside = False
-    for p in inputs:
-        # The path as given, not the file a symlink points at: a link inside the cwd to a
-        # document elsewhere must not move the root to the link target's folder (which
-        # would let that document read its neighbours); the loader then refuses the
-        # target itself (FXC007) unless --root names a wider root.
-        r = Path(os.path.normpath(cwd / p))
-        if r == cwd or r.is_relative_to(cwd):
-            inside = True
-            continue
-        folder = r if r.is_dir() else r.parent  # a folder input is its own root
-        while not folder.is_dir() and folder != folder.parent:  # a member path in a .zae
-            folder = folder.parent
-        folders.append(str(folder))
-    if not folders:
-        return cwd
-    if inside:
-        folders.append(str(cwd))
-    root = Path(os.path.commonpath(folders)).resolve()
-    if root == root.parent:  # unrelated places: '/' would let any reference read anything
-        raise ValueError("the inputs share no folder below the file system's root; give "
-                         "--root DIR (the asset root every input lies in)")
-    return root
-
-
 # --------------------------------------------------------------------------- SID paths
 
 _INDICES = re.compile(r"^(?P<sid>[^()]+?)(?P<idx>(?:\(\d+\))+)$")

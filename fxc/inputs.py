@@ -7,8 +7,6 @@ import os
 from collections.abc import Iterable, Sequence
 from pathlib import Path
 
-from .document import default_root
-
 DOCUMENT_SUFFIXES = (".dae", ".zae")
 
 
@@ -73,3 +71,37 @@ def asset_root(given: Sequence[str | Path], root: str | Path | None = None) -> P
             raise ValueError(f"--root {root}: not a directory")
         return r.resolve()
     return default_root([Path(g) for g in given], Path.cwd())  # folders as given
+
+
+def default_root(inputs: list[Path], cwd: Path) -> Path:
+    """The asset root when none is given: the cwd, unless inputs lie outside it.
+
+    Then it is the folder of such an input (the common folder of several, and of the cwd too
+    when other inputs lie inside it), so that naming a file elsewhere works and its
+    neighbours are reachable, but nothing above what the user pointed at.
+    """
+    cwd = Path(cwd).resolve()
+    folders: list[str] = []
+    inside = False
+    for p in inputs:
+        # The path as given, not the file a symlink points at: a link inside the cwd to a
+        # document elsewhere must not move the root to the link target's folder (which
+        # would let that document read its neighbours); the loader then refuses the
+        # target itself (FXC007) unless --root names a wider root.
+        r = Path(os.path.normpath(cwd / p))
+        if r == cwd or r.is_relative_to(cwd):
+            inside = True
+            continue
+        folder = r if r.is_dir() else r.parent  # a folder input is its own root
+        while not folder.is_dir() and folder != folder.parent:  # a member path in a .zae
+            folder = folder.parent
+        folders.append(str(folder))
+    if not folders:
+        return cwd
+    if inside:
+        folders.append(str(cwd))
+    root = Path(os.path.commonpath(folders)).resolve()
+    if root == root.parent:  # unrelated places: '/' would let any reference read anything
+        raise ValueError("the inputs share no folder below the file system's root; give "
+                         "--root DIR (the asset root every input lies in)")
+    return root

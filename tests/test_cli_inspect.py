@@ -166,7 +166,7 @@ def test_unrelated_inputs_need_a_root(tmp_path):
     reference read anything): fxc asks for --root instead."""
     import pytest
 
-    from fxc.document import default_root
+    from fxc.inputs import default_root
 
     with pytest.raises(ValueError, match="--root"):
         default_root([Path("/usr/share/a.dae"), Path("/etc/b.dae")], Path("/var"))

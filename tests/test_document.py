@@ -17,11 +17,11 @@ from fxc.document import (
     Loader,
     Resource,
     SidPath,
-    default_root,
     find_by_sid,
     parse_sid_path,
     resolve_sid_path,
 )
+from fxc.inputs import default_root
 from fxc.limits import Limits
 
 NS14 = "http://www.collada.org/2005/11/COLLADASchema"
