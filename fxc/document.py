@@ -327,6 +327,9 @@ class Loader:
         # digests: the sha256 of each file read whole from disk, of the very bytes read
         # (`fxc build` records them in a document's state rather than reading it again)
         self.digests: dict[Path, str] | None = {} if digests else None
+        # with digests, also each such file's (mtime_ns, size) as it was read: a build
+        # tells by them a file changed while it was built (mtimes lag the clock by a tick)
+        self.read_stats: dict[Path, tuple[int, int]] = {}
         self.limits = limits or current_limits()
         self.include_bytes: dict[_Loc, int] = {}  # per document: included bytes read so far
         self._big_lines: dict[etree._Element, int] = {}  # of the document parsed last
@@ -448,12 +451,13 @@ class Loader:
         """The bytes at a location; raises OSError or _Refuse (callers turn that into data)."""
         lim = self.limits
         if not loc.members:
-            size = loc.disk.stat().st_size
-            if size > lim.file_bytes:
-                raise _Refuse(over("file", size, "file_bytes", lim.file_bytes))
+            st = loc.disk.stat()
+            if st.st_size > lim.file_bytes:
+                raise _Refuse(over("file", st.st_size, "file_bytes", lim.file_bytes))
             data = loc.disk.read_bytes()
             if self.digests is not None:
                 self.digests[loc.disk] = hashlib.sha256(data).hexdigest()
+                self.read_stats[loc.disk] = (st.st_mtime_ns, st.st_size)
             return data
         parent = _Loc(loc.disk, loc.members[:-1])
         arch = self._archive(parent)

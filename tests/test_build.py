@@ -8,6 +8,7 @@ import os
 import shutil
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import pytest
@@ -115,11 +116,16 @@ def test_same_bytes_new_mtime_is_not_a_change(tree: Path, capsys: pytest.Capture
     assert f"{len(IMAGE_USERS)} rebuilt" in rebuilt(capsys)
 
 
+@pytest.mark.parametrize("older", [False, True], ids=["now", "mtime-kept"])
 def test_a_state_records_the_bytes_the_document_was_made_from(tree: Path, capsys,
-                                                             monkeypatch) -> None:
+                                                             monkeypatch, older: bool) -> None:
     """A dependency's hash in a state is of the bytes the Loader read and compiled, not
     read again afterwards: a document edited while it was being built keeps the hash of
-    what its output reflects, its state says to retry, and the next build rebuilds it."""
+    what its output reflects, its state says to retry, and the next build rebuilds it.
+    Also when the new file carries an mtime from before the build (`cp -p`, `rsync -t`,
+    `tar x`; or the kernel's coarse clock, a tick behind, for an edit right after the
+    read): the state once said "fresh" then, with the new file's mtime and size and the
+    old bytes' hash, and no later build rebuilt it."""
     import hashlib
 
     from fxc.document import Loader
@@ -132,6 +138,9 @@ def test_a_state_records_the_bytes_the_document_was_made_from(tree: Path, capsys
         data = real_read(self, loc)
         if loc.disk.name == "plain.dae" and doc.read_bytes() == before:
             doc.write_bytes(before + b"<!-- edited while it was built -->\n")
+            if older:
+                hour_ago = time.time() - 3600
+                os.utime(doc, (hour_ago, hour_ago))
         return data
 
     monkeypatch.setattr(Loader, "_read_loc", read_then_edit)

@@ -276,8 +276,13 @@ def _record(p: _Pending, out: DocumentOutput, config: dict, outdir_run: str
     digests = loader.digests or {}
     deps = [fingerprint(q, digests.get(q), existing[q]) for q in found]
     # a file changed while this build read it: its hash may be of bytes the output does not
-    # reflect, so the next build must not trust it (nor a tool problem, nor a failed write)
-    moved = any(d["mtime_ns"] > p.taken for d in deps)
+    # reflect, so the next build must not trust it (nor a tool problem, nor a failed write).
+    # Changed since it was read, when it was (an mtime is stamped by the kernel's coarse
+    # clock, a tick behind time_ns: one edited right after the read can carry an mtime
+    # before `taken`, seen once under load), else stamped since the build took it up.
+    read = loader.read_stats
+    moved = any((d["mtime_ns"], d["size"]) != read[q] if q in read else d["mtime_ns"] > p.taken
+                for q, d in zip(found, deps))
     state = {"version": STATE_VERSION, "config": config, "taken_ns": p.taken, "deps": deps,
              "missing": sorted(str(q) for q in loader.missing if not q.exists()),
              "retry": moved or any(d.code in ("FXC102", "FXC104", "FXC117")
