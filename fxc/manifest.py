@@ -273,18 +273,11 @@ def program_id(target: str, passes: list[dict]) -> str:
 def _listed(value: dict | str | None, ids: dict[str, str], table: dict[str, dict]
             ) -> str | None:
     """The content id of a flat dict, listed once in `table`; an id (or None) as it is.
-    `ids` maps a cheap key of the dict to the id found: its items as they are (a dict the
-    same code built has them in one order; another order only costs an id worked out
-    again), or their sorted repr where a value is a list or dict (not hashable). Either is
-    far cheaper than the canonical JSON; the repr alone was 3 µs, 30,000 times a library."""
+    `ids` maps the dict's repr, far cheaper than its canonical JSON, to the id found."""
     if not isinstance(value, dict):
         return value
-    quick: tuple | str = tuple(value.items())
-    try:
-        found = ids.get(quick)
-    except TypeError:
-        quick = repr(sorted(value.items()))
-        found = ids.get(quick)
+    quick = repr(sorted(value.items()))
+    found = ids.get(quick)
     if found is None:
         found = ids[quick] = _content_id(value)
         table.setdefault(found, value)

@@ -450,3 +450,18 @@ def test_tables_encoded_once_are_the_same_bytes(tmp_path) -> None:
     assert encoded.object(rest) == dumps(rest)
     some = {**rest, "programs": dict(list(rest["programs"].items())[::3]), "images": {}}
     assert encoded.object(some) == dumps(some)
+
+
+def test_look_alike_values_get_tables_entries_of_their_own() -> None:
+    """Values Python holds equal but JSON writes apart (True and 1, 0.0 and -0.0, 1 and
+    1.0) are listed apart: a cheaper key that merged them once gave one the other's id,
+    and the manifest would have listed the other's content under it."""
+    table = ProgramTable()
+    pairs = [({"enable": True}, {"enable": 1}), ({"bias": 0.0}, {"bias": -0.0}),
+             ({"bias": 1}, {"bias": 1.0})]
+    for a, b in pairs:
+        ia, ib = table.sampler_states(a), table.sampler_states(b)
+        assert ia != ib
+        assert json.dumps(table.states[ia]) == json.dumps(a)
+        assert json.dumps(table.states[ib]) == json.dumps(b)
+        assert table.technique(dict(a)) != table.technique(dict(b))
