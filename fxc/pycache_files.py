@@ -5,14 +5,13 @@ code of the dataclasses' methods, `fxc.dataclass_code`; the warm-up's glslang jo
 `fxc.glslang_warm`) is kept in `<the module's __cached__ less .pyc><suffix>`: marshal
 data after Python's magic number, so a file of another Python is not read; a damaged or
 missing one is None (the caller works it out again and rewrites it). Written as Python
-writes bytecode: not under -B / PYTHONDONTWRITEBYTECODE, atomically, and silently not
-where the folder is read-only or missing.
+writes bytecode: not under -B / PYTHONDONTWRITEBYTECODE, atomically (`fxc.atomic`), and
+silently not where the folder cannot be written.
 """
 
 from __future__ import annotations
 
 import marshal
-import os
 import sys
 from importlib._bootstrap_external import MAGIC_NUMBER  # importlib.util's: 6 ms to import
 
@@ -46,19 +45,9 @@ def read(path: str | None) -> object | None:
 def write(path: str | None, value: object) -> None:
     if path is None or sys.dont_write_bytecode:
         return
-    data = _MAGIC + marshal.dumps(value)
-    tmp = f"{path}.{os.getpid()}.tmp"
+    from .atomic import write_atomic  # only when there is something to write: not at start-up
+
     try:
-        fd = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o666)
-        try:
-            view = memoryview(data)
-            while view:
-                view = view[os.write(fd, view):]
-        finally:
-            os.close(fd)
-        os.replace(tmp, path)
+        write_atomic(path, _MAGIC + marshal.dumps(value))
     except OSError:
-        try:
-            os.unlink(tmp)
-        except OSError:
-            pass
+        pass  # a read-only or missing folder, as Python's own bytecode
