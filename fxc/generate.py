@@ -304,13 +304,14 @@ class _Builder:
         s = ch.input_set if ch.input_set is not None else 0
         if s not in self.texcoord_locations:
             loc = FIRST_TEXCOORD_LOCATION + s
-            # sets that fit keep 2 + N: a relocated one takes none of their slots
-            fitting = {FIRST_TEXCOORD_LOCATION + (c.input_set or 0)
-                       for c in self.m.channels.values() if c.kind == "texture" and
-                       FIRST_TEXCOORD_LOCATION + (c.input_set or 0) < self.t.max_vertex_attribs}
-            used = set(self.texcoord_locations.values()) | fitting | {POSITION_LOCATION,
-                                                                     NORMAL_LOCATION}
-            if loc >= self.t.max_vertex_attribs:
+            if loc >= self.t.max_vertex_attribs:  # rare: what is taken, asked only then
+                # sets that fit keep 2 + N: a relocated one takes none of their slots
+                fitting = {FIRST_TEXCOORD_LOCATION + (c.input_set or 0)
+                           for c in self.m.channels.values() if c.kind == "texture" and
+                           FIRST_TEXCOORD_LOCATION + (c.input_set or 0)
+                           < self.t.max_vertex_attribs}
+                used = set(self.texcoord_locations.values()) | fitting | {POSITION_LOCATION,
+                                                                         NORMAL_LOCATION}
                 loc = next(i for i in range(FIRST_TEXCOORD_LOCATION, 1 << 16) if i not in used)
                 self.warn("FXC114",
                           f"texcoord set {s} of channel {ch.name} would be attribute location "
