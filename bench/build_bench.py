@@ -132,13 +132,14 @@ def interleaved(rows: dict[str, Callable[[int], Row]], times: int) -> dict[str, 
     speed drifts by tens of percent within a minute, so a row's runs taken together at
     one moment would compare moments rather than commands. Then one more round, k =
     `times`, sampled for memory (`measure`), not timed. Per row: the median wall time of
-    the timed runs, the highest peak memory of all."""
+    the timed runs (and each run's, in round order), the highest peak memory of all."""
     runs: dict[str, list[dict]] = {name: [] for name in rows}
     for k in range(times):
         for name, make in rows.items():
             runs[name].append(measure(*make(k)))
     peaks = {name: measure(*make(times), sample=True) for name, make in rows.items()}
     return {name: {"seconds": statistics.median(r["seconds"] for r in rs),
+                   "runs": [r["seconds"] for r in rs],
                    "peak_kib": max(r["peak_kib"] for r in [*rs, peaks[name]]),
                    "rc": max(r["rc"] for r in [*rs, peaks[name]])}
             for name, rs in runs.items()}
@@ -314,6 +315,11 @@ def cts_targets(inspect: dict, cold: dict, again: dict, tools: dict, b: dict | N
     print(f"  targets: (c) - (f) {beyond:.2f} s, {against_b}; (a)/(c) "
           f"{tools['seconds'] / cold['seconds']:.1f}x (>= 3); no-change/inspect "
           f"{again['seconds'] / inspect['seconds']:.2f} (<= 0.5)")
+    if b and "runs" in b:  # the same ratio round by round: how much of it is the moment
+        rounds = [(c - f) / g for c, f, g in zip(cold["runs"], inspect["runs"], b["runs"])]
+        print(f"      (c) - (f) against (b) round by round: "
+              f"{', '.join(f'{r:.2f}' for r in rounds)} (below 1 in "
+              f"{sum(r < 1 for r in rounds)} of {len(rounds)})")
 
 
 def small_document(tmp: Path) -> None:
