@@ -21,7 +21,8 @@ one small document through `fxc compile`, cold and with its programs cached, aga
 
 Run: `.venv/bin/python bench/build_bench.py [--materials N] [--seed S] [--times 5]` (each fxc
 row, and (b), is the median of `--times` runs, taken in rounds: one run of every row, then
-the next, so that the machine's drift falls on every row alike; the peak memory of a
+the next, so that the machine's drift falls on every row alike, and the CTS margin,
+(c) - (f) against (b), is printed round by round too; the peak memory of a
 build's process tree comes from one more round, sampled and not timed: see `measure`).
 Not a test.
 """
