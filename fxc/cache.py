@@ -15,7 +15,12 @@ new document whose programs other documents already use, runs no glslang at all.
   entry is a miss (counted in `STATS["damaged"]`), compiled again and written over.
 - Writers never show a partial entry: each writes a private temporary file in the entry's
   folder and `os.replace`s it into place, so two builds filling one cache at once at worst
-  both write the same bytes. No locks, no index to corrupt.
+  both write the same bytes. No locks, no index to corrupt. A writer killed between the
+  two (`kill -9`, the OOM killer, a CI timeout) leaves its temporary behind, which is no
+  entry (no key is named like it) and is removed by the next process that stores into
+  that folder (once per folder and process: `fxc.atomic.remove_stale`, which leaves the
+  temporaries of processes still running; one of a writer in another PID namespace, a
+  container sharing the folder, may look dead: that writer loses one store, no more).
 - The cache is an optimisation, never a cause of failure: any OSError reading or writing
   it is a miss. Results with a tool problem (a missing or failing tool) are never stored.
 
@@ -35,7 +40,7 @@ from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
 
-from .atomic import write_atomic
+from .atomic import remove_stale, write_atomic
 
 ENV_DIR = "FXC_CACHE_DIR"
 FORMAT = "v1"
@@ -152,11 +157,20 @@ def write_entry(name: str, value: dict) -> None:
         return
     payload = json.dumps(value, sort_keys=True, separators=(",", ":")).encode("utf-8")
     data = _MAGIC + hashlib.sha256(payload).hexdigest().encode("ascii") + b"\n" + payload
+    path = entry_path(directory, name)
     try:  # its folder made when missing; an identical entry (another build's) left alone
-        write_atomic(entry_path(directory, name), data)
+        write_atomic(path, data)
         STATS["stores"] += 1
     except OSError:
-        pass  # a read-only or full cache costs speed, never a build
+        return  # a read-only or full cache costs speed, never a build
+    if path.parent not in _swept:  # a killed writer's temporaries: once per folder here
+        _swept.add(path.parent)
+        remove_stale(path.parent)
+
+
+#: The entry folders this process has cleared of dead writers' temporaries (a forked
+#: worker inherits its parent's: those were swept already).
+_swept: set[Path] = set()
 
 
 # --------------------------------------------------------------------------- glslang results

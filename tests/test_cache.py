@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import os
 import subprocess
 import sys
 from pathlib import Path
@@ -152,6 +153,37 @@ def test_processes_filling_one_cache_at_once(tmp_path: Path) -> None:
     (warm,) = _children(1, cdir, src, tmp_path / "b")
     assert warm["runs"] == 0 and warm["hits"] > 0 and warm["damaged"] == 0
     assert (tmp_path / "b" / "0" / "manifest.json").read_bytes() in manifests
+
+
+_KILLED_WRITER = """
+import os, signal, sys
+from pathlib import Path
+from fxc import cache
+cache.configure(Path(sys.argv[1]))
+os.replace = lambda *a: os.kill(os.getpid(), signal.SIGKILL)  # killed before the rename
+cache.write_entry(sys.argv[2], {"value": 1})
+"""
+
+
+def test_a_killed_writers_temporary_is_removed_by_the_next_store_there(
+        tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """A writer killed between its temporary and the rename leaves the temporary (no
+    entry); the next process storing into that folder removes it, and leaves alone the
+    temporary of a writer still running (here: this process's own)."""
+    cdir = tmp_path / "cache"
+    shard = cdir / cache.FORMAT / "ab"
+    proc = subprocess.run([sys.executable, "-c", _KILLED_WRITER, str(cdir), "ab" + "0" * 62],
+                          cwd=REPO)
+    assert proc.returncode == -9
+    (left,) = shard.glob(".*.tmp")
+    assert not (shard / ("ab" + "0" * 62)).exists()
+    running = shard / f".{'ab' + '2' * 62}.{os.getpid()}.0a1b2c3d0.tmp"
+    running.write_bytes(b"half")
+    monkeypatch.setattr(cache, "_swept", set(), raising=False)  # a new process
+    with cache.using(cdir):
+        cache.write_entry("ab" + "1" * 62, {"value": 2})
+        assert cache.read_entry("ab" + "1" * 62) == {"value": 2}
+    assert not left.exists() and running.exists()
 
 
 def test_default_folder_follows_the_environment(monkeypatch: pytest.MonkeyPatch,
