@@ -257,7 +257,9 @@ def main(argv: list[str] | None = None) -> int:
             return args.func(args)
     except SystemExit:
         raise
-    except KeyboardInterrupt:
+    except KeyboardInterrupt:  # Ctrl-C: said in one line, as make and ninja do
+        sys.stderr.write("fxc: interrupted; every file written so far is whole, and the "
+                         "next run does the rest\n")
         return 130
     except BrokenPipeError:
         return 0

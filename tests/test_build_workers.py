@@ -215,6 +215,43 @@ def test_workers_do_not_outlive_a_killed_build(tree: Path) -> None:
     assert not (tree / "out" / "assets" / "copy3.dae" / fxbuild.STATE).exists()
 
 
+_INTERRUPTS_ITS_PARENT = """
+import os, signal, sys
+from fxc.build import shares, workers
+workers.MIN_DOCUMENTS, shares.MAX_CHUNK = 1, 2
+record = workers._record
+
+def interrupting(p, out, *args):  # Ctrl-C while a worker builds copy3.dae
+    if p.stale.path.name == "copy3.dae":
+        os.kill(os.getppid(), signal.SIGINT)
+    return record(p, out, *args)
+
+workers._record = interrupting
+from fxc.cli import main
+sys.exit(main(sys.argv[1:]))
+"""
+
+
+def test_an_interrupted_build_says_so_and_the_next_one_finishes_it(tree: Path, capsys
+                                                                   ) -> None:
+    """Ctrl-C: exit status 130 and one line saying so (no traceback), the workers gone
+    with the build (its stderr reaches EOF), and the next build writes what an
+    uninterrupted one does."""
+    import subprocess
+    import sys
+
+    proc = subprocess.run([sys.executable, "-c", _INTERRUPTS_ITS_PARENT, "build", "assets",
+                           "-o", "out", "--no-cache", "-j", "2"], cwd=tree,
+                          capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 130
+    assert proc.stderr.splitlines()[-1].startswith("fxc: interrupted; every file written")
+    assert "Traceback" not in proc.stderr
+    rc, _ = _build("out", 2, capsys)
+    assert rc == 0
+    assert _build("whole", 1, capsys)[0] == 0
+    assert _files(tree / "out") == _files(tree / "whole")
+
+
 def _still_running(pids: list[int]) -> list[int]:
     """Those of `pids` still running after a minute: a worker being killed has closed its
     files (the EOF) a moment before it is a zombie, longer on a loaded machine."""
