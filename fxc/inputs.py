@@ -15,18 +15,28 @@ def find_inputs(given: Iterable[str | Path]) -> list[Path]:
 
     An asset build points fxc at its asset folder; the files are taken in sorted path
     order, hidden folders skipped, so that outputs and diagnostics keep a stable order
-    however the file system lists them. ValueError for a folder without documents.
+    however the file system lists them. A file met again (an argument repeated, folders
+    that overlap: `assets/ assets/cars/`) is taken once, where it first appears: it was
+    compiled, listed and counted as often as it was named, and `fxc build` built its
+    tree that many times. The same path, not the same file: a link is an input of its
+    own, as the user named it. ValueError for a folder without documents.
     """
     out: list[Path] = []
+    seen: set[str] = set()
+    cwd = os.getcwd()  # once: os.path.abspath asks for it again for every path
     for g in given:
         p = Path(g)
         if not p.is_dir():
-            out.append(p)
-            continue
-        found = _documents_below(p)
-        if not found:
-            raise ValueError(f"{g}: a folder without .dae or .zae files")
-        out += found
+            found = [p]
+        else:
+            found = _documents_below(p)
+            if not found:
+                raise ValueError(f"{g}: a folder without .dae or .zae files")
+        for f in found:
+            key = os.path.normpath(os.path.join(cwd, f))
+            if key not in seen:
+                seen.add(key)
+                out.append(f)
     return out
 
 

@@ -40,6 +40,18 @@ def rebuilt(capsys: pytest.CaptureFixture) -> str:
     return capsys.readouterr().err.strip().splitlines()[-1]
 
 
+def test_overlapping_folders_build_each_document_once(tree: Path, capsys) -> None:
+    """`fxc build assets assets/wood1.dae assets -o out`: each document once, in the index,
+    the summary and the builds. Every naming of it counted, compiled and built its tree
+    again (two workers could build one tree at once)."""
+    assert main(["build", "assets", "assets/wood1.dae", "./assets", "-o", "out",
+                 "--no-cache"]) == 0
+    summary = rebuilt(capsys)
+    assert summary.startswith(f"fxc build: {len(ALL)} document(s) ({len(ALL)} rebuilt, 0 up")
+    index = json.loads((tree / "out" / fxbuild.INDEX).read_text())["documents"]
+    assert sorted(d["source"] for d in index) == sorted(f"assets/{n}" for n in ALL)
+
+
 def test_cold_then_nothing_changed(tree: Path, capsys: pytest.CaptureFixture) -> None:
     assert run_build() == 0
     assert f"{len(ALL)} rebuilt" in rebuilt(capsys)

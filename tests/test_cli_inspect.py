@@ -151,6 +151,22 @@ def test_a_folder_walk_finds_what_rglob_found_in_its_order(tmp_path):
     assert find_inputs([corpus]) == _rglob_documents(corpus)
 
 
+def test_a_file_named_twice_is_an_input_once(tmp_path):
+    """Repeated arguments and overlapping folders give each file once, where it first
+    appears; a link to a file is an input of its own (the user named it)."""
+    from fxc.inputs import find_inputs
+
+    root = tmp_path / "assets"
+    for rel in ("a/x.dae", "a/b/y.dae", "c/z.dae"):
+        (root / rel).parent.mkdir(parents=True, exist_ok=True)
+        (root / rel).write_text("<COLLADA/>")
+    (root / "c" / "l.dae").symlink_to(root / "a" / "x.dae")
+    found = find_inputs([root / "a", root / "a" / "b", root / "a" / "x.dae",
+                         f"{root}/c/../a/x.dae", root / "c", root / "c" / "l.dae"])
+    assert [p.relative_to(root).as_posix() for p in found] == [
+        "a/b/y.dae", "a/x.dae", "c/l.dae", "c/z.dae"]
+
+
 def test_a_folder_given_to_the_loader_is_named_as_such(tmp_path):
     from fxc.document import Loader
 
