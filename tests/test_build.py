@@ -41,9 +41,11 @@ def rebuilt(capsys: pytest.CaptureFixture) -> str:
 
 
 def test_overlapping_folders_build_each_document_once(tree: Path, capsys) -> None:
-    """`fxc build assets assets/wood1.dae assets -o out`: each document once, in the index,
-    the summary and the builds. Every naming of it counted, compiled and built its tree
-    again (two workers could build one tree at once)."""
+    """`fxc build assets assets/wood1.dae assets -o out`, a link to wood1.dae among the
+    assets: each document once, in the index, the summary and the builds. Every naming of
+    it counted, compiled and built its tree again (two workers could build one tree at
+    once)."""
+    (tree / "assets" / "alias.dae").symlink_to("wood1.dae")
     assert main(["build", "assets", "assets/wood1.dae", "./assets", "-o", "out",
                  "--no-cache"]) == 0
     summary = rebuilt(capsys)

@@ -334,18 +334,21 @@ def build(inputs: Sequence[Path], outdir: Path, root: Path,
     results: dict[int, DocumentResult] = {}
     notes: dict[Diagnostic, None] = {}
 
+    expected = [len(inputs)]  # documents this build reports, for the progress display
+
     def finished(k: int, res: DocumentResult) -> None:
         if strict:
             res = DocumentResult(res.source, res.manifest, res.rebuilt, res.materials,
                                  res.programs, tuple(strict_diags(res.diagnostics)))
         results[k] = res
         if progress is not None:
-            progress(len(results), len(inputs), res)
+            progress(len(results), expected[0], res)
 
     had_outdir = outdir.exists()  # else no earlier build left trees to forget
     real_paths = RealPaths()  # the scan's, then the readers' (a worker inherits it)
     stale, new, folders = _scan(inputs, outdir, root, config, finished, real_paths,
                                 states=had_outdir)
+    expected[0] = len(results) + len(stale)  # links to one document: it is built once
     if new:  # a document never built: its stages are likely not cached. The tables are
         # built while the documents are read, or before the workers fork, who inherit them
         glslang.warm_up(targets, languages=WARM_LANGUAGES)
@@ -391,14 +394,20 @@ def _scan(inputs: Sequence[Path], outdir: Path, root: Path, config: dict,
     """Each input up to date (`finished` with its stored result) or stale: (the stale
     ones, whether one of them was never built, every input's output folder). `states`
     False: OUTDIR is new, there is no state to read. Paths are text here: Python 3.11's
-    pathlib parses a deep path into parts each time one is made, several per document."""
+    pathlib parses a deep path into parts each time one is made, several per document.
+    An input that is an earlier one's document (a link to it: trees go by the document's
+    real path) is that document: built, counted and listed once."""
     stale: list[Stale] = []
     new = False  # a document built for the first time: its stages are likely not cached
     folders: set[str] = set()
+    reals: set[str] = set()
     out, inside = str(outdir), str(root).rstrip("/") + "/"
     for k, path in enumerate(inputs):
         real = real_paths.real(path)  # once per document, its folders once per build
         rel = _rel(real, path, inside)
+        if real in reals:
+            continue
+        reals.add(real)
         folder = f"{out}/{rel}"
         folders.add(folder)
         state = _read_state(f"{folder}/{STATE}") if states else None
