@@ -54,6 +54,38 @@ def test_overlapping_folders_build_each_document_once(tree: Path, capsys) -> Non
     assert sorted(d["source"] for d in index) == sorted(f"assets/{n}" for n in ALL)
 
 
+def test_a_state_that_cannot_be_written_is_its_documents_error(tree: Path, capsys) -> None:
+    """A document whose state cannot be written (a full disk; here a folder in its way)
+    gets FXC117 and the rest of the batch is built: the write raised, and the whole build
+    stopped with one line about OUTDIR. Without a state, the next build takes it up."""
+    blocker = tree / "out" / "assets" / "wood1.dae" / fxbuild.STATE
+    blocker.mkdir(parents=True)
+    assert run_build() == 1
+    err = capsys.readouterr().err
+    (line,) = [x for x in err.splitlines() if "FXC117" in x]
+    assert line.startswith("assets/wood1.dae: error FXC117: could not write the build state")
+    assert err.splitlines()[-1].startswith(f"fxc build: {len(ALL)} document(s)")
+    for name in ALL:
+        assert (tree / "out" / "assets" / name / "manifest.json").is_file()
+        assert (tree / "out" / "assets" / name / fxbuild.STATE).is_file() == (name != "wood1.dae")
+    blocker.rmdir()
+    assert run_build() == 0
+    assert rebuilt(capsys).startswith(f"fxc build: {len(ALL)} document(s) (1 rebuilt, ")
+
+
+def test_outdir_at_the_asset_root_is_refused(tree: Path, capsys) -> None:
+    """`fxc build . -o .`: every tree would be where its document is (OUTDIR/<document>/);
+    a usage error that says so, and not a byte of the sources touched. It was one line,
+    "fxc build: error: .: Not a directory", about a folder that is one."""
+    before = {p: p.read_bytes() for p in (tree / "assets").rglob("*") if p.is_file()}
+    os.chdir(tree / "assets")
+    assert main(["build", ".", "-o", ".", "--no-cache"]) == 2
+    assert "OUTDIR is the asset root" in capsys.readouterr().err
+    assert {p: p.read_bytes() for p in (tree / "assets").rglob("*") if p.is_file()} == before
+    with pytest.raises(ValueError, match="OUTDIR is the asset root"):
+        fxc.build_assets(["."], ".")
+
+
 def test_cold_then_nothing_changed(tree: Path, capsys: pytest.CaptureFixture) -> None:
     assert run_build() == 0
     assert f"{len(ALL)} rebuilt" in rebuilt(capsys)

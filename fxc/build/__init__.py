@@ -35,7 +35,7 @@ import json
 import os
 import time
 from collections.abc import Callable, Iterable, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import TYPE_CHECKING, NamedTuple
 
@@ -292,8 +292,14 @@ def _record(p: _Pending, out: DocumentOutput, config: dict, outdir_run: str
              "diagnostics": [d.to_json() for d in mine]}
     # compact: json's C encoder (indent= takes the pure-Python one, 4x slower); a person
     # reads it with `python3 -m json.tool`
-    write_atomic(folder / STATE, json.dumps(state, sort_keys=True, separators=(",", ":"))
-                 .encode() + b"\n")
+    try:
+        write_atomic(folder / STATE, json.dumps(state, sort_keys=True, separators=(",", ":"))
+                     .encode() + b"\n")
+    except OSError as exc:  # a full disk, say: this document's problem, not the batch's
+        # (without a state the next build takes it up again)
+        mine.append(make("error", "FXC117", f"could not write the build state "
+                         f"{folder / STATE}: {exc.strerror or exc}", file=p.doc.source))
+        result = replace(result, diagnostics=tuple(mine))
     return result, notes
 
 
@@ -319,8 +325,9 @@ def build(inputs: Sequence[Path], outdir: Path, root: Path,
     """Bring OUTDIR up to date with `inputs` (document files), incrementally, in `jobs`
     processes (default: `fxc.glslang.WORKERS`, else one per CPU; `fxc.build.workers`).
 
-    Never raises for a bad document (its problems are its diagnostics); OSError only when
-    OUTDIR itself cannot be written.
+    Never raises for a bad document (its problems are its diagnostics, a tree or state it
+    could not write among them: FXC117); OSError only when OUTDIR itself cannot be
+    written, ValueError when OUTDIR is the asset root.
     """
     from ..atomic import remove_stale, write_atomic
 
@@ -330,6 +337,10 @@ def build(inputs: Sequence[Path], outdir: Path, root: Path,
     hits0 = cache.STATS["stage_hits"]
     root = Path(root).resolve()
     outdir = Path(outdir)
+    if outdir.resolve() == root:  # `fxc build . -o .`: a tree would be where its document is
+        raise ValueError(f"{outdir}: OUTDIR is the asset root, where each document's tree "
+                         "(OUTDIR/<document>/) would take the document's own place; name "
+                         "another folder (-o build/, say)")
     config = _config(root, targets)
     results: dict[int, DocumentResult] = {}
     notes: dict[Diagnostic, None] = {}

@@ -120,6 +120,9 @@ def cmd_build(args: argparse.Namespace) -> int:
             progress.clear()
             sys.stderr.write(f"fxc build: error: {args.output}: {exc.strerror or exc}\n")
             return 1
+        except ValueError as exc:  # arguments that cannot work together: a usage error
+            sys.stderr.write(f"fxc build: error: {exc}\n")
+            return 2
         finally:
             progress.clear()
     _report(list(result.notes), args.verbose)
