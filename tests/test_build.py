@@ -73,6 +73,24 @@ def test_a_state_that_cannot_be_written_is_its_documents_error(tree: Path, capsy
     assert rebuilt(capsys).startswith(f"fxc build: {len(ALL)} document(s) (1 rebuilt, ")
 
 
+def test_an_index_that_cannot_be_written_leaves_the_documents_reported(tree: Path, capsys
+                                                                      ) -> None:
+    """The index is written last; when it cannot be (a full disk: every document's
+    FXC117s came before it), that is one more FXC117 and exit status 1, the documents'
+    diagnostics and the summary still printed. It raised, and the build said one line
+    about OUTDIR and nothing of what went wrong in the documents."""
+    (tree / "out" / fxbuild.INDEX).mkdir(parents=True)
+    assert run_build() == 1
+    err = capsys.readouterr().err.splitlines()
+    assert err[0] == (f"out/{fxbuild.INDEX}: error FXC117: could not write the build index: "
+                      "exists and is not a regular file (a device, FIFO, socket or folder); "
+                      "refused")
+    assert err[-1].startswith(f"fxc build: {len(ALL)} document(s) ({len(ALL)} rebuilt")
+    assert all((tree / "out" / "assets" / n / "manifest.json").is_file() for n in ALL)
+    result = fxc.build_assets(["assets"], "out")
+    assert not result.ok and [n.code for n in result.notes] == ["FXC117"]
+
+
 def test_outdir_at_the_asset_root_is_refused(tree: Path, capsys) -> None:
     """`fxc build . -o .`: every tree would be where its document is (OUTDIR/<document>/);
     a usage error that says so, and not a byte of the sources touched. It was one line,

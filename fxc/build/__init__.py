@@ -95,7 +95,8 @@ class BuildResult:
 
     @property
     def ok(self) -> bool:
-        return not any(d.errors for d in self.documents)
+        return not any(d.errors for d in self.documents) and \
+            not any(n.severity == "error" for n in self.notes)
 
 
 Progress = Callable[[int, int, DocumentResult], None]
@@ -326,8 +327,8 @@ def build(inputs: Sequence[Path], outdir: Path, root: Path,
     processes (default: `fxc.glslang.WORKERS`, else one per CPU; `fxc.build.workers`).
 
     Never raises for a bad document (its problems are its diagnostics, a tree or state it
-    could not write among them: FXC117); OSError only when OUTDIR itself cannot be
-    written, ValueError when OUTDIR is the asset root.
+    could not write among them: FXC117; an index it could not write is a note, FXC117);
+    OSError only when OUTDIR itself cannot be made, ValueError when it is the asset root.
     """
     from ..atomic import remove_stale, write_atomic
 
@@ -388,15 +389,19 @@ def build(inputs: Sequence[Path], outdir: Path, root: Path,
     if had_outdir:
         _forget_deleted(outdir, folders)
     remove_stale(outdir)  # a killed build's index temporary (document folders: compile's)
+    index: tuple[Diagnostic, ...] = ()
     try:
         write_atomic(outdir / INDEX, _index(results_list))
+    except OSError as exc:  # a full disk: the documents' own diagnostics still reach the user
+        index = (make("error", "FXC117", f"could not write the build index: "
+                      f"{exc.strerror or exc}", file=str(outdir / INDEX)),)
     finally:
         for process in exiting:
             process.join()
     return BuildResult(tuple(results_list), _stage_runs() - runs0 + in_workers[0],
                        cache.STATS["stage_hits"] - hits0 + in_workers[1],
                        time.perf_counter() - start,
-                       tuple(d for d in notes if d.file is None))
+                       tuple(d for d in notes if d.file is None) + index)
 
 
 def _scan(inputs: Sequence[Path], outdir: Path, root: Path, config: dict,
