@@ -99,20 +99,23 @@ def cmd_compile(args: argparse.Namespace) -> int:
     with cache.using(cache.dir_from_args(args)):  # fxc/cache.py: earlier runs' results
         _, diags = compile_materials(items(), Path(args.output), targets,
                                      keep_documents=False)
+    manifest = Path(args.output) / "manifest.json"
+    written = not any(d.code == "FXC117" and d.file == str(manifest) for d in diags)
     if args.depfile:  # fxc/depfile.py: for Ninja's deps = gcc, Make, Bazel
         from . import depfile
 
         try:
-            depfile.write(Path(args.depfile), depfile.as_run(Path(args.output) /
-                                                             "manifest.json"), list(loader.found))
+            depfile.write(Path(args.depfile), depfile.as_run(manifest), list(loader.found))
         except (depfile.DepfileError, OSError) as exc:
             diags.append(depfile.problem(args.depfile, exc))
-        depfile.touch(Path(args.output) / "manifest.json")
+        if written:  # an old manifest left there must not look newer than its inputs
+            depfile.touch(manifest)
     if args.strict:  # after compiling: a lenient reading changes the report, not the output
         diags = strict(diags)
     _report(diags, args.verbose)
     sys.stderr.write(f"fxc: {counted[0]} material(s) of {len(inputs)} document(s) for "
-                     f"{', '.join(targets)} -> {args.output}/manifest.json\n")
+                     f"{', '.join(targets)} -> {manifest}"
+                     f"{'' if written else ' NOT written (FXC117)'}\n")
     return 1 if has_errors(diags) else 0
 
 

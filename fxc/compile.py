@@ -450,7 +450,7 @@ def _finish(stream: ManifestStream, manifest: dict, diags: list[Diagnostic],
         stream.finish({k: v for k, v in manifest.items() if k not in skip}, encoded)
     except OSError as exc:
         stream.abort()
-        diags.append(make("error", "FXC117", f"could not write manifest.json: {exc.strerror}"))
+        diags.append(manifest_not_written(stream.path, exc))
 
 
 def _open_stream(outdir: Path | None, diags: list[Diagnostic], new: bool = False
@@ -463,8 +463,16 @@ def _open_stream(outdir: Path | None, diags: list[Diagnostic], new: bool = False
     try:
         return ManifestStream(outdir / "manifest.json")
     except OSError as exc:
-        diags.append(make("error", "FXC117", f"could not write manifest.json: {exc.strerror}"))
+        diags.append(manifest_not_written(outdir / "manifest.json", exc))
         return None
+
+
+def manifest_not_written(path: Path, exc: OSError) -> Diagnostic:
+    """FXC117 at the manifest's path: the one diagnostic that says the manifest is not
+    there (an old one, if any, is left as it was), which `fxc compile` asks for (it then
+    neither touches the file for a build engine nor names it as written)."""
+    return make("error", "FXC117", f"could not write the manifest: {exc.strerror or exc}",
+                file=str(path))
 
 
 class _Document:

@@ -335,6 +335,33 @@ def test_compile_depfile_names_what_was_read(tree: Path) -> None:
     assert (tree / "o.d").read_text().startswith("o/manifest.json:")
 
 
+def test_a_manifest_that_could_not_be_written_is_not_touched(tree: Path, capsys,
+                                                            monkeypatch) -> None:
+    """`fxc compile --depfile` bumps its manifest's mtime for Make and Ninja. When the new
+    manifest could not be written (a full disk), the old one stays: it was touched all the
+    same, so Make took it as newer than the edit it does not reflect, and the summary
+    named it as written. Now it keeps its mtime, and FXC117 and the summary say so."""
+    from fxc import manifest_stream
+
+    args = ["compile", "assets/wood1.dae", "-o", "o", "--depfile", "o.d", "--no-cache"]
+    assert main(args) == 0
+    old = tree / "o" / "manifest.json"
+    os.utime(old, ns=(1_000_000_000, 1_000_000_000))
+    before = old.read_bytes()
+    capsys.readouterr()
+
+    def full(self, *a, **k):
+        raise OSError(28, "No space left on device")
+
+    monkeypatch.setattr(manifest_stream.ManifestStream, "finish", full)
+    assert main(args) == 1
+    err = capsys.readouterr().err.splitlines()
+    assert "o/manifest.json: error FXC117: could not write the manifest: No space left on " \
+           "device" in err
+    assert err[-1].endswith("-> o/manifest.json NOT written (FXC117)")
+    assert old.read_bytes() == before and old.stat().st_mtime_ns == 1_000_000_000
+
+
 @pytest.mark.parametrize("name", ["toon1.dae", "wood2.dae", "plain.dae"])
 def test_hermetic_compile_from_depfile_inputs(tree: Path, name: str) -> None:
     """What remote execution (Bazel, Buck2) does: ship only the named inputs, compile."""
