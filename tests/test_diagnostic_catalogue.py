@@ -305,7 +305,7 @@ def test_fxc117_output_not_writable(tmp_path):
     _, diags = compile_materials(items, blocker, ["glsl"])
     bad = [d for d in diags if d.code == "FXC117"]
     assert bad and all(d.severity == "error" for d in bad)
-    assert any("manifest.json" in d.message for d in bad)
+    assert any(d.file == str(blocker / "manifest.json") for d in bad)  # at the manifest
 
 
 def test_fxc201_fxc203_preview_textures(tmp_path):
