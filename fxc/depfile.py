@@ -169,4 +169,4 @@ def problem(path: str | Path, exc: Exception):
     from .diagnostics import make
 
     why = exc.strerror if isinstance(exc, OSError) and exc.strerror else str(exc)
-    return make("error", "FXC117", f"could not write depfile {path}: {why}")
+    return make("error", "FXC117", f"could not write the depfile: {why}", file=str(path))

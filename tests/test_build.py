@@ -63,7 +63,9 @@ def test_a_state_that_cannot_be_written_is_its_documents_error(tree: Path, capsy
     assert run_build() == 1
     err = capsys.readouterr().err
     (line,) = [x for x in err.splitlines() if "FXC117" in x]
-    assert line.startswith("assets/wood1.dae: error FXC117: could not write the build state")
+    assert line == (f"out/assets/wood1.dae/{fxbuild.STATE}: error FXC117: could not write "
+                    "the build state: exists and is not a regular file (a device, FIFO, "
+                    "socket or folder); refused")
     assert err.splitlines()[-1].startswith(f"fxc build: {len(ALL)} document(s)")
     for name in ALL:
         assert (tree / "out" / "assets" / name / "manifest.json").is_file()

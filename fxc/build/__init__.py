@@ -298,8 +298,8 @@ def _record(p: _Pending, out: DocumentOutput, config: dict, outdir_run: str
                      .encode() + b"\n")
     except OSError as exc:  # a full disk, say: this document's problem, not the batch's
         # (without a state the next build takes it up again)
-        mine.append(make("error", "FXC117", f"could not write the build state "
-                         f"{folder / STATE}: {exc.strerror or exc}", file=p.doc.source))
+        mine.append(make("error", "FXC117", f"could not write the build state: "
+                         f"{exc.strerror or exc}", file=str(folder / STATE)))
         result = replace(result, diagnostics=tuple(mine))
     return result, notes
 
