@@ -51,11 +51,11 @@ def temporary_for(path: Path) -> tuple[str, BinaryIO]:
     return tmp, os.fdopen(fd, "wb", buffering=1 << 16)
 
 
-def _open_temporary(path: str | Path) -> tuple[str, int]:
-    """`temporary_for`'s file as a descriptor."""
+def _open_temporary(path: str | Path, folder: str | Path | None = None) -> tuple[str, int]:
+    """`temporary_for`'s file as a descriptor (in `folder` when given, else beside `path`)."""
     made = False
     for _ in range(100):
-        tmp = _temporary_name(path)
+        tmp = _temporary_name(path, folder)
         try:
             return tmp, os.open(tmp, _CREATE, 0o666)  # less the umask
         except FileExistsError:
@@ -91,10 +91,12 @@ if hasattr(os, "register_at_fork"):
     os.register_at_fork(after_in_child=_NAMES.reset)
 
 
-def _temporary_name(path: str | Path) -> str:
-    """`.<name>.<pid>.<random>.tmp` beside `path`: what `remove_stale` knows (`_TEMP`)."""
-    folder, name = os.path.split(os.fspath(path))
-    return f"{folder or '.'}/.{name}.{_NAMES.next()}.tmp"
+def _temporary_name(path: str | Path, folder: str | Path | None = None) -> str:
+    """`.<name>.<pid>.<random>.tmp` beside `path` (or in `folder`): what `remove_stale`
+    knows (`_TEMP`)."""
+    beside, name = os.path.split(os.fspath(path))
+    return f"{os.fspath(folder) if folder is not None else beside or '.'}/.{name}." \
+           f"{_NAMES.next()}.tmp"
 
 
 def discard(tmp: str) -> None:
@@ -104,12 +106,16 @@ def discard(tmp: str) -> None:
         pass
 
 
-def write_atomic(path: str | Path, data: bytes) -> None:
+def write_atomic(path: str | Path, data: bytes, *, temp_folder: str | Path | None = None
+                 ) -> None:
     """Write `data` to `path` via a temporary file in the same directory and os.replace.
 
     An identical existing file is left alone (its mtime too), which keeps incremental
     builds quiet. (Descriptors, not file objects: a build writes thousands of small
-    files, and a Python file object costs more than the system calls.)
+    files, and a Python file object costs more than the system calls.) `temp_folder`: the
+    temporary goes there instead, on the same file system (the cache's: one small
+    folder to sweep of killed writers' temporaries, not every entry folder); `path`'s
+    folder is made when missing.
     """
     st = check_replaceable(path)
     try:
@@ -120,7 +126,7 @@ def write_atomic(path: str | Path, data: bytes) -> None:
             return
     except OSError:
         pass
-    tmp, fd = _open_temporary(path)
+    tmp, fd = _open_temporary(path, temp_folder)
     try:
         try:
             view = memoryview(data)
@@ -128,7 +134,13 @@ def write_atomic(path: str | Path, data: bytes) -> None:
                 view = view[os.write(fd, view):]
         finally:
             os.close(fd)
-        os.replace(tmp, path)
+        try:
+            os.replace(tmp, path)
+        except FileNotFoundError:
+            if temp_folder is None:
+                raise
+            os.makedirs(os.path.dirname(path) or ".", exist_ok=True)  # its folder's first
+            os.replace(tmp, path)
     except BaseException:
         discard(tmp)
         raise

@@ -13,14 +13,16 @@ new document whose programs other documents already use, runs no glslang at all.
 - An entry is one file, `DIR/v1/<2 hex>/<key>`: a magic line, the payload's SHA-256, the
   payload (JSON; SPIR-V in base64). It is verified on every read; a damaged or truncated
   entry is a miss (counted in `STATS["damaged"]`), compiled again and written over.
-- Writers never show a partial entry: each writes a private temporary file in the entry's
-  folder and `os.replace`s it into place, so two builds filling one cache at once at worst
-  both write the same bytes. No locks, no index to corrupt. A writer killed between the
-  two (`kill -9`, the OOM killer, a CI timeout) leaves its temporary behind, which is no
-  entry (no key is named like it) and is removed by the next process that stores into
-  that folder (once per folder and process: `fxc.atomic.remove_stale`, which leaves the
-  temporaries of processes still running; one of a writer in another PID namespace, a
-  container sharing the folder, may look dead: that writer loses one store, no more).
+- Writers never show a partial entry: each writes a private temporary file in
+  `DIR/v1/.tmp/` and `os.replace`s it into place, so two builds filling one cache at once
+  at worst both write the same bytes. No locks, no index to corrupt. A writer killed
+  between the two (`kill -9`, the OOM killer, a CI timeout) leaves its temporary there,
+  which is no entry, and the next process that stores into the cache removes it (once
+  per process: `fxc.atomic.remove_stale`, which leaves the temporaries of processes
+  still running; one of a writer in another PID namespace, a container sharing the
+  folder, may look dead: that writer loses one store, no more). One folder of
+  temporaries, not one per entry folder: sweeping those would list every entry (256
+  folders, 2.7 ms for 4,000 names).
 - The cache is an optimisation, never a cause of failure: any OSError reading or writing
   it is a miss. Results with a tool problem (a missing or failing tool) are never stored.
 
@@ -150,26 +152,29 @@ def read_entry(name: str) -> dict | None:
 
 
 def write_entry(name: str, value: dict) -> None:
-    """Store `value` under `name`: a temporary file in the entry's folder, then os.replace
+    """Store `value` under `name`: a temporary file in `TEMPORARIES`, then os.replace
     (`fxc.atomic.write_atomic`)."""
     directory = _directory[0]
     if directory is None:
         return
     payload = json.dumps(value, sort_keys=True, separators=(",", ":")).encode("utf-8")
     data = _MAGIC + hashlib.sha256(payload).hexdigest().encode("ascii") + b"\n" + payload
-    path = entry_path(directory, name)
+    temps = directory / FORMAT / TEMPORARIES
     try:  # its folder made when missing; an identical entry (another build's) left alone
-        write_atomic(path, data)
+        write_atomic(entry_path(directory, name), data, temp_folder=temps)
         STATS["stores"] += 1
     except OSError:
         return  # a read-only or full cache costs speed, never a build
-    if path.parent not in _swept:  # a killed writer's temporaries: once per folder here
-        _swept.add(path.parent)
-        remove_stale(path.parent)
+    if temps not in _swept:  # killed writers' temporaries: once per cache and process
+        _swept.add(temps)
+        remove_stale(temps)
 
 
-#: The entry folders this process has cleared of dead writers' temporaries (a forked
-#: worker inherits its parent's: those were swept already).
+#: Where writers keep their temporaries, beside the entry folders (`<2 hex>`): a folder no
+#: key names, small (what is being written now, and what killed writers left).
+TEMPORARIES = ".tmp"
+#: The caches whose temporaries this process has swept (a forked worker inherits its
+#: parent's: swept already).
 _swept: set[Path] = set()
 
 

@@ -165,24 +165,24 @@ cache.write_entry(sys.argv[2], {"value": 1})
 """
 
 
-def test_a_killed_writers_temporary_is_removed_by_the_next_store_there(
+def test_a_killed_writers_temporary_is_removed_by_the_next_store(
         tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     """A writer killed between its temporary and the rename leaves the temporary (no
-    entry); the next process storing into that folder removes it, and leaves alone the
+    entry); the next process storing into the cache removes it, and leaves alone the
     temporary of a writer still running (here: this process's own)."""
     cdir = tmp_path / "cache"
-    shard = cdir / cache.FORMAT / "ab"
+    temps = cdir / cache.FORMAT / cache.TEMPORARIES
     proc = subprocess.run([sys.executable, "-c", _KILLED_WRITER, str(cdir), "ab" + "0" * 62],
                           cwd=REPO)
     assert proc.returncode == -9
-    (left,) = shard.glob(".*.tmp")
-    assert not (shard / ("ab" + "0" * 62)).exists()
-    running = shard / f".{'ab' + '2' * 62}.{os.getpid()}.0a1b2c3d0.tmp"
+    (left,) = temps.glob(".*.tmp")
+    assert not cache.entry_path(cdir, "ab" + "0" * 62).exists()
+    running = temps / f".{'cd' + '2' * 62}.{os.getpid()}.0a1b2c3d0.tmp"
     running.write_bytes(b"half")
     monkeypatch.setattr(cache, "_swept", set(), raising=False)  # a new process
     with cache.using(cdir):
-        cache.write_entry("ab" + "1" * 62, {"value": 2})
-        assert cache.read_entry("ab" + "1" * 62) == {"value": 2}
+        cache.write_entry("ef" + "1" * 62, {"value": 2})  # another entry folder
+        assert cache.read_entry("ef" + "1" * 62) == {"value": 2}
     assert not left.exists() and running.exists()
 
 
