@@ -420,10 +420,10 @@ def _scan(inputs: Sequence[Path], outdir: Path, root: Path, config: dict,
     out, inside = str(outdir), str(root).rstrip("/") + "/"
     for k, path in enumerate(inputs):
         real = real_paths.real(path)  # once per document, its folders once per build
-        rel = _rel(real, path, inside)
         if real in reals:
             continue
         reals.add(real)
+        rel = _rel(real, path, inside)
         folder = f"{out}/{rel}"
         folders.add(folder)
         state = _read_state(f"{folder}/{STATE}") if states else None
