@@ -98,7 +98,8 @@ def render(target: str, deps: Iterable[str]) -> bytes:
     for dep in dict.fromkeys(deps):  # order kept, duplicates dropped
         lines[-1] += " \\"
         lines.append(" " + escape(dep))
-    return ("\n".join(lines) + "\n").encode("utf-8")
+    # a name that is not UTF-8 as its own bytes (PEP 383): what the engine stats
+    return ("\n".join(lines) + "\n").encode("utf-8", "surrogateescape")
 
 
 _NO_FILE = (errno.ENOENT, errno.ENOTDIR, errno.EBADF, errno.ELOOP)

@@ -36,7 +36,10 @@ HELP: dict[str, str] = {
         "fxc could not open an input it was given (or an archive or document on the way): "
         "the path does not exist, is a folder, or cannot be read. Check the path and the "
         "file's permissions; inputs that are folders stand for the .dae/.zae files below "
-        "them only when given as folders on the command line."
+        "them only when given as folders on the command line. A file whose name is not "
+        "UTF-8 (Latin-1 bytes from an old archive, shown as \\xNN) is refused too: the "
+        "manifests and reports that would name it are UTF-8; rename it (convmv does a "
+        "whole tree)."
     ),
     "FXC004": (
         "The XML is well formed but its root element is not <COLLADA> in the COLLADA 1.4 "

@@ -36,6 +36,7 @@ from urllib.parse import quote, unquote, urljoin, urlsplit
 from lxml import etree
 
 from .diagnostics import make
+from .inputs import is_utf8, printable_path
 from .limits import Limits, MiB
 from .limits import current as current_limits
 from .model import Diagnostic, Origin, Severity
@@ -348,6 +349,11 @@ class Loader:
     def load(self, path: str | Path) -> Document | None:
         """Load a .dae or .zae input (relative paths are taken from the cwd)."""
         given = Path(path).as_posix()
+        if not is_utf8(given):
+            self._diag("error", "FXC003", "its file name is not UTF-8 (the bytes shown as "
+                       "\\xNN), which manifests and reports are written in; rename it "
+                       "to read it", printable_path(given))
+            return None
         try:
             absolute = os.path.join(os.getcwd(), os.fspath(path))
         except (OSError, TypeError, ValueError):

@@ -72,6 +72,25 @@ def _documents_below(folder: Path) -> list[Path]:
     return [folder.joinpath(*parts) for parts, _path in found]
 
 
+def is_utf8(text: str) -> bool:
+    """Whether a path as Python has it names a file whose name is UTF-8: a name that is not
+    (Latin-1 bytes from an old archive) comes as surrogates (PEP 383), which no UTF-8
+    output (a manifest, a depfile, a SARIF log, the terminal) can hold."""
+    try:
+        text.encode("utf-8")
+    except UnicodeEncodeError:
+        return False
+    return True
+
+
+def printable_path(text: str) -> str:
+    """`text` with each byte of a name that is not UTF-8 written as `\\xNN`, so that a
+    diagnostic or manifest can name it (`caf\\xe9.dae`)."""
+    if is_utf8(text):
+        return text
+    return text.encode("utf-8", "surrogateescape").decode("utf-8", "backslashreplace")
+
+
 def asset_root(given: Sequence[str | Path], root: str | Path | None = None) -> Path:
     """The asset root: `root` if given (it must be a folder), else the default (the cwd,
     or the inputs' common folder when they lie outside it). ValueError otherwise."""

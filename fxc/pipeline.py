@@ -11,6 +11,7 @@ from pathlib import Path
 
 from .diagnostics import make
 from .document import Loader
+from .inputs import printable_path
 from .model import Diagnostic, Effect, Origin, ResolvedDocument
 from .read import read_document, read_effect, read_library_images
 from .resolve import resolve_document
@@ -18,9 +19,10 @@ from .resolve import resolve_document
 
 def _display(path: Path, root: Path) -> str:
     try:
-        return path.resolve().relative_to(root).as_posix()
+        shown = path.resolve().relative_to(root).as_posix()
     except ValueError:
-        return path.as_posix()
+        shown = path.as_posix()
+    return printable_path(shown)  # a name that is not UTF-8 (FXC003) in outputs that are
 
 
 def internal_error(exc: BaseException, stage: str, file: str | None) -> Diagnostic:

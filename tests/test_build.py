@@ -93,6 +93,44 @@ def test_an_index_that_cannot_be_written_leaves_the_documents_reported(tree: Pat
     assert not result.ok and [n.code for n in result.notes] == ["FXC117"]
 
 
+def _strict_json(path: Path):
+    """The file as a strict JSON reader takes it: UTF-8, no lone surrogate in a string
+    (Python's json module lets `\\udce9` through; serde_json, Go's and others refuse it)."""
+    data = json.loads(path.read_bytes().decode("utf-8"))
+    json.dumps(data, ensure_ascii=False).encode("utf-8")  # raises on a lone surrogate
+    return data
+
+
+def test_a_file_name_that_is_not_utf8_is_refused_and_the_batch_goes_on(tree: Path,
+                                                                        capsys) -> None:
+    """A Latin-1 name (an old archive unpacked here) came into Python as a surrogate: the
+    first UTF-8 write of it raised, and fxc build and fxc compile stopped with one line (an
+    "internal error" for compile), fxc lint wrote no report. Now that document is FXC003,
+    named with its byte as \\xe9, and everything written is strict UTF-8 JSON; the
+    depfile names the file by its own bytes, which is what a build engine stats."""
+    bad = os.fsdecode(b"assets/caf\xe9.dae")
+    shutil.copy(tree / "assets" / "plain.dae", bad)
+    shown = "assets/caf\\xe9.dae"
+    assert main(["build", "assets", "-o", "out", "--no-cache"]) == 1
+    err = capsys.readouterr().err
+    assert f"{shown}: error FXC003: its file name is not UTF-8" in err
+    assert err.splitlines()[-1].startswith(f"fxc build: {len(ALL) + 1} document(s)")
+    index = _strict_json(tree / "out" / fxbuild.INDEX)["documents"]
+    assert {d["source"]: d["errors"] for d in index}[shown] == 1
+    assert all(d["errors"] == 0 for d in index if d["source"] != shown)
+    depfile_bytes = (tree / "out" / bad / "manifest.json.d").read_bytes()
+    assert os.fsencode(bad) in depfile_bytes.split()
+    assert main(["build", "assets", "-o", "out", "--no-cache"]) == 1  # up to date, said again
+    assert "(0 rebuilt" in capsys.readouterr().err.splitlines()[-1]
+    assert main(["compile", "assets", "-o", "o", "--depfile", "o.d", "--no-cache"]) == 1
+    assert f"{shown}: error FXC003" in capsys.readouterr().err
+    manifest = _strict_json(tree / "o" / "manifest.json")
+    assert shown in [d["source"] for d in manifest["documents"]]
+    assert main(["lint", "assets", "--no-cache", "--format", "sarif", "--output",
+                 "lint.sarif"]) == 1
+    assert _strict_json(tree / "lint.sarif")["runs"][0]["results"]
+
+
 def test_outdir_at_the_asset_root_is_refused(tree: Path, capsys) -> None:
     """`fxc build . -o .`: every tree would be where its document is (OUTDIR/<document>/);
     a usage error that says so, and not a byte of the sources touched. It was one line,

@@ -42,6 +42,7 @@ from typing import TYPE_CHECKING, NamedTuple
 from .. import __version__, cache, depfile, glslang, glslang_warm
 from ..diagnostics import make
 from ..diagnostics import strict as strict_diags
+from ..inputs import printable_path
 from ..model import Diagnostic, ResolvedDocument
 from ..real_paths import RealPaths
 
@@ -494,9 +495,11 @@ def _stage_runs() -> int:
 def _index(results: Sequence[DocumentResult]) -> bytes:
     """`index.json`, sorted keys, one document a line: json's C encoder per document (an
     indent= takes the pure-Python one, several times slower, after the last document is
-    built), and still a line each for a person or grep."""
+    built), and still a line each for a person or grep. Every path in it UTF-8 (a
+    document whose name is not is refused, FXC003: its tree's name shown as `\\xNN`), so
+    that a strict JSON reader takes it."""
     docs = ",\n".join(json.dumps(
-        {"source": r.source, "manifest": r.manifest, "status": r.status,
+        {"source": r.source, "manifest": printable_path(r.manifest), "status": r.status,
          "materials": r.materials, "programs": len(r.programs), "warnings": r.warnings,
          "errors": r.errors}, sort_keys=True) for r in results)
     head = json.dumps({"format": "fxc-build-index", "version": 1, "fxc": __version__},
