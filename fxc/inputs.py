@@ -75,7 +75,8 @@ def _documents_below(folder: Path) -> list[Path]:
 def is_utf8(text: str) -> bool:
     """Whether a path as Python has it names a file whose name is UTF-8: a name that is not
     (Latin-1 bytes from an old archive) comes as surrogates (PEP 383), which no UTF-8
-    output (a manifest, a depfile, a SARIF log, the terminal) can hold."""
+    output (a manifest, an index, a SARIF log) can hold. (A depfile, read by build
+    engines as bytes, names such a file by its own bytes.)"""
     try:
         text.encode("utf-8")
     except UnicodeEncodeError:

@@ -22,7 +22,7 @@ def _display(path: Path, root: Path) -> str:
         shown = path.resolve().relative_to(root).as_posix()
     except ValueError:
         shown = path.as_posix()
-    return printable_path(shown)  # a name that is not UTF-8 (FXC003) in outputs that are
+    return printable_path(shown)  # a name that is not UTF-8 (FXC003), as UTF-8 outputs hold it
 
 
 def internal_error(exc: BaseException, stage: str, file: str | None) -> Diagnostic:
