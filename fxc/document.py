@@ -310,6 +310,13 @@ _WHOLE_FILE = frozenset({"FXC002", "FXC006", "FXC011", "FXC015"})
 KEEP_DOCUMENTS = 16
 
 
+def _unquote_path(text: str) -> str:
+    """A file URI's path as the file system names it: percent-escapes are bytes, and bytes
+    that are not UTF-8 come back as the surrogates Python gives such a name (PEP 383),
+    not as U+FFFD, which names no file (`Loader._uri` writes them)."""
+    return unquote(text, errors="surrogateescape")
+
+
 class Loader:
     """Loads documents at most once each, refuses anything outside the asset root, and
     collects every diagnostic of loading and URI work in `diagnostics`, in order."""
@@ -348,12 +355,7 @@ class Loader:
 
     def load(self, path: str | Path) -> Document | None:
         """Load a .dae or .zae input (relative paths are taken from the cwd)."""
-        given = Path(path).as_posix()
-        if not is_utf8(given):
-            self._diag("error", "FXC003", "its file name is not UTF-8 (the bytes shown as "
-                       "\\xNN), which manifests and reports are written in; rename it "
-                       "to read it", printable_path(given))
-            return None
+        given = printable_path(Path(path).as_posix())  # as diagnostics name it
         try:
             absolute = os.path.join(os.getcwd(), os.fspath(path))
         except (OSError, TypeError, ValueError):
@@ -367,7 +369,12 @@ class Loader:
         if status != "ok" or loc is None:
             what = ("is a folder, not a .dae or .zae file" if os.path.isdir(absolute)
                     else "input file does not exist")
-            self._diag("error", "FXC003", what, display or given)
+            self._diag("error", "FXC003", what, printable_path(display) if display else given)
+            return None
+        if not is_utf8(display or ""):  # below the root (a folder above it may be anything)
+            self._diag("error", "FXC003", "its file name is not UTF-8 (the bytes shown as "
+                       "\\xNN), which manifests and reports are written in; rename it "
+                       "to read it", printable_path(display or ""))
             return None
         return self._load_loc(loc)
 
@@ -387,7 +394,9 @@ class Loader:
 
     def _uri(self, loc: _Loc) -> str:
         path = "/".join([loc.disk.as_posix(), *loc.members])
-        return "file://" + quote(path, safe="/")
+        # the file system's bytes, percent-encoded: a folder whose name is not UTF-8 (the
+        # project's, say) is a surrogate in Python, which quote() cannot encode as text
+        return "file://" + quote(os.fsencode(path), safe="/")
 
     def _inside(self, p: Path) -> bool:
         return p == self.root or p.is_relative_to(self.root)
@@ -541,7 +550,7 @@ class Loader:
             doc.diag("error", "FXC007", f"{uri!r} is not a local file; fxc reads files under "
                      "the asset root only", context)
             return _Target("refused")
-        netloc, path = parts.netloc, unquote(parts.path)
+        netloc, path = parts.netloc, _unquote_path(parts.path)
         if _DRIVE_NETLOC.match(netloc):
             netloc, path = "", f"/{netloc}{path}"
         if netloc and netloc.lower() != "localhost":
@@ -588,7 +597,7 @@ class Loader:
         name = posixpath.basename(path)
         if name in ("", ".", ".."):
             return None
-        folder = posixpath.dirname(unquote(urlsplit(doc._uri).path))
+        folder = posixpath.dirname(_unquote_path(urlsplit(doc._uri).path))
         for sub in _BY_NAME_FOLDERS:
             status, loc, display = self._locate(posixpath.join(folder, sub, name))
             if status == "ok" and loc is not None:
@@ -721,7 +730,7 @@ class Loader:
             self._diag("error", "FXC006", "manifest.xml has no <dae_root>", mdisplay)
             return None
         parts = urlsplit(urljoin(self._uri(loc) + "/", text.replace("\\", "/")))
-        status, target, _ = self._locate(unquote(parts.path)) if parts.scheme == "file" else (
+        status, target, _ = self._locate(_unquote_path(parts.path)) if parts.scheme == "file" else (
             "bad", None, None)
         if (status != "ok" or target is None or target.disk != loc.disk
                 or target.members[:len(loc.members)] != loc.members

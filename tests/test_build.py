@@ -131,6 +131,24 @@ def test_a_file_name_that_is_not_utf8_is_refused_and_the_batch_goes_on(tree: Pat
     assert _strict_json(tree / "lint.sarif")["runs"][0]["results"]
 
 
+def test_a_project_folder_whose_name_is_not_utf8_builds(tmp_path: Path, monkeypatch,
+                                                         capsys) -> None:
+    """The asset root inside a folder named in Latin-1 (a user's home on an old share):
+    every document was FXC090, an internal error, as its file URI was made from the
+    folder's name as text. Now only names below the root matter: the documents build,
+    their images are found, and what is written is strict UTF-8 JSON."""
+    project = tmp_path / os.fsdecode(b"proj\xe9")
+    make_tree(project / "assets")
+    monkeypatch.chdir(project)
+    for given in ("assets", str(project / "assets")):
+        assert main(["build", given, "-o", "out", "--no-cache"]) == 0, capsys.readouterr().err
+        assert " error " not in capsys.readouterr().err
+    for name in IMAGE_USERS:
+        manifest = _strict_json(project / "out" / "assets" / name / "manifest.json")
+        assert "textures/wood.png" in json.dumps(manifest)
+    _strict_json(project / "out" / fxbuild.INDEX)
+
+
 def test_outdir_at_the_asset_root_is_refused(tree: Path, capsys) -> None:
     """`fxc build . -o .`: every tree would be where its document is (OUTDIR/<document>/);
     a usage error that says so, and not a byte of the sources touched. It was one line,
