@@ -366,15 +366,15 @@ class Loader:
             self._diag("error", "FXC007", "input lies outside the asset root; refused "
                        "(name a wider --root to allow it)", given)
             return None
+        if status == "unnamed":  # below the root (a folder above it may be named anyhow)
+            self._diag("error", "FXC003", "its file name is not UTF-8 (the bytes shown as "
+                       "\\xNN), which manifests and reports are written in; rename it "
+                       "to read it", display)
+            return None
         if status != "ok" or loc is None:
             what = ("is a folder, not a .dae or .zae file" if os.path.isdir(absolute)
                     else "input file does not exist")
-            self._diag("error", "FXC003", what, printable_path(display) if display else given)
-            return None
-        if not is_utf8(display or ""):  # below the root (a folder above it may be anything)
-            self._diag("error", "FXC003", "its file name is not UTF-8 (the bytes shown as "
-                       "\\xNN), which manifests and reports are written in; rename it "
-                       "to read it", printable_path(display or ""))
+            self._diag("error", "FXC003", what, display or given)
             return None
         return self._load_loc(loc)
 
@@ -402,7 +402,8 @@ class Loader:
         return p == self.root or p.is_relative_to(self.root)
 
     def _locate(self, path: str) -> tuple[str, _Loc | None, str | None]:
-        """Resolve an absolute path to a location: ("ok"|"missing"|"refused"|"bad", loc, display).
+        """Resolve an absolute path to a location: ("ok"|"missing"|"refused"|"bad"|"unnamed",
+        loc, display); "unnamed": a name below the root that is not UTF-8 (display: `\\xNN`).
 
         Only paths already proven inside the root are stat'ed; archives on the way are
         walked into (an archive is a folder in URI space).
@@ -414,6 +415,8 @@ class Loader:
         if not self._inside(resolved):
             return "refused", None, None
         display = resolved.relative_to(self.root).as_posix()
+        if not is_utf8(display):  # below the root, a name no UTF-8 output can hold
+            return "unnamed", None, printable_path(display)
         cur = resolved
         while True:
             try:
@@ -572,6 +575,10 @@ class Loader:
             doc.diag("error", "FXC007", f"{uri!r} leaves the asset root; refused", context)
         elif status == "bad":
             doc.diag("warning", "FXC009", f"{uri!r} is not a usable path", context)
+        elif status == "unnamed":  # found, but no manifest could name it
+            doc.diag("warning", "FXC009", f"{uri!r} names {display}, whose name is not UTF-8 "
+                     "(the bytes shown as \\xNN); rename it to use it", context)
+            status = "bad"
         return _Target(status, loc, display, fragment)
 
     def _foreign(self, doc: Document, uri: str, display: str, what: str, fragment: str,

@@ -111,11 +111,21 @@ def test_a_file_name_that_is_not_utf8_is_refused_and_the_batch_goes_on(tree: Pat
     bad = os.fsdecode(b"assets/caf\xe9.dae")
     shutil.copy(tree / "assets" / "plain.dae", bad)
     shown = "assets/caf\\xe9.dae"
+    # and an image of such a name, named in its document by its percent-escaped bytes
+    shutil.copy(tree / "assets" / "textures" / "wood.png",
+                os.fsdecode(b"assets/textures/caf\xe9.png"))
+    wood = (tree / "assets" / "wood1.dae").read_text()
+    assert "textures/wood.png" in wood
+    (tree / "assets" / "wood3.dae").write_text(wood.replace("textures/wood.png",
+                                                            "textures/caf%E9.png"))
     assert main(["build", "assets", "-o", "out", "--no-cache"]) == 1
     err = capsys.readouterr().err
     assert f"{shown}: error FXC003: its file name is not UTF-8" in err
-    assert err.splitlines()[-1].startswith(f"fxc build: {len(ALL) + 1} document(s)")
+    assert ("warning FXC009: 'textures/caf%E9.png' names assets/textures/caf\\xe9.png, whose "
+            "name is not UTF-8") in err
+    assert err.splitlines()[-1].startswith(f"fxc build: {len(ALL) + 2} document(s)")
     index = _strict_json(tree / "out" / fxbuild.INDEX)["documents"]
+    _strict_json(tree / "out" / "assets" / "wood3.dae" / "manifest.json")
     assert {d["source"]: d["errors"] for d in index}[shown] == 1
     assert all(d["errors"] == 0 for d in index if d["source"] != shown)
     depfile_bytes = (tree / "out" / bad / "manifest.json.d").read_bytes()
