@@ -128,7 +128,7 @@ def test_a_file_name_that_is_not_utf8_is_refused_and_the_batch_goes_on(tree: Pat
     _strict_json(tree / "out" / "assets" / "wood3.dae" / "manifest.json")
     assert {d["source"]: d["errors"] for d in index}[shown] == 1
     assert all(d["errors"] == 0 for d in index if d["source"] != shown)
-    depfile_bytes = (tree / "out" / bad / "manifest.json.d").read_bytes()
+    depfile_bytes = (tree / "out" / shown / "manifest.json.d").read_bytes()  # its tree
     assert os.fsencode(bad) in depfile_bytes.split()
     assert main(["build", "assets", "-o", "out", "--no-cache"]) == 1  # up to date, said again
     assert "(0 rebuilt" in capsys.readouterr().err.splitlines()[-1]

@@ -312,10 +312,13 @@ def _from_state(state: dict, rel: str) -> DocumentResult:
 
 def _rel(real: str, path: Path, inside: str) -> str:
     """Where a document's tree goes in OUTDIR (`real`: its path with links resolved;
-    `inside`: the asset root's, ending in /)."""
+    `inside`: the asset root's, ending in /). A name that is not UTF-8 (refused, FXC003)
+    as `\\xNN`: the tree, the index and the depfile's target then name one folder, which
+    a strict JSON reader takes."""
     if real.startswith(inside):
-        return real[len(inside):]
-    return "_outside/" + Path(path).name  # compile reports FXC007; its output has a home
+        return printable_path(real[len(inside):])
+    # compile reports FXC007; its output has a home
+    return "_outside/" + printable_path(Path(path).name)
 
 
 # --------------------------------------------------------------------------- the build
@@ -495,11 +498,9 @@ def _stage_runs() -> int:
 def _index(results: Sequence[DocumentResult]) -> bytes:
     """`index.json`, sorted keys, one document a line: json's C encoder per document (an
     indent= takes the pure-Python one, several times slower, after the last document is
-    built), and still a line each for a person or grep. Every path in it UTF-8 (a
-    document whose name is not is refused, FXC003: its tree's name shown as `\\xNN`), so
-    that a strict JSON reader takes it."""
+    built), and still a line each for a person or grep."""
     docs = ",\n".join(json.dumps(
-        {"source": r.source, "manifest": printable_path(r.manifest), "status": r.status,
+        {"source": r.source, "manifest": r.manifest, "status": r.status,
          "materials": r.materials, "programs": len(r.programs), "warnings": r.warnings,
          "errors": r.errors}, sort_keys=True) for r in results)
     head = json.dumps({"format": "fxc-build-index", "version": 1, "fxc": __version__},
