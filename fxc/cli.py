@@ -100,6 +100,7 @@ def cmd_compile(args: argparse.Namespace) -> int:
         _, diags = compile_materials(items(), Path(args.output), targets,
                                      keep_documents=False)
     manifest = Path(args.output) / "manifest.json"
+    # a manifest fxc.compile could not write is FXC117 at its path; an old one is left there
     written = not any(d.code == "FXC117" and d.file == str(manifest) for d in diags)
     if args.depfile:  # fxc/depfile.py: for Ninja's deps = gcc, Make, Bazel
         from . import depfile

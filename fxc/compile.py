@@ -20,7 +20,7 @@ from pathlib import Path
 
 from . import __version__, glslang
 from .atomic import link_atomic, remove_stale, write_atomic
-from .diagnostics import make
+from .diagnostics import make, not_written
 from .generate import MaterialBinding, ProgramVariant, generate_parts
 from .manifest import TABLES, ProgramTable, program_files
 from .manifest_stream import EncodedTables, ManifestStream
@@ -36,10 +36,6 @@ def manifest_bytes(manifest: dict) -> bytes:
     at a library's scale, still deterministic (`python3 -m json.tool` shows it indented)."""
     return (json.dumps(manifest, sort_keys=True, separators=(",", ":"), ensure_ascii=False)
             + "\n").encode()
-
-
-def _not_written(rel: str, exc: OSError) -> Diagnostic:
-    return make("error", "FXC117", f"could not write {rel}: {exc.strerror}", file=rel)
 
 
 class _Writer:
@@ -64,7 +60,7 @@ class _Writer:
         try:
             write_atomic(self.outdir / rel, data)
         except OSError as exc:
-            diags.append(_not_written(rel, exc))
+            diags.append(not_written(rel, exc))
 
     def place(self, folder: Path, rels: Iterable[str], diags: list[Diagnostic]) -> None:
         """Put the files `rels` (made in this run) into a document's `folder`."""
@@ -86,7 +82,7 @@ class _Writer:
                     self.placed[rel] = path
                     del self.blobs[rel]  # a build holds each file only until it is written
             except OSError as exc:
-                diags.append(_not_written(rel, exc))
+                diags.append(not_written(rel, exc))
 
 
     def stage(self, text: str, stage: str, target: Target, prog: ProgramVariant
@@ -450,7 +446,7 @@ def _finish(stream: ManifestStream, manifest: dict, diags: list[Diagnostic],
         stream.finish({k: v for k, v in manifest.items() if k not in skip}, encoded)
     except OSError as exc:
         stream.abort()
-        diags.append(manifest_not_written(stream.path, exc))
+        diags.append(not_written(stream.path, exc, "the manifest"))  # see fxc.cli.cmd_compile
 
 
 def _open_stream(outdir: Path | None, diags: list[Diagnostic], new: bool = False
@@ -463,16 +459,8 @@ def _open_stream(outdir: Path | None, diags: list[Diagnostic], new: bool = False
     try:
         return ManifestStream(outdir / "manifest.json")
     except OSError as exc:
-        diags.append(manifest_not_written(outdir / "manifest.json", exc))
+        diags.append(not_written(outdir / "manifest.json", exc, "the manifest"))
         return None
-
-
-def manifest_not_written(path: Path, exc: OSError) -> Diagnostic:
-    """FXC117 at the manifest's path: the one diagnostic that says the manifest is not
-    there (an old one, if any, is left as it was), which `fxc compile` asks for (it then
-    neither touches the file for a build engine nor names it as written)."""
-    return make("error", "FXC117", f"could not write the manifest: {exc.strerror or exc}",
-                file=str(path))
 
 
 class _Document:

@@ -167,7 +167,6 @@ def touch(target: Path) -> None:
 
 def problem(path: str | Path, exc: Exception):
     """The error diagnostic for a depfile that could not be written (FXC117)."""
-    from .diagnostics import make
+    from .diagnostics import not_written
 
-    why = exc.strerror if isinstance(exc, OSError) and exc.strerror else str(exc)
-    return make("error", "FXC117", f"could not write the depfile: {why}", file=str(path))
+    return not_written(path, exc, "the depfile")

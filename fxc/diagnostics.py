@@ -10,6 +10,7 @@ profile_GLES2: fxc.programmable).
 
 from __future__ import annotations
 
+import os
 import re
 from collections.abc import Iterable
 from dataclasses import replace
@@ -150,6 +151,15 @@ def make(
 
 
 _CONTROL = re.compile(r"[\x00-\x08\x0b-\x1f\x7f-\x9f]")
+
+
+def not_written(file: str | os.PathLike, exc: Exception, what: str | None = None
+                ) -> Diagnostic:
+    """FXC117 at the output `file` that could not be written (`what`: how the message
+    names it, the file itself by default): every writer's one shape (a shader, the
+    manifest, a depfile, a build's state and index)."""
+    why = exc.strerror if isinstance(exc, OSError) and exc.strerror else str(exc)
+    return make("error", "FXC117", f"could not write {what or file}: {why}", file=str(file))
 
 
 def printable(text: str) -> str:

@@ -40,7 +40,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, NamedTuple
 
 from .. import __version__, cache, depfile, glslang, glslang_warm
-from ..diagnostics import make
+from ..diagnostics import make, not_written
 from ..diagnostics import strict as strict_diags
 from ..inputs import printable_path
 from ..model import Diagnostic, ResolvedDocument
@@ -299,8 +299,7 @@ def _record(p: _Pending, out: DocumentOutput, config: dict, outdir_run: str
                      .encode() + b"\n")
     except OSError as exc:  # a full disk, say: this document's problem, not the batch's
         # (without a state the next build takes it up again)
-        mine.append(make("error", "FXC117", f"could not write the build state: "
-                         f"{exc.strerror or exc}", file=str(folder / STATE)))
+        mine.append(not_written(folder / STATE, exc, "the build state"))
         result = replace(result, diagnostics=tuple(mine))
     return result, notes
 
@@ -397,8 +396,7 @@ def build(inputs: Sequence[Path], outdir: Path, root: Path,
     try:
         write_atomic(outdir / INDEX, _index(results_list))
     except OSError as exc:  # a full disk: the documents' own diagnostics still reach the user
-        index = (make("error", "FXC117", f"could not write the build index: "
-                      f"{exc.strerror or exc}", file=str(outdir / INDEX)),)
+        index = (not_written(outdir / INDEX, exc, "the build index"),)
     finally:
         for process in exiting:
             process.join()
