@@ -18,6 +18,7 @@ from __future__ import annotations
 import json
 import os
 import random
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -103,7 +104,10 @@ def test_short_coverage_guided_run(tmp_path: Path, pool) -> None:
         env=env)
     out = proc.stdout + proc.stderr
     assert proc.returncode == 0, out[-6000:]
-    assert "Done 200 runs" in out and " cov: " in out, out[-3000:]
+    # libFuzzer stops at the first check past -runs: a mutation batch may overshoot it
+    # (225 once, under strace); fewer would mean the run was cut short
+    done = re.search(r"Done (\d+) runs", out)
+    assert done and int(done.group(1)) >= 200 and " cov: " in out, out[-3000:]
     assert not list(tmp_path.glob("crash-*"))
 
 
