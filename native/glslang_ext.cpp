@@ -22,13 +22,17 @@
 // and guards its shared built-in symbol tables with a global lock, so calls from several
 // threads run in parallel.
 //
-// glslang recurses once per level of the syntax tree (about 300 bytes of stack per level;
+// glslang recurses once per level of the syntax tree (about 230 bytes of stack per level;
 // `x+x+...+x` is one level per term), so a long expression that makes glslangValidator
 // die of a stack overflow in its 8 MiB main thread would take fxc's whole process down
-// with it here. Each compile therefore runs on a thread of its own with a 512 MiB stack
-// (reserved, touched only as deep as the tree goes): fxc.glslang sends texts over
-// NATIVE_MAX_TEXT characters to the CLI, and below that size a tree cannot be deep
-// enough to overflow it.
+// with it here. A compile therefore runs where its texts cannot overflow the stack
+// (`run_on_big_stack`): on the calling thread when what is left of that thread's stack
+// is ample for texts of their size, as for every text fxc generates; else on a thread
+// of its own with a 512 MiB stack (reserved, touched only as deep as the tree goes):
+// fxc.glslang sends texts over NATIVE_MAX_TEXT characters to the CLI, and below that size
+// a tree cannot be deep enough to overflow it. (A thread for every compile cost 0.2 ms of
+// a 1-1.5 ms compile, and one kept for the next compile as much: the hand-over itself,
+// a sleeping thread woken on another core with none of the compile's data in its caches.)
 
 #define PY_SSIZE_T_CLEAN
 #include <Python.h>
@@ -211,14 +215,52 @@ void* run_job(void* arg) {
     return nullptr;
 }
 
-// compile_units on a thread with a kStackBytes stack (see the top of this file).
+// Stack a compile may use per character of its texts: 113 bytes measured for the deepest
+// text glslang 12 takes (a chain of binary operators, `x+x+...`: one level per two
+// characters, 227 bytes a level), doubled; and what a compile needs besides.
+constexpr size_t kStackPerChar = 256;
+constexpr size_t kStackBase = size_t(1) << 20;
+
+// What is left of this thread's stack below here; 0 when it cannot be told. The bounds
+// are asked once per thread (for the main thread glibc reads /proc/self/maps for them).
+size_t stack_left() {
+    thread_local char* low = nullptr;
+    thread_local bool asked = false;
+    if (!asked) {
+        asked = true;
+        pthread_attr_t attr;
+        if (pthread_getattr_np(pthread_self(), &attr) == 0) {
+            void* addr = nullptr;
+            size_t size = 0;
+            if (pthread_attr_getstack(&attr, &addr, &size) == 0) low = static_cast<char*>(addr);
+            pthread_attr_destroy(&attr);
+        }
+    }
+    char here;
+    return low != nullptr && &here > low ? size_t(&here - low) : 0;
+}
+
+void* run_job_on_thread(void* arg) {
+    run_job(static_cast<Job*>(arg));
+    return nullptr;
+}
+
+// compile_units where its stack cannot run out (see the top of this file): on the calling
+// thread when what is left of its stack is enough for the texts, as for any text fxc
+// generates (at most a few KiB); else on a thread with a kStackBytes stack.
 void run_on_big_stack(Job* job) {
+    size_t chars = 0;
+    for (const Unit& u : *job->units) chars += u.text.size();
+    if (kStackBase + chars * kStackPerChar < stack_left()) {
+        run_job(job);
+        return;
+    }
     pthread_attr_t attr;
     pthread_t thread;
     bool started = false;
     if (pthread_attr_init(&attr) == 0) {
         started = pthread_attr_setstacksize(&attr, kStackBytes) == 0 &&
-                  pthread_create(&thread, &attr, run_job, job) == 0;
+                  pthread_create(&thread, &attr, run_job_on_thread, job) == 0;
         pthread_attr_destroy(&attr);
     }
     if (started)

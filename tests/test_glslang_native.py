@@ -290,6 +290,30 @@ def test_deep_expressions_do_not_crash_the_process(use) -> None:
     assert "exited with status" in diags[0].message
 
 
+def test_a_compile_on_a_small_stack_moves_to_a_big_one(use) -> None:
+    """The extension compiles on the calling thread when what is left of its stack is
+    ample for the text, else on a 512 MiB thread of its own: a Python thread with a 256 KiB
+    stack takes a 3 000-level expression (about 0.7 MiB of glslang's stack) and a short
+    shader alike. Run in a child process: a compile that stayed on the small stack
+    crashes it, which this test then reports."""
+    use("native")
+    script = (
+        "import threading\n"
+        "from fxc import glslang\n"
+        f"deep = {_chain(3_000)!r}\n"
+        "short = '#version 330 core\\nout vec4 c;\\nvoid main() { c = vec4(1.0); }\\n'\n"
+        "out = []\n"
+        "threading.stack_size(256 << 10)\n"
+        "t = threading.Thread(target=lambda: out.extend(\n"
+        "    glslang.check_glsl(s, 'fragment', 'glsl')[0] for s in (deep, short)))\n"
+        "t.start(); t.join()\n"
+        "print(out)\n")
+    proc = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True,
+                          env={**os.environ, glslang.ENV_BACKEND: "native"})
+    assert proc.returncode == 0, (proc.returncode, proc.stderr[-2000:])
+    assert proc.stdout.strip() == "[True, True]", proc.stdout
+
+
 def test_native_reads_no_include_files(use) -> None:
     """glslangValidator resolves `#include` against its working folder (a private temporary
     one, so `../../etc/...` leaves it); the extension refuses every include."""
