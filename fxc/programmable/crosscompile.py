@@ -9,7 +9,7 @@ only gets one layout for both stages when both are linked in the same glslang ca
 which fxc's per-stage, per-text compile cache does not do. Instead fxc rewrites the text
 itself, so every number is chosen once per pass and written into both stages:
 
-- version line: the target's (`#version 330 core`, `#version 450`; a higher user version
+- version line: the target's (`#version 330 core`, `#version 440`; a higher user version
   is kept for Vulkan, refused for glsl), the user's `#extension`s after it;
 - `attribute`/`varying` become `in`/`out`; vertex inputs get explicit locations (fxc's
   interface: fx_position 0, fx_normal 1, fx_texcoordN 2+N, other semantics by

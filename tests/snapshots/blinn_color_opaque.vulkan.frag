@@ -1,4 +1,4 @@
-#version 450
+#version 440
 
 const int FX_MAX_LIGHTS = 8;
 

@@ -1,4 +1,4 @@
-#version 450
+#version 440
 
 layout(std140, set = 0, binding = 0) uniform FxTransforms {
     mat4 fx_world_view;

@@ -1,4 +1,4 @@
-#version 450
+#version 440
 
 layout(std140, set = 1, binding = 0) uniform FxMaterial {
     vec4 fx_emission;

@@ -1,12 +1,12 @@
-#version 450
+#version 440
 #line 3 0
-layout(std140, set = 1, binding = 0) uniform FxParams { mat4 u_mvp; vec4 u_tint; float u_time; };
+layout(std140, set = 1, binding = 0) uniform FxParams { mat4 u_mvp; vec4 u_tint; };
 #line 34 1
 
 layout(location = 0) in vec4 a_position;
 layout(location = 2) in vec2 a_uv;
 
-layout(location = 0) out vec2 v_uv;
+vec2 v_uv;
 void main()
 {
     v_uv = a_uv;

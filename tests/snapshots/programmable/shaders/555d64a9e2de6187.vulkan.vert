@@ -1,4 +1,4 @@
-#version 450
+#version 440
 #line 3 0
 layout(location = 0) in vec3 fx_position;
 layout(location = 1) in vec3 fx_normal;

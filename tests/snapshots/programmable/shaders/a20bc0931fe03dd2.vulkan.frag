@@ -1,4 +1,4 @@
-#version 450
+#version 440
 #line 3 0
 layout(std140, set = 1, binding = 0) uniform FxParams { mat4 mvp; vec3 baseColor; };
 #line 187 1
