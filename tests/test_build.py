@@ -317,6 +317,20 @@ def test_fxc_version_or_targets_change_rebuilds_all(tree: Path, capsys, monkeypa
     assert f"{len(ALL)} rebuilt" in rebuilt(capsys)
 
 
+def test_code_id_hashes_code_and_data_files_in_path_order(tmp_path: Path) -> None:
+    """The files fxc's code id hashes below each of its folders: all but bytecode and
+    native modules, in the order Path sorts them, by parts ("a/z.py" before "a-b.txt",
+    which the paths' text puts first), as the id was made before it walked with os.walk
+    (the same order, the same id)."""
+    for rel in ("a/z.py", "a-b.txt", "a/__pycache__/z.cpython-311.pyc", "m.so", "t/x.j2"):
+        (tmp_path / rel).parent.mkdir(parents=True, exist_ok=True)
+        (tmp_path / rel).write_text(rel)
+    found = fxbuild._code_files(str(tmp_path))
+    assert [parts for parts, _path in found] == [("a", "z.py"), ("a-b.txt",), ("t", "x.j2")]
+    assert found[0][1] == str(tmp_path / "a" / "z.py")
+    assert sorted(Path(p) for _parts, p in found) == [Path(p) for _parts, p in found]
+
+
 def test_errors_are_reported_again_when_up_to_date(tree: Path, capsys) -> None:
     (tree / "assets" / "broken.dae").write_text("<COLLADA")
     assert run_build() == 1

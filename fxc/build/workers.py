@@ -256,10 +256,12 @@ class _Pool:
 
     def __init__(self, stale: list[Stale], n: int, job: _Job, finished: Finished) -> None:
         self.ctx = multiprocessing.get_context("fork")
-        # imported once here, not once per worker (Jinja2, the generator, the readers,
-        # the hand-written path: 0.1-0.2 s each worker would spend before its first
-        # document), while a warm-up the build started runs
-        from .. import compile, pipeline, programmable  # noqa: F401
+        # imported once here, not once per worker (Jinja2, the generator, the readers:
+        # 0.1-0.2 s each worker would spend before its first document), while a warm-up
+        # the build started runs. Not the hand-written path (fxc.programmable, 6 ms): the
+        # workers fork when this is done, and most documents have no profile_GLSL; a
+        # worker given one imports it then
+        from .. import compile, pipeline  # noqa: F401
         try:  # and what _die_with_parent calls prctl with
             import ctypes  # noqa: F401
         except ImportError:
