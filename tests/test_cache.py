@@ -179,7 +179,7 @@ def test_a_killed_writers_temporary_is_removed_by_the_next_store(
     assert not cache.entry_path(cdir, "ab" + "0" * 62).exists()
     running = temps / f".{'cd' + '2' * 62}.{os.getpid()}.0a1b2c3d0.tmp"
     running.write_bytes(b"half")
-    monkeypatch.setattr(cache, "_swept", set(), raising=False)  # a new process
+    monkeypatch.setattr(cache, "_swept", set())  # a new process
     with cache.using(cdir):
         cache.write_entry("ef" + "1" * 62, {"value": 2})  # another entry folder
         assert cache.read_entry("ef" + "1" * 62) == {"value": 2}
