@@ -15,7 +15,6 @@ import json
 import os
 from collections.abc import Callable, Iterable, Iterator
 from dataclasses import dataclass
-from itertools import count
 from pathlib import Path
 
 from . import __version__, glslang
@@ -299,16 +298,28 @@ def _generate_one(tm: ResolvedMaterial, t: Target, source: str
 GROUP_MATERIALS = 2000
 
 Slice = tuple[int, Item, int, int]  # document index, item, materials [lo, hi)
+#: Among the items: the group so far is compiled before the next item is read (a build
+#: worker's end of each share the parent gave it, `fxc.build.workers._Feed`).
+GROUP_END = None
 
 
-def _groups(items: Iterable[Item], per_group: int | None = None) -> Iterator[list[Slice]]:
-    """Slices of documents, about `per_group` (GROUP_MATERIALS) materials a group; a large
-    document is cut into several, a document without materials is a slice of its own and
-    counts as one (so a group of empty documents is bounded too)."""
+def _groups(items: Iterable[Item | None], per_group: int | None = None
+            ) -> Iterator[list[Slice]]:
+    """Slices of documents, about `per_group` (GROUP_MATERIALS) materials a group, or fewer
+    where the items say GROUP_END; a large document is cut into several, a document
+    without materials is a slice of its own and counts as one (so a group of empty
+    documents is bounded too)."""
     limit = per_group or GROUP_MATERIALS
     group: list[Slice] = []
     size = 0
-    for i, item in zip(count(), items):
+    i = -1
+    for item in items:
+        if item is GROUP_END:
+            if group:
+                yield group
+                group, size = [], 0
+            continue
+        i += 1
         n = len(item[2])
         lo = 0
         while True:
@@ -338,7 +349,7 @@ def _start(targets: list[str], writer: _Writer, owners) -> tuple[_Compilation, d
     return _Compilation(resolved, writer, owners), head, all_diags
 
 
-def _documents(run: _Compilation, items: Iterable[Item],
+def _documents(run: _Compilation, items: Iterable[Item | None],
                opened: Callable[[int, Item], _Document], per_group: int | None = None
                ) -> Iterator[_Document]:
     """Every document compiled, group by group, each yielded when its last slice is done."""
@@ -407,7 +418,7 @@ class DocumentOutput:
     new_folder: bool = False  # `folder` was made by this run: no earlier files in it
 
 
-def compile_each(items: Iterable[Item], folder_of: Callable[[int, str], Path],
+def compile_each(items: Iterable[Item | None], folder_of: Callable[[int, str], Path],
                  targets: list[str], on_document: Callable[[DocumentOutput], None],
                  per_group: int | None = None) -> list[Diagnostic]:
     """Compile each document into a folder of its own, `folder_of(index, source)`: exactly
@@ -415,8 +426,9 @@ def compile_each(items: Iterable[Item], folder_of: Callable[[int, str], Path],
     all of them (each distinct text generated, compiled and checked once, written once
     and hard-linked into the other folders that need it). `on_document` is called as each
     is done; returns the diagnostics about the run rather than a document (FXC106...).
-    `per_group`: materials read before they are generated (default GROUP_MATERIALS); a
-    build worker reads 1, so that it asks for documents only as it needs them."""
+    `per_group`: materials read before they are generated (default GROUP_MATERIALS);
+    `items` may say GROUP_END where a group ends sooner (a build worker's, after each share
+    of documents, so that it asks for documents only as it needs them)."""
     writer = _Writer(None, per_document=True)
     run, head, notes = _start(targets, writer, None)
     run_errors = [d for d in notes if d.severity == "error"]  # FXC116: each document's too

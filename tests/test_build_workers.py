@@ -145,7 +145,7 @@ def test_a_bug_in_a_worker_is_fxc090_for_its_document(tree: Path, capsys, monkey
     def buggy(items, folder_of, targets, on_document, **options):
         def watched():
             for item in items:
-                if item[0].endswith("copy1.dae"):
+                if item is not fxc.compile.GROUP_END and item[0].endswith("copy1.dae"):
                     raise RuntimeError("a bug")
                 yield item
         return real(watched(), folder_of, targets, on_document, **options)
@@ -274,11 +274,15 @@ def _running(pid: int) -> bool:
         return False
 
 
-def test_a_worker_that_died_after_asking_ahead(tmp_path: Path, monkeypatch) -> None:
+@pytest.mark.parametrize("shares_held", ["one document each", "two in one"])
+def test_a_worker_that_died_after_asking_ahead(tmp_path: Path, monkeypatch,
+                                               shares_held: str) -> None:
     """A worker asks for its next share ahead, then dies before the parent answers: the
     answer meets a closed pipe (EPIPE), which is the worker's death as at its EOF (the
     document it was on FXC090, the rest to another worker), not the build's error (it
-    was `fxc build: error: out: Broken pipe`, one run in ~40 of the death test)."""
+    was `fxc build: error: out: Broken pipe`, one run in ~40 of the death test). A share
+    of several documents is compiled as one group: which of them it died on is not
+    known, so none is blamed yet, and each is given out again alone, before the rest."""
     import multiprocessing
     import selectors
 
@@ -298,13 +302,20 @@ def test_a_worker_that_died_after_asking_ahead(tmp_path: Path, monkeypatch) -> N
     pool.finished = lambda k, res: results.__setitem__(k, res)
     pool.totals = workers.Totals()
     pool.selector = selectors.PollSelector()
-    w = workers._Worker(proc, mine, 0, sent=list(given[:2]))
+    held = [[given[0]], [given[1]]] if shares_held == "one document each" else [given[:2]]
+    w = workers._Worker(proc, mine, 0, sent=held)
     pool.live = [w]
     pool.selector.register(mine, selectors.EVENT_READ, w)
     started: list[int] = []
     monkeypatch.setattr(pool, "_start", lambda: started.append(1), raising=False)
     pool._take(w)  # reads "next", answers it: EPIPE
     assert pool.live == [] and started == [1]  # it left; another starts for the rest
+    if shares_held == "two in one":
+        assert results == {}
+        assert [s.k for s in pool.todo.suspects] == [0, 1]
+        assert [pool.todo.take(0, 1), pool.todo.take(0, 1)] == [[given[0]], [given[1]]]
+        assert [s.k for s in pool.todo.ranges[0]] == [2, 3]
+        return
     (lost,) = results.values()
     assert list(results) == [0] and "FXC090" in str(lost.diagnostics[0].code)
     assert [s.k for s in pool.todo.ranges[0]] == [1, 2, 3]  # what it held after that, first
@@ -342,3 +353,76 @@ def test_workers_that_cannot_run(tree: Path, capsys, monkeypatch, how: str) -> N
     assert _files(tree / "two") == _files(tree / "one")
     # the two -j asked for, none after (the first refused: no second try)
     assert len(starts) == (1 if how == "fork refused" else 2)
+
+
+@pytest.fixture
+def many(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> Path:
+    """Enough documents that the shares hold several each (a share is a quarter of a
+    worker's part of what is left, at most MAX_CHUNK), so each is compiled as a group."""
+    make_tree(tmp_path / "assets")
+    for n in range(24):
+        shutil.copy(tmp_path / "assets" / ALL[n % len(ALL)], tmp_path / "assets" / f"copy{n}.dae")
+    monkeypatch.chdir(tmp_path)
+    monkeypatch.setattr(workers, "MIN_DOCUMENTS", 1)
+    monkeypatch.setattr(shares, "MAX_CHUNK", 4)
+    return tmp_path
+
+
+def _shares_given(monkeypatch) -> list[list[str]]:
+    """The shares the parent hands out, as document names, in the order it does."""
+    given: list[list[str]] = []
+    take = shares.Shares.take
+
+    def noted(self, slot, n):
+        chunk = take(self, slot, n)
+        if chunk:
+            given.append([s.path.name for s in chunk])
+        return chunk
+
+    monkeypatch.setattr(shares.Shares, "take", noted)
+    return given
+
+
+def test_shares_of_several_documents_build_what_one_process_does(many: Path, capsys,
+                                                                  monkeypatch) -> None:
+    given = _shares_given(monkeypatch)
+    rc1, err1 = _build("one", 1, capsys)
+    rc2, err2 = _build("two", 2, capsys)
+    assert max(len(g) for g in given) > 1  # groups of several documents were compiled
+    assert (rc1, err1) == (rc2, err2) and _files(many / "one") == _files(many / "two")
+
+
+@pytest.mark.parametrize("how", ["killed", "raises"])
+def test_a_document_that_kills_its_share_costs_itself_only(many: Path, capsys, monkeypatch,
+                                                           how: str) -> None:
+    """A worker compiles a share of documents as one group: it reads them all before it
+    writes any, so when it dies (or its compile raises) reading the third, the first two
+    are not finished either, and which one did it is not known. Only that one gets
+    FXC090: the share's unfinished documents are built again one share each."""
+    import fxc.pipeline
+
+    given = _shares_given(monkeypatch)
+    real = fxc.pipeline.resolve_file
+    victim: list[str] = []
+
+    def reading(loader, path, *args, **kwargs):
+        if path.name == victim[0]:
+            if how == "killed":
+                os.kill(os.getpid(), signal.SIGKILL)
+            raise RuntimeError("a bug")
+        return real(loader, path, *args, **kwargs)
+
+    _build("probe", 2, capsys)  # where the shares fall: the victim is third in one
+    victim.append(next(g[2] for g in given if len(g) > 2))
+    assert victim[0].startswith("copy")
+    given.clear()
+    monkeypatch.setattr(fxc.pipeline, "resolve_file", reading)
+    rc, err = _build("out", 2, capsys)
+    assert rc == 1 and "Traceback" not in err
+    index = json.loads((many / "out" / "index.json").read_bytes())
+    assert len(index["documents"]) == 29
+    failed = {d["source"] for d in index["documents"] if d["status"] == "errors"}
+    assert failed == {f"assets/{victim[0]}"}
+    assert err.count("FXC090") == 1
+    assert ("stopped by signal 9" if how == "killed" else "raised RuntimeError: a bug") in err
+    assert [victim[0]] in given  # it was built again alone, and did it again

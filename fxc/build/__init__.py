@@ -252,15 +252,22 @@ class _Pending:
     doc: ResolvedDocument
 
 
-def _read_stale(stale: Iterable[Stale], root: Path, pending: dict[int, _Pending],
+def _read_stale(stale: Iterable[Stale | None], root: Path, pending: dict[int, _Pending],
                 real_paths: RealPaths):
-    """The stale documents as compile items, each read when the compile asks for it
-    (`root`: the asset root, links resolved; `real_paths`: the scan's, which knows the
-    documents' folders already, and the images beside them are in the same ones)."""
+    """The stale documents as compile items, each read when the compile asks for it, and
+    GROUP_END passed on where `stale` has it (`root`: the asset root, links resolved;
+    `real_paths`: the scan's, which knows the documents' folders already, and the images
+    beside them are in the same ones)."""
+    from ..compile import GROUP_END
     from ..document import Loader
     from ..pipeline import resolve_file
 
-    for n, s in enumerate(stale):
+    n = -1  # the compile's index of the document: GROUP_END is not one
+    for s in stale:
+        if s is GROUP_END:  # passed on: the compile's group ends there (a worker's share)
+            yield GROUP_END
+            continue
+        n += 1
         taken = time.time_ns()
         # one per document: what it found is this document's deps
         loader = Loader(root, root_is_real=True, digests=True, realpath=real_paths.real)

@@ -42,15 +42,18 @@ class Shares:
         slots = max(1, slots)
         cut = [len(ordered) * i // slots for i in range(slots + 1)]
         self.ranges = [deque(ordered[a:b]) for a, b in zip(cut, cut[1:])]
+        self.suspects: deque[Stale] = deque()  # each a share of its own (`alone`)
 
     def __len__(self) -> int:
-        return sum(len(r) for r in self.ranges)
+        return sum(len(r) for r in self.ranges) + len(self.suspects)
 
     def take(self, slot: int, workers: int) -> list[Stale] | None:
         """The next chunk for the worker in `slot`: a share of what is left that shrinks
         as the build nears its end (at most MAX_CHUNK, a quarter of each of the
         `workers`' share of the rest), so the workers finish together instead of one
         waiting on another's last chunk; None when nothing is left."""
+        if self.suspects:
+            return [self.suspects.popleft()]
         left = len(self)
         if not left:
             return None
@@ -66,6 +69,11 @@ class Shares:
         """Documents a worker was given and did not build: first in its slot's range."""
         self.ranges[slot % len(self.ranges)].extendleft(reversed(docs))
 
+    def alone(self, docs: list[Stale]) -> None:
+        """The documents of a share a worker died or raised in: given out before the
+        others, each as a share of its own."""
+        self.suspects.extend(docs)
+
     def left(self) -> list[Stale]:
         """What is left, in input order."""
-        return sorted((s for r in self.ranges for s in r), key=lambda s: s.k)
+        return sorted((s for r in [*self.ranges, self.suspects] for s in r), key=lambda s: s.k)

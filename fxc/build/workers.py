@@ -35,6 +35,7 @@ from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 from .. import cache, depfile, glslang, glslang_warm
+from ..compile import GROUP_END
 from ..diagnostics import make
 from ..model import Diagnostic
 from . import (
@@ -101,8 +102,11 @@ class _Feed:
     """A worker's documents, asked of the parent a share at a time, the next share asked
     for as soon as one arrives: it is there when this one is done, instead of the worker
     waiting a round trip for each (1-2 ms, the parent sharing the cores with the workers).
-    The parent keeps what it gave in order (`_Worker.sent`), so the first it has not been
-    told about is still the one the worker is on."""
+    Each share is compiled as one group (`fxc.compile.GROUP_END` after it): all its
+    documents read, then generated, then written, which costs 5-8% less CPU than a
+    document at a time (each phase's code and data stay in the caches); the parent keeps
+    what it gave share by share (`_Worker.sent`), so the first share it has not been
+    told all about is the one the worker is on."""
 
     def __init__(self, conn) -> None:
         self.conn = conn
@@ -119,6 +123,7 @@ class _Feed:
             self.conn.send(("next",))
             self.asked = True
             yield from chunk
+            yield GROUP_END
 
     def drop(self) -> None:
         """Forget the share asked for ahead (a run that raised): the parent takes it back."""
@@ -224,14 +229,15 @@ def _serve(conn, job: _Job) -> None:
             res, notes = _record(p, out, job.config, outdir_run)
             reports.add(p.stale.k, res, notes)
 
-        # per_group=1, a material at a time: a crash is then its document's alone (with 16
-        # a group, 2-3% less time, a crash in a group's compiles could not be told from
-        # its neighbours'), and a group does not sit on chunks another worker could take
+        # a group per share (the feed's GROUP_END): a crash or a bug in a group cannot be
+        # told from its neighbours', so the parent builds the share's unfinished documents
+        # again one share each (`_Pool._blame`); and a group does not sit on documents
+        # another worker could take
         try:
             notes = fxcompile.compile_each(
                 _read_stale(feed.documents(), job.root, pending, job.real_paths),
                 lambda n, _s, pending=pending: job.outdir / pending[n].stale.rel,
-                job.targets, done, per_group=1)
+                job.targets, done)
         except Exception as exc:  # noqa: BLE001 - a bug: the parent reports it per document
             reports.flush()  # then the first the parent has not been told of is this one
             feed.drop()  # the parent gives what this run did not start to whoever asks
@@ -247,8 +253,18 @@ class _Worker:
     process: multiprocessing.process.BaseProcess
     conn: object
     slot: int  # whose range of the documents it takes first (`Shares`)
-    sent: list[Stale] = field(default_factory=list)  # given it, not reported yet, in order
+    # the shares given it, in order, less the documents it reported: the first is the one
+    # it is on (a share is a group, `_Feed`), the next the one it asked for ahead
+    sent: list[list[Stale]] = field(default_factory=list)
     took: bool = False  # was given documents: it ran, so another may take its place
+
+    def held(self) -> list[Stale]:
+        """Every document given it and not reported, in the order it builds them."""
+        return [s for share in self.sent for s in share]
+
+    def reported(self, ks: set[int]) -> None:
+        self.sent = [kept for share in self.sent if (kept := [s for s in share
+                                                              if s.k not in ks])]
 
 
 class _Pool:
@@ -334,26 +350,24 @@ class _Pool:
         kind = msg[0]
         if kind == "next":
             chunk = self.todo.take(w.slot, len(self.live))
-            w.sent += chunk or []
+            if chunk:
+                w.sent.append(chunk)
             w.took = w.took or bool(chunk)
             try:
                 w.conn.send(chunk)
             except OSError:  # it asked ahead, then died (EPIPE): as at its EOF
                 return self._died(w)
         elif kind == "documents":
-            reported = {k for k, _res, _notes in msg[1]}
-            w.sent = [s for s in w.sent if s.k not in reported]
+            w.reported({k for k, _res, _notes in msg[1]})
             for k, res, notes in msg[1]:
                 self.totals.doc_notes[k] = notes
                 self.finished(k, res)
-        elif kind == "failed":  # compile_each raised on the first document not reported;
-            # the rest it was given (the share asked for ahead too) goes to whoever asks
-            self._lost(w.sent[:1], f"raised {msg[1]}")
-            self.todo.give_back(w.slot, w.sent[1:])
-            w.sent = []
+        elif kind == "failed":  # compile_each raised in the share it was on (in one of
+            # its documents not reported); the share asked for ahead goes to whoever asks
+            self._blame(w, f"raised {msg[1]}")
         else:  # done
             _, notes, compiled, hits = msg
-            self._lost(w.sent, "did not report it")  # none, unless compile_each has a bug
+            self._lost(w.held(), "did not report it")  # none, unless compile_each has a bug
             self.totals.notes.update(dict.fromkeys(notes))
             self.totals.compiled += compiled
             self.totals.from_cache += hits
@@ -368,27 +382,40 @@ class _Pool:
         how = (f"stopped by signal {-code}" if code is not None and code < 0
                else f"exited with status {code}")
         # documents are built in the order given: those it finished and had not reported
-        # yet have this build's state, and the first without one is the one it was on
-        done = self._recovered(w.sent)
-        if w.sent[done:]:
-            self._lost(w.sent[done:done + 1], how)
-            self.todo.give_back(w.slot, w.sent[done + 1:])
+        # yet have this build's state; the first share left is the one it was on
+        w.reported({s.k for s in self._recovered(w.held())})
+        self._blame(w, how)
         if not w.took:  # it died starting: so would the next (and the next, for ever)
             self.totals.start_failure = f"{how} before taking a document"
         elif self.todo:
             self._start()
 
-    def _recovered(self, sent: list[Stale]) -> int:
-        """How many of `sent`, from the first, were finished by a worker that died before
-        it reported them: each is `finished` from the state it wrote in this build."""
-        n = 0
-        for s in sent:
+    def _recovered(self, held: list[Stale]) -> list[Stale]:
+        """Those of `held`, from the first, that a worker that died before it reported them
+        had finished: each is `finished` from the state it wrote in this build."""
+        done = []
+        for s in held:
             state = _read_state(f"{self.job.outdir}/{s.rel}/{STATE}")
             if state is None or state.get("taken_ns", 0) < self.job.since_ns:
                 break
             self.finished(s.k, replace(_from_state(state, s.rel), rebuilt=True))
-            n += 1
-        return n
+            done.append(s)
+        return done
+
+    def _blame(self, w: _Worker, how: str) -> None:
+        """The worker died or raised (`how`) in the first share it holds (its documents
+        not finished): a share of one document is that document's FXC090; a larger one,
+        compiled as one group, cannot tell which of its documents did it, so each is built
+        again as a share of its own (`Shares.alone`), where the one that does it again is
+        the only one it costs. The shares after it were not started: back to the worker's
+        range, first."""
+        if w.sent:
+            if len(w.sent[0]) == 1:
+                self._lost(w.sent[0], how)
+            else:
+                self.todo.alone(w.sent[0])
+            self.todo.give_back(w.slot, [s for share in w.sent[1:] for s in share])
+        w.sent = []
 
     def _leave(self, w: _Worker) -> None:
         self.selector.unregister(w.conn)
