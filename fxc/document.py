@@ -19,7 +19,6 @@ is a Diagnostic appended to `Loader.diagnostics`; nothing here prints or raises 
 
 from __future__ import annotations
 
-import hashlib
 import io
 import os
 import posixpath
@@ -332,9 +331,13 @@ class Loader:
         # realpath is an lstat per component: `fxc inspect` of the CTS corpus made 9,400
         # of them); `fxc build` gives the one its scan filled
         self._realpath = realpath or RealPaths().real
-        # digests: the sha256 of each file read whole from disk, of the very bytes read
-        # (`fxc build` records them in a document's state rather than reading it again)
+        # digests: the digest (`fxc.digest`, imported by a build only) of each file read
+        # whole from disk, of the very bytes read (`fxc build` records them in a
+        # document's state rather than reading it again)
         self.digests: dict[Path, str] | None = {} if digests else None
+        if digests:
+            from .digest import of_bytes
+            self._digest = of_bytes
         # with digests, also each such file's (mtime_ns, size) as it was read: a build
         # tells by them a file changed while it was built (mtimes lag the clock by a tick)
         self.read_stats: dict[Path, tuple[int, int]] = {}
@@ -474,7 +477,7 @@ class Loader:
                 raise _Refuse(over("file", st.st_size, "file_bytes", lim.file_bytes))
             data = loc.disk.read_bytes()
             if self.digests is not None:
-                self.digests[loc.disk] = hashlib.sha256(data).hexdigest()
+                self.digests[loc.disk] = self._digest(data)
                 self.read_stats[loc.disk] = (st.st_mtime_ns, st.st_size)
             return data
         parent = _Loc(loc.disk, loc.members[:-1])

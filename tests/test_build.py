@@ -16,7 +16,7 @@ import pytest
 import fxc
 from build_tree import ALL, IMAGE_USERS, INCLUDE_USERS, make_tree, snapshot
 from fxc import build as fxbuild
-from fxc import depfile, glslang
+from fxc import depfile, digest, glslang
 from fxc.cli import main
 from fxc.document import Loader
 from fxc.manifest import program_files
@@ -258,8 +258,6 @@ def test_a_state_records_the_bytes_the_document_was_made_from(tree: Path, capsys
     `tar x`; or the kernel's coarse clock, a tick behind, for an edit right after the
     read): the state once said "fresh" then, with the new file's mtime and size and the
     old bytes' hash, and no later build rebuilt it."""
-    import hashlib
-
     from fxc.document import Loader
 
     doc = tree / "assets" / "plain.dae"
@@ -279,11 +277,11 @@ def test_a_state_records_the_bytes_the_document_was_made_from(tree: Path, capsys
     run_build()
     state = json.loads((tree / "out" / "assets" / "plain.dae" / fxbuild.STATE).read_bytes())
     assert state["deps"][0]["path"].endswith("plain.dae")
-    assert state["deps"][0]["sha256"] == hashlib.sha256(before).hexdigest()
+    assert state["deps"][0][digest.NAME] == digest.of_bytes(before)
     assert state["retry"] is True
     other = json.loads((tree / "out" / "assets" / "wood1.dae" / fxbuild.STATE).read_bytes())
-    assert other["retry"] is False and other["deps"][0]["sha256"] == hashlib.sha256(
-        (tree / "assets" / "wood1.dae").read_bytes()).hexdigest()
+    assert other["retry"] is False and other["deps"][0][digest.NAME] == digest.of_bytes(
+        (tree / "assets" / "wood1.dae").read_bytes())
     monkeypatch.setattr(Loader, "_read_loc", real_read)
     capsys.readouterr()
     run_build()

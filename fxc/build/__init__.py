@@ -39,7 +39,7 @@ from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import TYPE_CHECKING, NamedTuple
 
-from .. import __version__, cache, depfile, glslang, glslang_warm
+from .. import __version__, cache, depfile, digest, glslang, glslang_warm
 from ..diagnostics import make, not_written
 from ..diagnostics import strict as strict_diags
 from ..inputs import printable_path
@@ -55,7 +55,7 @@ if TYPE_CHECKING:
 
 STATE = ".fxc-build.json"
 INDEX = glslang_warm.BUILD_INDEX  # "index.json" (the `fxc` command's warm-up checks it too)
-STATE_VERSION = 2
+STATE_VERSION = 3  # 3: dependencies' digests are XXH3-128 (`fxc.digest`), not SHA-256
 RACY_NS = 2_000_000_000  # a file changed this close to when its fingerprint was taken
 #: Besides the targets', the GLSL whose glslang tables a build makes before it reads: 1.10,
 #: a profile_GLSL text's language when it has no #version (`glslang.warm_up`).
@@ -146,22 +146,15 @@ def _code_files(base: str) -> list[tuple[tuple[str, ...], str]]:
     return found
 
 
-def _sha256(path: Path) -> str:
-    h = hashlib.sha256()
-    with open(path, "rb") as f:
-        for chunk in iter(lambda: f.read(1 << 20), b""):
-            h.update(chunk)
-    return h.hexdigest()
-
-
-def fingerprint(path: Path, sha256: str | None = None, st: os.stat_result | None = None
+def fingerprint(path: Path, hashed: str | None = None, st: os.stat_result | None = None
                 ) -> dict:
     """What a state records of a dependency: its size and mtime now (`st`: what os.stat
-    of it said just now, else asked here), and the hash of its bytes (`sha256`: of the
-    bytes the document was made from, when the Loader read it whole; else read here)."""
+    of it said just now, else asked here), and the digest of its bytes (`fxc.digest`;
+    `hashed`: of the bytes the document was made from, when the Loader read it whole;
+    else read here)."""
     st = path.stat() if st is None else st
     return {"path": str(path), "size": st.st_size, "mtime_ns": st.st_mtime_ns,
-            "sha256": sha256 or _sha256(path)}
+            digest.NAME: hashed or digest.of_file(path)}
 
 
 def _unchanged(dep: dict, taken_ns: int) -> bool:
@@ -173,7 +166,7 @@ def _unchanged(dep: dict, taken_ns: int) -> bool:
             and st.st_mtime_ns < taken_ns - RACY_NS):
         return True
     try:
-        return st.st_size == dep["size"] and _sha256(Path(dep["path"])) == dep["sha256"]
+        return st.st_size == dep["size"] and digest.of_file(dep["path"]) == dep[digest.NAME]
     except OSError:
         return False
 
