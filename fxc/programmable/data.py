@@ -11,19 +11,14 @@ from __future__ import annotations
 
 from functools import cache
 
-try:
-    import tomllib
-except ModuleNotFoundError:  # Python 3.10
-    import tomli as tomllib  # type: ignore[no-redef]
-
+from .. import toml_data
 from ..resources import data_dir
 
 
 @cache
 def table(name: str) -> dict:
     """`profiles/<name>.toml` as a dict (read once)."""
-    with (data_dir("profiles") / f"{name}.toml").open("rb") as f:
-        return tomllib.load(f)
+    return toml_data.load(data_dir("profiles") / f"{name}.toml")
 
 
 def states() -> dict:

@@ -8,11 +8,7 @@ from __future__ import annotations
 
 from functools import cache
 
-try:
-    import tomllib
-except ModuleNotFoundError:  # Python 3.10
-    import tomli as tomllib  # type: ignore[no-redef]
-
+from .. import toml_data
 from ..resources import data_dir
 from ..target_names import TARGET_NAMES
 from .base import SamplerIssue, StageSpelling, Target
@@ -30,9 +26,7 @@ def load_target(name: str) -> Target:
     path = data_dir("profiles") / f"{name}.toml"
     if not path.is_file():
         raise KeyError(f"unknown target {name!r} (known: {', '.join(TARGET_NAMES)})")
-    with path.open("rb") as f:
-        data = tomllib.load(f)
-    return _CLASSES.get(name, Target)(name=name, data=data)
+    return _CLASSES.get(name, Target)(name=name, data=toml_data.load(path))
 
 
 @cache
