@@ -111,17 +111,23 @@ def default_root(inputs: list[Path], cwd: Path) -> Path:
     neighbours are reachable, but nothing above what the user pointed at.
     """
     cwd = Path(cwd).resolve()
+    here = str(cwd)
+    below = here.rstrip("/") + "/"  # what a path inside the cwd starts with
     folders: list[str] = []
     inside = False
     for p in inputs:
         # The path as given, not the file a symlink points at: a link inside the cwd to a
         # document elsewhere must not move the root to the link target's folder (which
         # would let that document read its neighbours); the loader then refuses the
-        # target itself (FXC007) unless --root names a wider root.
-        r = Path(os.path.normpath(cwd / p))
-        if r == cwd or r.is_relative_to(cwd):
+        # target itself (FXC007) unless --root names a wider root. As text: a Path of
+        # each input and its comparisons were 17 us an input, 7.5 ms of every command
+        # given the CTS corpus's 430 documents (a normalised absolute path is inside the
+        # cwd exactly when it is the cwd or starts with it and a slash)
+        text = os.path.normpath(os.path.join(here, p))
+        if text == here or text.startswith(below):
             inside = True
             continue
+        r = Path(text)
         folder = r if r.is_dir() else r.parent  # a folder input is its own root
         while not folder.is_dir() and folder != folder.parent:  # a member path in a .zae
             folder = folder.parent

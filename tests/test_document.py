@@ -890,6 +890,9 @@ def test_default_root(tmp_path: Path) -> None:
     assert default_root([Path("../else/a/x.dae")], cwd) == a.parent.resolve()
     assert default_root([a, b], cwd) == (tmp_path / "else").resolve()
     assert default_root([a, Path("m/x.dae")], cwd) == tmp_path.resolve()
+    # a folder beside the cwd whose name starts with the cwd's is not inside it
+    (tmp_path / "workshop").mkdir()
+    assert default_root([Path("../workshop/z.dae")], cwd) == (tmp_path / "workshop").resolve()
 
 
 # --------------------------------------------------------------------------- corpus
