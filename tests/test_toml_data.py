@@ -5,13 +5,17 @@ from __future__ import annotations
 import os
 import subprocess
 import sys
-import tomllib
 from pathlib import Path
 
 import pytest
 
 from fxc import pycache_files, toml_data
 from fxc.resources import data_dir
+
+try:
+    import tomllib
+except ModuleNotFoundError:  # Python 3.10
+    import tomli as tomllib  # type: ignore[no-redef]
 
 
 @pytest.fixture
@@ -82,7 +86,7 @@ def test_a_second_process_does_not_parse_the_targets() -> None:
     (one process fills the store, the next reads it)."""
     code = ("import sys; from fxc.targets import load_target; "
             "[load_target(n) for n in ('glsl', 'gles2', 'vulkan')]; "
-            "print('tomllib' in sys.modules)")
+            "print('tomllib' in sys.modules or 'tomli' in sys.modules)")
     env = {k: v for k, v in os.environ.items() if k != "PYTHONDONTWRITEBYTECODE"}
     runs = [subprocess.run([sys.executable, "-c", code], env=env, capture_output=True,
                            text=True, check=True).stdout.strip() for _ in range(2)]
