@@ -365,7 +365,7 @@ def build(inputs: Sequence[Path], outdir: Path, root: Path,
     results: dict[int, DocumentResult] = {}
     notes: dict[Diagnostic, None] = {}
 
-    expected = [len(inputs)]  # documents this build reports, for the progress display
+    expected = len(inputs)  # documents this build reports, for the progress display
 
     def finished(k: int, res: DocumentResult) -> None:
         if strict:
@@ -373,13 +373,13 @@ def build(inputs: Sequence[Path], outdir: Path, root: Path,
                                  res.programs, tuple(strict_diags(res.diagnostics)))
         results[k] = res
         if progress is not None:
-            progress(len(results), expected[0], res)
+            progress(len(results), expected, res)  # its value when called: set below
 
     had_outdir = outdir.exists()  # else no earlier build left trees to forget
     real_paths = RealPaths()  # the scan's, then the readers' (a worker inherits it)
     stale, new, folders = _scan(inputs, outdir, root, config, finished, real_paths,
                                 states=had_outdir)
-    expected[0] = len(results) + len(stale)  # links to one document: it is built once
+    expected = len(results) + len(stale)  # links to one document: it is built once
     if new:  # a document never built: its stages are likely not cached. The tables are
         # built while the documents are read, or before the workers fork, who inherit them
         glslang.warm_up(targets, languages=WARM_LANGUAGES)
