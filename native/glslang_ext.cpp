@@ -240,11 +240,6 @@ size_t stack_left() {
     return low != nullptr && &here > low ? size_t(&here - low) : 0;
 }
 
-void* run_job_on_thread(void* arg) {
-    run_job(static_cast<Job*>(arg));
-    return nullptr;
-}
-
 // compile_units where its stack cannot run out (see the top of this file): on the calling
 // thread when what is left of its stack is enough for the texts, as for any text fxc
 // generates (at most a few KiB); else on a thread with a kStackBytes stack.
@@ -260,7 +255,7 @@ void run_on_big_stack(Job* job) {
     bool started = false;
     if (pthread_attr_init(&attr) == 0) {
         started = pthread_attr_setstacksize(&attr, kStackBytes) == 0 &&
-                  pthread_create(&thread, &attr, run_job_on_thread, job) == 0;
+                  pthread_create(&thread, &attr, run_job, job) == 0;
         pthread_attr_destroy(&attr);
     }
     if (started)
