@@ -162,10 +162,10 @@ def _known_jobs(known: dict, names: list[str]) -> list | None:
     for name in names:
         try:
             path, stamp, job = known[name]
-            st = os.stat(path)
+            now = pycache_files.stamp(path)
         except (KeyError, TypeError, ValueError, OSError):
             return None
-        if stamp != (st.st_mtime_ns, st.st_size):
+        if stamp != now:
             return None
         if job is not None:
             jobs.append(job)
@@ -179,10 +179,9 @@ def _remember(known: dict, made: dict[str, tuple | None]) -> None:
     for name, job in made.items():
         profile = str(data_dir("profiles") / f"{name}.toml")
         try:
-            st = os.stat(profile)
+            known[name] = (profile, pycache_files.stamp(profile), job)
         except OSError:
             return
-        known[name] = (profile, (st.st_mtime_ns, st.st_size), job)
     pycache_files.write(pycache_files.path_for(globals(), _JOBS_SUFFIX), known)
 
 

@@ -12,6 +12,7 @@ silently not where the folder cannot be written.
 from __future__ import annotations
 
 import marshal
+import os
 import sys
 from importlib._bootstrap_external import MAGIC_NUMBER  # importlib.util's: 6 ms to import
 
@@ -24,6 +25,13 @@ def path_for(module_globals: dict, suffix: str) -> str | None:
     if isinstance(cached, str) and cached.endswith(".pyc"):
         return cached[:-4] + suffix
     return None
+
+
+def stamp(path: str | os.PathLike) -> tuple[int, int]:
+    """What tells a source file changed since data was worked out from it: its
+    (mtime_ns, size), kept with that data (OSError when it cannot be stat'ed)."""
+    st = os.stat(path)
+    return st.st_mtime_ns, st.st_size
 
 
 def read(path: str | None) -> object | None:

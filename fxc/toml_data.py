@@ -12,7 +12,6 @@ or missing store is only a miss.
 from __future__ import annotations
 
 import marshal
-import os
 from pathlib import Path
 
 from . import pycache_files
@@ -33,8 +32,7 @@ def _stored() -> dict:
 def load(path: Path) -> dict:
     """The TOML file at `path` as a dict (a new one at each call)."""
     key = str(path)
-    st = os.stat(key)
-    stamp = (st.st_mtime_ns, st.st_size)
+    stamp = pycache_files.stamp(key)
     stored = _stored()
     hit = stored.get(key)
     if isinstance(hit, tuple) and len(hit) == 2 and hit[0] == stamp:

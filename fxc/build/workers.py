@@ -103,7 +103,7 @@ class _Feed:
     for as soon as one arrives: it is there when this one is done, instead of the worker
     waiting a round trip for each (1-2 ms, the parent sharing the cores with the workers).
     Each share is compiled as one group (`fxc.compile.GROUP_END` after it): all its
-    documents read, then generated, then written, which costs 5-8% less CPU than a
+    documents read, then generated, then written, which costs 3-8% less CPU than a
     document at a time (each phase's code and data stay in the caches); the parent keeps
     what it gave share by share (`_Worker.sent`), so the first share it has not been
     told all about is the one the worker is on."""
