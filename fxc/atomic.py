@@ -106,8 +106,8 @@ def discard(tmp: str) -> None:
         pass
 
 
-def write_atomic(path: str | Path, data: bytes, *, temp_folder: str | Path | None = None
-                 ) -> None:
+def write_atomic(path: str | Path, data: bytes, *, temp_folder: str | Path | None = None,
+                 fresh: bool = False) -> None:
     """Write `data` to `path` via a temporary file in the same directory and os.replace.
 
     An identical existing file is left alone (its mtime too), which keeps incremental
@@ -115,17 +115,13 @@ def write_atomic(path: str | Path, data: bytes, *, temp_folder: str | Path | Non
     files, and a Python file object costs more than the system calls.) `temp_folder`: the
     temporary goes there instead, on the same file system (the cache's: one small
     folder to sweep of killed writers' temporaries, not every entry folder); `path`'s
-    folder is made when missing.
+    folder is made when missing. `fresh`: `path`'s folder was made by this process just
+    now (`fxc build`'s new trees), so nothing is there to keep or to refuse: the lstat
+    that finds nothing (an exception raised and caught, a tenth of writing a small file)
+    is not made.
     """
-    st = check_replaceable(path)
-    try:
-        if st is not None and stat.S_ISLNK(st.st_mode):
-            st = os.stat(path)  # what the link names
-        if st is not None and stat.S_ISREG(st.st_mode) and st.st_size == len(data) \
-                and Path(path).read_bytes() == data:
-            return
-    except OSError:
-        pass
+    if not fresh and _unchanged_file(path, data):
+        return
     tmp, fd = _open_temporary(path, temp_folder)
     try:
         try:
@@ -144,6 +140,18 @@ def write_atomic(path: str | Path, data: bytes, *, temp_folder: str | Path | Non
     except BaseException:
         discard(tmp)
         raise
+
+
+def _unchanged_file(path: str | Path, data: bytes) -> bool:
+    """Whether `path` holds `data` already; OSError when it is not a file to replace."""
+    st = check_replaceable(path)
+    try:
+        if st is not None and stat.S_ISLNK(st.st_mode):
+            st = os.stat(path)  # what the link names
+        return st is not None and stat.S_ISREG(st.st_mode) and st.st_size == len(data) \
+            and Path(path).read_bytes() == data
+    except OSError:
+        return False
 
 
 def link_atomic(first: str | Path, path: str | Path) -> None:

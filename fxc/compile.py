@@ -61,13 +61,17 @@ class _Writer:
         except OSError as exc:
             diags.append(not_written(rel, exc))
 
-    def place(self, folder: Path, rels: Iterable[str], diags: list[Diagnostic]) -> None:
-        """Put the files `rels` (made in this run) into a document's `folder`."""
+    def place(self, folder: Path, rels: Iterable[str], diags: list[Diagnostic],
+              fresh: bool = False) -> None:
+        """Put the files `rels` (made in this run) into a document's `folder` (`fresh`:
+        made by this run, empty)."""
         assert self.blobs is not None
         rels = sorted(rels)
+        made = {"": fresh}  # the folders made here: their files need no check first
         for sub in dict.fromkeys(rel.rpartition("/")[0] for rel in rels if "/" in rel):
             try:  # made once here, not found missing by the first link into it
                 os.mkdir(f"{folder}/{sub}")
+                made[sub] = True
             except OSError:
                 pass  # there already (a rebuilt tree), or no folder: the writes report it
         for rel in rels:
@@ -77,7 +81,8 @@ class _Writer:
                 if first is not None:  # on disk already: the bytes are not kept
                     link_atomic(first, path)
                 elif rel in self.blobs:
-                    write_atomic(path, self.blobs[rel])
+                    write_atomic(path, self.blobs[rel],
+                                 fresh=made.get(rel.rpartition("/")[0], False))
                     self.placed[rel] = path
                     del self.blobs[rel]  # a build holds each file only until it is written
             except OSError as exc:
@@ -432,7 +437,8 @@ def compile_each(items: Iterable[Item | None], folder_of: Callable[[int, str], P
     writer = _Writer(None, per_document=True)
     run, head, notes = _start(targets, writer, None)
     run_errors = [d for d in notes if d.severity == "error"]  # FXC116: each document's too
-    encoded = EncodedTables()  # a program many documents name is encoded once
+    # a program many documents name is encoded once, by the table that gave its id
+    encoded = EncodedTables(run.table.texts)
 
     def opened(i: int, item: Item) -> _Document:
         writer.reported.clear()  # tool-missing errors once per document, as alone
@@ -443,7 +449,7 @@ def compile_each(items: Iterable[Item | None], folder_of: Callable[[int, str], P
         manifest = run.table.manifest(head, [], only=doc.named)
         programs = manifest["programs"]
         outputs = program_files(programs)
-        writer.place(doc.folder, outputs, doc.diags)
+        writer.place(doc.folder, outputs, doc.diags, fresh=doc.new_folder)
         doc.end()
         if doc.stream is not None:
             _finish(doc.stream, manifest, doc.diags, skip=("documents",), encoded=encoded)
@@ -461,15 +467,29 @@ def _finish(stream: ManifestStream, manifest: dict, diags: list[Diagnostic],
         diags.append(not_written(stream.path, exc, "the manifest"))  # see fxc.cli.cmd_compile
 
 
+def _made(folder: Path) -> bool:
+    """Make a document's `folder` when it is not there; whether this call made it (then
+    nothing an earlier run wrote is in it, and its files need no check before they are
+    written: `fxc.atomic.write_atomic`'s `fresh`). Else the manifest's writer makes it, or
+    says why it cannot."""
+    if os.path.isdir(folder):
+        return False
+    try:
+        os.makedirs(folder)
+    except OSError:  # made by another build just now, or cannot be: as an old folder
+        return False
+    return True
+
+
 def _open_stream(outdir: Path | None, diags: list[Diagnostic], new: bool = False
                  ) -> ManifestStream | None:
-    """`new`: the folder is not there yet (nothing a killed run left in it to remove)."""
+    """`new`: this run made the folder (nothing a killed run left in it to remove)."""
     if outdir is None:  # check only (`fxc lint`, the API without an output folder)
         return None
     for folder in () if new else (outdir, outdir / "shaders"):  # what a killed run left
         remove_stale(folder)
     try:
-        return ManifestStream(outdir / "manifest.json")
+        return ManifestStream(outdir / "manifest.json", fresh=new)
     except OSError as exc:
         diags.append(not_written(outdir / "manifest.json", exc, "the manifest"))
         return None
@@ -495,7 +515,7 @@ class _Document:
         a problem opening it is the document's first diagnostic after the reader's."""
         doc = cls(item, None, False)
         doc.folder = folder
-        doc.new_folder = not os.path.isdir(folder)  # a first build: thousands of new ones
+        doc.new_folder = _made(folder)  # a first build: thousands of new ones
         doc.stream = _open_stream(folder, doc.diags, new=doc.new_folder)
         return doc
 

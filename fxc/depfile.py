@@ -143,12 +143,13 @@ def write(depfile: Path, target: str, files: Iterable[Path], cwd: Path | None = 
 
 
 def write_checked(depfile: Path, target: str, files: Iterable[Path],
-                  cwd: Path | None = None) -> None:
-    """`write` of files the caller has just found to exist (`existing`): not checked again."""
+                  cwd: Path | None = None, fresh: bool = False) -> None:
+    """`write` of files the caller has just found to exist (`existing`): not checked again.
+    `fresh`: the depfile's folder was just made by this process (`write_atomic`'s)."""
     from .atomic import write_atomic
 
     here = _here(cwd)  # once, not per file
-    write_atomic(Path(depfile), render(target, (_as_run(f, here) for f in files)))
+    write_atomic(depfile, render(target, (_as_run(f, here) for f in files)), fresh=fresh)
 
 
 def touch(target: Path) -> None:

@@ -13,6 +13,7 @@ as unlikely as SHA-256 does for this use.
 from __future__ import annotations
 
 import os
+from collections.abc import Iterable
 
 import xxhash
 
@@ -21,6 +22,14 @@ NAME = "xxh3_128"  # the state's key for it
 
 def of_bytes(data: bytes) -> str:
     return xxhash.xxh3_128_hexdigest(data)
+
+
+def of_parts(parts: Iterable[bytes]) -> str:
+    """The digest of the parts' bytes one after the other."""
+    h = xxhash.xxh3_128()
+    for part in parts:
+        h.update(part)
+    return h.hexdigest()
 
 
 def of_file(path: str | os.PathLike) -> str:

@@ -258,29 +258,39 @@ def join_pass(program: dict, own: dict, values: dict | None = None) -> dict:
     return full
 
 
-def _content_id(value) -> str:
-    text = json.dumps(value, sort_keys=True, ensure_ascii=False, separators=(",", ":"))
+def canonical_json(value) -> str:
+    """Sorted keys, compact separators, UTF-8 as is: the text an id hashes, which is also
+    exactly how the manifest spells the entry (`fxc.manifest_stream.dumps`)."""
+    return json.dumps(value, sort_keys=True, ensure_ascii=False, separators=(",", ":"))
+
+
+def _text_id(text: str) -> str:
     return hashlib.sha256(text.encode("utf-8")).hexdigest()[:16]
+
+
+def _content_id(value) -> str:
+    return _text_id(canonical_json(value))
 
 
 def program_id(target: str, passes: list[dict]) -> str:
     """A content hash: the same program gets the same id in every run and every build."""
-    text = json.dumps({"target": target, "passes": passes}, sort_keys=True,
-                      ensure_ascii=False, separators=(",", ":"))
-    return hashlib.sha256(text.encode("utf-8")).hexdigest()[:16]
+    return _text_id(canonical_json({"target": target, "passes": passes}))
 
 
-def _listed(value: dict | str | None, ids: dict[str, str], table: dict[str, dict]
-            ) -> str | None:
+def _listed(value: dict | str | None, ids: dict[str, str], table: dict[str, dict],
+            texts: dict[tuple[str, str], str] | None = None, name: str = "") -> str | None:
     """The content id of a flat dict, listed once in `table`; an id (or None) as it is.
-    `ids` maps the dict's repr, far cheaper than its canonical JSON, to the id found."""
+    `ids` maps the dict's repr, far cheaper than its canonical JSON, to the id found;
+    `texts` keeps that JSON under (`name`, id), the entry as the manifest spells it."""
     if not isinstance(value, dict):
         return value
     quick = repr(sorted(value.items()))
     found = ids.get(quick)
     if found is None:
-        found = ids[quick] = _content_id(value)
-        table.setdefault(found, value)
+        text = canonical_json(value)
+        found = ids[quick] = _text_id(text)
+        if table.setdefault(found, value) is value and texts is not None:
+            texts[name, found] = text
     return found
 
 
@@ -301,24 +311,25 @@ class ProgramTable:
         # "<COLLADA states id>/<target>" -> that target's spelling of them (a states id)
         self.spellings: dict[str, str] = {}
         self._ids: dict[str, str] = {}
+        # (table, id) -> the entry's canonical JSON, found for its id: the manifest's
+        # text of it (`fxc.manifest_stream.EncodedTables`), not encoded a second time
+        self.texts: dict[tuple[str, str], str] = {}
         self._technique_ids: dict[str, str] = {}
         self._state_ids: dict[str, str] = {}
         self._image_ids: dict[str, str] = {}
 
     def program(self, target: str, passes: list[dict]) -> str:
         """The id of a program (its passes' program parts), listed once in `programs`."""
-        pid = self._id(target, passes)
-        self.programs.setdefault(pid, {"target": target, "passes": passes})
-        return pid
+        return self._id(target, passes)
 
     def sampler_states(self, states: dict | str) -> str:
         """The id of a sampler's states, in a target's spelling or COLLADA's, listed once
         in `sampler_states` (a library repeats a handful over thousands of materials)."""
-        return _listed(states, self._state_ids, self.states)
+        return _listed(states, self._state_ids, self.states, self.texts, "sampler_states")
 
     def image(self, image: dict | str | None) -> str | None:
         """The id of a sampler's image (id, uri, path, exists...), listed once in `images`."""
-        return _listed(image, self._image_ids, self.images)
+        return _listed(image, self._image_ids, self.images, self.texts, "images")
 
     def _named(self, e: dict) -> dict:
         """A channel value or a sampler's own part with its image and states named by id."""
@@ -401,13 +412,18 @@ class ProgramTable:
 
     def technique(self, technique: dict | str | None) -> str | None:
         """The id of a target's technique choice, listed once in `techniques`."""
-        return _listed(technique, self._technique_ids, self.techniques)
+        return _listed(technique, self._technique_ids, self.techniques, self.texts,
+                       "techniques")
 
     def _id(self, target: str, passes: list[dict]) -> str:
         quick = repr((target, passes))
         pid = self._ids.get(quick)
         if pid is None:
-            pid = self._ids[quick] = program_id(target, passes)
+            entry = {"target": target, "passes": passes}
+            text = canonical_json(entry)
+            pid = self._ids[quick] = _text_id(text)
+            if self.programs.setdefault(pid, entry) is entry:
+                self.texts["programs", pid] = text
         return pid
 
     def add(self, material: dict) -> dict:

@@ -44,16 +44,22 @@ class EncodedTables:
     the text of (table, id) never changes within a run. The bytes are `dumps`' own.
     """
 
-    def __init__(self) -> None:
-        self.texts: dict[tuple[str, str], str] = {}
+    def __init__(self, texts: dict[tuple[str, str], str] | None = None) -> None:
+        # (table, id) -> the entry's text; `texts`: those known already (the canonical
+        # JSON `fxc.manifest.ProgramTable` hashed for each id is that text)
+        self.texts = texts if texts is not None else {}
+        self.members: dict[tuple[str, str], str] = {}  # '"<id>":<text>', as listed
 
     def table(self, name: str, entries: dict) -> str:
         parts = []
         for key in sorted(entries):
-            text = self.texts.get((name, key))
-            if text is None:
-                text = self.texts[name, key] = dumps(entries[key])
-            parts.append(dumps(key) + ":" + text)
+            member = self.members.get((name, key))
+            if member is None:
+                text = self.texts.get((name, key))
+                if text is None:
+                    text = self.texts[name, key] = dumps(entries[key])
+                member = self.members[name, key] = dumps(key) + ":" + text
+            parts.append(member)
         return "{" + ",".join(parts) + "}"
 
     def object(self, value: dict) -> str:
@@ -69,9 +75,10 @@ class ManifestStream:
     entries and `end_document`; then `finish` (or `abort`). A failed write (a full disk)
     stops the writing, and `finish` raises it: the batch goes on, the old file stays."""
 
-    def __init__(self, path: Path) -> None:
+    def __init__(self, path: Path, fresh: bool = False) -> None:
+        """`fresh`: `path`'s folder was just made by this process (no old manifest)."""
         self.path = path
-        self.replaces = check_replaceable(path) is not None  # an old manifest is there
+        self.replaces = not fresh and check_replaceable(path) is not None  # an old one
         self.tmp, f = temporary_for(path)
         self.file = f
         self.count = 0

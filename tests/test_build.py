@@ -234,6 +234,26 @@ def test_changed_include_rebuilds_its_users_only(tree: Path,
         assert {f"shaders/{p.name}" for p in (folder / "shaders").iterdir()} == named
 
 
+@pytest.mark.parametrize("jobs", ["1", "2"])
+def test_a_rebuilt_tree_keeps_the_files_that_came_out_the_same(
+        tree: Path, capsys: pytest.CaptureFixture, jobs: str) -> None:
+    """A new tree's files are written without looking for old ones (its folder was just
+    made: `write_atomic`'s `fresh`); a tree rebuilt where it already is must still leave
+    each file whose bytes did not change alone, its mtime too, and replace the others:
+    an image edited (its users rebuilt) changes their depfile-listed digests in the state
+    only, not their manifests, shaders or depfiles."""
+    run_build("-j", jobs)
+    before = snapshot(tree / "out")
+    img = tree / "assets" / "textures" / "wood.png"
+    img.write_bytes(img.read_bytes() + b"\0")
+    run_build("-j", jobs)
+    assert f"{len(IMAGE_USERS)} rebuilt" in rebuilt(capsys)
+    after = snapshot(tree / "out")
+    assert after.keys() == before.keys()
+    changed = {k for k in after if after[k] != before[k]}
+    assert changed == {f"assets/{n}/{fxbuild.STATE}" for n in IMAGE_USERS}
+
+
 def test_same_bytes_new_mtime_is_not_a_change(tree: Path, capsys: pytest.CaptureFixture
                                               ) -> None:
     run_build()
@@ -246,6 +266,42 @@ def test_same_bytes_new_mtime_is_not_a_change(tree: Path, capsys: pytest.Capture
     img.write_bytes(img.read_bytes() + b"\0")
     run_build()
     assert f"{len(IMAGE_USERS)} rebuilt" in rebuilt(capsys)
+
+
+def test_a_shared_image_is_hashed_once_a_build_and_again_when_it_changes(
+        tree: Path, capsys: pytest.CaptureFixture, monkeypatch: pytest.MonkeyPatch) -> None:
+    """The documents that use one image record its digest, read and hashed once per
+    build process (it was once per document); an image rewritten between two builds,
+    even with its size and mtime kept, is hashed again (its ctime moved), and the
+    states say the new bytes' digest."""
+    hashed: list[str] = []
+    real = digest.of_file
+
+    def counted(path):
+        hashed.append(os.path.basename(path))
+        return real(path)
+
+    monkeypatch.setattr(digest, "of_file", counted)
+    monkeypatch.setattr(fxbuild, "_DIGESTS", {})
+    img = tree / "assets" / "textures" / "wood.png"
+    run_build("-j", "1")
+    assert len(IMAGE_USERS) > 1 and hashed.count("wood.png") == 1
+
+    def recorded() -> set[str]:
+        return {d[digest.NAME] for doc in IMAGE_USERS for d in json.loads(
+            (tree / "out" / "assets" / doc / fxbuild.STATE).read_bytes())["deps"]
+            if d["path"] == str(img)}
+
+    assert recorded() == {digest.of_bytes(img.read_bytes())}
+    st = img.stat()
+    new = bytes(reversed(img.read_bytes()))  # the same size
+    img.write_bytes(new)
+    os.utime(img, ns=(st.st_atime_ns, st.st_mtime_ns))
+    for doc in IMAGE_USERS:  # rebuilt (their states gone), in this process
+        (tree / "out" / "assets" / doc / fxbuild.STATE).unlink()
+    run_build("-j", "1")
+    assert f"{len(IMAGE_USERS)} rebuilt" in rebuilt(capsys)
+    assert hashed.count("wood.png") == 2 and recorded() == {digest.of_bytes(new)}
 
 
 @pytest.mark.parametrize("older", [False, True], ids=["now", "mtime-kept"])

@@ -175,6 +175,40 @@ def test_validation_identical_both_ways(blob: bytes, use) -> None:
     assert got == want and not got[0] and got[1][0].code == "FXC103"
 
 
+def test_validation_names_ids_as_spirv_val_does(use) -> None:
+    """The extension validates without the validator's friendly names first (it then
+    skips naming every id), and a module it has anything to say about again with them:
+    a module made invalid by hand (an OpLoad's result type changed) reads the same both
+    ways, ids named as spirv-val names them (`'11[%colour]'`, `%float`), and a valid one
+    still validates."""
+    import struct
+
+    text = ("#version 440\nlayout(location = 0) in vec4 colour;\n"
+            "layout(location = 0) out vec4 result;\nvoid main() { result = colour * 2.0; }\n")
+    use("native")
+    run = glslang._glslang([("shader.frag", text)], ("-V", "--target-env", "vulkan1.0"),
+                           True, reflect=False)
+    blob = run.spirv[0]
+    words = list(struct.unpack(f"<{len(blob) // 4}I", blob))
+    i, float_type = 5, None
+    while i < len(words):
+        size, op = words[i] >> 16, words[i] & 0xFFFF
+        if op == 22:  # OpTypeFloat
+            float_type = words[i + 1]
+        elif op == 61:  # OpLoad: result type, result, pointer
+            words[i + 1] = float_type
+            break
+        i += size
+    bad = struct.pack(f"<{len(words)}I", *words)
+    assert glslang.validate_spirv(blob, file="ok.spv") == (True, [])
+    use("cli")
+    want = glslang.validate_spirv(bad, file="m.spv")
+    use("native")
+    got = glslang.validate_spirv(bad, file="m.spv")
+    assert got == want and not got[0]
+    assert "'11[%colour]'" in got[1][0].message and "%float" in got[1][0].message
+
+
 def _tree(root: Path) -> dict[str, bytes]:
     return {str(p.relative_to(root)): p.read_bytes() for p in sorted(root.rglob("*"))
             if p.is_file()}

@@ -8,6 +8,7 @@ the written manifest must validate against the schema and expand back losslessly
 
 from __future__ import annotations
 
+import hashlib
 import json
 import sys
 from pathlib import Path
@@ -450,6 +451,37 @@ def test_tables_encoded_once_are_the_same_bytes(tmp_path) -> None:
     assert encoded.object(rest) == dumps(rest)
     some = {**rest, "programs": dict(list(rest["programs"].items())[::3]), "images": {}}
     assert encoded.object(some) == dumps(some)
+
+
+def test_the_texts_kept_for_ids_are_the_entries_bytes(monkeypatch) -> None:
+    """The canonical JSON a ProgramTable hashed for each id is kept (`texts`) and spliced
+    into the build's manifests instead of encoding the entry again: over the corpus's
+    tables, every kept text is `dumps` of the entry listed under its id, every entry of
+    the four content-id tables has one, and the id is that text's hash. (Kept before
+    anything else could change the entry: one changed later would be written stale.)"""
+    from fxc.manifest_stream import EncodedTables, dumps
+
+    tables: list[ProgramTable] = []
+    real_init = ProgramTable.__init__
+
+    def spy(self) -> None:
+        real_init(self)
+        tables.append(self)
+
+    monkeypatch.setattr(ProgramTable, "__init__", spy)
+    manifest, _ = compile_materials(_corpus_items(), None, TARGETS)
+    (table,) = tables
+    listed = {"programs": table.programs, "sampler_states": table.states,
+              "techniques": table.techniques, "images": table.images}
+    assert {name for name, _id in table.texts} == set(listed)
+    for name, entries in listed.items():
+        assert entries and {i for n, i in table.texts if n == name} == set(entries)
+        for pid, entry in entries.items():
+            text = table.texts[name, pid]
+            assert text == dumps(entry) == dumps(manifest[name][pid])
+            assert pid == hashlib.sha256(text.encode()).hexdigest()[:16]
+    rest = {k: v for k, v in manifest.items() if k != "documents"}
+    assert EncodedTables(dict(table.texts)).object(rest) == dumps(rest)
 
 
 def test_look_alike_values_get_tables_entries_of_their_own() -> None:

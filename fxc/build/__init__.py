@@ -30,12 +30,12 @@ not depend on what was built before it.
 
 from __future__ import annotations
 
-import hashlib
 import json
 import os
 import time
-from collections.abc import Callable, Iterable, Sequence
+from collections.abc import Callable, Iterable, Iterator, Sequence
 from dataclasses import dataclass, replace
+from functools import cached_property
 from pathlib import Path
 from typing import TYPE_CHECKING, NamedTuple
 
@@ -73,11 +73,13 @@ class DocumentResult:
     programs: tuple[str, ...]  # the ids of its distinct programs (shared ids: same program)
     diagnostics: tuple[Diagnostic, ...]
 
-    @property
+    # counted once (the index, the summary and the exit status each ask, per document):
+    # kept in the instance's __dict__, which a frozen dataclass allows to cached_property
+    @cached_property
     def errors(self) -> int:
         return sum(d.severity == "error" for d in self.diagnostics)
 
-    @property
+    @cached_property
     def warnings(self) -> int:
         return sum(d.severity == "warning" for d in self.diagnostics)
 
@@ -111,22 +113,26 @@ _code_id: list[str] = []
 
 
 def code_id() -> str:
-    """fxc's version plus a hash of its code and data (templates, profiles): a rebuild of
-    everything after fxc changed, in a release or in a checkout being worked on."""
+    """fxc's version plus a digest of its code and data (templates, profiles): a rebuild
+    of everything after fxc changed, in a release or in a checkout being worked on. (XXH3,
+    `fxc.digest`, as the states' other digests: every build waits for this, and SHA-256
+    of fxc's 0.9 MB was 3 of its 4 ms.)"""
     import fxc
 
     from ..resources import data_dir
 
     if not _code_id:
-        h = hashlib.sha256()
         roots = [Path(__file__).parent.parent] + [data_dir(n) for n in ("profiles", "templates")]
-        for base in roots:
-            for parts, path in _code_files(str(base)):
-                h.update("/".join(parts).encode() + b"\0")
-                with open(path, "rb") as f:
-                    h.update(f.read())
-        _code_id.append(h.hexdigest()[:16])
+        _code_id.append(digest.of_parts(_code_parts(roots))[:16])
     return f"{fxc.__version__}+{_code_id[0]}"
+
+
+def _code_parts(roots: list[Path]) -> Iterator[bytes]:
+    for base in roots:
+        for parts, path in _code_files(str(base)):
+            yield "/".join(parts).encode() + b"\0"
+            with open(path, "rb") as f:
+                yield f.read()
 
 
 def _code_files(base: str) -> list[tuple[tuple[str, ...], str]]:
@@ -154,7 +160,25 @@ def fingerprint(path: Path, hashed: str | None = None, st: os.stat_result | None
     else read here)."""
     st = path.stat() if st is None else st
     return {"path": str(path), "size": st.st_size, "mtime_ns": st.st_mtime_ns,
-            digest.NAME: hashed or digest.of_file(path)}
+            digest.NAME: hashed or _file_digest(path, st)}
+
+
+#: The digests of files no document read whole (images), by path and what os.stat said of
+#: it: a build of many documents that share an image reads and hashes it once, not once
+#: per document. An entry goes stale as soon as the file changes in any way the kernel
+#: records (size, mtime, ctime, inode).
+_DIGESTS: dict[tuple, str] = {}
+_DIGESTS_MAX = 1 << 16
+
+
+def _file_digest(path: Path, st: os.stat_result) -> str:
+    key = (str(path), st.st_dev, st.st_ino, st.st_size, st.st_mtime_ns, st.st_ctime_ns)
+    found = _DIGESTS.get(key)
+    if found is None:
+        if len(_DIGESTS) >= _DIGESTS_MAX:
+            _DIGESTS.clear()
+        found = _DIGESTS[key] = digest.of_file(path)
+    return found
 
 
 def _unchanged(dep: dict, taken_ns: int) -> bool:
@@ -286,7 +310,8 @@ def _record(p: _Pending, out: DocumentOutput, config: dict, outdir_run: str
     found = list(existing)
     try:
         depfile.write_checked(folder / "manifest.json.d",
-                              depfile.under(outdir_run, f"{rel}/manifest.json"), found)
+                              depfile.under(outdir_run, f"{rel}/manifest.json"), found,
+                              fresh=out.new_folder)
     except (depfile.DepfileError, OSError) as exc:
         mine.append(depfile.problem(folder / "manifest.json.d", exc))
     result = DocumentResult(p.doc.source, f"{rel}/manifest.json", True,
@@ -312,7 +337,7 @@ def _record(p: _Pending, out: DocumentOutput, config: dict, outdir_run: str
     # reads it with `python3 -m json.tool`
     try:
         write_atomic(folder / STATE, json.dumps(state, sort_keys=True, separators=(",", ":"))
-                     .encode() + b"\n")
+                     .encode() + b"\n", fresh=out.new_folder)
     except OSError as exc:  # a full disk, say: this document's problem, not the batch's
         # (without a state the next build takes it up again)
         mine.append(not_written(folder / STATE, exc, "the build state"))
