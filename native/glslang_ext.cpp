@@ -360,21 +360,33 @@ PyObject* py_validate(PyObject*, PyObject* args) {
     bool ok = false;
     Py_BEGIN_ALLOW_THREADS
     spvtools::SpirvTools tools(env);
-    // spvtools::utils::CLIMessageConsumer: errors to stderr, the rest to stdout
-    tools.SetMessageConsumer([&out, &err](spv_message_level_t level, const char*,
-                                          const spv_position_t& pos, const char* m) {
-        std::string line = ": line " + std::to_string(pos.index) + ": " + m + "\n";
-        switch (level) {
-            case SPV_MSG_FATAL:
-            case SPV_MSG_INTERNAL_ERROR:
-            case SPV_MSG_ERROR: err += "error" + line; break;
-            case SPV_MSG_WARNING: out += "warning" + line; break;
-            case SPV_MSG_INFO: out += "info" + line; break;
-            default: break;
-        }
-    });
-    spvtools::ValidatorOptions options;
-    ok = tools.Validate(words.data(), words.size(), options);
+    // First without friendly names: the validator then skips building the table of a
+    // name for every id (a pass over the module of its own, a tenth of validating one
+    // of fxc's), which only its messages use. A module it says anything about (invalid,
+    // or a warning) is validated again as spirv-val does, for its messages word for word.
+    bool said = false;
+    tools.SetMessageConsumer([&said](spv_message_level_t, const char*, const spv_position_t&,
+                                     const char*) { said = true; });
+    spvtools::ValidatorOptions quick;
+    quick.SetFriendlyNames(false);
+    ok = tools.Validate(words.data(), words.size(), quick);
+    if (!ok || said) {
+        // spvtools::utils::CLIMessageConsumer: errors to stderr, the rest to stdout
+        tools.SetMessageConsumer([&out, &err](spv_message_level_t level, const char*,
+                                              const spv_position_t& pos, const char* m) {
+            std::string line = ": line " + std::to_string(pos.index) + ": " + m + "\n";
+            switch (level) {
+                case SPV_MSG_FATAL:
+                case SPV_MSG_INTERNAL_ERROR:
+                case SPV_MSG_ERROR: err += "error" + line; break;
+                case SPV_MSG_WARNING: out += "warning" + line; break;
+                case SPV_MSG_INFO: out += "info" + line; break;
+                default: break;
+            }
+        });
+        spvtools::ValidatorOptions options;
+        ok = tools.Validate(words.data(), words.size(), options);
+    }
     Py_END_ALLOW_THREADS
     out += err;
     PyObject* text = PyUnicode_DecodeUTF8(out.data(), (Py_ssize_t)out.size(), "replace");
