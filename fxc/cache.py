@@ -182,7 +182,21 @@ _swept: set[Path] = set()
 
 
 def _stage_key(text: str, ext: str, tname: str, args: tuple[str, ...], spirv: bool) -> str:
-    return key("stage", text=text, stage=ext, target=tname, args=list(args), spirv=spirv)
+    """The entry name of a stage's result. The last one is kept: a compile that misses
+    asks it again to store its result (the key is the stage text's canonical JSON
+    hashed, a few percent of a small stage's compile)."""
+    from . import glslang
+
+    parts = (text, ext, tname, args, spirv, glslang.version(), fxc_id())
+    last = _LAST_STAGE_KEY[0]  # one read: another thread may replace it meanwhile
+    if last is not None and last[0] == parts:
+        return last[1]
+    name = key("stage", text=text, stage=ext, target=tname, args=list(args), spirv=spirv)
+    _LAST_STAGE_KEY[0] = (parts, name)
+    return name
+
+
+_LAST_STAGE_KEY: list[tuple[tuple, str] | None] = [None]
 
 
 def _messages_json(msgs) -> list:

@@ -265,9 +265,7 @@ class _Compilation:
         doc_diags += self.writer.once(tool_diags)
         entry["values"] = binding.values
         split[t.name] = self.table.target(
-            {"technique": self.table.technique({"profile": tm.profile,
-                                                "technique": tm.technique,
-                                                "reason": tm.technique_reason})},
+            {"technique": self.table.chosen(tm.profile, tm.technique, tm.technique_reason)},
             pid, [binding.pass_json()], t.name, binding.values)
 
     def _program(self, variant: ProgramVariant, t: Target) -> tuple[str, list[Diagnostic]]:
@@ -280,7 +278,7 @@ class _Compilation:
             stages[stage], sdiags = self.writer.stage(text, stage, t, variant)
             diags += sdiags
         pass_json = {"sid": None, "stages": stages, **variant.interface_json()}
-        pid = self.table.program(t.name, [pass_json])
+        pid = self.table.program(t.name, [pass_json], seen=False)  # once per variant
         self.variants[id(variant)] = (variant, pid, diags)
         return pid, diags
 

@@ -315,12 +315,18 @@ class ProgramTable:
         # text of it (`fxc.manifest_stream.EncodedTables`), not encoded a second time
         self.texts: dict[tuple[str, str], str] = {}
         self._technique_ids: dict[str, str] = {}
+        self._chosen: dict[tuple, str] = {}  # `chosen`'s
         self._state_ids: dict[str, str] = {}
         self._image_ids: dict[str, str] = {}
 
-    def program(self, target: str, passes: list[dict]) -> str:
-        """The id of a program (its passes' program parts), listed once in `programs`."""
-        return self._id(target, passes)
+    def program(self, target: str, passes: list[dict], seen: bool = True) -> str:
+        """The id of a program (its passes' program parts), listed once in `programs`.
+        `seen` False: the caller asks once per program it makes (a generated variant,
+        `fxc.compile`), so the cheaper key that finds an id found before (`repr` of the
+        passes, most of the cost of hashing them) is not made."""
+        if seen:
+            return self._id(target, passes)
+        return self._program_id({"target": target, "passes": passes})
 
     def sampler_states(self, states: dict | str) -> str:
         """The id of a sampler's states, in a target's spelling or COLLADA's, listed once
@@ -415,15 +421,29 @@ class ProgramTable:
         return _listed(technique, self._technique_ids, self.techniques, self.texts,
                        "techniques")
 
+    def chosen(self, profile: str | None, technique: str | None, reason: str | None) -> str:
+        """`technique({"profile": ..., "technique": ..., "reason": ...})`, found by the
+        three texts: a generated material asks it for every target (its dict and that
+        dict's repr made each time were most of the cost)."""
+        key = (profile, technique, reason)
+        found = self._chosen.get(key)
+        if found is None:
+            found = self._chosen[key] = self.technique(
+                {"profile": profile, "technique": technique, "reason": reason})
+        return found
+
     def _id(self, target: str, passes: list[dict]) -> str:
         quick = repr((target, passes))
         pid = self._ids.get(quick)
         if pid is None:
-            entry = {"target": target, "passes": passes}
-            text = canonical_json(entry)
-            pid = self._ids[quick] = _text_id(text)
-            if self.programs.setdefault(pid, entry) is entry:
-                self.texts["programs", pid] = text
+            pid = self._ids[quick] = self._program_id({"target": target, "passes": passes})
+        return pid
+
+    def _program_id(self, entry: dict) -> str:
+        text = canonical_json(entry)
+        pid = _text_id(text)
+        if self.programs.setdefault(pid, entry) is entry:
+            self.texts["programs", pid] = text
         return pid
 
     def add(self, material: dict) -> dict:

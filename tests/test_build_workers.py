@@ -291,7 +291,7 @@ def test_a_worker_that_died_after_asking_ahead(tmp_path: Path, monkeypatch,
     proc.start()
     proc.join()  # dead, as a worker killed after its message
     mine, theirs = ctx.Pipe()
-    theirs.send(("next",))
+    theirs.send(("next", []))
     theirs.close()
     given = [fxbuild.Stale(k, tmp_path / f"d{k}.dae", f"d{k}.dae", f"/d{k}.dae")
              for k in range(4)]
@@ -426,3 +426,41 @@ def test_a_document_that_kills_its_share_costs_itself_only(many: Path, capsys, m
     assert err.count("FXC090") == 1
     assert ("stopped by signal 9" if how == "killed" else "raised RuntimeError: a bug") in err
     assert [victim[0]] in given  # it was built again alone, and did it again
+
+
+def test_a_shares_reports_ride_on_the_next_request(monkeypatch) -> None:
+    """A worker's finished documents go to the parent with its request for the share
+    after next (by then the share is done: a share is a group), one message where there
+    were two, each waking the parent on the cores the workers share; only the last
+    share's are a report of their own, before "done". `REPORT_SECONDS` pushed out of
+    reach: the time rule would flush a slow share on its own."""
+    from fxc.compile import GROUP_END
+
+    monkeypatch.setattr(workers, "REPORT_SECONDS", 1e9)
+
+    class Conn:
+        def __init__(self, chunks):
+            self.chunks, self.sent = list(chunks), []
+
+        def send(self, msg):
+            self.sent.append(msg)
+
+        def recv(self):
+            return self.chunks.pop(0)
+
+    share_a, share_b = ["a1", "a2", "a3"], ["b1", "b2"]
+    conn = Conn([share_a, share_b, None])
+    reports = workers._Reports(conn)
+    feed = workers._Feed(conn, reports)
+    group: list[str] = []
+    for item in feed.documents():
+        if item is GROUP_END:  # the compile writes the group, each document reported
+            for doc in group:
+                reports.add(doc, f"result of {doc}", [])
+            group = []
+        else:
+            group.append(item)
+    reports.flush()
+    assert [(m[0], [k for k, _r, _n in m[1]]) for m in conn.sent] == [
+        ("next", []), ("next", []), ("next", share_a), ("documents", share_b)]
+    assert workers.REPORT_EVERY > shares.MAX_CHUNK  # a share's reports wait for it

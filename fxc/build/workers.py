@@ -56,12 +56,14 @@ from .shares import Shares
 #: Fewer stale documents a worker than this are not worth its start (a fork, and the
 #: variants and compiles each worker does for itself): they are built in the parent.
 MIN_DOCUMENTS = 8
-#: A worker reports the documents it finished together: when it has this many, or when
-#: the first of them waited REPORT_SECONDS (a progress bar stays current). Each message
-#: wakes the parent, which shares the cores with the workers: one per document cost the
-#: CTS build 450 wake-ups and 75 ms of the parent's CPU, taken from the workers (now
-#: 70-80 wake-ups and 30 ms).
-REPORT_EVERY = 16
+#: A worker reports the documents it finished together: with its request for the next
+#: share (`_Feed`), or on their own when it has this many, or when the first of them
+#: waited REPORT_SECONDS (a progress bar stays current). Each message wakes the parent,
+#: which shares the cores with the workers: one per document cost the CTS build 450
+#: wake-ups and 75 ms of the parent's CPU, taken from the workers (then 70-80 wake-ups
+#: and 30 ms; with the requests, a message per share). More than a share holds
+#: (`fxc.build.shares.MAX_CHUNK`), so that a share's reports wait for the request.
+REPORT_EVERY = 64
 REPORT_SECONDS = 0.1
 PR_SET_PDEATHSIG = 1  # <linux/prctl.h>
 
@@ -108,19 +110,22 @@ class _Feed:
     what it gave share by share (`_Worker.sent`), so the first share it has not been
     told all about is the one the worker is on."""
 
-    def __init__(self, conn) -> None:
+    def __init__(self, conn, reports: _Reports) -> None:
         self.conn = conn
+        self.reports = reports  # what is finished rides on the next request
         self.asked = False  # a request the parent has not answered yet
 
     def documents(self) -> Iterator[Stale]:
         while True:
             if not self.asked:
-                self.conn.send(("next",))
+                self.conn.send(self.reports.with_request())
             chunk = self.conn.recv()
             if chunk is None:
                 self.asked = False
                 return
-            self.conn.send(("next",))
+            # the share before this one is done by now (a share is a group): its reports
+            # go with this request, one message and one wake-up of the parent, not two
+            self.conn.send(self.reports.with_request())
             self.asked = True
             yield from chunk
             yield GROUP_END
@@ -133,7 +138,8 @@ class _Feed:
 
 
 class _Reports:
-    """A worker's finished documents, sent to the parent a few at a time ("documents").
+    """A worker's finished documents, sent to the parent a few at a time: with the next
+    request ("next", `with_request`), else on their own ("documents").
 
     Nothing is lost to a worker that dies before it sends them: each was reported to
     disk first, by its state, which the parent reads back (`_Pool._recovered`)."""
@@ -154,6 +160,11 @@ class _Reports:
         if self.batch:
             self.conn.send(("documents", self.batch))
             self.batch = []
+
+    def with_request(self) -> tuple:
+        """A request for the next share ("next"), with the documents not reported yet."""
+        batch, self.batch = self.batch, []
+        return ("next", batch)
 
 
 @dataclass(frozen=True)
@@ -217,8 +228,8 @@ def _serve(conn, job: _Job) -> None:
     """`_work`'s loop, for as long as the parent has documents."""
     from .. import compile as fxcompile
 
-    feed = _Feed(conn)
     reports = _Reports(conn)
+    feed = _Feed(conn, reports)
     outdir_run = depfile.as_run(job.outdir)
     while True:  # again after a bug, with the documents still to come
         runs, hits = _stage_runs(), cache.STATS["stage_hits"]
@@ -348,7 +359,10 @@ class _Pool:
         except (EOFError, OSError):
             return self._died(w)
         kind = msg[0]
-        if kind == "next":
+        if kind == "documents":
+            self._reported(w, msg[1])
+        elif kind == "next":  # with the documents done since the last report
+            self._reported(w, msg[1])
             chunk = self.todo.take(w.slot, len(self.live))
             if chunk:
                 w.sent.append(chunk)
@@ -357,11 +371,6 @@ class _Pool:
                 w.conn.send(chunk)
             except OSError:  # it asked ahead, then died (EPIPE): as at its EOF
                 return self._died(w)
-        elif kind == "documents":
-            w.reported({k for k, _res, _notes in msg[1]})
-            for k, res, notes in msg[1]:
-                self.totals.doc_notes[k] = notes
-                self.finished(k, res)
         elif kind == "failed":  # compile_each raised in the share it was on (in one of
             # its documents not reported); the share asked for ahead goes to whoever asks
             self._blame(w, f"raised {msg[1]}")
@@ -374,6 +383,12 @@ class _Pool:
             self.totals.exiting.append(w.process)
             self._leave(w)
         return None
+
+    def _reported(self, w: _Worker, batch: list) -> None:
+        w.reported({k for k, _res, _notes in batch})
+        for k, res, notes in batch:
+            self.totals.doc_notes[k] = notes
+            self.finished(k, res)
 
     def _died(self, w: _Worker) -> None:
         w.process.join()
