@@ -261,7 +261,10 @@ def join_pass(program: dict, own: dict, values: dict | None = None) -> dict:
 def canonical_json(value) -> str:
     """Sorted keys, compact separators, UTF-8 as is: the text an id hashes, which is also
     exactly how the manifest spells the entry (`fxc.manifest_stream.dumps`)."""
-    return json.dumps(value, sort_keys=True, ensure_ascii=False, separators=(",", ":"))
+    return _CANONICAL(value)
+
+
+_CANONICAL = json.JSONEncoder(sort_keys=True, ensure_ascii=False, separators=(",", ":")).encode
 
 
 def _text_id(text: str) -> str:

@@ -336,8 +336,7 @@ def _record(p: _Pending, out: DocumentOutput, config: dict, outdir_run: str
     # compact: json's C encoder (indent= takes the pure-Python one, 4x slower); a person
     # reads it with `python3 -m json.tool`
     try:
-        write_atomic(folder / STATE, json.dumps(state, sort_keys=True, separators=(",", ":"))
-                     .encode() + b"\n", fresh=out.new_folder)
+        write_atomic(folder / STATE, _COMPACT(state).encode() + b"\n", fresh=out.new_folder)
     except OSError as exc:  # a full disk, say: this document's problem, not the batch's
         # (without a state the next build takes it up again)
         mine.append(not_written(folder / STATE, exc, "the build state"))
@@ -534,16 +533,20 @@ def _stage_runs() -> int:
     return glslang.RUNS["glslangValidator"] + glslang.RUNS["native glslang"]
 
 
+# json.dumps with options makes a new encoder each call (a tenth of a state's encoding)
+_SORTED = json.JSONEncoder(sort_keys=True).encode
+_COMPACT = json.JSONEncoder(sort_keys=True, separators=(",", ":")).encode
+
+
 def _index(results: Sequence[DocumentResult]) -> bytes:
     """`index.json`, sorted keys, one document a line: json's C encoder per document (an
     indent= takes the pure-Python one, several times slower, after the last document is
     built), and still a line each for a person or grep."""
-    docs = ",\n".join(json.dumps(
+    docs = ",\n".join(_SORTED(
         {"source": r.source, "manifest": r.manifest, "status": r.status,
          "materials": r.materials, "programs": len(r.programs), "warnings": r.warnings,
-         "errors": r.errors}, sort_keys=True) for r in results)
-    head = json.dumps({"format": "fxc-build-index", "version": 1, "fxc": __version__},
-                      sort_keys=True)
+         "errors": r.errors}) for r in results)
+    head = _SORTED({"format": "fxc-build-index", "version": 1, "fxc": __version__})
     return ('{"documents": [' + (f"\n{docs}\n" if docs else "") + "], " + head[1:] + "\n"
             ).encode()
 
