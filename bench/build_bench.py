@@ -237,7 +237,7 @@ def bench_set(title: str, name: str, docs: list[str], cwd: Path, tmp: Path,
     report_glslc(m, glslc)
     inspect, cold, again = m["inspect"], m["cold"], m["again"]
     if name == "cts":
-        cts_targets(inspect, cold, again, m["tools"], m.get("glslc+es"))
+        cts_targets(inspect, cold, again, m["tools"], m.get("glslc+es"), m["jn"])
     else:
         print(f"  targets: cold/inspect {cold['seconds'] / inspect['seconds']:.2f} (<= 2), "
               f"cold mem/inspect mem {cold['peak_kib'] / inspect['peak_kib']:.2f} (<= 2), "
@@ -306,10 +306,15 @@ def report_glslc(m: dict, glslc: list) -> None:
     print("      (rc != 0 means a tool refused some stages fxc's glslang accepts)")
 
 
-def cts_targets(inspect: dict, cold: dict, again: dict, tools: dict, b: dict | None) -> None:
+def cts_targets(inspect: dict, cold: dict, again: dict, tools: dict, b: dict | None,
+                jn: dict) -> None:
     """The issue's targets on the CTS corpus: what compiling costs beyond parsing and
     resolving ((c) - (f)) below (b), the whole build 3x faster than (a), no-change at
-    most half of (f)."""
+    most half of (f). (c) and the `-j N` row (N the cores) are the same command, `-j`'s
+    default being the CPU count, timed in the same rounds: the margin is also given from
+    both rows' runs together, a median of twice as many (within one run the same
+    command's medians differed by up to 0.09 s on this shared machine, the margin's
+    size)."""
     beyond = cold["seconds"] - inspect["seconds"]
     against_b = (f"{beyond / b['seconds']:.2f}x (b)'s {b['seconds']:.2f} s (< 1)" if b
                  else "(b) not measured")
@@ -317,10 +322,14 @@ def cts_targets(inspect: dict, cold: dict, again: dict, tools: dict, b: dict | N
           f"{tools['seconds'] / cold['seconds']:.1f}x (>= 3); no-change/inspect "
           f"{again['seconds'] / inspect['seconds']:.2f} (<= 0.5)")
     if b and "runs" in b:  # the same ratio round by round: how much of it is the moment
-        rounds = [(c - f) / g for c, f, g in zip(cold["runs"], inspect["runs"], b["runs"])]
-        print(f"      (c) - (f) against (b) round by round: "
-              f"{', '.join(f'{r:.2f}' for r in rounds)} (below 1 in "
-              f"{sum(r < 1 for r in rounds)} of {len(rounds)})")
+        pooled = statistics.median([*cold["runs"], *jn["runs"]]) - inspect["seconds"]
+        print(f"      with the -j row's runs, the same command, pooled: (c) - (f) "
+              f"{pooled:.2f} s, {pooled / b['seconds']:.2f}x (b) (< 1)")
+        for label, runs in (("(c)", cold["runs"]), ("-j", jn["runs"])):
+            rounds = [(c - f) / g for c, f, g in zip(runs, inspect["runs"], b["runs"])]
+            print(f"      {label} - (f) against (b) round by round: "
+                  f"{', '.join(f'{r:.2f}' for r in rounds)} (below 1 in "
+                  f"{sum(r < 1 for r in rounds)} of {len(rounds)})")
 
 
 def small_document(tmp: Path) -> None:
