@@ -268,16 +268,8 @@ _CANONICAL = json.JSONEncoder(sort_keys=True, ensure_ascii=False, separators=(",
 
 
 def _text_id(text: str) -> str:
+    """A table entry's id: the first 16 hex digits of its canonical JSON's SHA-256."""
     return hashlib.sha256(text.encode("utf-8")).hexdigest()[:16]
-
-
-def _content_id(value) -> str:
-    return _text_id(canonical_json(value))
-
-
-def program_id(target: str, passes: list[dict]) -> str:
-    """A content hash: the same program gets the same id in every run and every build."""
-    return _text_id(canonical_json({"target": target, "passes": passes}))
 
 
 def _listed(value: dict | str | None, ids: dict[str, str], table: dict[str, dict],
@@ -443,6 +435,8 @@ class ProgramTable:
         return pid
 
     def _program_id(self, entry: dict) -> str:
+        """A content hash (of the canonical JSON of {"target", "passes"}): the same program
+        gets the same id in every run and every build."""
         text = canonical_json(entry)
         pid = _text_id(text)
         if self.programs.setdefault(pid, entry) is entry:
