@@ -24,6 +24,9 @@ row, and (b), is the median of `--times` runs, taken in rounds: one run of every
 the next, so that the machine's drift falls on every row alike, and the CTS margin,
 (c) - (f) against (b), is printed round by round too; the peak memory of a
 build's process tree comes from one more round, sampled and not timed: see `measure`).
+Each row also says how much of the machine's CPU time the hypervisor took during its
+runs (`steal`, the median; round by round for the CTS margin's rows): on a shared VM
+that, not the command, is often what moved a figure.
 Not a test.
 """
 
@@ -67,7 +70,18 @@ def tree_pss_kib(top):
             pass
     return total
 
+def cpu_ticks():
+    # (ticks stolen by the hypervisor, all ticks) over every CPU since boot: /proc/stat's
+    # first line, user nice system idle iowait irq softirq steal; None off Linux
+    try:
+        with open("/proc/stat") as f:
+            ticks = [int(x) for x in f.readline().split()[1:9]]
+        return ticks[7], sum(ticks)
+    except (OSError, ValueError, IndexError):
+        return None
+
 cmds = json.load(open(sys.argv[1]))
+ticks0 = cpu_ticks()
 t0 = time.perf_counter()
 rc, tree_peak = 0, 0
 for c in cmds["argv"]:
@@ -83,10 +97,14 @@ for c in cmds["argv"]:
     proc.wait()
     rc = max(rc, proc.returncode)
 dt = time.perf_counter() - t0
+ticks1 = cpu_ticks()
+steal = None
+if ticks0 and ticks1 and ticks1[1] > ticks0[1]:
+    steal = (ticks1[0] - ticks0[0]) / (ticks1[1] - ticks0[1])
 peak = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss
 # the largest one process reached (exact) or, when sampled, all of a build's processes at
 # once (every 50 ms), whichever is more
-json.dump({"seconds": dt, "peak_kib": max(peak, tree_peak), "rc": rc},
+json.dump({"seconds": dt, "peak_kib": max(peak, tree_peak), "rc": rc, "steal": steal},
           open(sys.argv[2], "w"))
 """
 
@@ -107,9 +125,12 @@ def warm_bytecode() -> None:
 
 
 def measure(argvs: list[list[str]], cwd: Path, sample: bool = False) -> dict:
-    """Run commands in sequence in a wrapper process: wall seconds and peak memory (the
+    """Run commands in sequence in a wrapper process: wall seconds, peak memory (the
     largest child's peak RSS; with `sample`, also the PSS of a command's whole process
-    tree, such as `fxc build`'s workers, read every 50 ms, when that is more).
+    tree, such as `fxc build`'s workers, read every 50 ms, when that is more) and the
+    share of the machine's CPU time the hypervisor took meanwhile ("steal", from
+    /proc/stat; None where there is none to read): on a shared VM a run that lost a fifth
+    of its CPU says more about the host than about the command, and the reader can see it.
 
     Why timing runs do not sample: reading /proc/PID/smaps_rollup of three processes 20
     times a second takes CPU from what it measures, and on two cores a build that keeps
@@ -141,6 +162,7 @@ def interleaved(rows: dict[str, Callable[[int], Row]], times: int) -> dict[str, 
     peaks = {name: measure(*make(times), sample=True) for name, make in rows.items()}
     return {name: {"seconds": statistics.median(r["seconds"] for r in rs),
                    "runs": [r["seconds"] for r in rs],
+                   "steals": [r.get("steal") for r in rs],
                    "peak_kib": max(r["peak_kib"] for r in [*rs, peaks[name]]),
                    "rc": max(r["rc"] for r in [*rs, peaks[name]])}
             for name, rs in runs.items()}
@@ -218,7 +240,10 @@ def row(label: str, m: dict, floor: dict | None = None) -> str:
     ratio = f"{m['seconds'] / floor['seconds']:6.2f}x" if floor else "       "
     mem = f"{m['peak_kib'] / 1024:7.0f} MiB"
     mem_ratio = f" ({m['peak_kib'] / floor['peak_kib']:4.2f}x mem)" if floor else ""
-    return f"  {label:<44} {m['seconds']:8.2f} s {ratio}  peak {mem}{mem_ratio}  rc {m['rc']}"
+    steals = [x for x in m.get("steals", [m.get("steal")]) if x is not None]
+    steal = f"  steal {100 * statistics.median(steals):.0f}%" if steals else ""
+    return (f"  {label:<44} {m['seconds']:8.2f} s {ratio}  peak {mem}{mem_ratio}  "
+            f"rc {m['rc']}{steal}")
 
 
 def bench_set(title: str, name: str, docs: list[str], cwd: Path, tmp: Path,
@@ -325,11 +350,21 @@ def cts_targets(inspect: dict, cold: dict, again: dict, tools: dict, b: dict | N
         pooled = statistics.median([*cold["runs"], *jn["runs"]]) - inspect["seconds"]
         print(f"      with the -j row's runs, the same command, pooled: (c) - (f) "
               f"{pooled:.2f} s, {pooled / b['seconds']:.2f}x (b) (< 1)")
-        for label, runs in (("(c)", cold["runs"]), ("-j", jn["runs"])):
-            rounds = [(c - f) / g for c, f, g in zip(runs, inspect["runs"], b["runs"])]
+        for label, row_ in (("(c)", cold), ("-j", jn)):
+            rounds = [(c - f) / g for c, f, g in zip(row_["runs"], inspect["runs"], b["runs"])]
             print(f"      {label} - (f) against (b) round by round: "
                   f"{', '.join(f'{r:.2f}' for r in rounds)} (below 1 in "
-                  f"{sum(r < 1 for r in rounds)} of {len(rounds)})")
+                  f"{sum(r < 1 for r in rounds)} of {len(rounds)}); host steal in "
+                  f"{label}'s runs: {_percents(row_['steals'])}")
+        print(f"      host steal in (f)'s runs: {_percents(inspect['steals'])}, in (b)'s: "
+              f"{_percents(b['steals'])}")
+
+
+def _percents(steals: list[float | None]) -> str:
+    """The hypervisor's share of the CPU time during each run, as percentages."""
+    if not steals or any(s is None for s in steals):
+        return "not known here"
+    return ", ".join(f"{100 * s:.0f}%" for s in steals)
 
 
 def small_document(tmp: Path) -> None:
