@@ -217,6 +217,9 @@ def test_workers_do_not_outlive_a_killed_build(tree: Path) -> None:
 
 _INTERRUPTS_ITS_PARENT = """
 import os, signal, sys
+# Ctrl-C as a terminal delivers it: a shell starts a background job (`make test &` in a
+# script) with SIGINT ignored, which Python keeps, and then the build rightly ignores it
+signal.signal(signal.SIGINT, signal.default_int_handler)
 from fxc.build import shares, workers
 workers.MIN_DOCUMENTS, shares.MAX_CHUNK = 1, 2
 record = workers._record
