@@ -123,7 +123,13 @@ def key(kind: str, **parts: object) -> str:
 
 
 def entry_path(directory: Path, name: str) -> Path:
-    return directory / FORMAT / name[:2] / name
+    return Path(_entry_file(directory, name))
+
+
+def _entry_file(directory: Path, name: str) -> str:
+    """`entry_path` as text: a build reads or writes an entry per stage, and the three
+    Path joins cost more than the system call that finds an entry missing."""
+    return f"{directory}/{FORMAT}/{name[:2]}/{name}"
 
 
 # --------------------------------------------------------------------------- raw entries
@@ -135,7 +141,8 @@ def read_entry(name: str) -> dict | None:
     if directory is None:
         return None
     try:
-        data = entry_path(directory, name).read_bytes()
+        with open(_entry_file(directory, name), "rb") as f:
+            data = f.read()
     except OSError:
         STATS["misses"] += 1
         return None
@@ -163,15 +170,15 @@ def write_entry(name: str, value: dict) -> None:
         return
     payload = _ENTRY_JSON(value).encode("utf-8")
     data = _MAGIC + hashlib.sha256(payload).hexdigest().encode("ascii") + b"\n" + payload
-    temps = directory / FORMAT / TEMPORARIES
+    temps = f"{directory}/{FORMAT}/{TEMPORARIES}"
     try:  # its folder made when missing; an identical entry (another build's) left alone
-        write_atomic(entry_path(directory, name), data, temp_folder=temps)
+        write_atomic(_entry_file(directory, name), data, temp_folder=temps)
         STATS["stores"] += 1
     except OSError:
         return  # a read-only or full cache costs speed, never a build
     if temps not in _swept:  # killed writers' temporaries: once per cache and process
         _swept.add(temps)
-        remove_stale(temps)
+        remove_stale(Path(temps))
 
 
 #: Where writers keep their temporaries, beside the entry folders (`<2 hex>`): a folder no
@@ -179,7 +186,7 @@ def write_entry(name: str, value: dict) -> None:
 TEMPORARIES = ".tmp"
 #: The caches whose temporaries this process has swept (a forked worker inherits its
 #: parent's: swept already).
-_swept: set[Path] = set()
+_swept: set[str] = set()
 
 
 # --------------------------------------------------------------------------- glslang results

@@ -470,10 +470,16 @@ def _made(folder: Path) -> bool:
     nothing an earlier run wrote is in it, and its files need no check before they are
     written: `fxc.atomic.write_atomic`'s `fresh`). Else the manifest's writer makes it, or
     says why it cannot."""
-    if os.path.isdir(folder):
+    try:  # the mkdir is the test: one system call where the folder's parent exists
+        os.mkdir(folder)
+        return True
+    except FileNotFoundError:  # its parent is new too (a first build of a deep tree)
+        pass
+    except OSError:  # there already (an earlier build's), or cannot be: as an old folder
         return False
     try:
-        os.makedirs(folder)
+        os.makedirs(os.path.dirname(folder), exist_ok=True)
+        os.mkdir(folder)
     except OSError:  # made by another build just now, or cannot be: as an old folder
         return False
     return True
