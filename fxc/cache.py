@@ -42,6 +42,7 @@ from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
 
+from . import json_text
 from .atomic import remove_stale, write_atomic
 
 ENV_DIR = "FXC_CACHE_DIR"
@@ -108,18 +109,13 @@ def fxc_id() -> str:
     return f"{fxc.__version__}+{_fxc_id[0]}"
 
 
-# json.dumps with options makes a new encoder each call: these are made once
-_KEY_JSON = json.JSONEncoder(sort_keys=True, ensure_ascii=False, separators=(",", ":")).encode
-_ENTRY_JSON = json.JSONEncoder(sort_keys=True, separators=(",", ":")).encode
-
-
 def key(kind: str, **parts: object) -> str:
     """The entry name for a result of `kind` whose inputs are `parts`."""
     from . import glslang
 
     doc = {"kind": kind, "format": FORMAT, "fxc": fxc_id(), "glslang": glslang.version(),
            **parts}
-    return hashlib.sha256(_KEY_JSON(doc).encode("utf-8")).hexdigest()
+    return hashlib.sha256(json_text.canonical(doc).encode("utf-8")).hexdigest()
 
 
 def entry_path(directory: Path, name: str) -> Path:
@@ -168,7 +164,7 @@ def write_entry(name: str, value: dict) -> None:
     directory = _directory[0]
     if directory is None:
         return
-    payload = _ENTRY_JSON(value).encode("utf-8")
+    payload = json_text.compact_ascii(value).encode("utf-8")
     data = _MAGIC + hashlib.sha256(payload).hexdigest().encode("ascii") + b"\n" + payload
     temps = f"{directory}/{FORMAT}/{TEMPORARIES}"
     try:  # its folder made when missing; an identical entry (another build's) left alone

@@ -11,7 +11,6 @@ becomes diagnostics and the others still compile.
 
 from __future__ import annotations
 
-import json
 import os
 from collections.abc import Callable, Iterable, Iterator
 from dataclasses import dataclass
@@ -21,7 +20,7 @@ from . import __version__, glslang
 from .atomic import link_atomic, remove_stale, write_atomic
 from .diagnostics import make, not_written
 from .generate import MaterialBinding, ProgramVariant, generate_parts
-from .manifest import TABLES, ProgramTable, program_files
+from .manifest import TABLES, ProgramTable, canonical_json, program_files
 from .manifest_stream import EncodedTables, ManifestStream
 from .model import PROGRAMMABLE_PROFILES, Diagnostic, ResolvedMaterial
 from .passes import build_stage, cross_check, stage_path
@@ -33,8 +32,7 @@ Item = tuple[str, str, list[ResolvedMaterial], list[Diagnostic]]
 def manifest_bytes(manifest: dict) -> bytes:
     """Sorted keys and no indentation: a tenth of the pretty form's bytes and encode time
     at a library's scale, still deterministic (`python3 -m json.tool` shows it indented)."""
-    return (json.dumps(manifest, sort_keys=True, separators=(",", ":"), ensure_ascii=False)
-            + "\n").encode()
+    return (canonical_json(manifest) + "\n").encode()
 
 
 class _Writer:

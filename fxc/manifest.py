@@ -51,7 +51,8 @@ as version 3 gave them. The format is `schemas/fxc-manifest.schema.json`, versio
 from __future__ import annotations
 
 import hashlib
-import json
+
+from . import json_text
 
 FORMAT = "fxc-manifest"
 VERSION = 4
@@ -261,10 +262,7 @@ def join_pass(program: dict, own: dict, values: dict | None = None) -> dict:
 def canonical_json(value) -> str:
     """Sorted keys, compact separators, UTF-8 as is: the text an id hashes, which is also
     exactly how the manifest spells the entry (`fxc.manifest_stream.dumps`)."""
-    return _CANONICAL(value)
-
-
-_CANONICAL = json.JSONEncoder(sort_keys=True, ensure_ascii=False, separators=(",", ":")).encode
+    return json_text.canonical(value)
 
 
 def _text_id(text: str) -> str:

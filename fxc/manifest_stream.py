@@ -17,22 +17,20 @@ a reader, or a run killed part-way, only ever sees a whole manifest.
 from __future__ import annotations
 
 import filecmp
-import json
 import os
 import shutil
 import tempfile
 from pathlib import Path
 
 from .atomic import check_replaceable, discard, temporary_for
-from .manifest import TABLES
+from .manifest import TABLES, canonical_json
 
 SPOOL_BYTES = 8 << 20
-_ENCODE = json.JSONEncoder(sort_keys=True, separators=(",", ":"), ensure_ascii=False).encode
 
 
 def dumps(value) -> str:
     """One value as the manifest spells it."""
-    return _ENCODE(value)
+    return canonical_json(value)
 
 
 class EncodedTables:

@@ -39,7 +39,7 @@ from functools import cached_property
 from pathlib import Path
 from typing import TYPE_CHECKING, NamedTuple
 
-from .. import __version__, cache, depfile, digest, glslang, glslang_warm
+from .. import __version__, cache, depfile, digest, glslang, glslang_warm, json_text
 from ..diagnostics import make, not_written
 from ..diagnostics import strict as strict_diags
 from ..inputs import printable_path
@@ -336,7 +336,8 @@ def _record(p: _Pending, out: DocumentOutput, config: dict, outdir_run: str
     # compact: json's C encoder (indent= takes the pure-Python one, 4x slower); a person
     # reads it with `python3 -m json.tool`
     try:
-        write_atomic(folder / STATE, _COMPACT(state).encode() + b"\n", fresh=out.new_folder)
+        write_atomic(folder / STATE, json_text.compact_ascii(state).encode() + b"\n",
+                     fresh=out.new_folder)
     except OSError as exc:  # a full disk, say: this document's problem, not the batch's
         # (without a state the next build takes it up again)
         mine.append(not_written(folder / STATE, exc, "the build state"))
@@ -535,7 +536,6 @@ def _stage_runs() -> int:
 
 # json.dumps with options makes a new encoder each call (a tenth of a state's encoding)
 _SORTED = json.JSONEncoder(sort_keys=True).encode
-_COMPACT = json.JSONEncoder(sort_keys=True, separators=(",", ":")).encode
 
 
 def _index(results: Sequence[DocumentResult]) -> bytes:
