@@ -24,12 +24,20 @@ from fxc.cli import main
 
 @pytest.fixture
 def tree(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> Path:
+    # more documents than workers, several chunks each
+    return _copies(tmp_path, monkeypatch, copies=6, max_chunk=2)
+
+
+def _copies(tmp_path: Path, monkeypatch: pytest.MonkeyPatch, copies: int, max_chunk: int
+            ) -> Path:
+    """The build tree and `copies` more documents (copy<n>.dae), in the cwd, every stale
+    document a worker's (no minimum) and shares of at most `max_chunk`."""
     make_tree(tmp_path / "assets")
-    for n in range(6):  # more documents than workers, several chunks each
+    for n in range(copies):
         shutil.copy(tmp_path / "assets" / ALL[n % len(ALL)], tmp_path / "assets" / f"copy{n}.dae")
     monkeypatch.chdir(tmp_path)
     monkeypatch.setattr(workers, "MIN_DOCUMENTS", 1)
-    monkeypatch.setattr(shares, "MAX_CHUNK", 2)
+    monkeypatch.setattr(shares, "MAX_CHUNK", max_chunk)
     return tmp_path
 
 
@@ -362,13 +370,7 @@ def test_workers_that_cannot_run(tree: Path, capsys, monkeypatch, how: str) -> N
 def many(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> Path:
     """Enough documents that the shares hold several each (a share is a quarter of a
     worker's part of what is left, at most MAX_CHUNK), so each is compiled as a group."""
-    make_tree(tmp_path / "assets")
-    for n in range(24):
-        shutil.copy(tmp_path / "assets" / ALL[n % len(ALL)], tmp_path / "assets" / f"copy{n}.dae")
-    monkeypatch.chdir(tmp_path)
-    monkeypatch.setattr(workers, "MIN_DOCUMENTS", 1)
-    monkeypatch.setattr(shares, "MAX_CHUNK", 4)
-    return tmp_path
+    return _copies(tmp_path, monkeypatch, copies=24, max_chunk=4)
 
 
 def _shares_given(monkeypatch) -> list[list[str]]:
