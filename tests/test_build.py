@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import gc
 import io
 import json
 import os
@@ -9,6 +10,7 @@ import shutil
 import subprocess
 import sys
 import time
+from collections import Counter
 from pathlib import Path
 
 import pytest
@@ -527,6 +529,50 @@ def test_build_uses_and_fills_the_cache(tree: Path, capsys) -> None:
     line = rebuilt(capsys)
     assert f"{len(ALL)} rebuilt" in line and " 0 compiled" in line
     assert ", 0 from cache" not in line
+
+
+def _unreachable_after(argv: list[str]) -> Counter:
+    """The objects a build through the command leaves in reference cycles, by type: built
+    with the cycle collector off (as `fxc build` runs, `fxbuild.without_cycle_collector`),
+    then found by one collection that keeps them to be counted."""
+    gc.collect()
+    gc.disable()  # so that no collection runs between the build and the count
+    try:
+        assert main(argv) in (0, 1)
+        gc.set_debug(gc.DEBUG_SAVEALL)
+        gc.collect()
+        return Counter(type(o).__qualname__ for o in gc.garbage)
+    finally:
+        gc.set_debug(0)
+        gc.garbage.clear()
+        gc.enable()
+
+
+def test_a_build_leaves_no_reference_cycles_per_document(tmp_path: Path, monkeypatch,
+                                                         capsys) -> None:
+    """`fxc build` runs with the cycle collector off: sound only while what it makes for
+    a document is freed by reference counting. A cycle per document (a Loader and the
+    documents it holds, a closure kept on an object it closes over) would stay until the
+    process ends, and a build of thousands of documents would grow by all of them. The
+    same documents built once and three times over, in this process (`-j 1`): the build
+    tree (includes, images, profile_GLSL) and the diagnostics corpus (documents with
+    errors, refused and broken ones). A collection must find no more after the larger
+    build: a wrong build leaves at least one object per extra document."""
+    monkeypatch.chdir(tmp_path)
+    docs = sorted((REPO / "tests" / "data" / "diagnostics").glob("*.dae"))
+    for name, copies in (("once", 1), ("thrice", 3)):
+        for k in range(copies):
+            make_tree(tmp_path / name / f"c{k}")
+            shutil.copytree(REPO / "tests" / "data" / "diagnostics",
+                            tmp_path / name / f"c{k}" / "diagnostics")
+    per_copy = len(ALL) + len(docs)
+    common = ["-j", "1", "--no-cache", "--root", "."]
+    _unreachable_after(["build", "once", "-o", "warm", *common])  # first-use objects
+    once = _unreachable_after(["build", "once", "-o", "out1", *common])
+    thrice = _unreachable_after(["build", "thrice", "-o", "out3", *common])
+    capsys.readouterr()
+    grown = thrice - once
+    assert sum(grown.values()) < 2 * per_copy, (grown, once)
 
 
 def test_python_api_build(tree: Path) -> None:

@@ -30,10 +30,12 @@ not depend on what was built before it.
 
 from __future__ import annotations
 
+import gc
 import json
 import os
 import time
 from collections.abc import Callable, Iterable, Iterator, Sequence
+from contextlib import contextmanager
 from dataclasses import dataclass, replace
 from functools import cached_property
 from pathlib import Path
@@ -104,6 +106,31 @@ class BuildResult:
 
 Progress = Callable[[int, int, DocumentResult], None]
 Finished = Callable[[int, DocumentResult], None]  # a document done: its input place, result
+
+
+@contextmanager
+def without_cycle_collector() -> Iterator[None]:
+    """Python's cycle collector off while a build runs: around `fxc build`'s command and
+    each worker process's whole life, not inside `build()` (a pipeline calling it through
+    the API keeps its GC as it set it), and on again after as it was.
+
+    Why it is safe: a build's objects are freed by reference counting as soon as their
+    document is written. Measured: after building the CTS corpus, the 10,000-material
+    library or the hostile batch with the collector off, a collection finds the same ~400
+    unreachable objects that starting the interpreter leaves, none per document
+    (`tests/test_build.py::test_a_build_leaves_no_reference_cycles_per_document` keeps it
+    so). Why it pays: the collector's passes went over the objects that live for the whole
+    build (its variants and compiled stages, a library's materials), once each at least,
+    every 100,000 allocations: 27-43 ms of the CTS build's 1.5-1.7 s with `-j 1`,
+    155-190 ms of the 10,000-material library's 4-5 s (timed inside the collector with
+    `gc.callbacks`)."""
+    was_on = gc.isenabled()
+    gc.disable()
+    try:
+        yield
+    finally:
+        if was_on:
+            gc.enable()
 
 
 # --------------------------------------------------------------------------- fingerprints

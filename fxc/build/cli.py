@@ -16,7 +16,7 @@ import time
 from pathlib import Path
 
 from .. import cache, glslang
-from . import BuildResult, DocumentResult, build
+from . import BuildResult, DocumentResult, build, without_cycle_collector
 
 
 def add_cache_options(parser: argparse.ArgumentParser) -> None:
@@ -112,7 +112,7 @@ def cmd_build(args: argparse.Namespace) -> int:
     root = _root(args, inputs)
     glslang.set_workers(args.jobs)
     progress = _Progress()
-    with cache.using(cache_dir(args)):
+    with cache.using(cache_dir(args)), without_cycle_collector():
         try:
             result = build(inputs, Path(args.output), root, args.target or args.all_targets,
                            strict=args.strict, progress=progress, jobs=args.jobs)

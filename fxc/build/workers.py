@@ -50,6 +50,7 @@ from . import (
     _read_state,
     _record,
     _stage_runs,
+    without_cycle_collector,
 )
 from .shares import Shares
 
@@ -219,7 +220,8 @@ def _work(conn, job: _Job, parent: int, inherited: list) -> None:
     if glslang.backend() == "native":  # the other cores are the other workers'
         glslang.set_workers(1)  # (tool processes, the fallback, mostly wait: not limited)
     try:
-        _serve(conn, job)
+        with without_cycle_collector():  # this process is the build's, whoever started it
+            _serve(conn, job)
     except (EOFError, BrokenPipeError, ConnectionResetError):
         os._exit(1)  # the parent is gone: no one to tell, and nothing for stderr
 
