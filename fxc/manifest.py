@@ -259,10 +259,9 @@ def join_pass(program: dict, own: dict, values: dict | None = None) -> dict:
     return full
 
 
-def canonical_json(value) -> str:
-    """Sorted keys, compact separators, UTF-8 as is: the text an id hashes, which is also
-    exactly how the manifest spells the entry (`fxc.manifest_stream.dumps`)."""
-    return json_text.canonical(value)
+#: Sorted keys, compact separators, UTF-8 as is: the text an id hashes, which is also
+#: exactly how the manifest spells the entry (`fxc.manifest_stream` writes it so).
+canonical_json = json_text.canonical
 
 
 def _text_id(text: str) -> str:

@@ -23,14 +23,10 @@ import tempfile
 from pathlib import Path
 
 from .atomic import check_replaceable, discard, temporary_for
-from .manifest import TABLES, canonical_json
+from .manifest import TABLES
+from .manifest import canonical_json as dumps  # one value as the manifest spells it
 
 SPOOL_BYTES = 8 << 20
-
-
-def dumps(value) -> str:
-    """One value as the manifest spells it."""
-    return canonical_json(value)
 
 
 class EncodedTables:
