@@ -556,8 +556,9 @@ def test_a_build_leaves_no_reference_cycles_per_document(tmp_path: Path, monkeyp
     process ends, and a build of thousands of documents would grow by all of them. The
     same documents built once and three times over, in this process (`-j 1`): the build
     tree (includes, images, profile_GLSL) and the diagnostics corpus (documents with
-    errors, refused and broken ones). A collection must find no more after the larger
-    build: a wrong build leaves at least one object per extra document."""
+    errors, refused and broken ones). After the larger build a collection must find
+    fewer than one more object per extra document (measured: the same number), which any
+    cycle made per document would exceed."""
     monkeypatch.chdir(tmp_path)
     docs = sorted((REPO / "tests" / "data" / "diagnostics").glob("*.dae"))
     for name, copies in (("once", 1), ("thrice", 3)):
