@@ -561,19 +561,16 @@ def _stage_runs() -> int:
     return glslang.RUNS["glslangValidator"] + glslang.RUNS["native glslang"]
 
 
-# json.dumps with options makes a new encoder each call (a tenth of a state's encoding)
-_SORTED = json.JSONEncoder(sort_keys=True).encode
-
-
 def _index(results: Sequence[DocumentResult]) -> bytes:
     """`index.json`, sorted keys, one document a line: json's C encoder per document (an
     indent= takes the pure-Python one, several times slower, after the last document is
     built), and still a line each for a person or grep."""
-    docs = ",\n".join(_SORTED(
+    docs = ",\n".join(json_text.sorted_keys(
         {"source": r.source, "manifest": r.manifest, "status": r.status,
          "materials": r.materials, "programs": len(r.programs), "warnings": r.warnings,
          "errors": r.errors}) for r in results)
-    head = _SORTED({"format": "fxc-build-index", "version": 1, "fxc": __version__})
+    head = json_text.sorted_keys({"format": "fxc-build-index", "version": 1,
+                                  "fxc": __version__})
     return ('{"documents": [' + (f"\n{docs}\n" if docs else "") + "], " + head[1:] + "\n"
             ).encode()
 
