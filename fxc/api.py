@@ -149,7 +149,7 @@ def build_assets(inputs: Iterable[str | Path], output: str | Path, *,
 
     given = list(inputs)
     with cache.using(None if cache_dir is None else Path(cache_dir)):
-        return build(find_inputs(given), Path(output), asset_root(given, root),
+        return build(find_inputs(given, skip=output), Path(output), asset_root(given, root),
                      list(targets or TARGETS), strict=strict)
 
 

@@ -36,6 +36,17 @@ def check_replaceable(path: str | Path) -> os.stat_result | None:
     return st
 
 
+def make_folder(path: str | Path) -> None:
+    """`path` and its parents as folders (there already is fine). OSError where one cannot
+    be, as os.makedirs says it, except a file (or anything but a folder) standing at
+    `path` itself, which os.makedirs calls only "File exists": that is said plainly."""
+    try:
+        os.makedirs(path, exist_ok=True)
+    except FileExistsError:
+        raise NotADirectoryError(errno.ENOTDIR, "exists and is not a folder",
+                                 str(path)) from None
+
+
 _CREATE = os.O_WRONLY | os.O_CREAT | os.O_EXCL | getattr(os, "O_CLOEXEC", 0)
 
 

@@ -29,10 +29,11 @@ class _Parser(argparse.ArgumentParser):
 INPUTS_HELP = ".dae or .zae files, or folders of them"
 
 
-def _inputs(given: list[str]) -> list[Path]:
-    """fxc.inputs.find_inputs, a folder without documents being a usage error (exit 2)."""
+def _inputs(given: list[str], output: str | None = None) -> list[Path]:
+    """fxc.inputs.find_inputs (`output`: the command's OUTDIR, not looked into), a folder
+    without documents being a usage error (exit 2)."""
     try:
-        return find_inputs(given)
+        return find_inputs(given, skip=output)
     except ValueError as exc:
         sys.stderr.write(f"fxc: error: {exc}\n")
         raise SystemExit(2) from None
@@ -84,7 +85,7 @@ def cmd_compile(args: argparse.Namespace) -> int:
     from .document import Loader
     from .pipeline import resolve_file
 
-    inputs = _inputs(args.inputs)
+    inputs = _inputs(args.inputs, args.output)
     loader = Loader(_root(args, inputs))  # what it found is what --depfile lists
     counted = [0]
 
@@ -151,7 +152,7 @@ def _usage_error(message: str) -> int:
 def cmd_preview(args: argparse.Namespace) -> int:
     from .preview import preview_documents, preview_single
 
-    inputs = _inputs(args.inputs)
+    inputs = _inputs(args.inputs, args.out_dir)
     if (args.output is None) == (args.out_dir is None):
         return _usage_error("give either -o OUT.png (one document) or --out-dir DIR (batch)")
     if args.size < 8 or args.size > 4096:

@@ -54,10 +54,11 @@ class _Writer:
             self.blobs[rel] = data
         if self.outdir is None:
             return
+        path = self.outdir / rel
         try:
-            write_atomic(self.outdir / rel, data)
+            write_atomic(path, data)
         except OSError as exc:
-            diags.append(not_written(rel, exc))
+            diags.append(not_written(path, exc))
 
     def place(self, folder: Path, rels: Iterable[str], diags: list[Diagnostic],
               fresh: bool = False) -> None:
@@ -84,7 +85,7 @@ class _Writer:
                     self.placed[rel] = path
                     del self.blobs[rel]  # a build holds each file only until it is written
             except OSError as exc:
-                diags.append(not_written(rel, exc))
+                diags.append(not_written(path, exc))
 
 
     def stage(self, text: str, stage: str, target: Target, prog: ProgramVariant
@@ -384,8 +385,11 @@ def compile_materials(
     them): what the command line needs, at a fraction of the memory.
     """
     outdir = Path(outdir) if outdir is not None else None
-    run, head, all_diags = _start(targets, _Writer(outdir), owners)
+    writer = _Writer(outdir)
+    run, head, all_diags = _start(targets, writer, owners)
     stream = _open_stream(outdir, all_diags)
+    if stream is None:  # no manifest to name them (OUTDIR a file, say): one FXC117 says so,
+        writer.outdir = None  # not one more per shader; the shaders are still checked
     documents: list[dict] = []
     try:
         for doc in _documents(run, items, lambda i, item: _Document(item, stream,
@@ -445,7 +449,8 @@ def compile_each(items: Iterable[Item | None], folder_of: Callable[[int, str], P
         manifest = run.table.manifest(head, [], only=doc.named)
         programs = manifest["programs"]
         outputs = program_files(programs)
-        writer.place(doc.folder, outputs, doc.diags, fresh=doc.new_folder)
+        if doc.stream is not None:  # else its FXC117 says none was written (see above)
+            writer.place(doc.folder, outputs, doc.diags, fresh=doc.new_folder)
         doc.end()
         if doc.stream is not None:
             _finish(doc.stream, manifest, doc.diags, skip=("documents",), encoded=encoded)
@@ -492,8 +497,8 @@ def _open_stream(outdir: Path | None, diags: list[Diagnostic], new: bool = False
         remove_stale(folder)
     try:
         return ManifestStream(outdir / "manifest.json", fresh=new)
-    except OSError as exc:
-        diags.append(not_written(outdir / "manifest.json", exc, "the manifest"))
+    except OSError as exc:  # its shaders are not written either: they would name nothing
+        diags.append(not_written(outdir / "manifest.json", exc, "the manifest or its shaders"))
         return None
 
 

@@ -413,8 +413,9 @@ HELP: dict[str, str] = {
     "FXC117": (
         "fxc writes every output file atomically (a temporary file, then a rename) in "
         "OUTDIR; this one could not be written (the folder is not writable, a file stands "
-        "where a folder must go, the disk is full). Fix the -o folder's permissions or "
-        "free space; the previous output is left intact."
+        "where a folder must go, the disk is full). Where the manifest cannot be, its "
+        "shaders are not written either (one FXC117 says so for all). Fix the -o folder's "
+        "permissions or free space; the previous output is left intact."
     ),
     "FXC118": (
         "shininess, reflectivity, transparency and index_of_refraction are floats; given a "

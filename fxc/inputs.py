@@ -10,7 +10,7 @@ from pathlib import Path
 DOCUMENT_SUFFIXES = (".dae", ".zae")
 
 
-def find_inputs(given: Iterable[str | Path]) -> list[Path]:
+def find_inputs(given: Iterable[str | Path], skip: str | Path | None = None) -> list[Path]:
     """The input paths, a folder standing for the .dae/.zae files below it (any case).
 
     An asset build points fxc at its asset folder; the files are taken in sorted path
@@ -20,16 +20,22 @@ def find_inputs(given: Iterable[str | Path]) -> list[Path]:
     compiled, listed and counted as often as it was named, and `fxc build` built its
     tree that many times. The same path, not the same file: a link is an input of its
     own, as the user named it. ValueError for a folder without documents.
+
+    `skip`: a folder not looked into (the command's OUTDIR: `fxc build . -o build` must
+    not walk its own earlier trees on every run, 1,468 folders for the CTS corpus, a
+    quarter of a no-change build's time, nor take a .dae left there for an input); a
+    file in it named as such is still an input.
     """
     out: list[Path] = []
     seen: set[str] = set()
     cwd = os.getcwd()  # once: os.path.abspath asks for it again for every path
+    skipped = _Folder.of(skip)
     for g in given:
         p = Path(g)
         if not p.is_dir():
             found = [p]
         else:
-            found = _documents_below(p)
+            found = _documents_below(p, skipped)
             if not found:
                 raise ValueError(f"{g}: a folder without .dae or .zae files")
         for f in found:
@@ -40,7 +46,34 @@ def find_inputs(given: Iterable[str | Path]) -> list[Path]:
     return out
 
 
-def _documents_below(folder: Path) -> list[Path]:
+class _Folder:
+    """A folder known by its name and its file system identity: found in a walk by a
+    name compared first (text, no system call), then by what it is (links, `..`, a path
+    given another way all name the same one)."""
+
+    def __init__(self, name: str, st: os.stat_result) -> None:
+        self.name, self.st = name, st
+
+    @classmethod
+    def of(cls, path: str | Path | None) -> _Folder | None:
+        if path is None:
+            return None
+        try:
+            st = os.stat(path)
+        except OSError:  # not there (yet): nothing of it to walk into
+            return None
+        # a walk does not follow links: the folder it meets has its real path's name
+        name = os.path.basename(os.path.realpath(path))
+        return cls(name, st) if name else None
+
+    def is_(self, entry: os.DirEntry) -> bool:
+        try:
+            return entry.name == self.name and os.path.samestat(entry.stat(), self.st)
+        except OSError:
+            return False
+
+
+def _documents_below(folder: Path, skip: _Folder | None = None) -> list[Path]:
     """The documents below `folder` in the order Path sorts them (by their parts).
 
     One os.scandir per folder, on text, not Path.rglob: rglob made a Path of every file
@@ -63,7 +96,8 @@ def _documents_below(folder: Path) -> list[Path]:
                 continue
             try:
                 if entry.is_dir(follow_symlinks=False):
-                    todo.append((entry.path, (*parts, name)))
+                    if skip is None or not skip.is_(entry):
+                        todo.append((entry.path, (*parts, name)))
                 elif name[-4:].lower() in DOCUMENT_SUFFIXES and entry.is_file():
                     found.append(((*parts, name), entry.path))
             except OSError:  # gone, or not ours to look at, since the folder was listed

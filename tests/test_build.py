@@ -174,6 +174,67 @@ def test_outdir_at_the_asset_root_is_refused(tree: Path, capsys) -> None:
         fxc.build_assets(["."], ".")
 
 
+def test_outdir_that_is_a_file_is_one_error(tree: Path, capsys) -> None:
+    """`-o` naming a file (a typo, or the input itself): one line that says so, exit 1,
+    the file untouched. It was an FXC117 for every file of every tree (62 for two
+    documents: each manifest, shader, depfile and state) and one for the index."""
+    blocker = tree / "out"
+    blocker.write_text("a file")
+    assert run_build() == 1
+    err = capsys.readouterr().err.splitlines()
+    assert err == ["fxc build: error: out: exists and is not a folder"]
+    assert blocker.read_text() == "a file"
+    assert main(["build", "assets", "-o", "out/sub", "--no-cache"]) == 1
+    assert capsys.readouterr().err.splitlines() == ["fxc build: error: out/sub: Not a directory"]
+    with pytest.raises(NotADirectoryError, match="exists and is not a folder"):
+        fxc.build_assets(["assets"], "out")
+    assert sorted(p.name for p in tree.iterdir()) == ["assets", "out"]
+
+
+def test_a_tree_folder_that_is_a_file_is_one_error_for_its_document(tree: Path, capsys
+                                                                    ) -> None:
+    """A file where one document's tree would go: one FXC117 for that document, at its
+    manifest (not one more per shader, nor for its depfile and its state), the rest of
+    the batch built, and the next build, the file gone, builds it."""
+    blocker = tree / "out" / "assets" / "wood1.dae"
+    blocker.parent.mkdir(parents=True)
+    blocker.write_text("in the way")
+    assert run_build() == 1
+    err = capsys.readouterr().err.splitlines()
+    assert [x for x in err if "FXC117" in x] == [
+        "out/assets/wood1.dae/manifest.json: error FXC117: could not write the manifest or "
+        "its shaders: Not a directory"]
+    assert err[-1].startswith(f"fxc build: {len(ALL)} document(s) ({len(ALL)} rebuilt")
+    for name in ALL:
+        assert (tree / "out" / "assets" / name / fxbuild.STATE).is_file() == (name != "wood1.dae")
+    assert blocker.read_text() == "in the way"
+    blocker.unlink()
+    assert run_build() == 0
+    assert rebuilt(capsys).startswith(f"fxc build: {len(ALL)} document(s) (1 rebuilt, ")
+    assert (tree / "out" / "assets" / "wood1.dae" / "manifest.json").is_file()
+
+
+def test_outdir_inside_src_is_not_scanned(tree: Path, capsys) -> None:
+    """`fxc build assets -o assets/build`: the build's own OUTDIR is not looked into for
+    documents (its trees are walked on every run otherwise, and a .dae left there became
+    an input), however OUTDIR is spelled; a document in it named as such still is one."""
+    out = tree / "assets" / "build"
+    assert main(["build", "assets", "-o", "assets/build", "--no-cache"]) == 0
+    first = rebuilt(capsys)
+    assert first.startswith(f"fxc build: {len(ALL)} document(s) ({len(ALL)} rebuilt")
+    shutil.copy(tree / "assets" / "wood1.dae", out / "stray.dae")
+    for spelling in ("assets/build", "assets/./build", str(out), "assets/../assets/build"):
+        assert main(["build", "assets", "-o", spelling, "--no-cache"]) == 0
+        assert rebuilt(capsys).startswith(f"fxc build: {len(ALL)} document(s) (0 rebuilt, "
+                                          f"{len(ALL)} up to date)"), spelling
+    (tree / "link").symlink_to(out)
+    assert [p for p in fxc.find_inputs(["assets"], skip="link") if "build" in p.parts] == []
+    assert main(["build", "assets", "assets/build/stray.dae", "-o", "assets/build",
+                 "--no-cache"]) == 0
+    assert rebuilt(capsys).startswith(f"fxc build: {len(ALL) + 1} document(s) (1 rebuilt")
+    assert (out / "assets" / "build" / "stray.dae" / "manifest.json").is_file()
+
+
 def test_cold_then_nothing_changed(tree: Path, capsys: pytest.CaptureFixture) -> None:
     assert run_build() == 0
     assert f"{len(ALL)} rebuilt" in rebuilt(capsys)

@@ -295,17 +295,31 @@ def test_fxc106_native_glslang_missing(monkeypatch):
 
 
 def test_fxc117_output_not_writable(tmp_path):
-    """An output folder where a file stands: FXC117 errors, no exception."""
+    """An output folder where a file stands: one FXC117, at the manifest, that says its
+    shaders were not written either (not one more per shader, as it was), no exception;
+    the shaders are still checked. Where only a shader cannot be written, its FXC117
+    names it by its path (it said `shaders/<name>`, relative to nothing the user ran)."""
     blocker = tmp_path / "out"
     blocker.write_text("a file, not a folder")
     docs = resolve_files([DATA / "diagnostics" / "load_version_mismatch.dae"],
                          DATA / "diagnostics")
     items = [(d.source, d.collada_version, list(d.materials), list(d.diagnostics))
              for d in docs]
-    _, diags = compile_materials(items, blocker, ["glsl"])
+    manifest, diags = compile_materials(items, blocker, ["glsl"])
     bad = [d for d in diags if d.code == "FXC117"]
-    assert bad and all(d.severity == "error" for d in bad)
-    assert any(d.file == str(blocker / "manifest.json") for d in bad)  # at the manifest
+    assert [(d.severity, d.file, d.message) for d in bad] == [
+        ("error", str(blocker / "manifest.json"),
+         "could not write the manifest or its shaders: Not a directory")]
+    assert manifest["programs"] and blocker.read_text() == "a file, not a folder"
+    out = tmp_path / "out2"
+    (out / "shaders").parent.mkdir()
+    (out / "shaders").write_text("a file, not a folder")
+    _, diags = compile_materials(items, out, ["glsl"])
+    bad = [d for d in diags if d.code == "FXC117"]
+    assert len(bad) == 2 and all(d.severity == "error" for d in bad)  # a .vert, a .frag
+    assert all(d.file.startswith(f"{out}/shaders/") and d.message.startswith(
+        f"could not write {d.file}: ") for d in bad)
+    assert (out / "manifest.json").is_file()
 
 
 def test_fxc201_fxc203_preview_textures(tmp_path):

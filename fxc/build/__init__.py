@@ -331,6 +331,11 @@ def _record(p: _Pending, out: DocumentOutput, config: dict, outdir_run: str
     notes = [d for d in out.diagnostics if d.file is None and d.severity == "info"]
     mine = [d for d in out.diagnostics if d not in notes]
     folder, real, loader, rel = out.folder, Path(p.stale.real), p.loader, p.stale.rel
+    result = DocumentResult(p.doc.source, f"{rel}/manifest.json", True,
+                            len(p.doc.materials), out.programs, tuple(mine))
+    if any(d.code == "FXC117" for d in mine) and not os.path.isdir(folder):
+        return result, notes  # no folder (a file stands there): the manifest's FXC117 says
+        # so once, not again for its depfile and state (without one it is built again)
     if not out.new_folder:  # else nothing an earlier build wrote is there
         _prune(folder, set(out.outputs))
     existing = depfile.existing_stats([real, *loader.found])  # the document first
@@ -341,8 +346,7 @@ def _record(p: _Pending, out: DocumentOutput, config: dict, outdir_run: str
                               fresh=out.new_folder)
     except (depfile.DepfileError, OSError) as exc:
         mine.append(depfile.problem(folder / "manifest.json.d", exc))
-    result = DocumentResult(p.doc.source, f"{rel}/manifest.json", True,
-                            len(p.doc.materials), out.programs, tuple(mine))
+        result = replace(result, diagnostics=tuple(mine))
     digests = loader.digests or {}
     deps = [fingerprint(q, digests.get(q), existing[q]) for q in found]
     # a file changed while this build read it: its hash may be of bytes the output does not
@@ -401,7 +405,7 @@ def build(inputs: Sequence[Path], outdir: Path, root: Path,
     could not write among them: FXC117; an index it could not write is a note, FXC117);
     OSError only when OUTDIR itself cannot be made, ValueError when it is the asset root.
     """
-    from ..atomic import remove_stale, write_atomic
+    from ..atomic import make_folder, remove_stale, write_atomic
 
     start = time.perf_counter()
     since_ns = time.time_ns()  # a state written from now on is this build's
@@ -428,6 +432,7 @@ def build(inputs: Sequence[Path], outdir: Path, root: Path,
             progress(len(results), expected, res)  # its value when called: set below
 
     had_outdir = outdir.exists()  # else no earlier build left trees to forget
+    make_folder(outdir)  # OUTDIR a file (a typo'd -o): one error, not one per output
     real_paths = RealPaths()  # the scan's, then the readers' (a worker inherits it)
     stale, new, folders = _scan(inputs, outdir, root, config, finished, real_paths,
                                 states=had_outdir)

@@ -108,7 +108,7 @@ def summary(result: BuildResult) -> str:
 def cmd_build(args: argparse.Namespace) -> int:
     from ..cli import _inputs, _report, _root
 
-    inputs = _inputs(args.inputs)
+    inputs = _inputs(args.inputs, args.output)
     root = _root(args, inputs)
     glslang.set_workers(args.jobs)
     progress = _Progress()
