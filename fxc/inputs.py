@@ -32,7 +32,7 @@ def find_inputs(given: Iterable[str | Path], skip: str | Path | None = None) -> 
     skipped = _Folder.of(skip)
     for g in given:
         p = Path(g)
-        if not p.is_dir():
+        if not os.path.isdir(p):  # (Path.is_dir raises for a name too long: not a folder)
             found = [p]
         else:
             found = _documents_below(p, skipped)
@@ -131,7 +131,7 @@ def asset_root(given: Sequence[str | Path], root: str | Path | None = None) -> P
     or the inputs' common folder when they lie outside it). ValueError otherwise."""
     if root is not None:
         r = Path(root)
-        if not r.is_dir():
+        if not os.path.isdir(r):  # (os.path's: Path.is_dir raises for a name too long)
             raise ValueError(f"--root {root}: not a directory")
         return r.resolve()
     return default_root([Path(g) for g in given], Path.cwd())  # folders as given
@@ -162,8 +162,8 @@ def default_root(inputs: list[Path], cwd: Path) -> Path:
             inside = True
             continue
         r = Path(text)
-        folder = r if r.is_dir() else r.parent  # a folder input is its own root
-        while not folder.is_dir() and folder != folder.parent:  # a member path in a .zae
+        folder = r if os.path.isdir(r) else r.parent  # a folder input is its own root
+        while not os.path.isdir(folder) and folder != folder.parent:  # a .zae member path
             folder = folder.parent
         folders.append(str(folder))
     if not folders:

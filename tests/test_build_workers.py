@@ -141,11 +141,14 @@ def test_a_worker_that_dies_costs_its_document_only(tree: Path, capsys, monkeypa
     assert "1 rebuilt" in capsys.readouterr().err.strip().splitlines()[-1]
 
 
-def test_a_bug_in_a_worker_is_fxc090_for_its_document(tree: Path, capsys, monkeypatch
-                                                     ) -> None:
+@pytest.mark.parametrize("jobs", [2, 1])
+def test_a_bug_in_a_worker_is_fxc090_for_its_document(tree: Path, capsys, monkeypatch,
+                                                     jobs: int) -> None:
     """compile_each raising in a worker costs the document it was on: what else it had
     been given (the rest of its chunk, the chunk it asked for ahead) goes back to the
-    parent; the worker starts again and the other documents are built."""
+    parent; the worker starts again and the other documents are built. The same in the
+    build's own process (-j 1, or fewer stale documents than a worker is worth), where
+    the exception left `fxc build` (an OSError as "error: OUTDIR: <what>"), the batch lost."""
     import fxc.compile
 
     real = fxc.compile.compile_each
@@ -159,13 +162,16 @@ def test_a_bug_in_a_worker_is_fxc090_for_its_document(tree: Path, capsys, monkey
         return real(watched(), folder_of, targets, on_document, **options)
 
     monkeypatch.setattr(fxc.compile, "compile_each", buggy)
-    rc, err = _build("out", 2, capsys)
-    assert rc == 1 and "Traceback" not in err
+    rc, err = _build("out", jobs, capsys)
+    assert rc == 1 and "Traceback" not in err and "fxc build: error" not in err
     index = json.loads((tree / "out" / "index.json").read_bytes())
     assert len(index["documents"]) == 11  # every document finished, failed or not
     failed = {d["source"] for d in index["documents"] if d["status"] == "errors"}
     assert failed == {"assets/copy1.dae"}
-    assert "raised RuntimeError: a bug" in err
+    assert "raised RuntimeError: a bug" in err and err.count("FXC090") == 1
+    for d in index["documents"]:
+        assert (tree / "out" / d["source"] / fxbuild.STATE).is_file() == (d["source"] not in
+                                                                          failed)
 
 
 _KILLS_ITS_PARENT = """

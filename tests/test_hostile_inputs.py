@@ -6,7 +6,10 @@
 from __future__ import annotations
 
 import os
+import re
 import stat
+import subprocess
+import sys
 from pathlib import Path
 
 import pytest
@@ -59,3 +62,42 @@ def test_preview_o_to_a_fifo_is_a_diagnostic(tmp_path, capsys) -> None:
     err = capsys.readouterr().err
     assert "FXC220" in err and "not a regular file" in err and str(fifo) in err
     assert stat.S_ISFIFO(os.lstat(fifo).st_mode)
+
+
+def _fxc(*args: str, cwd: Path) -> tuple[int, str]:
+    env = dict(os.environ, PYTHONPATH=str(REPO))
+    proc = subprocess.run([sys.executable, "-m", "fxc", *args], cwd=cwd, env=env,
+                          capture_output=True, text=True, check=False)
+    return proc.returncode, proc.stdout + proc.stderr  # inspect and lint report on stdout
+
+
+@pytest.mark.parametrize("command", [
+    ("inspect",), ("compile", "--no-cache", "-o", "out"), ("lint", "--no-cache"),
+    ("build", "--no-cache", "-o", "out", "-j", "1"), ("build", "--no-cache", "-o", "out")])
+def test_names_past_the_systems_limits_are_diagnostics(tmp_path, command) -> None:
+    """A path longer than the system takes (ENAMETOOLONG: over 4,096 bytes, or a part over
+    255), as an input argument or as a document's image: Python's Path.exists and is_dir
+    raise for it where os.path's say False. The argument was `fxc: internal error` in
+    every command, the run lost; the image made `fxc build` stop the whole batch with
+    "error: OUTDIR: File name too long" (-j 1) or FXC090 (in a worker). Now the argument
+    is the input FXC003 names, the image a missing one (FXC033), and the batch is built."""
+    root = tmp_path / "root"
+    (root / "textures").mkdir(parents=True)
+    good = EXAMPLE.read_text()
+    (root / "good.dae").write_text(good)
+    (root / "long-image.dae").write_text(
+        good.replace("textures/checker.png", "textures/checker.png" + "9" * 4400, 1))
+    long_input = "a" * 300 + ".dae"
+    code, err = _fxc(*command, "--root", ".", ".", long_input, cwd=root)
+    assert code == 1, err[-3000:]
+    assert "internal error" not in err and "Traceback" not in err and "FXC090" not in err, \
+        err[-3000:]
+    # (lint's text lines have no colon after the code)
+    assert re.search(f"^ *{long_input}: error FXC003:? ", err, re.M), err[-3000:]
+    assert re.search(r"^ *long-image\.dae:\d+: warning FXC033:? image 'brick': file "
+                     r"'textures/checker\.png9{4400}' does not exist", err, re.M), err[-3000:]
+    if command[0] == "build":
+        for name in ("good.dae", "long-image.dae"):
+            assert (root / "out" / name / "manifest.json").is_file()
+    code, err = _fxc("inspect", "--root", "r" * 300, "good.dae", cwd=root)
+    assert code == 2 and err.startswith("fxc: error: --root rrr"), err[-3000:]

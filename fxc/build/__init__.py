@@ -358,7 +358,7 @@ def _record(p: _Pending, out: DocumentOutput, config: dict, outdir_run: str
     moved = any((d["mtime_ns"], d["size"]) != read[q] if q in read else d["mtime_ns"] > p.taken
                 for q, d in zip(found, deps))
     state = {"version": STATE_VERSION, "config": config, "taken_ns": p.taken, "deps": deps,
-             "missing": sorted(str(q) for q in loader.missing if not q.exists()),
+             "missing": sorted(str(q) for q in loader.missing if not os.path.exists(q)),
              "retry": moved or any(d.code in ("FXC102", "FXC104", "FXC117")
                                    for d in [*out.diagnostics, *mine]),
              "outputs": sorted(out.outputs), "source": p.doc.source,
@@ -510,10 +510,47 @@ def _scan(inputs: Sequence[Path], outdir: Path, root: Path, config: dict,
     return stale, new, folders
 
 
+def lost(s: Stale, how: str) -> DocumentResult:
+    """A document a bug cost (`how`: what happened while it was built): FXC090, its output
+    and state not updated, so the next build tries it again; the rest of the batch goes
+    on. One shape for the workers (a worker that died or raised) and this process."""
+    d = make("error", "FXC090", f"internal error: {how}; its output was not updated (the "
+             "next build tries again); please report it with this input", file=s.rel)
+    return DocumentResult(s.rel, f"{s.rel}/manifest.json", True, 0, (), (d,))
+
+
 def _build_here(stale: list[Stale], root: Path, outdir: Path,
                 targets: list[str], config: dict, finished: Finished,
                 notes: dict[Diagnostic, None], real_paths: RealPaths) -> None:
-    """The stale documents compiled in this process, in one run (`compile_each`)."""
+    """The stale documents compiled in this process, in one run (`_compile_here`). A bug
+    (an exception: `fxc build` said "error: OUTDIR: <what>" for an OSError anywhere, the
+    batch lost) costs the document it is in, as in a worker (`fxc.build.workers`): which
+    one is not known in a run that reads a group before it writes any, so each document
+    not finished is built again alone, and the one that raises again gets FXC090."""
+    done: set[int] = set()
+
+    def finish(k: int, res: DocumentResult) -> None:
+        done.add(k)
+        finished(k, res)
+
+    try:
+        return _compile_here(stale, root, outdir, targets, config, finish, notes, real_paths)
+    except Exception:  # noqa: BLE001 - a bug: reported per document below
+        pass
+    for s in [s for s in stale if s.k not in done]:
+        try:
+            _compile_here([s], root, outdir, targets, config, finish, notes, real_paths)
+        except Exception as exc:  # noqa: BLE001 - the document's FXC090
+            if s.k not in done:
+                finish(s.k, lost(s, f"building this document raised {type(exc).__name__}: "
+                                    f"{exc}"))
+    return None
+
+
+def _compile_here(stale: list[Stale], root: Path, outdir: Path,
+                  targets: list[str], config: dict, finished: Finished,
+                  notes: dict[Diagnostic, None], real_paths: RealPaths) -> None:
+    """`_build_here`'s one run: the documents `stale` through one `compile_each`."""
     from ..compile import compile_each
 
     pending: dict[int, _Pending] = {}

@@ -36,7 +36,6 @@ from pathlib import Path
 
 from .. import cache, depfile, glslang, glslang_warm
 from ..compile import GROUP_END
-from ..diagnostics import make
 from ..model import Diagnostic
 from . import (
     STATE,
@@ -50,6 +49,7 @@ from . import (
     _read_state,
     _record,
     _stage_runs,
+    lost,
     without_cycle_collector,
 )
 from .shares import Shares
@@ -440,11 +440,8 @@ class _Pool:
         self.live.remove(w)
 
     def _lost(self, docs: list[Stale], how: str) -> None:
-        for k, _path, rel, _real in docs:
-            d = make("error", "FXC090", f"internal error: the worker process building this "
-                     f"document {how}; its output was not updated (the next build tries "
-                     "again); please report it with this input", file=rel)
-            self.finished(k, DocumentResult(rel, f"{rel}/manifest.json", True, 0, (), (d,)))
+        for s in docs:
+            self.finished(s.k, lost(s, f"the worker process building this document {how}"))
 
 
 def build_in_workers(stale: list[Stale], n: int, root: Path, outdir: Path,
