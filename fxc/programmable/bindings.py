@@ -198,15 +198,52 @@ def _symbol_key(symbol: str) -> str:
     return re.sub(r"\[0\]$", "", symbol)
 
 
-def analyse(ps: Pass, scope: PassScope, srcs: dict[str, StageSource],  # noqa: C901
+@dataclass
+class _Interface:
+    """The program's uniforms as the binding phases read them: the text's declarations
+    (corrected by reflection), the names glslang reports used, and the types it reflects."""
+
+    declared: dict[str, DeclaredUniform]  # by name, declaration order, vertex first
+    active: set[str]
+    reflected: dict[str, tuple[str, int]]  # name → (GLSL type, array size)
+    stages: tuple[str, ...]  # every stage with a text: a uniform only reflection sees
+
+
+def analyse(ps: Pass, scope: PassScope, srcs: dict[str, StageSource],
             decls: dict[str, list[Decl]], reflections: dict[str, Reflection | None],
             vertex_inputs: dict[str, tuple[str | None, int | None]]) -> Analysis:
     """Bind every declared uniform and used attribute of one pass; see the module doc."""
     diags: list[Diagnostic] = []
-    where = ps.origin
-    declared = {u.name: u for u in declared_uniforms(decls, srcs)}
+    iface = _interface_of(decls, srcs, reflections, diags)
+    bindings = _uniform_bindings(ps, diags)
+    units = _texture_units(ps)
+    uniforms = _bound_uniforms(iface, bindings, scope, diags)
+    uniforms += _unbound_uniforms(iface, {u.symbol for u in uniforms}, ps.origin, diags)
+    order = {name: k for k, name in enumerate(iface.declared)}  # declaration order, vertex first
+    uniforms.sort(key=lambda u: order.get(u.symbol, len(order)))
+    attributes = _attributes(ps, srcs, decls, reflections, vertex_inputs, diags)
+    return Analysis(tuple(uniforms), tuple(attributes), units, tuple(diags))
+
+
+def _interface_of(decls: dict[str, list[Decl]], srcs: dict[str, StageSource],
+                  reflections: dict[str, Reflection | None],
+                  diags: list[Diagnostic]) -> _Interface:
+    """What the text declares, checked against what glslang reflects: the scan sees every
+    `#if` alternative and cannot evaluate every array size; reflection settles both."""
+    active, reflected = _reflected(reflections)
+    iface = _Interface({u.name: u for u in declared_uniforms(decls, srcs)}, active, reflected,
+                       tuple(decls))
+    _reflected_types(iface)
+    _reflected_sizes(iface, diags)
+    return iface
+
+
+def _reflected(reflections: dict[str, Reflection | None]
+               ) -> tuple[set[str], dict[str, tuple[str, int]]]:
+    """The uniforms and samplers glslang reports used, with the type (and array size) of the
+    first stage that reports each; a block member under its instance name and as declared."""
     active: set[str] = set()
-    reflected_type: dict[str, tuple[str, int]] = {}
+    reflected: dict[str, tuple[str, int]] = {}
     for refl in reflections.values():
         if refl is None:
             continue
@@ -216,31 +253,45 @@ def analyse(ps: Pass, scope: PassScope, srcs: dict[str, StageSource],  # noqa: C
                 keys.append(keys[0][len(u.block) + 1:])  # name): the member as declared
             for key in keys:
                 active.add(key)
-                reflected_type.setdefault(key, (u.type, u.array_size))
+                reflected.setdefault(key, (u.type, u.array_size))
         for s in refl.samplers:
             active.add(_symbol_key(s.name))
-            reflected_type.setdefault(_symbol_key(s.name), (s.type, 1))
+            reflected.setdefault(_symbol_key(s.name), (s.type, 1))
+    return active, reflected
 
-    for name, u in list(declared.items()):  # `#if`/`#else` alternatives: the scan saw all
-        rtype = reflected_type.get(name, ("", 0))[0]  # of them, glslang the active one
+
+def _reflected_types(iface: _Interface) -> None:
+    """`#if`/`#else` alternatives: the scan saw all of them, glslang the active one, whose
+    type (outside a block) replaces the one the scan kept."""
+    for name, u in list(iface.declared.items()):
+        rtype = iface.reflected.get(name, ("", 0))[0]
         if rtype[:1].isalpha() and u.block is None and rtype != u.type:
-            declared[name] = replace(u, type=rtype)
-    for name, u in list(declared.items()):  # a size glsl_text could not evaluate
-        if u.array and not _LITERAL_ARRAY.fullmatch(u.array):
-            size = reflected_type.get(name, (None, 0))[1]
-            if size > 0 and u.array.count("[") == 1:
-                declared[name] = replace(u, array=f"[{size}]")
-                diags.append(make("warning", "FXC313", f"uniform {u.type} {name}{u.array}: "
-                                  f"fxc cannot evaluate the array size; it uses glslang's "
-                                  f"reflection, {size}, which leaves out unused trailing "
-                                  "elements; write the size as a number", u.origin))
-            else:
-                diags.append(make("error", "FXC313", f"uniform {u.type} {name}{u.array}: fxc "
-                                  "cannot evaluate the array size (and glslang reports none "
-                                  "for an unused uniform); write the size as a number",
-                                  u.origin))
+            iface.declared[name] = replace(u, type=rtype)
 
-    # bindings: shader-level (1.4.1 <bind>, 1.5 per-shader) then program-level (1.5)
+
+def _reflected_sizes(iface: _Interface, diags: list[Diagnostic]) -> None:
+    """A size glsl_text could not evaluate (FXC313): reflection's size where it has one
+    (a warning: it leaves out unused trailing elements), an error where it has none."""
+    for name, u in list(iface.declared.items()):
+        if not u.array or _LITERAL_ARRAY.fullmatch(u.array):
+            continue
+        size = iface.reflected.get(name, (None, 0))[1]
+        if size > 0 and u.array.count("[") == 1:
+            iface.declared[name] = replace(u, array=f"[{size}]")
+            diags.append(make("warning", "FXC313", f"uniform {u.type} {name}{u.array}: "
+                              f"fxc cannot evaluate the array size; it uses glslang's "
+                              f"reflection, {size}, which leaves out unused trailing "
+                              "elements; write the size as a number", u.origin))
+        else:
+            diags.append(make("error", "FXC313", f"uniform {u.type} {name}{u.array}: fxc "
+                              "cannot evaluate the array size (and glslang reports none "
+                              "for an unused uniform); write the size as a number",
+                              u.origin))
+
+
+def _uniform_bindings(ps: Pass, diags: list[Diagnostic]) -> dict[str, UniformBinding]:
+    """One binding per symbol: shader-level (1.4.1 <bind>, 1.5 per-shader) then
+    program-level (1.5); the first one wins, a different second one is FXC317."""
     bindings: dict[str, UniformBinding] = {}
     for b in [*(b for sh in ps.shaders for b in sh.bindings), *ps.bindings]:
         old = bindings.get(b.symbol)
@@ -250,36 +301,63 @@ def analyse(ps: Pass, scope: PassScope, srcs: dict[str, StageSource],  # noqa: C
             diags.append(make("warning", "FXC317", f"uniform {b.symbol!r} is bound twice "
                               f"(line {old.origin.line if old.origin else '?'} and here); the "
                               "first binding is used", b.origin))
+    return bindings
 
+
+def _texture_units(ps: Pass) -> dict[str, int]:
+    """The texture unit each sampler param gets from the pass's texture states (the first
+    state that names it)."""
     units: dict[str, int] = {}
     for st in ps.states:
         if st.name.startswith("texture") and not st.name.endswith("_enable") and \
                 st.params.get("value") and st.index is not None:
             units.setdefault(st.params["value"], st.index)
+    return units
 
+
+def _bound_uniforms(iface: _Interface, bindings: dict[str, UniformBinding], scope: PassScope,
+                    diags: list[Diagnostic]) -> list[BoundUniform]:
+    """The uniforms the effect binds, in binding order, each given its bound value."""
     uniforms: list[BoundUniform] = []
     for sym, b in bindings.items():
-        key = _symbol_key(sym)
-        decl = declared.get(key) or next((u for u in declared.values()
-                                          if u.block and f"{u.block}.{u.name}" == key), None)
-        if decl is None and key not in active:
-            diags.append(make("warning", "FXC306", f"binding names uniform {sym!r}, which the "
-                              "program does not declare; the binding is ignored", b.origin))
-            continue
-        if decl is None:  # declared in a way fxc's scan does not see (a macro): reflection
-            rtype, size = reflected_type[key]
-            decl = DeclaredUniform(key, rtype, f"[{size}]" if size > 1 else "",
-                                   tuple(decls), opaque=rtype.startswith("sampler"))
-        if decl.name not in active:
-            diags.append(make("info", "FXC306", f"uniform {sym!r} is declared but not used by "
-                              "the program; its binding is kept in the manifest", b.origin))
-        uniforms.append(_bind(decl, b, scope, decl.name in active, diags))
-    bound = {u.symbol for u in uniforms}
-    for name, decl in declared.items():
+        decl = _bound_declaration(iface, sym, b, diags)
+        if decl is not None:
+            uniforms.append(_bind(decl, b, scope, decl.name in iface.active, diags))
+    return uniforms
+
+
+def _bound_declaration(iface: _Interface, sym: str, b: UniformBinding,
+                       diags: list[Diagnostic]) -> DeclaredUniform | None:
+    """The declaration a binding names (by name or as Block.member), else the one reflection
+    implies; None, and FXC306, where the program has no such uniform. A declared but unused
+    one is FXC306 at info level: the compiler may drop it."""
+    key = _symbol_key(sym)
+    decl = iface.declared.get(key) or next((u for u in iface.declared.values()
+                                            if u.block and f"{u.block}.{u.name}" == key), None)
+    if decl is None and key not in iface.active:
+        diags.append(make("warning", "FXC306", f"binding names uniform {sym!r}, which the "
+                          "program does not declare; the binding is ignored", b.origin))
+        return None
+    if decl is None:  # declared in a way fxc's scan does not see (a macro): reflection
+        rtype, size = iface.reflected[key]
+        decl = DeclaredUniform(key, rtype, f"[{size}]" if size > 1 else "",
+                               iface.stages, opaque=rtype.startswith("sampler"))
+    if decl.name not in iface.active:
+        diags.append(make("info", "FXC306", f"uniform {sym!r} is declared but not used by "
+                          "the program; its binding is kept in the manifest", b.origin))
+    return decl
+
+
+def _unbound_uniforms(iface: _Interface, bound: set[str], where: Origin | None,
+                      diags: list[Diagnostic]) -> list[BoundUniform]:
+    """The declared uniforms no binding names: a scene value where the name is a known
+    semantic, else unbound (FXC308 where the program uses it)."""
+    uniforms: list[BoundUniform] = []
+    for name, decl in iface.declared.items():
         if name in bound:
             continue
         scene = data.scene_value(name)
-        is_active = name in active
+        is_active = name in iface.active
         if scene is not None:
             src: dict = {"scene": scene, "semantic_from": "name"}
         else:
@@ -292,10 +370,7 @@ def analyse(ps: Pass, scope: PassScope, srcs: dict[str, StageSource],  # noqa: C
         uniforms.append(BoundUniform(name, decl.type, array_length(decl.array), decl.stages,
                                      is_active, src, block=decl.block, init=decl.init,
                                      origin=decl.origin))
-    order = {name: k for k, name in enumerate(declared)}  # declaration order, vertex first
-    uniforms.sort(key=lambda u: order.get(u.symbol, len(order)))
-    attributes = _attributes(ps, srcs, decls, reflections, vertex_inputs, diags)
-    return Analysis(tuple(uniforms), tuple(attributes), units, tuple(diags))
+    return uniforms
 
 
 def _bind(decl: DeclaredUniform, b: UniformBinding, scope: PassScope, active: bool,

@@ -47,6 +47,7 @@ from .bindings import Analysis, is_opaque
 from .glsl_text import (
     HUGE,
     Decl,
+    Ident,
     global_declarations,
     identifiers,
     location_slots,
@@ -163,11 +164,11 @@ def _span_test(spans: list[tuple[int, int]]) -> Callable[[int], bool]:
     return inside
 
 
-def _rewrite_identifiers(st: _Stage, masked: str, spans: list[tuple[int, int]],  # noqa: C901
+def _rewrite_identifiers(st: _Stage, masked: str, spans: list[tuple[int, int]],
                          target: Target, renames: dict[str, str], diags: list[Diagnostic]
                          ) -> list[tuple[int, int, str]]:
     """Edits (start, end, text) for built-ins, functions and renamed identifiers."""
-    edits = []
+    edits: list[tuple[int, int, str]] = []
     functions = data.compat()["functions"]
     unsupported = frozenset(data.compat()["unsupported"]["names"])
     reported: set[str] = set()
@@ -184,30 +185,7 @@ def _rewrite_identifiers(st: _Stage, masked: str, spans: list[tuple[int, int]], 
             continue
         hit = _builtin_entry(st.src.stage, name)
         if hit is not None:
-            entry, n = hit
-            text = entry["text"].replace("{N}", n)
-            end = ident.end
-            if entry.get("call"):
-                m = re.match(r"\s*\(", masked[end:])
-                close = matching_paren(masked, end + m.end() - 1) if m else -1
-                if close < 0:
-                    continue
-                end = close + 1
-            if entry.get("array"):
-                m = re.match(r"\s*\[\s*(\d{1,4})\s*\]", masked[end:])
-                size = int(m.group(1)) + 1 if m else 8
-                if not m and name not in reported:
-                    diags.append(make("warning", "FXC313", f"{name} is indexed by a "
-                                      f"non-constant expression; {text}[8] declared",
-                                      origin_at(st.src, ident.start)))
-                    reported.add(name)
-                st.arrays[text] = max(st.arrays.get(text, 0), size)
-            for need in entry.get("needs", []):
-                need = need.replace("{N}", n)
-                if need not in st.needs:
-                    st.needs.append(need)
-            st.builtins[name + ("()" if entry.get("call") else "")] = text
-            edits.append((ident.start, end, text))
+            edits += _builtin_edit(st, masked, ident, hit, reported, diags)
         elif name in unsupported:
             if name not in reported:
                 reported.add(name)
@@ -216,22 +194,57 @@ def _rewrite_identifiers(st: _Stage, masked: str, spans: list[tuple[int, int]], 
                                   f"{target.name}; rewrite the shader without it",
                                   origin_at(st.src, ident.start)))
         elif name in functions:
-            fn = functions[name]
-            st.builtins[name] = fn["to"]
-            if fn.get("wrap"):
-                m = re.match(r"\s*\(", masked[ident.end:])
-                close = matching_paren(masked, ident.end + m.end() - 1) if m else -1
-                if close >= 0:
-                    edits.append((ident.start, ident.end, f"{fn['wrap']}({fn['to']}"))
-                    edits.append((close, close + 1, "))"))
-                    continue
-            edits.append((ident.start, ident.end, fn["to"]))
+            edits += _function_edits(st, masked, ident, functions[name])
         elif name in renames:
             edits.append((ident.start, ident.end, renames[name]))
     for m in re.finditer(r"\.\s*([A-Za-z_]\w*)", masked):  # a renamed struct member's uses
         if m.group(1) in renames and not inside(m.start(1)):
             edits.append((m.start(1), m.end(1), renames[m.group(1)]))
     return edits
+
+
+def _builtin_edit(st: _Stage, masked: str, ident: Ident, hit: tuple[dict, str],
+                  reported: set[str], diags: list[Diagnostic]) -> list[tuple[int, int, str]]:
+    """A compatibility built-in's use replaced by fxc's interface (a call with its
+    arguments, where the entry is one: none when they cannot be found), what it needs
+    (the prelude declares it) and, for an array (gl_TexCoord[i]), the size it is used at
+    (8 for a non-constant index, FXC313 once)."""
+    entry, n = hit
+    name, text, end = ident.name, entry["text"].replace("{N}", n), ident.end
+    if entry.get("call"):
+        m = re.match(r"\s*\(", masked[end:])
+        close = matching_paren(masked, end + m.end() - 1) if m else -1
+        if close < 0:
+            return []
+        end = close + 1
+    if entry.get("array"):
+        m = re.match(r"\s*\[\s*(\d{1,4})\s*\]", masked[end:])
+        size = int(m.group(1)) + 1 if m else 8
+        if not m and name not in reported:
+            diags.append(make("warning", "FXC313", f"{name} is indexed by a "
+                              f"non-constant expression; {text}[8] declared",
+                              origin_at(st.src, ident.start)))
+            reported.add(name)
+        st.arrays[text] = max(st.arrays.get(text, 0), size)
+    for need in entry.get("needs", []):
+        need = need.replace("{N}", n)
+        if need not in st.needs:
+            st.needs.append(need)
+    st.builtins[name + ("()" if entry.get("call") else "")] = text
+    return [(ident.start, end, text)]
+
+
+def _function_edits(st: _Stage, masked: str, ident: Ident, fn: dict
+                    ) -> list[tuple[int, int, str]]:
+    """An old texture function's call under its 1.30 name (`fn["to"]`), wrapped where the
+    entry says so (its closing parenthesis doubled)."""
+    st.builtins[ident.name] = fn["to"]
+    if fn.get("wrap"):
+        m = re.match(r"\s*\(", masked[ident.end:])
+        close = matching_paren(masked, ident.end + m.end() - 1) if m else -1
+        if close >= 0:
+            return [(ident.start, ident.end, f"{fn['wrap']}({fn['to']}"), (close, close + 1, "))")]
+    return [(ident.start, ident.end, fn["to"])]
 
 
 def _apply(text: str, edits: list[tuple[int, int, str]]) -> str:
@@ -266,7 +279,57 @@ def _qualifiers(d: Decl, storage: str) -> str:
     return " ".join([*quals, storage, *prec])
 
 
-def translate(srcs: dict[str, StageSource], analysis: Analysis, target: Target | str,  # noqa: C901
+@dataclass
+class _Work:
+    """One `translate` call: its inputs, and what its phases found so far that later ones
+    read (the diagnostics in the order the phases append them, the stages that cannot be
+    compiled, the user identifiers written under another name)."""
+
+    srcs: dict[str, StageSource]
+    analysis: Analysis
+    t: Target
+    rewrite: bool
+    stages: dict[str, _Stage]
+    diags: list[Diagnostic] = field(default_factory=list)
+    blocked: set[str] = field(default_factory=set)
+    renames: dict[str, str] = field(default_factory=dict)
+
+    @property
+    def vk(self) -> bool:
+        return _vk(self.t)
+
+    @property
+    def binding(self) -> dict:
+        return self.t.data["binding"]
+
+
+@dataclass
+class _UserDecls:
+    """The user's global declarations that fxc numbers: vertex inputs (decl, name, type,
+    array), varyings by name (type, array; the vertex stage's order first; those only
+    one stage declares are taken out, `_private_varyings`) and each stage's varying
+    declarations by name."""
+
+    vertex_inputs: list[tuple[Decl, str, str, str]]
+    varyings: dict[str, tuple[str, str]]
+    declared: dict[str, dict[str, Decl]]
+
+
+@dataclass(frozen=True)
+class _Numbers:
+    """Every number chosen for the pass, which the rewritten declarations are written with
+    (`_declaration`)."""
+
+    user_locations: dict[str, int]
+    var_loc: dict[str, int]
+    explicit_varyings: bool
+    out_loc: dict[str, int]
+    samplers: dict[str, dict]
+    params_block: dict | None
+    block_binding: dict[str, tuple[int | None, int | None]]
+
+
+def translate(srcs: dict[str, StageSource], analysis: Analysis, target: Target | str,
               rewrite: bool = True) -> Translation:
     """Both stages of a pass rewritten for `target` (see the module doc).
 
@@ -274,40 +337,68 @@ def translate(srcs: dict[str, StageSource], analysis: Analysis, target: Target |
     only the numbers the engine needs (attribute locations, texture units) are chosen.
     """
     t = load_target(target) if isinstance(target, str) else target
-    diags: list[Diagnostic] = []
-    blocked: set[str] = set()
-    stages = {s: _Stage(src, global_declarations(src.body)) for s, src in srcs.items()}
-    _refuse_oversized(stages, diags, blocked)
-    vk = _vk(t)
-    b = t.data["binding"]
+    w = _Work(srcs, analysis, t, rewrite,
+              {s: _Stage(src, global_declarations(src.body)) for s, src in srcs.items()})
+    _refuse_oversized(w.stages, w.diags, w.blocked)
+    if rewrite:
+        _find_renames(w)
+    decls = _user_declarations(w.stages)
+    private = _private_varyings(w, decls)
+    _unreadable_declarations(w)
+    ident_edits = _identifier_edits(w) if rewrite else {s: [] for s in w.stages}
+    _share_interface_needs(w.stages)
+    attributes, user_locations = _attribute_locations(w, decls.vertex_inputs)
+    explicit = bool(w.binding["explicit_varying_locations"])
+    var_loc, out_varyings = _varying_locations(w, decls.varyings, explicit)
+    outputs, out_loc = _fragment_outputs(w)
+    params_block = _params_block(w)
+    samplers = _sampler_bindings(w)
+    opaque = sum(1 for u in analysis.uniforms if u.opaque)  # the samplers' bindings
+    numbers = _Numbers(user_locations, var_loc, explicit, out_loc, samplers, params_block,
+                       _user_block_bindings(w, opaque))
+    engine_block = _engine_block(w)
+    if rewrite:
+        texts = _rewritten_texts(w, ident_edits, private, numbers)
+    else:
+        texts = {s: render(st.src, st.src.version_line()) for s, st in w.stages.items()}
+        if "fragment" in w.stages:
+            outputs = [{"name": "gl_FragColor", "location": 0}]
+    return Translation(texts, tuple(attributes), out_varyings, tuple(outputs), params_block,
+                       engine_block, samplers,
+                       {s: st.builtins for s, st in w.stages.items()}, w.renames,
+                       frozenset(w.blocked), tuple(w.diags), numbers.block_binding)
 
-    # ---- names: user identifiers reserved in the target language, or fxc's own
-    renames: dict[str, str] = {}
+
+def _find_renames(w: _Work) -> None:
+    """User identifiers reserved in the target language (a word an old GLSL left free), or
+    fxc's own names: each is written c_<name> (FXC316)."""
     fx_names = _fx_names()
-    reserved = _reserved(t)
+    reserved = _reserved(w.t)
     since = data.compat().get("reserved_since", {})
-    for st in stages.values() if rewrite else ():
+    for st in w.stages.values():
         legacy = _legacy(st.src)
-        out_version = max(_max_version(t), st.src.version)
+        out_version = max(_max_version(w.t), st.src.version)
         newer = {n for n, v in since.items() if not st.src.es and st.src.version < v <=
                  out_version}
         # what the code names outside directives: `#define TEX2D texture` beside
         # `#if __VERSION__ >= 130` means the built-in, not a user identifier
         for ident in identifiers(mask_directives(mask_comments(st.src.body))):
             n = ident.name
-            if n in renames or n.startswith("gl_") or _builtin_entry(st.src.stage, n):
+            if n in w.renames or n.startswith("gl_") or _builtin_entry(st.src.stage, n):
                 continue
             if n in fx_names or n in newer or (legacy and n in reserved and n not in
                                                data.compat()["functions"]):
-                renames[n] = f"c_{n}"
-                diags.append(make("info", "FXC316", f"identifier {n!r} is reserved in "
-                                  f"{t.description} (or is fxc's own); written as c_{n}",
-                                  origin_at(st.src, ident.start)))
+                w.renames[n] = f"c_{n}"
+                w.diags.append(make("info", "FXC316", f"identifier {n!r} is reserved in "
+                                    f"{w.t.description} (or is fxc's own); written as c_{n}",
+                                    origin_at(st.src, ident.start)))
 
-    # ---- the user's declarations, per stage
-    vertex_inputs: list[tuple[Decl, str, str, str]] = []  # decl, name, type, array
-    varyings: dict[str, tuple[str, str]] = {}  # name → (type, array), vertex order first
-    declared: dict[str, dict[str, Decl]] = {s: {} for s in stages}  # each stage's varyings
+
+def _user_declarations(stages: dict[str, _Stage]) -> _UserDecls:
+    """The vertex inputs and varyings the user declared, per stage."""
+    vertex_inputs: list[tuple[Decl, str, str, str]] = []
+    varyings: dict[str, tuple[str, str]] = {}
+    declared: dict[str, dict[str, Decl]] = {s: {} for s in stages}
     for stage in ("vertex", "fragment"):
         st = stages.get(stage)
         if st is None:
@@ -324,42 +415,64 @@ def translate(srcs: dict[str, StageSource], analysis: Analysis, target: Target |
                         stage == "fragment" and d.storage in ("varying", "in")):
                     varyings.setdefault(dec.name, (d.type, dec.array))
                     declared[stage][dec.name] = d
-    # A varying only one stage declares is legal GLSL when the fragment stage does not read
-    # it, but a Vulkan interface mismatch (the validation layer's OutputNotConsumed /
-    # InputNotProduced): it becomes a private variable of its stage on every rewritten
-    # target, so the text means the same everywhere.
-    private: dict[str, set[str]] = {s: set() for s in stages}
-    if rewrite and "vertex" in stages and "fragment" in stages:
-        private["vertex"] = set(declared["vertex"]) - set(declared["fragment"])
-        private["fragment"] = set(declared["fragment"]) - set(declared["vertex"])
-        for name, d in declared["fragment"].items():
-            if name in private["fragment"]:
-                diags.append(make("warning", "FXC318", f"the fragment stage declares varying "
-                                  f"{name}, which the vertex stage does not write; it reads "
-                                  f"an undefined value", origin_at(srcs["fragment"], d.start)))
-        for name in private["vertex"] | private["fragment"]:
-            varyings.pop(name, None)
+    return _UserDecls(vertex_inputs, varyings, declared)
 
-    for st in stages.values():
+
+def _private_varyings(w: _Work, decls: _UserDecls) -> dict[str, set[str]]:
+    """Per stage, the varyings only it declares (dropped from `decls.varyings`).
+
+    A varying only one stage declares is legal GLSL when the fragment stage does not read
+    it, but a Vulkan interface mismatch (the validation layer's OutputNotConsumed /
+    InputNotProduced): it becomes a private variable of its stage on every rewritten
+    target, so the text means the same everywhere (FXC318 where the fragment stage reads
+    what nothing writes)."""
+    private: dict[str, set[str]] = {s: set() for s in w.stages}
+    if not (w.rewrite and "vertex" in w.stages and "fragment" in w.stages):
+        return private
+    declared = decls.declared
+    private["vertex"] = set(declared["vertex"]) - set(declared["fragment"])
+    private["fragment"] = set(declared["fragment"]) - set(declared["vertex"])
+    for name, d in declared["fragment"].items():
+        if name in private["fragment"]:
+            w.diags.append(make("warning", "FXC318", f"the fragment stage declares varying "
+                                f"{name}, which the vertex stage does not write; it reads "
+                                f"an undefined value", origin_at(w.srcs["fragment"], d.start)))
+    for name in private["vertex"] | private["fragment"]:
+        decls.varyings.pop(name, None)
+    return private
+
+
+def _unreadable_declarations(w: _Work) -> None:
+    """FXC313 for a uniform or interface declaration fxc could not parse (a macro in its
+    type or qualifiers): it is left as written, with no number of fxc's."""
+    for st in w.stages.values():
         for d in st.decls:
             if d.kind == "variable" and not d.declarators and d.storage in (
                     "uniform", "attribute", "varying", "in", "out"):
-                diags.append(make("warning", "FXC313", f"a {d.storage} declaration fxc cannot "
-                                  "read (a macro in its type or qualifiers?) is left as "
-                                  f"written for {t.name}: no location, binding or block "
-                                  "member is given to it", origin_at(st.src, d.start)))
+                w.diags.append(make("warning", "FXC313", f"a {d.storage} declaration fxc "
+                                    "cannot read (a macro in its type or qualifiers?) is left "
+                                    f"as written for {w.t.name}: no location, binding or "
+                                    "block member is given to it", origin_at(st.src, d.start)))
 
-    # ---- identifiers (built-ins first: they decide what the prelude declares)
-    decl_spans = {s: [(d.start, d.end) for d in st.decls if _rewritten(d, s, vk)]
-                  for s, st in stages.items()}
-    ident_edits: dict[str, list] = {s: [] for s in stages}
-    for s, st in stages.items() if rewrite else ():
-        masked = mask_comments(st.src.body)
-        before = len(diags)
-        ident_edits[s] = _rewrite_identifiers(st, masked, decl_spans[s], t, renames, diags)
-        if any(d.severity == "error" for d in diags[before:]):
-            blocked.add(s)
-    for st in stages.values():  # the other stage must see varyings the first one writes
+
+def _identifier_edits(w: _Work) -> dict[str, list]:
+    """Per stage, the edits for built-ins, functions and renamed identifiers outside the
+    declarations fxc rewrites (built-ins first: they decide what the prelude declares); a
+    stage with an error among them is blocked."""
+    edits: dict[str, list] = {}
+    for s, st in w.stages.items():
+        spans = [(d.start, d.end) for d in st.decls if _rewritten(d, s, w.vk)]
+        before = len(w.diags)
+        edits[s] = _rewrite_identifiers(st, mask_comments(st.src.body), spans, w.t,
+                                        w.renames, w.diags)
+        if any(d.severity == "error" for d in w.diags[before:]):
+            w.blocked.add(s)
+    return edits
+
+
+def _share_interface_needs(stages: dict[str, _Stage]) -> None:
+    """The other stage must see the interface varyings one stage's built-ins write."""
+    for st in stages.values():
         for need in st.needs:
             entry = data.interface().get(need)
             if entry and entry["kind"] == "varying":
@@ -369,11 +482,16 @@ def translate(srcs: dict[str, StageSource], analysis: Analysis, target: Target |
                     if need in st.arrays:
                         other.arrays[need] = max(other.arrays.get(need, 0), st.arrays[need])
 
-    # ---- attribute locations: fxc's interface ones, then by semantic, then lowest free
-    limit = t.max_vertex_attribs
+
+def _attribute_locations(w: _Work, vertex_inputs: list[tuple[Decl, str, str, str]]
+                         ) -> tuple[list[dict], dict[str, int]]:
+    """(the attributes, sorted by location; each user input's location): fxc's interface
+    ones first, then the user's by their layout, by semantic, or the lowest free; FXC313
+    for one past the target's vertex attribute limit."""
+    limit = w.t.max_vertex_attribs
     taken: dict[int, str] = {}
     attributes: list[dict] = []
-    vst = stages.get("vertex")
+    vst = w.stages.get("vertex")
     for need in (vst.needs if vst else []):
         entry, n = _interface(need)
         if entry is not None and entry["kind"] == "attribute":
@@ -382,36 +500,52 @@ def translate(srcs: dict[str, StageSource], analysis: Analysis, target: Target |
             attributes.append({"name": need, "symbol": None, "type": entry["type"],
                                "location": loc, "semantic": entry["semantic"],
                                "input_set": int(n) if n else 0})
-    bound = {a.symbol: a for a in analysis.attributes}
-    prefer = data.compat()["attribute_locations"]
+    bound = {a.symbol: a for a in w.analysis.attributes}
     user_locations: dict[str, int] = {}
     for d, name, typ, array in vertex_inputs:
         a = bound.get(name)
         slots = location_slots(typ, array)
-        loc = _layout_number(d, "location")
-        if loc is None and a is not None and a.semantic in prefer:
-            want = prefer[a.semantic] + a.input_set
-            if all(want + i not in taken for i in range(slots)) and want + slots <= limit:
-                loc = want
-        if loc is None:
-            loc = next(i for i in range(0, 1 << 12)
-                       if all(i + j not in taken for j in range(slots)))
+        loc = _user_attribute_location(d, a, slots, taken, limit)
         if loc + slots > limit:
-            diags.append(make("error", "FXC313", f"attribute {name} needs location {loc}, "
-                              f"beyond {t.name}'s {limit} vertex attributes",
-                              origin_at(srcs["vertex"], d.start)))
+            w.diags.append(make("error", "FXC313", f"attribute {name} needs location {loc}, "
+                                f"beyond {w.t.name}'s {limit} vertex attributes",
+                                origin_at(w.srcs["vertex"], d.start)))
         for j in range(slots):
             taken[loc + j] = name
         user_locations[name] = loc
-        attributes.append({"name": renames.get(name, name), "symbol": name, "type": typ,
+        attributes.append({"name": w.renames.get(name, name), "symbol": name, "type": typ,
                            "location": loc, "semantic": a.semantic if a else None,
                            "input_set": a.input_set if a else 0})
     attributes.sort(key=lambda x: x["location"])
+    return attributes, user_locations
 
-    # ---- varying locations (by name, shared by the stages), fragment outputs
-    explicit_varyings = bool(b["explicit_varying_locations"])
+
+def _user_attribute_location(d: Decl, a, slots: int, taken: dict[int, str], limit: int
+                             ) -> int:
+    """A user vertex input's first location: its layout's, else its semantic's
+    (`[attribute_locations]`, plus the input set) where all its slots are free and fit,
+    else the lowest run of free ones."""
+    loc = _layout_number(d, "location")
+    prefer = data.compat()["attribute_locations"]
+    if loc is None and a is not None and a.semantic in prefer:
+        want = prefer[a.semantic] + a.input_set
+        if all(want + i not in taken for i in range(slots)) and want + slots <= limit:
+            loc = want
+    if loc is None:
+        loc = next(i for i in range(0, 1 << 12)
+                   if all(i + j not in taken for j in range(slots)))
+    return loc
+
+
+def _varying_locations(w: _Work, varyings: dict[str, tuple[str, str]], explicit: bool
+                       ) -> tuple[dict[str, int], tuple[dict, ...]]:
+    """(location by varying name, and by `block:<name>` for an interface block; the
+    varyings as the manifest lists them): one location per name, shared by the stages,
+    the user's first, then fxc's interface ones; each interface block (`out VS_OUT { ... }
+    vs_out;`, GLSL 1.50) a run of its members' slots. `explicit`: the target writes them
+    (Vulkan), else the manifest's locations are None."""
     var_list: list[tuple[str, str, str]] = [(n, ty, ar) for n, (ty, ar) in varyings.items()]
-    for st in stages.values():
+    for st in w.stages.values():
         for need in st.needs:
             entry, _ = _interface(need)
             if entry and entry["kind"] == "varying" and all(v[0] != need for v in var_list):
@@ -422,14 +556,12 @@ def translate(srcs: dict[str, StageSource], analysis: Analysis, target: Target |
     for name, typ, array in var_list:
         var_loc[name] = nxt
         nxt += location_slots(typ, array)
-    out_varyings = tuple({"name": renames.get(n, n), "type": ty,
-                          "location": var_loc[n] if explicit_varyings else None}
+    out_varyings = tuple({"name": w.renames.get(n, n), "type": ty,
+                          "location": var_loc[n] if explicit else None}
                          for n, ty, _ in var_list)
-    # interface blocks (`out VS_OUT { ... } vs_out;`, GLSL 1.50): one location run per block
-    # name, shared by the stages; members take consecutive locations
     io_blocks: dict[str, int] = {}
     for stage, storage in (("vertex", "out"), ("fragment", "in")):
-        for d in stages[stage].decls if stage in stages else ():
+        for d in w.stages[stage].decls if stage in w.stages else ():
             if d.kind == "block" and d.storage == storage and d.name and \
                     f"block:{d.name}" not in var_loc:
                 slots = sum(location_slots(m.type, dec.array) for m in d.members
@@ -437,107 +569,131 @@ def translate(srcs: dict[str, StageSource], analysis: Analysis, target: Target |
                 var_loc[f"block:{d.name}"] = nxt
                 io_blocks[d.name] = nxt
                 nxt += max(1, slots)
-    out_varyings += tuple({"name": n, "type": "block", "location": loc if explicit_varyings
+    out_varyings += tuple({"name": n, "type": "block", "location": loc if explicit
                            else None} for n, loc in io_blocks.items())
+    return var_loc, out_varyings
 
+
+def _fragment_outputs(w: _Work) -> tuple[list[dict], dict[str, int]]:
+    """(the fragment outputs, location by name): fxc's interface output at 0, then the
+    user's by their layout or the next free."""
     outputs: list[dict] = []
-    fst = stages.get("fragment")
     out_loc: dict[str, int] = {}
-    if fst is not None:
-        nxt = 0
-        for need in fst.needs:
-            entry, _ = _interface(need)
-            if entry and entry["kind"] == "output":
-                out_loc[need] = 0
-                outputs.append({"name": need, "location": 0})
-                nxt = max(nxt, fst.arrays.get(need, 1))
-        for d in fst.decls:
-            if d.kind == "variable" and d.storage == "out":
-                for dec in d.declarators:
-                    loc = _layout_number(d, "location")
-                    loc = nxt if loc is None else loc
-                    index = _layout_number(d, "index")
-                    out_loc[dec.name] = loc
-                    nxt = max(nxt, loc + location_slots(d.type, dec.array))
-                    outputs.append({"name": renames.get(dec.name, dec.name), "location": loc,
-                                    **({"index": index} if index is not None else {})})
+    fst = w.stages.get("fragment")
+    if fst is None:
+        return outputs, out_loc
+    nxt = 0
+    for need in fst.needs:
+        entry, _ = _interface(need)
+        if entry and entry["kind"] == "output":
+            out_loc[need] = 0
+            outputs.append({"name": need, "location": 0})
+            nxt = max(nxt, fst.arrays.get(need, 1))
+    for d in fst.decls:
+        if d.kind == "variable" and d.storage == "out":
+            for dec in d.declarators:
+                loc = _layout_number(d, "location")
+                loc = nxt if loc is None else loc
+                index = _layout_number(d, "index")
+                out_loc[dec.name] = loc
+                nxt = max(nxt, loc + location_slots(d.type, dec.array))
+                outputs.append({"name": w.renames.get(dec.name, dec.name), "location": loc,
+                                **({"index": index} if index is not None else {})})
+    return outputs, out_loc
 
-    # ---- uniforms: FxParams (vulkan), samplers' units or bindings
-    loose = [u for u in analysis.uniforms if u.block is None and not u.opaque]
-    params_block = None
-    if vk and loose:
-        members = []
-        for u in loose:
-            if not _GLSL_TYPES.match(re.sub(r"\[.*", "", u.type)):
-                diags.append(make("error", "FXC313", f"uniform {u.type} {u.symbol}: a struct "
-                                  f"uniform cannot be moved into the {PARAMS_BLOCK} block "
-                                  "fxc writes for Vulkan; use basic types", u.origin))
-                blocked.update(u.stages)
-                continue
-            if u.init is not None:
-                diags.append(make("warning", "FXC313", f"uniform {u.symbol}'s initialiser "
-                                  f"({u.init}) cannot stay in the {PARAMS_BLOCK} block; "
-                                  "the manifest carries the value instead", u.origin))
-            members.append(u)
-        pb = t.data.get("programmable", {}).get("params_block", {"set": 1, "binding": 0})
-        params_block = {"name": PARAMS_BLOCK, "set": pb["set"], "binding": pb["binding"],
-                        "members": [u.symbol for u in members]}
-    # looked up once per declaration: a set, not the list (quadratic in the uniforms)
-    member_set = frozenset(params_block["members"]) if params_block else frozenset()
+
+def _params_block(w: _Work) -> dict | None:
+    """Vulkan has no loose uniforms: they become the members of FxParams, where basic
+    types can go (FXC313 for a struct, which blocks its stages; an initialiser's value is
+    the manifest's)."""
+    loose = [u for u in w.analysis.uniforms if u.block is None and not u.opaque]
+    if not (w.vk and loose):
+        return None
+    members = []
+    for u in loose:
+        if not _GLSL_TYPES.match(re.sub(r"\[.*", "", u.type)):
+            w.diags.append(make("error", "FXC313", f"uniform {u.type} {u.symbol}: a struct "
+                                f"uniform cannot be moved into the {PARAMS_BLOCK} block "
+                                "fxc writes for Vulkan; use basic types", u.origin))
+            w.blocked.update(u.stages)
+            continue
+        if u.init is not None:
+            w.diags.append(make("warning", "FXC313", f"uniform {u.symbol}'s initialiser "
+                                f"({u.init}) cannot stay in the {PARAMS_BLOCK} block; "
+                                "the manifest carries the value instead", u.origin))
+        members.append(u)
+    pb = w.t.data.get("programmable", {}).get("params_block", {"set": 1, "binding": 0})
+    return {"name": PARAMS_BLOCK, "set": pb["set"], "binding": pb["binding"],
+            "members": [u.symbol for u in members]}
+
+
+def _sampler_bindings(w: _Work) -> dict[str, dict]:
+    """Each sampler's set and binding (Vulkan), or texture unit: the one the effect's
+    parameters chose, else the lowest free."""
+    b = w.binding
     samplers: dict[str, dict] = {}
-    opaque = [u for u in analysis.uniforms if u.opaque]
-    used_units = {analysis.units[u.param] for u in opaque
-                  if u.param in analysis.units}
+    opaque = [u for u in w.analysis.uniforms if u.opaque]
+    units = w.analysis.units
+    used_units = {units[u.param] for u in opaque if u.param in units}
     next_unit = 0
     for i, u in enumerate(opaque):
-        if vk:
+        if w.vk:
             samplers[u.symbol] = {"set": b["sampler_set"],
                                   "binding": b["first_sampler_binding"] + i}
-        else:
-            unit = analysis.units.get(u.param or "")
-            if unit is None:
-                while next_unit in used_units:
-                    next_unit += 1
-                unit = next_unit
-                used_units.add(unit)
-            samplers[u.symbol] = {"unit": unit}
-    user_blocks = sorted({u.block for u in analysis.uniforms if u.block})
-    # user blocks: after the samplers in set 1 (vulkan); glsl sets binding points by API
-    block_binding = {name: (b["sampler_set"], b["first_sampler_binding"] + len(opaque) + i)
-                     if vk else (None, None) for i, name in enumerate(user_blocks)}
+            continue
+        unit = units.get(u.param or "")
+        if unit is None:
+            while next_unit in used_units:
+                next_unit += 1
+            unit = next_unit
+            used_units.add(unit)
+        samplers[u.symbol] = {"unit": unit}
+    return samplers
 
-    engine_block = None
-    if any(ENGINE_BLOCK in st.needs for st in stages.values()):
-        s_, b_ = t.block_binding(ENGINE_BLOCK)
-        engine_block = {"name": ENGINE_BLOCK, "set": s_, "binding": b_,
-                        "stages": [s for s, st in stages.items() if ENGINE_BLOCK in st.needs]}
 
-    # ---- texts
+def _user_block_bindings(w: _Work, samplers: int) -> dict[str, tuple[int | None, int | None]]:
+    """The user's uniform blocks: after the `samplers` in set 1 (Vulkan); glsl sets block
+    binding points through the API."""
+    b = w.binding
+    names = sorted({u.block for u in w.analysis.uniforms if u.block})
+    return {name: (b["sampler_set"], b["first_sampler_binding"] + samplers + i)
+            if w.vk else (None, None) for i, name in enumerate(names)}
+
+
+def _engine_block(w: _Work) -> dict | None:
+    """FxTransforms, where a compatibility built-in (gl_ModelViewMatrix...) needs it."""
+    if not any(ENGINE_BLOCK in st.needs for st in w.stages.values()):
+        return None
+    s_, b_ = w.t.block_binding(ENGINE_BLOCK)
+    return {"name": ENGINE_BLOCK, "set": s_, "binding": b_,
+            "stages": [s for s, st in w.stages.items() if ENGINE_BLOCK in st.needs]}
+
+
+def _rewritten_texts(w: _Work, ident_edits: dict[str, list], private: dict[str, set[str]],
+                     n: _Numbers) -> dict[str, str]:
+    """Each stage's text: the target's version line, fxc's prelude, the body with every
+    edit applied (a stage whose GLSL the target cannot take is blocked, FXC313)."""
+    member_set = frozenset(n.params_block["members"]) if n.params_block else frozenset()
     texts: dict[str, str] = {}
-    if not rewrite:
-        texts = {s: render(st.src, st.src.version_line()) for s, st in stages.items()}
-        if "fragment" in stages:
-            outputs = [{"name": "gl_FragColor", "location": 0}]
-    for s, st in stages.items() if rewrite else ():
-        version = _version_line(st.src, t, diags)
+    for s, st in w.stages.items():
+        version = _version_line(st.src, w.t, w.diags)
         if version is None:
-            blocked.add(s)
+            w.blocked.add(s)
             continue
         edits = list(ident_edits[s])
         for d in st.decls:
-            if _rewritten(d, s, vk):
-                new = _declaration(d, st.src.body[d.start:d.end], s, t, renames,
-                                   user_locations, var_loc, explicit_varyings, out_loc,
-                                   samplers, params_block, block_binding, private[s],
+            if _rewritten(d, s, w.vk):
+                old = st.src.body[d.start:d.end]
+                new = _declaration(d, old, s, w.t, w.renames, n.user_locations, n.var_loc,
+                                   n.explicit_varyings, n.out_loc, n.samplers,
+                                   n.params_block, n.block_binding, private[s],
                                    in_block=member_set)
-                edits.append((d.start, d.end, _pad(new, st.src.body[d.start:d.end])))
+                edits.append((d.start, d.end, _pad(new, old)))
         body = _apply(st.src.body, edits)
-        prelude = _prelude(st, t, var_loc if explicit_varyings else None, params_block,
-                           analysis, renames)
+        prelude = _prelude(st, w.t, n.var_loc if n.explicit_varyings else None,
+                           n.params_block, w.analysis, w.renames)
         texts[s] = render(st.src, version, prelude, body)
-    return Translation(texts, tuple(attributes), out_varyings, tuple(outputs), params_block,
-                       engine_block, samplers, {s: st.builtins for s, st in stages.items()},
-                       renames, frozenset(blocked), tuple(diags), block_binding)
+    return texts
 
 
 def _refuse_oversized(stages: dict[str, _Stage], diags: list[Diagnostic], blocked: set[str]

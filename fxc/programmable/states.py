@@ -25,7 +25,7 @@ from __future__ import annotations
 import copy
 import math
 import re
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 from ..diagnostics import make
 from ..model import Diagnostic, PassScope, RenderState, Sampler, Surface, Value
@@ -193,121 +193,189 @@ def _set(portable: dict, path: str, value) -> None:
     node[parts[-1]] = copy.deepcopy(value)
 
 
-def plan_states(states: tuple[RenderState, ...], scope: PassScope, target: Target  # noqa: C901
+@dataclass
+class _Plan:
+    """The block being built, state by state; `plan_states` freezes it into a StateBlock."""
+    portable: dict
+    collada: list[dict] = field(default_factory=list)
+    calls: list[str] = field(default_factory=list)
+    requires: list[str] = field(default_factory=list)
+    diags: list[Diagnostic] = field(default_factory=list)
+
+
+def plan_states(states: tuple[RenderState, ...], scope: PassScope, target: Target
                 ) -> StateBlock:
     """The state block of one pass for `target` (see the module doc)."""
     table = data.states()
-    reasons = table["reasons"]
-    portable = copy.deepcopy(table["defaults"])
-    collada: list[dict] = []
-    calls: list[str] = []
-    requires: list[str] = []
-    diags: list[Diagnostic] = []
-    tname = target.name
+    plan = _Plan(copy.deepcopy(table["defaults"]))
     for st in states:
         if st.name in _IGNORED:
             continue
         spec = table["state"].get(st.name)
         if spec is None:
-            diags.append(make("warning", "FXC311", f"<{st.name}> is no render state of "
-                              "COLLADA FX; ignored", st.origin))
-            collada.append({"name": st.name, "supported": False, "line": st.origin.line
-                            if st.origin else None, "reason": "unknown state"})
-            continue
-        fields: dict = {}
-        words: dict[str, str] = {}
-        gl_fields: dict[str, str] = {}
-        params: dict[str, str] = {}
-        for fname, ftype, default in spec["fields"]:
-            text = st.values.get(fname)
-            if fname in st.params:
-                sid = st.params[fname]
-                params[fname] = sid
-                p = scope.params.get(sid)
-                if ftype == "sampler":
-                    text = sid if sid in scope.samplers or (
-                        p is not None and isinstance(p.value, Sampler)) else None
-                    if text is None:
-                        diags.append(make("error", "FXC030", f"<{st.name} param={sid!r}> "
-                                          "names no sampler param in any enclosing scope",
-                                          st.origin))
-                elif p is None:
-                    diags.append(make("error", "FXC030", f"<{st.name}> {fname} param={sid!r}"
-                                      " names no newparam in any enclosing scope; the "
-                                      "schema default is used", st.origin))
-                else:
-                    text = _param_text(p.value)
-                    if text is None:
-                        kind = "surface" if isinstance(p.value, Surface) else type(
-                            p.value).__name__
-                        diags.append(make("error", "FXC311", f"<{st.name}> {fname} "
-                                          f"param={sid!r} holds a {kind}, not a {ftype}",
-                                          st.origin))
-            if ftype == "sampler" and text is None and st.sampler is not None:
-                text = f"state:{st.name}:{st.index}"
-            if text is None:
-                text = default
-            value, problem = _parse(ftype, text, st.name, fname)
-            if problem is not None:
-                diags.append(make("error", "FXC311", f"<{st.name}> {fname}: {problem}; the "
-                                  f"schema default {default!r} is used", st.origin))
-                value, _ = _parse(ftype, default, st.name, fname)
-            fields[fname] = value
-            words[fname] = _collada_word(ftype, value)
-            gl_fields[fname] = _gl_text(ftype, value)
-        entry: dict = {"name": st.name, "values": words, "line": st.origin.line
-                       if st.origin else None}
-        if st.index is not None:
-            entry["index"] = st.index
-        if params:
-            entry["params"] = params
-        entry["gl"] = _calls(spec, fields, gl_fields, st.index)
-        reason = spec.get("unsupported", {}).get(tname)
-        for fname, bad in spec.get("excluded", {}).get(tname, {}).items():
-            if words.get(fname) in bad:
-                why = spec.get("excluded_reason", {}).get(tname, "not available there")
-                reason = f"{fname} {words[fname]}: {why}"
-        fixed = spec.get("fixed", {}).get(tname)
-        implicit = False
-        if fixed is not None:
-            if words.get("value") == fixed:
-                implicit = True
-            else:
-                reason = f"{target.description} always behaves as {st.name} {fixed}"
-        if reason is not None:
-            why = reasons.get(reason, reason)
-            entry.update(supported=False, reason=why)
-            diags.append(make("warning", "FXC310", f"<{st.name}> cannot be expressed on "
-                              f"{tname}: {why}; not applied", st.origin))
-            collada.append(entry)
-            continue
-        entry["supported"] = True
-        if implicit:
-            entry["implicit"] = True
-            entry["gl"] = []
-        feature = spec.get("requires", {}).get(tname)
-        vals = [w for w in words.values()]
-        if feature and ((("requires_values" not in spec and "requires_unless" not in spec))
-                        or any(w in spec.get("requires_values", []) for w in vals)
-                        or ("requires_unless" in spec and not all(
-                            w in spec["requires_unless"] for w in vals))):
-            entry["requires"] = feature
-            if feature not in requires:
-                requires.append(feature)
-            diags.append(make("info", "FXC312", f"<{st.name}> needs {feature} on {tname}",
-                              st.origin))
-        calls += entry["gl"]
-        for path, fname in spec.get("set", {}).items():
-            value = fields[fname]
-            if "{face}" in path:
-                face = words.get("face", "FRONT_AND_BACK")
-                for f in (("front", "back") if face == "FRONT_AND_BACK" else (face.lower(),)):
-                    _set(portable, path.replace("{face}", f), value)
-            else:
-                _set(portable, path.replace("{index}", str(st.index or 0)), value)
-        collada.append(entry)
-    return StateBlock(tuple(collada), tuple(calls), portable, vulkan_fields(portable),
-                      tuple(requires), tuple(diags))
+            _unknown_state(st, plan)
+        else:
+            _plan_state(st, spec, scope, target, plan)
+    return StateBlock(tuple(plan.collada), tuple(plan.calls), plan.portable,
+                      vulkan_fields(plan.portable), tuple(plan.requires), tuple(plan.diags))
+
+
+def _unknown_state(st: RenderState, plan: _Plan) -> None:
+    """An element no row of the table names: FXC311, and kept in `collada` as unsupported
+    so it is never silently dropped."""
+    plan.diags.append(make("warning", "FXC311", f"<{st.name}> is no render state of "
+                           "COLLADA FX; ignored", st.origin))
+    plan.collada.append({"name": st.name, "supported": False, "line": st.origin.line
+                         if st.origin else None, "reason": "unknown state"})
+
+
+def _plan_state(st: RenderState, spec: dict, scope: PassScope, target: Target,
+                plan: _Plan) -> None:
+    """One known state: its values resolved, then either refused on `target` (FXC310, kept
+    in `collada` with its reason) or applied to the calls, requirements and portable state."""
+    tname = target.name
+    fields, words, gl_fields, params = _resolve_fields(st, spec, scope, plan.diags)
+    entry = _entry(st, spec, fields, words, gl_fields, params)
+    reason, implicit = _refusal(st, spec, words, target)
+    if reason is not None:
+        why = data.states()["reasons"].get(reason, reason)
+        entry.update(supported=False, reason=why)
+        plan.diags.append(make("warning", "FXC310", f"<{st.name}> cannot be expressed on "
+                               f"{tname}: {why}; not applied", st.origin))
+        plan.collada.append(entry)
+        return
+    entry["supported"] = True
+    if implicit:
+        entry["implicit"] = True
+        entry["gl"] = []
+    feature = _feature(spec, words, tname)
+    if feature:
+        entry["requires"] = feature
+        if feature not in plan.requires:
+            plan.requires.append(feature)
+        plan.diags.append(make("info", "FXC312", f"<{st.name}> needs {feature} on {tname}",
+                               st.origin))
+    plan.calls += entry["gl"]
+    _apply(plan.portable, spec, st, fields, words)
+    plan.collada.append(entry)
+
+
+def _resolve_fields(st: RenderState, spec: dict, scope: PassScope, diags: list[Diagnostic]
+                    ) -> tuple[dict, dict[str, str], dict[str, str], dict[str, str]]:
+    """Each field of the state's row typed: as written, through a `param=`, from the state's
+    own sampler, or the schema default; a bad value is FXC311 and takes the default. Gives
+    (typed values, COLLADA words, GL texts, the params named) by field name."""
+    fields: dict = {}
+    words: dict[str, str] = {}
+    gl_fields: dict[str, str] = {}
+    params: dict[str, str] = {}
+    for fname, ftype, default in spec["fields"]:
+        text = st.values.get(fname)
+        if fname in st.params:
+            params[fname] = st.params[fname]
+            text = _param_field_text(st, fname, ftype, scope, text, diags)
+        if ftype == "sampler" and text is None and st.sampler is not None:
+            text = f"state:{st.name}:{st.index}"
+        if text is None:
+            text = default
+        value, problem = _parse(ftype, text, st.name, fname)
+        if problem is not None:
+            diags.append(make("error", "FXC311", f"<{st.name}> {fname}: {problem}; the "
+                              f"schema default {default!r} is used", st.origin))
+            value, _ = _parse(ftype, default, st.name, fname)
+        fields[fname] = value
+        words[fname] = _collada_word(ftype, value)
+        gl_fields[fname] = _gl_text(ftype, value)
+    return fields, words, gl_fields, params
+
+
+def _param_field_text(st: RenderState, fname: str, ftype: str, scope: PassScope,
+                      text: str | None, diags: list[Diagnostic]) -> str | None:
+    """A field given by `param=`, through the pass scope: a sampler field takes the sid of
+    a sampler param, any other the param's value as text. A sid that names nothing, or a
+    param of the wrong kind, is an error (FXC030/FXC311); `text` (as written) stays, except
+    for a sampler field, which then has none."""
+    sid = st.params[fname]
+    p = scope.params.get(sid)
+    if ftype == "sampler":
+        text = sid if sid in scope.samplers or (
+            p is not None and isinstance(p.value, Sampler)) else None
+        if text is None:
+            diags.append(make("error", "FXC030", f"<{st.name} param={sid!r}> "
+                              "names no sampler param in any enclosing scope", st.origin))
+    elif p is None:
+        diags.append(make("error", "FXC030", f"<{st.name}> {fname} param={sid!r}"
+                          " names no newparam in any enclosing scope; the "
+                          "schema default is used", st.origin))
+    else:
+        text = _param_text(p.value)
+        if text is None:
+            kind = "surface" if isinstance(p.value, Surface) else type(p.value).__name__
+            diags.append(make("error", "FXC311", f"<{st.name}> {fname} "
+                              f"param={sid!r} holds a {kind}, not a {ftype}", st.origin))
+    return text
+
+
+def _entry(st: RenderState, spec: dict, fields: dict, words: dict[str, str],
+           gl_fields: dict[str, str], params: dict[str, str]) -> dict:
+    """The state's `collada` entry as written: its words, line, index, params and GL calls
+    (`supported` and the rest follow once the target has judged it)."""
+    entry: dict = {"name": st.name, "values": words, "line": st.origin.line
+                   if st.origin else None}
+    if st.index is not None:
+        entry["index"] = st.index
+    if params:
+        entry["params"] = params
+    entry["gl"] = _calls(spec, fields, gl_fields, st.index)
+    return entry
+
+
+def _refusal(st: RenderState, spec: dict, words: dict[str, str], target: Target
+             ) -> tuple[str | None, bool]:
+    """(why `target` cannot express the state or None, whether it is implicit there): the
+    row's `unsupported` and `excluded` values, and a `fixed` behaviour the target always
+    has, which the state either restates (implicit, no calls) or contradicts."""
+    tname = target.name
+    reason = spec.get("unsupported", {}).get(tname)
+    for fname, bad in spec.get("excluded", {}).get(tname, {}).items():
+        if words.get(fname) in bad:
+            why = spec.get("excluded_reason", {}).get(tname, "not available there")
+            reason = f"{fname} {words[fname]}: {why}"
+    fixed = spec.get("fixed", {}).get(tname)
+    implicit = False
+    if fixed is not None:
+        if words.get("value") == fixed:
+            implicit = True
+        else:
+            reason = f"{target.description} always behaves as {st.name} {fixed}"
+    return reason, implicit
+
+
+def _feature(spec: dict, words: dict[str, str], tname: str) -> str | None:
+    """The device feature the state needs on `tname` (FXC312), or None: always, or only
+    for some values (`requires_values`), or for all but some (`requires_unless`)."""
+    feature = spec.get("requires", {}).get(tname)
+    vals = [w for w in words.values()]
+    if feature and ((("requires_values" not in spec and "requires_unless" not in spec))
+                    or any(w in spec.get("requires_values", []) for w in vals)
+                    or ("requires_unless" in spec and not all(
+                        w in spec["requires_unless"] for w in vals))):
+        return feature
+    return None
+
+
+def _apply(portable: dict, spec: dict, st: RenderState, fields: dict,
+           words: dict[str, str]) -> None:
+    """The expressed state's fields into the portable state, by the row's `set` paths; a
+    `{face}` path sets front, back or both, an `{index}` path the state's index."""
+    for path, fname in spec.get("set", {}).items():
+        value = fields[fname]
+        if "{face}" in path:
+            face = words.get("face", "FRONT_AND_BACK")
+            for f in (("front", "back") if face == "FRONT_AND_BACK" else (face.lower(),)):
+                _set(portable, path.replace("{face}", f), value)
+        else:
+            _set(portable, path.replace("{index}", str(st.index or 0)), value)
 
 
 def _lookup(portable: dict, path: str):
