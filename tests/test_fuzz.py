@@ -215,6 +215,7 @@ def test_cli_check_reports_a_planted_root_change(monkeypatch) -> None:
     (CliRun(["inspect", "--json"], 0, '{"a": NaN}', ""), "json"),
     (CliRun(["lint"], 0, "x.dae: error FXC090 internal error", ""), "internal-error"),
     (CliRun(["compile"], "raised KeyError at fxc/x.py:f:1", "", ""), "exit-status"),
+    (CliRun(["build"], 1, "", "fxc build: error: out: File name too long\n"), "build-stopped"),
 ])
 def test_judge_refuses_bad_runs(run: CliRun, kind: str) -> None:
     finding = harness._judge(run)

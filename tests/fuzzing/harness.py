@@ -511,6 +511,11 @@ def _judge(run: CliRun) -> Finding | None:
             return Finding("internal-error" if needle != "Traceback" else "traceback",
                            f"fxc {cmd} printed {needle!r}{what}",
                            text[max(0, i - 200):i + 2000])
+    if cmd == "build" and re.search(r"^fxc build: error: ", run.stderr, re.M):
+        # the whole build stopped: in a sandbox its OUTDIR is always usable, so something
+        # in one document cost the batch (an OSError taken for OUTDIR's: a name too long)
+        return Finding("build-stopped", "fxc build stopped the whole batch",
+                       f"{run.argv}\n{run.stderr[-4000:]}")
     if cmd == "inspect" and "--json" in run.argv:
         try:
             strict_json_loads(run.stdout)
