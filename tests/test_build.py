@@ -235,6 +235,43 @@ def test_outdir_inside_src_is_not_scanned(tree: Path, capsys) -> None:
     assert (out / "assets" / "build" / "stray.dae" / "manifest.json").is_file()
 
 
+@pytest.mark.parametrize("jobs", ["1", "2"])
+def test_an_image_that_cannot_be_read_is_retried_not_an_internal_error(
+        tree: Path, capsys, monkeypatch, jobs: str) -> None:
+    """An image the build cannot read (no permission: it hashes each image for the
+    state): the documents using it are built, and built again by the next build, since
+    making it readable changes neither its size nor its mtime. Its hash raised: FXC090 for
+    each document using it, and in the build's own process the batch stopped ("fxc build:
+    error: out: Permission denied"). As root, whom permissions do not stop, the denial is
+    the file system's answer for that one file."""
+    image = tree / "assets" / "textures" / "wood.png"
+    real = digest.of_file
+    if os.geteuid() != 0:
+        image.chmod(0)
+    else:
+        def denied(path):
+            if Path(path) == image:
+                raise PermissionError(13, "Permission denied", str(path))
+            return real(path)
+
+        monkeypatch.setattr(digest, "of_file", denied)
+    try:
+        for again in (len(ALL), len(IMAGE_USERS)):  # cold, then the image's users again
+            assert run_build("-j", jobs) == 0
+            err = capsys.readouterr().err
+            assert "FXC090" not in err and "fxc build: error" not in err, err
+            assert err.splitlines()[-1].startswith(
+                f"fxc build: {len(ALL)} document(s) ({again} rebuilt")
+    finally:  # readable again
+        image.chmod(0o644)
+        monkeypatch.setattr(digest, "of_file", real)
+    assert run_build("-j", jobs) == 0
+    assert rebuilt(capsys).startswith(f"fxc build: {len(ALL)} document(s) "
+                                      f"({len(IMAGE_USERS)} rebuilt")
+    assert run_build("-j", jobs) == 0
+    assert rebuilt(capsys).startswith(f"fxc build: {len(ALL)} document(s) (0 rebuilt")
+
+
 def test_cold_then_nothing_changed(tree: Path, capsys: pytest.CaptureFixture) -> None:
     assert run_build() == 0
     assert f"{len(ALL)} rebuilt" in rebuilt(capsys)

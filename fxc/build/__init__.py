@@ -198,13 +198,21 @@ _DIGESTS: dict[tuple, str] = {}
 _DIGESTS_MAX = 1 << 16
 
 
-def _file_digest(path: Path, st: os.stat_result) -> str:
+def _file_digest(path: Path, st: os.stat_result) -> str | None:
+    """None for a file that cannot be read (no permission): its document's state then
+    asks for a retry (`_record`), since making it readable changes neither its size nor
+    its mtime. It raised, and the build cost the document (FXC090) or, in the build's own
+    process, the batch."""
     key = (str(path), st.st_dev, st.st_ino, st.st_size, st.st_mtime_ns, st.st_ctime_ns)
     found = _DIGESTS.get(key)
     if found is None:
+        try:
+            found = digest.of_file(path)
+        except OSError:
+            return None
         if len(_DIGESTS) >= _DIGESTS_MAX:
             _DIGESTS.clear()
-        found = _DIGESTS[key] = digest.of_file(path)
+        _DIGESTS[key] = found
     return found
 
 
@@ -359,8 +367,9 @@ def _record(p: _Pending, out: DocumentOutput, config: dict, outdir_run: str
                 for q, d in zip(found, deps))
     state = {"version": STATE_VERSION, "config": config, "taken_ns": p.taken, "deps": deps,
              "missing": sorted(str(q) for q in loader.missing if not os.path.exists(q)),
-             "retry": moved or any(d.code in ("FXC102", "FXC104", "FXC117")
-                                   for d in [*out.diagnostics, *mine]),
+             "retry": moved or any(d[digest.NAME] is None for d in deps)
+                      or any(d.code in ("FXC102", "FXC104", "FXC117")
+                             for d in [*out.diagnostics, *mine]),
              "outputs": sorted(out.outputs), "source": p.doc.source,
              "materials": result.materials, "programs": list(result.programs),
              "diagnostics": [d.to_json() for d in mine]}
