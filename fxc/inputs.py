@@ -22,9 +22,9 @@ def find_inputs(given: Iterable[str | Path], skip: str | Path | None = None) -> 
     own, as the user named it. ValueError for a folder without documents.
 
     `skip`: a folder not looked into (the command's OUTDIR: `fxc build . -o build` must
-    not walk its own earlier trees on every run, 1,468 folders for the CTS corpus, a
-    quarter of a no-change build's time, nor take a .dae left there for an input); a
-    file in it named as such is still an input.
+    not walk its own earlier trees on every run, 1,468 folders for the CTS corpus, which
+    took the scan from 16 to 39 ms of a 0.18 s no-change build, nor take a .dae left
+    there for an input); a file in it named as such is still an input.
     """
     out: list[Path] = []
     seen: set[str] = set()

@@ -244,6 +244,9 @@ def test_an_image_that_cannot_be_read_is_retried_not_an_internal_error(
     each document using it, and in the build's own process the batch stopped ("fxc build:
     error: out: Permission denied"). As root, whom permissions do not stop, the denial is
     the file system's answer for that one file."""
+    from fxc.build import workers
+
+    monkeypatch.setattr(workers, "MIN_DOCUMENTS", 1)  # -j 2: workers even for five
     image = tree / "assets" / "textures" / "wood.png"
     real = digest.of_file
     if os.geteuid() != 0:
