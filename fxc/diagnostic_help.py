@@ -39,7 +39,9 @@ HELP: dict[str, str] = {
         "them only when given as folders on the command line. A file whose name is not "
         "UTF-8 (Latin-1 bytes from an old archive, shown as \\xNN) is refused too: the "
         "manifests and reports that would name it are UTF-8; rename it (convmv does a "
-        "whole tree)."
+        "whole tree). As a warning: a folder below an input folder could not be listed "
+        "(no permission), so whatever documents it holds were not read; give fxc the "
+        "right to list it, or leave it out."
     ),
     "FXC004": (
         "The XML is well formed but its root element is not <COLLADA> in the COLLADA 1.4 "
@@ -669,7 +671,7 @@ HELP: dict[str, str] = {
 SEVERITY: dict[str, tuple[str, ...]] = {
     "FXC001": ("error",),
     "FXC002": ("error",),
-    "FXC003": ("error",),
+    "FXC003": ("error", "warning"),
     "FXC004": ("error",),
     "FXC005": ("warning",),
     "FXC006": ("error", "warning"),

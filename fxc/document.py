@@ -35,7 +35,7 @@ from urllib.parse import quote, unquote, urljoin, urlsplit
 from lxml import etree
 
 from .diagnostics import make
-from .inputs import is_utf8, printable_path
+from .inputs import is_utf8, printable_path, unlistable
 from .limits import Limits, MiB
 from .limits import current as current_limits
 from .model import Diagnostic, Origin, Severity
@@ -316,6 +316,19 @@ def _unquote_path(text: str) -> str:
     return unquote(text, errors="surrogateescape")
 
 
+def _not_a_document(absolute: str) -> tuple[str, str]:
+    """FXC003's severity and words for an input that is no file: nothing there, a folder,
+    or a folder a folder input's walk could not list (`fxc.inputs`), which stands for
+    the documents it may hold: a warning, as it may hold none (a locked textures/)."""
+    if not os.path.isdir(absolute):
+        return "error", "input file does not exist"
+    why = unlistable(absolute)
+    if why is not None:
+        return "warning", (f"a folder that cannot be listed ({why}): the .dae and .zae "
+                           "files in it, if any, were not read")
+    return "error", "is a folder, not a .dae or .zae file"
+
+
 class Loader:
     """Loads documents at most once each, refuses anything outside the asset root, and
     collects every diagnostic of loading and URI work in `diagnostics`, in order."""
@@ -375,9 +388,8 @@ class Loader:
                        "to read it", display)
             return None
         if status != "ok" or loc is None:
-            what = ("is a folder, not a .dae or .zae file" if os.path.isdir(absolute)
-                    else "input file does not exist")
-            self._diag("error", "FXC003", what, display or given)
+            severity, what = _not_a_document(absolute)
+            self._diag(severity, "FXC003", what, display or given)
             return None
         return self._load_loc(loc)
 

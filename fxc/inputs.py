@@ -19,7 +19,8 @@ def find_inputs(given: Iterable[str | Path], skip: str | Path | None = None) -> 
     that overlap: `assets/ assets/cars/`) is taken once, where it first appears: it was
     compiled, listed and counted as often as it was named, and `fxc build` built its
     tree that many times. The same path, not the same file: a link is an input of its
-    own, as the user named it. ValueError for a folder without documents.
+    own, as the user named it. ValueError for a folder without documents, or one that
+    cannot be listed (a folder below it that cannot be is an input: `_documents_below`).
 
     `skip`: a folder not looked into (the command's OUTDIR: `fxc build . -o build` must
     not walk its own earlier trees on every run, 1,468 folders for the CTS corpus, which
@@ -35,6 +36,9 @@ def find_inputs(given: Iterable[str | Path], skip: str | Path | None = None) -> 
         if not os.path.isdir(p):  # (Path.is_dir raises for a name too long: not a folder)
             found = [p]
         else:
+            why = unlistable(p)
+            if why is not None:  # named, as a folder with documents must be
+                raise ValueError(f"{g}: a folder that cannot be listed ({why})")
             found = _documents_below(p, skipped)
             if not found:
                 raise ValueError(f"{g}: a folder without .dae or .zae files")
@@ -80,7 +84,9 @@ def _documents_below(folder: Path, skip: _Folder | None = None) -> list[Path]:
     and folder, and walked into hidden folders (a .git, a .venv) only to drop what it
     found there. The test corpus (610 folders) took 27-41 ms, now 13-17; this project's
     checkout 341 ms, now 57. A link to a folder is not followed (as rglob); a link to a
-    file is a file; a folder that cannot be listed is skipped."""
+    file is a file. A folder that cannot be listed (no permission; deeper than a path
+    may be) is listed itself, in its place, so that its documents are not skipped in
+    silence: the Loader reports it, FXC003 (`unlistable`), as any input it cannot read."""
     found: list[tuple[tuple[str, ...], str]] = []
     todo: list[tuple[str, tuple[str, ...]]] = [(os.fspath(folder), ())]
     while todo:
@@ -88,7 +94,10 @@ def _documents_below(folder: Path, skip: _Folder | None = None) -> list[Path]:
         try:
             with os.scandir(here) as listing:
                 entries = list(listing)
+        except (FileNotFoundError, NotADirectoryError):  # gone since its parent was listed
+            continue
         except OSError:
+            found.append((parts, here))
             continue
         for entry in entries:
             name = entry.name
@@ -104,6 +113,15 @@ def _documents_below(folder: Path, skip: _Folder | None = None) -> list[Path]:
                 continue
     found.sort(key=lambda item: item[0])
     return [folder.joinpath(*parts) for parts, _path in found]
+
+
+def unlistable(folder: str | Path) -> str | None:
+    """Why `folder` cannot be listed (its error's words), or None when it can."""
+    try:
+        with os.scandir(folder):
+            return None
+    except OSError as exc:
+        return exc.strerror or str(exc)
 
 
 def is_utf8(text: str) -> bool:

@@ -275,6 +275,19 @@ def test_an_image_that_cannot_be_read_is_retried_not_an_internal_error(
     assert rebuilt(capsys).startswith(f"fxc build: {len(ALL)} document(s) (0 rebuilt")
 
 
+def test_the_tree_of_an_input_that_never_existed_goes_with_it(tree: Path, capsys) -> None:
+    """An input named that does not exist gets its tree (a manifest with FXC003, so the
+    index and a build engine see it); a later build without it removes that tree, as it
+    removes a deleted document's. Its state names no file it depended on, and the tree
+    stayed for good."""
+    assert main(["build", "assets", "gone.dae", "-o", "out", "--no-cache"]) == 1
+    assert (tree / "out" / "gone.dae" / "manifest.json").is_file()
+    capsys.readouterr()
+    assert run_build() == 0
+    assert not (tree / "out" / "gone.dae").exists()
+    assert all((tree / "out" / "assets" / n / "manifest.json").is_file() for n in ALL)
+
+
 def test_cold_then_nothing_changed(tree: Path, capsys: pytest.CaptureFixture) -> None:
     assert run_build() == 0
     assert f"{len(ALL)} rebuilt" in rebuilt(capsys)

@@ -4,9 +4,13 @@ from __future__ import annotations
 
 import json
 import os
+import re
+import shutil
 import subprocess
 import sys
 from pathlib import Path
+
+import pytest
 
 from corpus import all_documents, corpus_dir
 from docs import write
@@ -206,3 +210,63 @@ def test_streamed_report_is_the_whole_report() -> None:
     args = ("inspect", "--root", str(root), *map(str, paths))
     assert fxc(*args, "--json").stdout == json.dumps(inspect_json(docs), indent=2) + "\n"
     assert fxc(*args).stdout == inspect_text(docs)
+
+
+@pytest.mark.parametrize("command", [
+    ("inspect",), ("compile", "-o", "out", "--no-cache"), ("lint", "--no-cache"),
+    ("build", "-o", "out", "--no-cache", "-j", "1")])
+def test_a_folder_that_cannot_be_listed_is_a_warning_not_a_silence(
+        tmp_path, monkeypatch, capsys, command) -> None:
+    """A folder below an input folder that cannot be listed (no permission) was skipped in
+    silence: its documents missing from a lint or a build that said nothing. It is
+    FXC003 now, a warning (it may hold no document: a locked textures/), in its place
+    among the inputs; the rest is read as before; named itself, it is a usage error. A
+    build forgets the folder's entry once the folder can be listed and its documents are
+    built. As root, whom permissions do not stop, the denial is the file system's answer
+    for that one folder."""
+    from fxc.cli import main
+
+    root = tmp_path / "assets"
+    shutil.copytree(REPO / "examples" / "textures", root / "textures")
+    shutil.copy(REPO / "examples" / "spheres-1.4.1.dae", root / "spheres.dae")
+    locked = root / "locked"
+    locked.mkdir()
+    shutil.copy(REPO / "examples" / "spheres-1.4.1.dae", locked / "hidden.dae")
+    monkeypatch.chdir(tmp_path)
+    real = os.scandir
+    if os.geteuid() != 0:
+        locked.chmod(0)
+    else:
+        def scandir(path="."):
+            if os.path.abspath(path) == str(locked):
+                raise PermissionError(13, "Permission denied", str(path))
+            return real(path)
+
+        monkeypatch.setattr(os, "scandir", scandir)
+    try:
+        assert main([*command[:1], "assets", *command[1:]]) == 0
+        out = capsys.readouterr()
+        text = out.out + out.err
+        assert re.search(r"^ *assets/locked: warning FXC003:? a folder that cannot be listed "
+                         r"\(Permission denied\): the \.dae and \.zae files in it, if any, "
+                         r"were not read$", text, re.M), text[-3000:]
+        assert "hidden.dae" not in text
+        # the document and the folder (inspect reports each; the others count them)
+        assert "spheres.dae  (COLLADA 1.4.1)" in text if command[0] == "inspect" else \
+            "2 document(s)" in text, text[-3000:]
+        with pytest.raises(SystemExit) as stop:
+            main(["inspect", "assets/locked"])
+        assert stop.value.code == 2
+        assert "assets/locked: a folder that cannot be listed (Permission denied)" in \
+            capsys.readouterr().err
+    finally:
+        locked.chmod(0o755)
+        monkeypatch.setattr(os, "scandir", real)
+    if command[0] == "build":
+        assert (tmp_path / "out" / "assets" / "locked" / "manifest.json").is_file()
+        assert main(["build", "assets", *command[1:]]) == 0
+        index = json.loads((tmp_path / "out" / "index.json").read_bytes())
+        assert [d["source"] for d in index["documents"]] == ["assets/locked/hidden.dae",
+                                                             "assets/spheres.dae"]
+        assert not (tmp_path / "out" / "assets" / "locked" / "manifest.json").exists()
+        assert (tmp_path / "out" / "assets" / "locked" / "hidden.dae" / "manifest.json").is_file()

@@ -578,16 +578,17 @@ def _compile_here(stale: list[Stale], root: Path, outdir: Path,
 
 def _forget_deleted(outdir: Path, kept: set[str]) -> None:
     """Remove the output tree of every document an earlier build made whose source file is
-    gone (not merely left out of this build's inputs: a partial build keeps the rest).
+    gone (not merely left out of this build's inputs: a partial build keeps the rest), or
+    is a folder (one a folder input's walk could not list, its documents the inputs now).
     Only files fxc wrote are removed, and folders only when that leaves them empty."""
     for state_path in _states_under(outdir):  # listed before anything is removed
         folder = state_path.parent
         if str(folder) in kept:  # this build's input: its state is read by _scan already
             continue
         state = _read_state(state_path)
-        if state is None or not state.get("deps"):
-            continue
-        if os.path.lexists(state["deps"][0]["path"]):
+        source = _source_of(state)
+        if state is None or source is None or (os.path.lexists(source)
+                                               and not os.path.isdir(source)):
             continue
         names = ["manifest.json", "manifest.json.d", *state.get("outputs", ()), STATE]
         for name in names:
@@ -600,6 +601,18 @@ def _forget_deleted(outdir: Path, kept: set[str]) -> None:
                 d.rmdir()
             except OSError:
                 pass
+
+
+def _source_of(state: dict | None) -> str | None:
+    """The path of the input a state was made for: its first dependency, or, where none
+    was found (nothing there, or a folder: no file to depend on), its name under the
+    asset root it was built with; None where the state does not say."""
+    if state is None:
+        return None
+    if state.get("deps"):
+        return state["deps"][0]["path"]
+    root, source = state.get("config", {}).get("root"), state.get("source")
+    return os.path.join(root, source) if root and source else None
 
 
 def _states_under(outdir: Path) -> list[Path]:
