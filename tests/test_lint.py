@@ -506,6 +506,33 @@ def test_exit_codes(docs: Path, tmp_path: Path):
     assert err.startswith("fxc lint: ")
 
 
+def test_a_report_that_cannot_be_written_names_the_file_asked_for(docs: Path, tmp_path,
+                                                                   monkeypatch) -> None:
+    """`--output DIR/report.sarif` in a folder fxc may not write (as a user: a read-only
+    checkout): exit 2 and a line that names the report. It named the temporary file the
+    report is written through (`.report.sarif.<pid>.<token>.tmp`), a file the user never
+    asked for. (As root, whom permissions do not stop, the file system's answer is the
+    denial of that temporary.)"""
+    from fxc import atomic
+
+    out = tmp_path / "locked" / "report.sarif"
+    out.parent.mkdir()
+    real = atomic._open_temporary
+
+    def denied(path, folder=None):
+        if os.path.dirname(os.fspath(path)) == str(out.parent):
+            tmp = atomic._temporary_name(path, folder)
+            raise PermissionError(13, "Permission denied", tmp)
+        return real(path, folder)
+
+    monkeypatch.setattr(atomic, "_open_temporary", denied)
+    for flag in ("--output", "--write-baseline"):
+        rc, _stdout, err = run("--format", "sarif", flag, str(out), str(docs), root=docs)
+        assert rc == 2 and err.splitlines()[-1] == f"fxc lint: error: cannot write {out}: " \
+            "Permission denied", err
+    assert list(out.parent.iterdir()) == []
+
+
 def test_writes_nothing(docs: Path):
     before = sorted(p.relative_to(docs) for p in docs.rglob("*"))
     run("--schema", str(docs), root=docs)

@@ -143,12 +143,16 @@ def cmd_lint(args: argparse.Namespace) -> int:
     glslang.warm_up(opts.targets)  # glslang's tables built while the documents are read
     with cache.using(cache.dir_from_args(args)):  # the results compile stored serve lint, and back
         result = lint(inputs, _root(args, inputs), opts)
+    target = args.output
     try:
         _emit(_render(result, args), args.output)
         if args.write_baseline:
+            target = args.write_baseline
             write_atomic(Path(args.write_baseline), baselines.baseline_bytes(result.recorded))
-    except OSError as exc:
-        return _usage(f"cannot write {exc.filename}: {exc.strerror}")
+    except OSError as exc:  # the file asked for, not the temporary beside it that failed
+        if target is None:  # stdout (a closed pipe: fxc.cli's)
+            raise
+        return _usage(f"cannot write {target}: {exc.strerror or exc}")
     if args.format != "text" or args.output is not None:
         sys.stderr.write(summary(result) + "\n")
     if args.write_baseline:
