@@ -170,11 +170,30 @@ def write_entry(name: str, value: dict) -> None:
     try:  # its folder made when missing; an identical entry (another build's) left alone
         write_atomic(_entry_file(directory, name), data, temp_folder=temps)
         STATS["stores"] += 1
-    except OSError:
-        return  # a read-only or full cache costs speed, never a build
+    except OSError as exc:  # a read-only or full cache costs speed, never a build: said
+        _unwritable.setdefault(str(directory), exc.strerror or str(exc))  # once (FXC107)
+        return
     if temps not in _swept:  # killed writers' temporaries: once per cache and process
         _swept.add(temps)
         remove_stale(Path(temps))
+
+
+#: Cache folders a result could not be stored in since `unwritable_notes` last asked,
+#: with why (the first failure's words).
+_unwritable: dict[str, str] = {}
+
+
+def unwritable_notes() -> list:
+    """FXC107 (info) for each cache folder a result could not be stored in since the last
+    call: a read-only ~/.cache (a CI runner's) made every run compile everything again,
+    and nothing said why ("0 from cache" each time)."""
+    from .diagnostics import make
+
+    notes = [make("info", "FXC107", f"the persistent cache {folder} cannot be written "
+                  f"({why}); results are not kept for later runs (--cache-dir DIR names "
+                  "another, --no-cache silences this)") for folder, why in _unwritable.items()]
+    _unwritable.clear()
+    return notes
 
 
 #: Where writers keep their temporaries, beside the entry folders (`<2 hex>`): a folder no

@@ -16,7 +16,7 @@ from collections.abc import Callable, Iterable, Iterator
 from dataclasses import dataclass
 from pathlib import Path
 
-from . import __version__, glslang
+from . import __version__, cache, glslang
 from .atomic import link_atomic, remove_stale, write_atomic
 from .diagnostics import make, not_written
 from .generate import MaterialBinding, ProgramVariant, generate_parts
@@ -408,6 +408,7 @@ def compile_materials(
         del manifest["documents"]
     if stream is not None:
         _finish(stream, {k: v for k, v in manifest.items() if k != "documents"}, all_diags)
+    all_diags += cache.unwritable_notes()  # about the run (FXC107), not in its manifest
     return manifest, all_diags
 
 
@@ -456,7 +457,7 @@ def compile_each(items: Iterable[Item | None], folder_of: Callable[[int, str], P
             _finish(doc.stream, manifest, doc.diags, skip=("documents",), encoded=encoded)
         on_document(DocumentOutput(doc.index, doc.folder, tuple(programs), frozenset(outputs),
                                    tuple(run_errors + doc.diags), doc.new_folder))
-    return notes
+    return notes + cache.unwritable_notes()
 
 
 def _finish(stream: ManifestStream, manifest: dict, diags: list[Diagnostic],

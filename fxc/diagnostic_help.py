@@ -366,6 +366,14 @@ HELP: dict[str, str] = {
         "and Debian's glslang-dev and spirv-tools) to build the extension, or set "
         "FXC_GLSLANG=cli to choose the programs and silence this."
     ),
+    "FXC107": (
+        "compile, lint and build keep glslang's results in a persistent cache (by default "
+        "~/.cache/fxc, or $XDG_CACHE_HOME/fxc, $FXC_CACHE_DIR, --cache-dir) so that a "
+        "shader is compiled once per machine; this one could not be written (read-only, "
+        "full, a file where the folder should be), so every run compiles everything "
+        "again. The outputs are the same. Give a writable --cache-dir (a CI cache "
+        "folder), or --no-cache to run without one and silence this."
+    ),
     "FXC110": (
         "RGB_ZERO and RGB_ONE transparency with a textured <transparent> needs a blend "
         "factor per colour channel taken from the shader (dual-source blending), which "
@@ -723,6 +731,7 @@ SEVERITY: dict[str, tuple[str, ...]] = {
     "FXC104": ("error",),
     "FXC105": ("error",),
     "FXC106": ("info",),
+    "FXC107": ("info",),
     "FXC110": ("warning",),
     "FXC111": ("warning",),
     "FXC112": ("warning",),

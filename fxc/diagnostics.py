@@ -79,6 +79,7 @@ CODES: dict[str, str] = {
     "FXC104": "tool failed to run (crashed, timed out or printed something unexpected)",
     "FXC105": "shader reflection disagrees with the generated interface (a bug in fxc)",
     "FXC106": "native glslang extension not built; glslangValidator/spirv-val used instead",
+    "FXC107": "persistent cache folder cannot be written; results not kept",
     "FXC110": "per-channel transparency approximated: target has no dual-source blending",
     "FXC111": "sampler state not supported by the target; nearest supported state used",
     "FXC112": "sampler type used by a profile_COMMON channel bound as sampler2D",

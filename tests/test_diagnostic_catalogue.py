@@ -19,6 +19,7 @@ from __future__ import annotations
 import ast
 import os
 import re
+import shutil
 import stat
 from pathlib import Path
 
@@ -72,6 +73,7 @@ ENVIRONMENT: dict[str, str] = {
     "FXC104": "tests/test_diagnostic_catalogue.py::test_fxc104_tool_that_misbehaves",
     "FXC105": "tests/test_diagnostic_catalogue.py::test_fxc105_reflection_disagrees",
     "FXC106": "tests/test_diagnostic_catalogue.py::test_fxc106_native_glslang_missing",
+    "FXC107": "tests/test_diagnostic_catalogue.py::test_fxc107_cache_not_writable",
     "FXC116": "tests/test_compile.py::test_unknown_target_is_a_diagnostic",  # CLI: choices
     "FXC117": "tests/test_diagnostic_catalogue.py::test_fxc117_output_not_writable",
     # fxc preview
@@ -94,7 +96,7 @@ ENVIRONMENT: dict[str, str] = {
 }
 
 #: Codes about a run, not a document: reported without a file on purpose.
-RUN_LEVEL = {"FXC102", "FXC104", "FXC106", "FXC116", "FXC117"}
+RUN_LEVEL = {"FXC102", "FXC104", "FXC106", "FXC107", "FXC116", "FXC117"}
 
 #: Diagnostics documents produce without a file or line today (reported to be fixed);
 #: code -> where it is made. Each must still happen, so a fixed gap leaves this table.
@@ -320,6 +322,45 @@ def test_fxc117_output_not_writable(tmp_path):
     assert all(d.file.startswith(f"{out}/shaders/") and d.message.startswith(
         f"could not write {d.file}: ") for d in bad)
     assert (out / "manifest.json").is_file()
+
+
+@pytest.mark.parametrize("command", [("compile", "-o", "out"), ("lint",),
+                                     ("build", "-o", "out", "-j", "1"),
+                                     ("build", "-o", "out", "-j", "2")])
+def test_fxc107_cache_not_writable(tmp_path, monkeypatch, capsys, command):
+    """A persistent cache that cannot be written (here a file stands where its folder
+    would be; a read-only ~/.cache on a CI runner) costs speed, never a build: the
+    outputs are made, and one info FXC107 says why nothing was kept, where every run
+    compiled everything again in silence. Workers' notes are the build's, once."""
+    from fxc.build import workers
+    from fxc.cli import main
+
+    monkeypatch.setattr(workers, "MIN_DOCUMENTS", 1)
+    # this process's own memory of earlier tests' compiles would leave nothing to store
+    monkeypatch.setattr(glslang, "_compile_cache", {})
+    monkeypatch.setattr(glslang, "_validate_cache", {})
+    monkeypatch.chdir(tmp_path)
+    shutil.copytree(REPO / "examples", tmp_path / "assets")
+    blocker = tmp_path / "cache"
+    blocker.write_text("not a folder")
+    args = [*command[:1], "assets", *command[1:], "--cache-dir", str(blocker)]
+    verbose = [] if command[0] == "lint" else ["-v"]  # lint reports infos as they are
+    assert main([*args, *verbose]) == 0
+    got = capsys.readouterr()
+    err = got.out + got.err  # lint's report is on stdout
+    lines = [x for x in err.splitlines() if "FXC107" in x]
+    assert len(lines) == 1 and re.search(  # (lint's lines have no colon after the code)
+        f"info FXC107:? the persistent cache {blocker} cannot be written \\(", lines[0]), \
+        err[-2000:]
+    assert blocker.read_text() == "not a folder"
+    if command[0] != "lint":
+        assert (tmp_path / "out").is_dir()
+    if verbose:
+        assert main(args) == 0 and "FXC107" not in capsys.readouterr().err  # an info: -v
+    monkeypatch.setattr(glslang, "_compile_cache", {})
+    assert main([*args[:-1], str(tmp_path / "writable"), *verbose]) == 0
+    out = capsys.readouterr()
+    assert "FXC107" not in out.out + out.err
 
 
 def test_fxc201_fxc203_preview_textures(tmp_path):
