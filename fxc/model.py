@@ -56,10 +56,20 @@ class Diagnostic:
         }
 
     def format(self) -> str:
-        where = self.file or "<input>"
+        where = one_line(self.file) if self.file else "<input>"
         if self.line is not None:
             where = f"{where}:{self.line}"
         return f"{where}: {self.severity} {self.code}: {self.message}"
+
+
+_LINE_BREAKS = str.maketrans({"\n": "\\x0a", "\r": "\\x0d"})
+
+
+def one_line(path: str) -> str:
+    """A file name as a `file:line: ...` line shows it: a line break in it (a legal name)
+    as \\x0a, so that one diagnostic stays one line to whatever parses them (an editor's
+    problem matcher, CI). JSON and SARIF keep the name as it is."""
+    return path.translate(_LINE_BREAKS)
 
 
 # --------------------------------------------------------------------------- values

@@ -5,6 +5,7 @@
 
 from __future__ import annotations
 
+import json
 import os
 import re
 import stat
@@ -101,3 +102,21 @@ def test_names_past_the_systems_limits_are_diagnostics(tmp_path, command) -> Non
             assert (root / "out" / name / "manifest.json").is_file()
     code, err = _fxc("inspect", "--root", "r" * 300, "good.dae", cwd=root)
     assert code == 2 and err.startswith("fxc: error: --root rrr"), err[-3000:]
+
+
+def test_a_line_break_in_a_file_name_keeps_each_diagnostic_on_one_line(tmp_path) -> None:
+    """`a<LF>b.dae` is a legal name. In the `file:line: severity CODE: message` lines of
+    compile, build and lint's text format the break is shown as \\x0a: it split one
+    diagnostic over two lines, which an editor's problem matcher or a CI log parser then
+    read as two (one naming a file `a`). The JSON report keeps the name as it is."""
+    root = tmp_path / "root"
+    root.mkdir()
+    good = EXAMPLE.read_text()  # its missing texture: one FXC033 warning per document
+    (root / "a\nb.dae").write_text(good)
+    for args in (("compile", "-o", "out", "--no-cache"), ("lint", "--no-cache"),
+                 ("build", "-o", "out", "--no-cache", "-j", "1")):
+        _code, text = _fxc(*args, ".", cwd=root)
+        lines = [x for x in text.splitlines() if "FXC033" in x]
+        assert len(lines) == 1 and lines[0].startswith("a\\x0ab.dae:"), text[-2000:]
+    code, text = _fxc("lint", "--no-cache", "--format", "json", ".", cwd=root)
+    assert {f["file"] for f in json.loads(text.split("\nfxc lint:")[0])} == {"a\nb.dae"}

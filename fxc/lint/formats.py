@@ -9,6 +9,7 @@ from __future__ import annotations
 import json
 from collections.abc import Callable
 
+from ..model import one_line
 from .finding import Finding
 from .run import LintResult
 
@@ -18,7 +19,7 @@ _BOLD, _RESET = "\033[1m", "\033[0m"
 
 def where(f: Finding) -> str:
     """`file:line:col` with the parts that are known (a compiler's usual prefix)."""
-    out = f.file or "<input>"
+    out = one_line(f.file) if f.file else "<input>"
     if f.line is not None:
         out += f":{f.line}"
         if f.column is not None:
