@@ -649,8 +649,8 @@ def _build_variant(plan: _Plan) -> ProgramVariant:
     attributes = _attributes(fx)
     outputs = _outputs(t, plan.blend)
     requires = list(plan.b.requires)
-    if plan.blend.state["dual_source"] and t.data["blend"].get("dual_source_feature"):
-        requires.append(t.data["blend"]["dual_source_feature"])
+    if plan.blend.state["dual_source"] and t.dual_source_feature:
+        requires.append(t.dual_source_feature)
     blended = plan.blend.state["enable"]
     states, _ = split_states({
         "transparency": {"mode": plan.mode, "method": plan.blend.method},

@@ -193,7 +193,7 @@ class _Resolver:
     def choose_for(self, effect: Effect, material: Material | None, target: str
                    ) -> tuple[Profile | None, Technique | None, str]:
         """The technique `target` compiles: its hints first, then its profile order."""
-        order = tuple(load_target(target).data["programmable"]["technique_order"])
+        order = load_target(target).technique_order
         for hint in material.hints if material else ():
             kinds = [hint.profile.upper()] if hint.profile else list(order)
             for kind in (k for k in kinds if k in order):

@@ -174,7 +174,7 @@ def _rewrite_identifiers(st: _Stage, masked: str, spans: list[tuple[int, int]],
     reported: set[str] = set()
     inside = _span_test(spans)
 
-    spelled = target.data.get("programmable", {}).get("builtin_names", {})
+    spelled = target.builtin_names
     for ident in identifiers(masked):
         name = ident.name
         if inside(ident.start):
@@ -298,10 +298,6 @@ class _Work:
     def vk(self) -> bool:
         return _vk(self.t)
 
-    @property
-    def binding(self) -> dict:
-        return self.t.data["binding"]
-
 
 @dataclass
 class _UserDecls:
@@ -348,7 +344,7 @@ def translate(srcs: dict[str, StageSource], analysis: Analysis, target: Target |
     ident_edits = _identifier_edits(w) if rewrite else {s: [] for s in w.stages}
     _share_interface_needs(w.stages)
     attributes, user_locations = _attribute_locations(w, decls.vertex_inputs)
-    explicit = bool(w.binding["explicit_varying_locations"])
+    explicit = t.explicit_varying_locations
     var_loc, out_varyings = _varying_locations(w, decls.varyings, explicit)
     outputs, out_loc = _fragment_outputs(w)
     params_block = _params_block(w)
@@ -622,15 +618,14 @@ def _params_block(w: _Work) -> dict | None:
                                 f"({u.init}) cannot stay in the {PARAMS_BLOCK} block; "
                                 "the manifest carries the value instead", u.origin))
         members.append(u)
-    pb = w.t.data.get("programmable", {}).get("params_block", {"set": 1, "binding": 0})
-    return {"name": PARAMS_BLOCK, "set": pb["set"], "binding": pb["binding"],
+    set_, binding = w.t.params_block_binding
+    return {"name": PARAMS_BLOCK, "set": set_, "binding": binding,
             "members": [u.symbol for u in members]}
 
 
 def _sampler_bindings(w: _Work) -> dict[str, dict]:
     """Each sampler's set and binding (Vulkan), or texture unit: the one the effect's
     parameters chose, else the lowest free."""
-    b = w.binding
     samplers: dict[str, dict] = {}
     opaque = [u for u in w.analysis.uniforms if u.opaque]
     units = w.analysis.units
@@ -638,8 +633,8 @@ def _sampler_bindings(w: _Work) -> dict[str, dict]:
     next_unit = 0
     for i, u in enumerate(opaque):
         if w.vk:
-            samplers[u.symbol] = {"set": b["sampler_set"],
-                                  "binding": b["first_sampler_binding"] + i}
+            _unit, set_, binding = w.t.sampler_binding(i)
+            samplers[u.symbol] = {"set": set_, "binding": binding}
             continue
         unit = units.get(u.param or "")
         if unit is None:
@@ -654,10 +649,9 @@ def _sampler_bindings(w: _Work) -> dict[str, dict]:
 def _user_block_bindings(w: _Work, samplers: int) -> dict[str, tuple[int | None, int | None]]:
     """The user's uniform blocks: after the `samplers` in set 1 (Vulkan); glsl sets block
     binding points through the API."""
-    b = w.binding
     names = sorted({u.block for u in w.analysis.uniforms if u.block})
-    return {name: (b["sampler_set"], b["first_sampler_binding"] + samplers + i)
-            if w.vk else (None, None) for i, name in enumerate(names)}
+    return {name: w.t.sampler_binding(samplers + i)[1:] if w.vk else (None, None)
+            for i, name in enumerate(names)}
 
 
 def _engine_block(w: _Work) -> dict | None:
@@ -785,7 +779,7 @@ def _declaration(d: Decl, text: str, stage: str, t: Target, renames: dict[str, s
             continue
         if stage == "vertex" and d.storage in ("attribute", "in"):
             lay = f"layout(location = {attr_loc[dec.name]}) " \
-                if t.data["binding"]["explicit_attribute_locations"] else ""
+                if t.explicit_attribute_locations else ""
             out.append(f"{lay}{_qualifiers(d, 'in')} {typ} {tail};")
         elif dec.name.startswith("gl_"):  # a redeclared built-in (1.10's gl_TexCoord[n])
             if dec.name in data.compat()["builtins"][stage]:
@@ -808,7 +802,7 @@ def _declaration(d: Decl, text: str, stage: str, t: Target, renames: dict[str, s
             n = _layout_number(d, "index")
             index = f", index = {n}" if n is not None else ""
             lay = f"layout(location = {out_loc[dec.name]}{index}) " \
-                if t.data["binding"]["explicit_output_locations"] else ""
+                if t.explicit_output_locations else ""
             out.append(f"{lay}{_qualifiers(d, 'out')} {typ} {tail};")
     return " ".join(out)
 
@@ -827,7 +821,7 @@ def _prelude(st: _Stage, t: Target, var_loc: dict[str, int] | None,
         if kind == "attribute" and stage == "vertex":
             loc = entry["location"] + (int(n) if n else 0)
             lay = f"layout(location = {loc}) " \
-                if t.data["binding"]["explicit_attribute_locations"] else ""
+                if t.explicit_attribute_locations else ""
             lines.append(f"{lay}in {entry['type']} {need};")
         elif kind == "block":
             members = " ".join(f"{m['type']} {m['name']};" for m in entry["members"])
@@ -838,8 +832,7 @@ def _prelude(st: _Stage, t: Target, var_loc: dict[str, int] | None,
                 lines += [f"uniform {m['type']} {m['name']};" for m in entry["members"]]
         elif kind == "output" and stage == "fragment":
             size = st.arrays.get(need)
-            lay = "layout(location = 0) " if t.data["binding"]["explicit_output_locations"] \
-                else ""
+            lay = "layout(location = 0) " if t.explicit_output_locations else ""
             lines.append(f"{lay}out {entry['type']} {need}{f'[{size}]' if size else ''};")
         elif kind == "varying":
             size = st.arrays.get(need)

@@ -80,6 +80,43 @@ class Target:
         return bool(self.data["binding"]["descriptor_sets"])
 
     @property
+    def explicit_attribute_locations(self) -> bool:
+        """Whether vertex inputs are written with `layout(location = N)`."""
+        return bool(self.data["binding"]["explicit_attribute_locations"])
+
+    @property
+    def explicit_varying_locations(self) -> bool:
+        """Whether varyings are matched by location (Vulkan) rather than by name."""
+        return bool(self.data["binding"]["explicit_varying_locations"])
+
+    @property
+    def explicit_output_locations(self) -> bool:
+        """Whether fragment outputs are written with `layout(location = N)`."""
+        return bool(self.data["binding"]["explicit_output_locations"])
+
+    @property
+    def dual_source_feature(self) -> str | None:
+        """The device feature dual-source blending needs (Vulkan's dualSrcBlend), if any."""
+        return self.data["blend"].get("dual_source_feature")
+
+    @property
+    def technique_order(self) -> tuple[str, ...]:
+        """The profiles whose techniques this target compiles, in the order it prefers."""
+        return tuple(self.data["programmable"]["technique_order"])
+
+    @property
+    def builtin_names(self) -> dict[str, str]:
+        """Hand-written GLSL built-ins the target spells otherwise (gl_VertexID ->
+        gl_VertexIndex on Vulkan)."""
+        return self.data.get("programmable", {}).get("builtin_names", {})
+
+    @property
+    def params_block_binding(self) -> tuple[int, int]:
+        """(set, binding) of FxParams, the block loose hand-written uniforms move into."""
+        pb = self.data.get("programmable", {}).get("params_block", {"set": 1, "binding": 0})
+        return pb["set"], pb["binding"]
+
+    @property
     def sampler_types(self) -> tuple[str, ...]:
         return tuple(self.data["sampler"]["sampler_types"])
 
@@ -261,14 +298,16 @@ class StageSpelling:
 
     def loc_in(self, location: int) -> str:
         """`layout(location = N) ` for a stage input where the target writes locations."""
-        key = "explicit_attribute_locations" if self.stage == "vertex" \
-            else "explicit_varying_locations"
-        return f"layout(location = {location}) " if self._b[key] else ""
+        t = self.target
+        explicit = t.explicit_attribute_locations if self.stage == "vertex" \
+            else t.explicit_varying_locations
+        return f"layout(location = {location}) " if explicit else ""
 
     def loc_out(self, location: int) -> str:
-        key = "explicit_varying_locations" if self.stage == "vertex" \
-            else "explicit_output_locations"
-        return f"layout(location = {location}) " if self._b[key] else ""
+        t = self.target
+        explicit = t.explicit_varying_locations if self.stage == "vertex" \
+            else t.explicit_output_locations
+        return f"layout(location = {location}) " if explicit else ""
 
     def dual_out(self, index: int) -> str:
         """The qualifier of the fragment outputs of dual-source blending."""
