@@ -41,9 +41,13 @@ import os
 from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from . import json_text
 from .atomic import remove_stale, write_atomic
+
+if TYPE_CHECKING:
+    from .model import Diagnostic
 
 ENV_DIR = "FXC_CACHE_DIR"
 FORMAT = "v1"
@@ -183,7 +187,7 @@ def write_entry(name: str, value: dict) -> None:
 _unwritable: dict[str, str] = {}
 
 
-def unwritable_notes() -> list:
+def unwritable_notes() -> list[Diagnostic]:
     """FXC107 (info) for each cache folder a result could not be stored in since the last
     call: a read-only ~/.cache (a CI runner's) made every run compile everything again,
     and nothing said why ("0 from cache" each time)."""

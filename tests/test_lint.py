@@ -533,6 +533,19 @@ def test_a_report_that_cannot_be_written_names_the_file_asked_for(docs: Path, tm
     assert list(out.parent.iterdir()) == []
 
 
+def test_a_full_standard_output_is_a_clear_error(docs: Path) -> None:
+    """`fxc lint ... > file` on a full disk (/dev/full): exit 2 and a line that says the
+    standard output could not be written (it named `None`)."""
+    env = dict(os.environ, PYTHONPATH=str(REPO))
+    with open("/dev/full", "w") as full:
+        proc = subprocess.run([sys.executable, "-m", "fxc", "lint", "--no-cache", "--root",
+                               str(docs), str(docs / "clean.dae")], stdout=full,
+                              stderr=subprocess.PIPE, text=True, env=env, check=False)
+    assert proc.returncode == 2, proc.stderr
+    assert proc.stderr.splitlines()[-1] == ("fxc lint: error: cannot write the standard "
+                                            "output: No space left on device")
+
+
 def test_writes_nothing(docs: Path):
     before = sorted(p.relative_to(docs) for p in docs.rglob("*"))
     run("--schema", str(docs), root=docs)

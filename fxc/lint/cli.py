@@ -149,10 +149,13 @@ def cmd_lint(args: argparse.Namespace) -> int:
         if args.write_baseline:
             target = args.write_baseline
             write_atomic(Path(args.write_baseline), baselines.baseline_bytes(result.recorded))
-    except OSError as exc:  # the file asked for, not the temporary beside it that failed
-        if target is None:  # stdout (a closed pipe: fxc.cli's)
+    except BrokenPipeError:
+        if target is None:  # stdout's reader went away: fxc.cli's, as for every command
             raise
-        return _usage(f"cannot write {target}: {exc.strerror or exc}")
+        return _usage(f"cannot write {target}: broken pipe")
+    except OSError as exc:  # the file asked for, not the temporary beside it that failed
+        return _usage(f"cannot write {target or 'the standard output'}: "
+                      f"{exc.strerror or exc}")
     if args.format != "text" or args.output is not None:
         sys.stderr.write(summary(result) + "\n")
     if args.write_baseline:
