@@ -747,6 +747,37 @@ def test_progress_elsewhere_is_a_plain_line_now_and_then(tree: Path, capsys,
     assert stream.getvalue() == ""
 
 
+@pytest.mark.parametrize("jobs", ["1", "2"])
+def test_a_progress_reader_that_goes_away_does_not_stop_the_build(tree: Path,
+                                                                  monkeypatch, jobs) -> None:
+    """stderr's reader gone mid-build (`fxc build ... 2>&1 | head` on a build that prints
+    progress lines): the progress stops and the build goes on to its end, index and all.
+    With workers the broken pipe stopped the build where it was, nothing indexed (exit
+    status 1, its message written to the reader that was gone); in the build's own
+    process it cost each document a second build."""
+    from fxc.build import cli as build_cli
+    from fxc.build import workers
+
+    monkeypatch.setattr(workers, "MIN_DOCUMENTS", 1)  # -j 2: workers even for five
+    monkeypatch.setattr(build_cli, "PLAIN_EVERY", 0.0)  # a progress line at every document
+    read, write = os.pipe()
+    os.close(read)  # the reader went away: every write is EPIPE (Python ignores SIGPIPE)
+    broken = os.fdopen(write, "w")
+    original = sys.stderr
+    monkeypatch.setattr(sys, "stderr", broken)
+    try:
+        assert main(["build", "assets", "-o", "out", "--no-cache", "-j", jobs]) == 0
+    finally:
+        monkeypatch.setattr(sys, "stderr", original)
+        try:
+            broken.close()
+        except OSError:
+            pass
+    index = json.loads((tree / "out" / fxbuild.INDEX).read_bytes())
+    assert sorted(d["source"] for d in index["documents"]) == sorted(f"assets/{n}" for n in ALL)
+    assert all((tree / "out" / "assets" / n / fxbuild.STATE).is_file() for n in ALL)
+
+
 def test_a_deleted_output_is_written_again(tree: Path, capsys) -> None:
     run_build()
     folder = tree / "out" / "assets" / "wood1.dae"

@@ -81,17 +81,28 @@ class _Progress:
                 f"{self.rebuilt} rebuilt  {doc.source}")
         if self.tty:
             width = shutil.get_terminal_size((80, 20)).columns - 1
-            self.stream.write("\r" + line[:width].ljust(width))
+            self._write("\r" + line[:width].ljust(width))
             self.shown = True
         else:
-            self.stream.write(f"fxc build: {line}\n")
+            self._write(f"fxc build: {line}\n")
             self.last = now
-        self.stream.flush()
 
     def clear(self) -> None:
         if self.shown:
             width = shutil.get_terminal_size((80, 20)).columns - 1
-            self.stream.write("\r" + " " * width + "\r")
+            self._write("\r" + " " * width + "\r")
+
+    def _write(self, text: str) -> None:
+        """A line of progress, unless its reader is gone (`2>&1 | head`): then none, and
+        the build goes on to its end. The exception left the build where it was, its
+        index not written, with exit status 0 (a closed pipe is fxc.cli's)."""
+        if self.stream is None:
+            return
+        try:
+            self.stream.write(text)
+            self.stream.flush()
+        except (OSError, ValueError):  # a broken pipe, a closed stream
+            self.stream, self.shown = None, False
 
 
 def summary(result: BuildResult) -> str:
