@@ -259,6 +259,9 @@ def test_a_folder_that_cannot_be_listed_is_a_warning_not_a_silence(
         assert stop.value.code == 2
         assert "assets/locked: a folder that cannot be listed (Permission denied)" in \
             capsys.readouterr().err
+        if command[0] == "build":  # a partial build keeps the locked folder's entry
+            assert main(["build", "assets/spheres.dae", *command[1:]]) == 0
+            assert (tmp_path / "out" / "assets" / "locked" / "manifest.json").is_file()
     finally:
         locked.chmod(0o755)
         monkeypatch.setattr(os, "scandir", real)

@@ -44,7 +44,7 @@ from typing import TYPE_CHECKING, NamedTuple
 from .. import __version__, cache, depfile, digest, glslang, glslang_warm, json_text
 from ..diagnostics import make, not_written
 from ..diagnostics import strict as strict_diags
-from ..inputs import printable_path
+from ..inputs import printable_path, unlistable
 from ..model import Diagnostic, ResolvedDocument
 from ..real_paths import RealPaths
 
@@ -579,7 +579,8 @@ def _compile_here(stale: list[Stale], root: Path, outdir: Path,
 def _forget_deleted(outdir: Path, kept: set[str]) -> None:
     """Remove the output tree of every document an earlier build made whose source file is
     gone (not merely left out of this build's inputs: a partial build keeps the rest), or
-    is a folder (one a folder input's walk could not list, its documents the inputs now).
+    is a folder that can be listed now (one a folder input's walk could not list, once
+    its documents are what a build takes).
     Only files fxc wrote are removed, and folders only when that leaves them empty."""
     for state_path in _states_under(outdir):  # listed before anything is removed
         folder = state_path.parent
@@ -587,9 +588,9 @@ def _forget_deleted(outdir: Path, kept: set[str]) -> None:
             continue
         state = _read_state(state_path)
         source = _source_of(state)
-        if state is None or source is None or (os.path.lexists(source)
-                                               and not os.path.isdir(source)):
-            continue
+        if state is None or source is None or (os.path.lexists(source) and (
+                not os.path.isdir(source) or unlistable(source) is not None)):
+            continue  # there, or a folder still unlistable (a partial build keeps it)
         names = ["manifest.json", "manifest.json.d", *state.get("outputs", ()), STATE]
         for name in names:
             try:

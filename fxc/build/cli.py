@@ -94,8 +94,9 @@ class _Progress:
 
     def _write(self, text: str) -> None:
         """A line of progress, unless its reader is gone (`2>&1 | head`): then none, and
-        the build goes on to its end. The exception left the build where it was, its
-        index not written, with exit status 0 (a closed pipe is fxc.cli's)."""
+        the build goes on to its end (the broken pipe, raised in the parent between two
+        documents, stopped a build with workers unindexed, and in the build's own process
+        cost each document a second build)."""
         if self.stream is None:
             return
         try:
