@@ -349,9 +349,8 @@ def translate(srcs: dict[str, StageSource], analysis: Analysis, target: Target |
     outputs, out_loc = _fragment_outputs(w)
     params_block = _params_block(w)
     samplers = _sampler_bindings(w)
-    opaque = sum(1 for u in analysis.uniforms if u.opaque)  # the samplers' bindings
     numbers = _Numbers(user_locations, var_loc, explicit, out_loc, samplers, params_block,
-                       _user_block_bindings(w, opaque))
+                       _user_block_bindings(w))
     engine_block = _engine_block(w)
     if rewrite:
         texts = _rewritten_texts(w, ident_edits, private, numbers)
@@ -646,9 +645,10 @@ def _sampler_bindings(w: _Work) -> dict[str, dict]:
     return samplers
 
 
-def _user_block_bindings(w: _Work, samplers: int) -> dict[str, tuple[int | None, int | None]]:
-    """The user's uniform blocks: after the `samplers` in set 1 (Vulkan); glsl sets block
+def _user_block_bindings(w: _Work) -> dict[str, tuple[int | None, int | None]]:
+    """The user's uniform blocks: after the samplers in set 1 (Vulkan); glsl sets block
     binding points through the API."""
+    samplers = sum(1 for u in w.analysis.uniforms if u.opaque)
     names = sorted({u.block for u in w.analysis.uniforms if u.block})
     return {name: w.t.sampler_binding(samplers + i)[1:] if w.vk else (None, None)
             for i, name in enumerate(names)}
