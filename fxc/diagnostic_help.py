@@ -424,8 +424,10 @@ HELP: dict[str, str] = {
         "fxc writes every output file atomically (a temporary file, then a rename) in "
         "OUTDIR; this one could not be written (the folder is not writable, a file stands "
         "where a folder must go, the disk is full). Where the manifest cannot be, its "
-        "shaders are not written either (one FXC117 says so for all). Fix the -o folder's "
-        "permissions or free space; the previous output is left intact."
+        "shaders are not written either (one FXC117 says so for all). Where the cause is a "
+        "folder above the file (one that could not be made, a file standing in a folder's "
+        "place), the message names it. Fix the -o folder's permissions or free space; the "
+        "previous output is left intact."
     ),
     "FXC118": (
         "shininess, reflectivity, transparency and index_of_refraction are floats; given a "

@@ -10,6 +10,7 @@ profile_GLES2: fxc.programmable).
 
 from __future__ import annotations
 
+import errno
 import os
 import re
 from collections.abc import Iterable
@@ -158,9 +159,48 @@ def not_written(file: str | os.PathLike, exc: Exception, what: str | None = None
                 ) -> Diagnostic:
     """FXC117 at the output `file` that could not be written (`what`: how the message
     names it, the file itself by default): every writer's one shape (a shader, the
-    manifest, a depfile, a build's state and index)."""
-    why = exc.strerror if isinstance(exc, OSError) and exc.strerror else str(exc)
+    manifest, a depfile, a build's state and index). Where the call that failed named a
+    path outside `file`'s folder (a folder above it that could not be made: an OUTDIR
+    that is not writable), the message names that path: it is what the user must fix,
+    and no file at `file` exists to look at. (A path inside the folder is a temporary's
+    or a shader's, which `what` already covers.)"""
+    if not isinstance(exc, OSError) or not exc.strerror:
+        return make("error", "FXC117", f"could not write {what or file}: {exc}", file=str(file))
+    where = _outside(exc.filename, os.fspath(file))
+    if exc.errno == errno.ENOTDIR:  # which file stands where a folder must be
+        where = _not_a_folder(exc.filename or file) or where
+    why = f"{where}: {exc.strerror}" if where else exc.strerror
     return make("error", "FXC117", f"could not write {what or file}: {why}", file=str(file))
+
+
+def _not_a_folder(path) -> str | None:
+    """The nearest folder above `path` that is something else (a file), if any."""
+    if not isinstance(path, (str, os.PathLike)) or not isinstance(os.fspath(path), str):
+        return None
+    here = os.path.dirname(os.fspath(path))
+    while here and here != os.path.dirname(here):
+        if os.path.lexists(here):
+            return None if os.path.isdir(here) else here
+        here = os.path.dirname(here)
+    return None
+
+
+def _outside(failed, file: str) -> str | None:
+    """`failed` (an OSError's filename) when it lies outside `file`'s folder, else None."""
+    if not isinstance(failed, (str, os.PathLike)):
+        return None
+    failed = os.fspath(failed)
+    if not isinstance(failed, str):
+        return None
+    return None if failed == file or _inside(failed, os.path.dirname(file)) else failed
+
+
+def _inside(path: str, folder: str) -> bool:
+    path, folder = os.path.normpath(path), os.path.normpath(folder or ".")
+    if folder == ".":  # a relative `file` with no folder: any relative path below the cwd
+        return not os.path.isabs(path) and path != os.pardir \
+            and not path.startswith(os.pardir + os.sep)
+    return path.startswith(folder + os.sep)
 
 
 def printable(text: str) -> str:

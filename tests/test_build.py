@@ -191,6 +191,21 @@ def test_outdir_that_is_a_file_is_one_error(tree: Path, capsys) -> None:
     assert sorted(p.name for p in tree.iterdir()) == ["assets", "out"]
 
 
+def test_a_file_above_the_trees_is_named_by_each_documents_error(tree: Path, capsys
+                                                               ) -> None:
+    """A file where OUTDIR's first folder goes (`out/assets`): each document's FXC117
+    names it, the one thing to fix (it said only "Not a directory" at a manifest path
+    that does not exist), and the file is left alone."""
+    (tree / "out").mkdir()
+    (tree / "out" / "assets").write_text("in the way")
+    assert run_build() == 1
+    err = [x for x in capsys.readouterr().err.splitlines() if "FXC117" in x]
+    assert err == [f"out/assets/{name}/manifest.json: error FXC117: could not write the "
+                   "manifest or its shaders: out/assets: Not a directory"
+                   for name in sorted(ALL)]
+    assert (tree / "out" / "assets").read_text() == "in the way"
+
+
 def test_a_tree_folder_that_is_a_file_is_one_error_for_its_document(tree: Path, capsys
                                                                     ) -> None:
     """A file where one document's tree would go: one FXC117 for that document, at its
@@ -203,7 +218,7 @@ def test_a_tree_folder_that_is_a_file_is_one_error_for_its_document(tree: Path, 
     err = capsys.readouterr().err.splitlines()
     assert [x for x in err if "FXC117" in x] == [
         "out/assets/wood1.dae/manifest.json: error FXC117: could not write the manifest or "
-        "its shaders: Not a directory"]
+        "its shaders: out/assets/wood1.dae: Not a directory"]
     assert err[-1].startswith(f"fxc build: {len(ALL)} document(s) ({len(ALL)} rebuilt")
     for name in ALL:
         assert (tree / "out" / "assets" / name / fxbuild.STATE).is_file() == (name != "wood1.dae")

@@ -17,6 +17,7 @@ as the goldens of tests/test_diagnostic_goldens.py.
 from __future__ import annotations
 
 import ast
+import errno
 import os
 import re
 import shutil
@@ -28,7 +29,7 @@ import pytest
 from fxc import glslang, limits
 from fxc.compile import compile_materials
 from fxc.diagnostic_help import HELP, SEVERITY, markdown
-from fxc.diagnostics import CODES
+from fxc.diagnostics import CODES, not_written
 from fxc.generate import generate
 from fxc.glslang import ReflectedBlock, Reflection
 from fxc.model import Diagnostic
@@ -296,6 +297,22 @@ def test_fxc106_native_glslang_missing(monkeypatch):
     assert d.code == "FXC106" and "glslangValidator" in d.message
 
 
+def test_fxc117_names_a_folder_above_that_could_not_be_made():
+    """A folder above the output that could not be made (an OUTDIR the user may not
+    write: EACCES at `ro/src`) is named; a temporary's or a shader's name inside the
+    output's own folder is not (pid-stamped noise; the message's subject covers it)."""
+    denied = OSError(errno.EACCES, "Permission denied", "ro/src")
+    assert not_written("ro/src/a.dae/manifest.json", denied, "the manifest").message == \
+        "could not write the manifest: ro/src: Permission denied"
+    temp = OSError(errno.ENOSPC, "No space left on device", "ro/src/a.dae/.m.json.1.tmp")
+    assert not_written("ro/src/a.dae/manifest.json", temp, "the manifest").message == \
+        "could not write the manifest: No space left on device"
+    assert not_written("o/d.d", OSError(errno.EACCES, "Permission denied", "o/d.d")
+                       ).message == "could not write o/d.d: Permission denied"
+    assert not_written("d.d", OSError(errno.EACCES, "Permission denied", ".d.d.7.tmp")
+                       ).message == "could not write d.d: Permission denied"
+
+
 def test_fxc117_output_not_writable(tmp_path):
     """An output folder where a file stands: one FXC117, at the manifest, that says its
     shaders were not written either (not one more per shader, as it was), no exception;
@@ -311,7 +328,7 @@ def test_fxc117_output_not_writable(tmp_path):
     bad = [d for d in diags if d.code == "FXC117"]
     assert [(d.severity, d.file, d.message) for d in bad] == [
         ("error", str(blocker / "manifest.json"),
-         "could not write the manifest or its shaders: Not a directory")]
+         f"could not write the manifest or its shaders: {blocker}: Not a directory")]
     assert manifest["programs"] and blocker.read_text() == "a file, not a folder"
     out = tmp_path / "out2"
     (out / "shaders").parent.mkdir()
