@@ -43,7 +43,7 @@ from ..limits import current as current_limits
 from ..model import Diagnostic
 from ..targets import Target, load_target
 from . import data
-from .bindings import Analysis, is_opaque
+from .bindings import Analysis, BoundAttribute, is_opaque
 from .glsl_text import (
     HUGE,
     Decl,
@@ -515,8 +515,8 @@ def _attribute_locations(w: _Work, vertex_inputs: list[tuple[Decl, str, str, str
     return attributes, user_locations
 
 
-def _user_attribute_location(d: Decl, a, slots: int, taken: dict[int, str], limit: int
-                             ) -> int:
+def _user_attribute_location(d: Decl, a: BoundAttribute | None, slots: int,
+                             taken: dict[int, str], limit: int) -> int:
     """A user vertex input's first location: its layout's, else its semantic's
     (`[attribute_locations]`, plus the input set) where all its slots are free and fit,
     else the lowest run of free ones."""

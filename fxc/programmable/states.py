@@ -100,7 +100,7 @@ def _param_text(value) -> str | None:
     return None
 
 
-def _parse(ftype: str, text: str, name: str, field: str) -> tuple[object, str | None]:
+def _parse(ftype: str, text: str, name: str) -> tuple[object, str | None]:
     """(typed value, problem) for one field's text."""
     tables = data.states()["enums"]
     words = text.split()
@@ -278,11 +278,11 @@ def _resolve_fields(st: RenderState, spec: dict, scope: PassScope, diags: list[D
             text = f"state:{st.name}:{st.index}"
         if text is None:
             text = default
-        value, problem = _parse(ftype, text, st.name, fname)
+        value, problem = _parse(ftype, text, st.name)
         if problem is not None:
             diags.append(make("error", "FXC311", f"<{st.name}> {fname}: {problem}; the "
                               f"schema default {default!r} is used", st.origin))
-            value, _ = _parse(ftype, default, st.name, fname)
+            value, _ = _parse(ftype, default, st.name)
         fields[fname] = value
         words[fname] = _collada_word(ftype, value)
         gl_fields[fname] = _gl_text(ftype, value)
@@ -355,11 +355,15 @@ def _feature(spec: dict, words: dict[str, str], tname: str) -> str | None:
     """The device feature the state needs on `tname` (FXC312), or None: always, or only
     for some values (`requires_values`), or for all but some (`requires_unless`)."""
     feature = spec.get("requires", {}).get(tname)
-    vals = [w for w in words.values()]
-    if feature and ((("requires_values" not in spec and "requires_unless" not in spec))
-                    or any(w in spec.get("requires_values", []) for w in vals)
-                    or ("requires_unless" in spec and not all(
-                        w in spec["requires_unless"] for w in vals))):
+    if not feature:
+        return None
+    only, unless = spec.get("requires_values"), spec.get("requires_unless")
+    if only is None and unless is None:
+        return feature
+    vals = words.values()
+    if only is not None and any(w in only for w in vals):
+        return feature
+    if unless is not None and not all(w in unless for w in vals):
         return feature
     return None
 
