@@ -166,33 +166,29 @@ def not_written(file: str | os.PathLike, exc: Exception, what: str | None = None
     or a shader's, which `what` already covers.)"""
     if not isinstance(exc, OSError) or not exc.strerror:
         return make("error", "FXC117", f"could not write {what or file}: {exc}", file=str(file))
-    where = _outside(exc.filename, os.fspath(file))
+    failed, file = _text(exc.filename), os.fspath(file)
+    where = None if failed is None or failed == file or _inside(failed, os.path.dirname(file)) \
+        else failed
     if exc.errno == errno.ENOTDIR:  # which file stands where a folder must be
-        where = _not_a_folder(exc.filename or file) or where
+        where = _not_a_folder(failed or file) or where
     why = f"{where}: {exc.strerror}" if where else exc.strerror
-    return make("error", "FXC117", f"could not write {what or file}: {why}", file=str(file))
+    return make("error", "FXC117", f"could not write {what or file}: {why}", file=file)
 
 
-def _not_a_folder(path) -> str | None:
+def _text(path) -> str | None:
+    """An OSError's filename as text; None where there is none (or bytes, a descriptor)."""
+    path = os.fspath(path) if isinstance(path, os.PathLike) else path
+    return path if isinstance(path, str) else None
+
+
+def _not_a_folder(path: str) -> str | None:
     """The nearest folder above `path` that is something else (a file), if any."""
-    if not isinstance(path, (str, os.PathLike)) or not isinstance(os.fspath(path), str):
-        return None
-    here = os.path.dirname(os.fspath(path))
+    here = os.path.dirname(path)
     while here and here != os.path.dirname(here):
         if os.path.lexists(here):
             return None if os.path.isdir(here) else here
         here = os.path.dirname(here)
     return None
-
-
-def _outside(failed, file: str) -> str | None:
-    """`failed` (an OSError's filename) when it lies outside `file`'s folder, else None."""
-    if not isinstance(failed, (str, os.PathLike)):
-        return None
-    failed = os.fspath(failed)
-    if not isinstance(failed, str):
-        return None
-    return None if failed == file or _inside(failed, os.path.dirname(file)) else failed
 
 
 def _inside(path: str, folder: str) -> bool:
