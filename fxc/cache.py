@@ -26,10 +26,19 @@ new document whose programs other documents already use, runs no glslang at all.
 - The cache is an optimisation, never a cause of failure: any OSError reading or writing
   it is a miss. Results with a tool problem (a missing or failing tool) are never stored.
 
+- Entries nobody uses are removed, as Go's build cache does it (cmd/go/internal/cache):
+  a hit refreshes its entry's mtime when that is over an hour old (`USE_RESOLUTION`:
+  one `fstat` a hit, a write an hour at most), and the first command to end a day after
+  the last trim (`DIR/v1/trim.txt`) removes every entry unused for five days
+  (`TRIM_AFTER`). Not a size limit: an entry is a few KB, and what a project's builds
+  use stays whatever its size; what goes is what no build asked for all week, the
+  entries of an older fxc or glslang, or of shader texts edited since. Deleting the
+  folder, whole or in part, at any time is still safe.
+
 The cache is off unless a command turns it on (`fxc compile`/`fxc build` do, in
 `default_dir()`, unless `--no-cache`); `using(dir)` does so for one command and restores
-the previous state, so library callers and tests are not affected by a CLI run. There is no
-eviction: deleting the folder, whole or in part, at any time is safe.
+the previous state, so library callers and tests are not affected by a CLI run; its end
+is where a trim that is due runs (`trim_if_due`).
 """
 
 from __future__ import annotations
@@ -37,7 +46,9 @@ from __future__ import annotations
 import base64
 import hashlib
 import json
+import math
 import os
+import time
 from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
@@ -93,6 +104,8 @@ def using(directory: Path | None) -> Iterator[None]:
         yield
     finally:
         _directory[0] = before
+        if directory is not None:
+            trim_if_due(Path(directory))
 
 
 def fxc_id() -> str:
@@ -140,9 +153,11 @@ def read_entry(name: str) -> dict | None:
     directory = _directory[0]
     if directory is None:
         return None
+    path = _entry_file(directory, name)
     try:
-        with open(_entry_file(directory, name), "rb") as f:
+        with open(path, "rb") as f:
             data = f.read()
+            used = os.fstat(f.fileno()).st_mtime
     except OSError:
         STATS["misses"] += 1
         return None
@@ -159,7 +174,17 @@ def read_entry(name: str) -> dict | None:
         STATS["misses"] += 1
         return None
     STATS["hits"] += 1
+    if time.time() - used > USE_RESOLUTION:
+        _mark_used(path)
     return value
+
+
+def _mark_used(path: str) -> None:
+    """An entry's mtime is when it was last used, to an hour (`trim`'s clock)."""
+    try:
+        os.utime(path)
+    except OSError:  # a read-only cache (CI's, restored): it is trimmed where it is made
+        pass
 
 
 def write_entry(name: str, value: dict) -> None:
@@ -206,6 +231,87 @@ TEMPORARIES = ".tmp"
 #: The caches whose temporaries this process has swept (a forked worker inherits its
 #: parent's: swept already).
 _swept: set[str] = set()
+
+
+# --------------------------------------------------------------------------- trimming
+
+#: An entry not used for this long is removed by the next trim (Go's build cache: 5 days).
+TRIM_AFTER = 5 * 86400
+#: A trim runs at most this often (a walk of every entry: 256 folders).
+TRIM_EVERY = 86400
+#: How precisely an entry's mtime says when it was last used: a hit older than this
+#: writes it again (`_mark_used`), one at most per entry and hour.
+USE_RESOLUTION = 3600
+#: In DIR/v1/: when the last trim started, in seconds since the epoch (its text, not its
+#: mtime, which a copy of the folder resets).
+TRIM_STAMP = "trim.txt"
+
+
+def trim_if_due(directory: Path, now: float | None = None) -> int | None:
+    """Trim the cache in `directory` when its last trim is TRIM_EVERY old; the number of
+    entries removed, or None when none was due (or it could not be claimed).
+
+    A cache without a stamp (new, or made by an fxc before trimming) gets one, and its
+    first trim a day later: a cold build walks nothing. The stamp is written before the
+    walk, so a command ending at the same time sees the trim taken; one that cannot be
+    written (a read-only cache) stops the walk, which could not delete anything either.
+    Never raises: the cache is an optimisation."""
+    now = time.time() if now is None else now
+    stamp = f"{directory}/{FORMAT}/{TRIM_STAMP}"
+    try:
+        with open(stamp, "rb") as f:
+            text = f.read(64)
+    except FileNotFoundError:
+        if os.path.isdir(os.path.dirname(stamp)):  # entries, and no stamp: the clock starts
+            _write_stamp(stamp, now)
+        return None
+    except OSError:
+        text = b""  # unreadable: trimmed now, as Go does
+    try:
+        since = now - float(text.decode("ascii"))
+    except (UnicodeDecodeError, ValueError):
+        since = math.inf
+    # a stamp from the future (a clock set back) is not trusted either
+    if -USE_RESOLUTION < since < TRIM_EVERY or not _write_stamp(stamp, now):
+        return None
+    return trim(directory, now - TRIM_AFTER - USE_RESOLUTION)
+
+
+def _write_stamp(stamp: str, now: float) -> bool:
+    temps = f"{os.path.dirname(stamp)}/{TEMPORARIES}"  # a killed writer's: swept there
+    try:
+        write_atomic(stamp, b"%d\n" % now, temp_folder=temps)
+    except OSError:
+        return False
+    return True
+
+
+def trim(directory: Path, cutoff: float) -> int:
+    """Remove the entries of the cache in `directory` last used before `cutoff` (seconds
+    since the epoch); how many. Safe beside running builds: a reader that opened an entry
+    first reads it whole, one that comes after misses and compiles again; new entries and
+    the writers' temporaries (`.tmp`, swept by `remove_stale`) are not touched."""
+    try:
+        with os.scandir(f"{directory}/{FORMAT}") as it:
+            folders = [e.path for e in it
+                       if len(e.name) == 2 and e.is_dir(follow_symlinks=False)]
+    except OSError:
+        return 0
+    removed = 0
+    for folder in folders:
+        try:
+            with os.scandir(folder) as it:
+                entries = list(it)
+        except OSError:
+            continue
+        for entry in entries:
+            try:
+                if entry.is_file(follow_symlinks=False) and entry.stat().st_mtime < cutoff:
+                    os.unlink(entry.path)
+                    removed += 1
+            except OSError:  # gone already (another trim), or a folder we may not write
+                pass
+    return removed
 
 
 # --------------------------------------------------------------------------- glslang results

@@ -6,6 +6,7 @@ import json
 import os
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import pytest
@@ -196,3 +197,124 @@ def test_default_folder_follows_the_environment(monkeypatch: pytest.MonkeyPatch,
     assert cache.default_dir() == tmp_path / "home" / ".cache" / "fxc"
     monkeypatch.setenv(cache.ENV_DIR, str(tmp_path / "mine"))
     assert cache.default_dir() == tmp_path / "mine"
+
+
+# --------------------------------------------------------------------------- trimming
+
+DAY = 86400
+
+
+def _stored(cdir: Path, *values: str) -> list[Path]:
+    """An entry per value, each compiled and stored (in the order given)."""
+    made = []
+    for value in values:
+        before = set(entries(cdir))
+        assert compile_fresh(FRAG.replace("VALUE", value)).ok
+        (new,) = set(entries(cdir)) - before
+        made.append(new)
+    return made
+
+
+def _age(path: Path, seconds: float, now: float) -> None:
+    os.utime(path, (now - seconds, now - seconds))
+
+
+def _stamp(cdir: Path) -> Path:
+    return cdir / cache.FORMAT / cache.TRIM_STAMP
+
+
+def test_an_entry_unused_for_five_days_is_trimmed_and_the_others_kept(cdir: Path) -> None:
+    """Go's policy: what no build used for five days goes, at the first command to end a
+    day after the last trim; what was used this week stays, and compiles nothing."""
+    now = time.time()
+    old, recent, new = _stored(cdir, "0.01", "0.02", "0.03")
+    _age(old, 6 * DAY, now)
+    _age(recent, 4 * DAY, now)
+    _stamp(cdir).write_text(f"{int(now - 2 * DAY)}\n")
+    assert cache.trim_if_due(cdir, now) == 1
+    assert not old.exists() and recent.exists() and new.exists()
+    assert int(_stamp(cdir).read_text()) == int(now)
+    before = runs()  # the kept ones still serve; the trimmed one compiles again
+    compile_fresh(FRAG.replace("VALUE", "0.02"))
+    assert runs() == before
+    compile_fresh(FRAG.replace("VALUE", "0.01"))
+    assert runs() == before + 1 and old.exists()
+
+
+def test_a_trim_runs_at_most_once_a_day(cdir: Path) -> None:
+    now = time.time()
+    (old,) = _stored(cdir, "0.04")
+    _age(old, 30 * DAY, now)
+    _stamp(cdir).write_text(f"{int(now - DAY + 60)}\n")  # 23 h 59 min ago
+    assert cache.trim_if_due(cdir, now) is None and old.exists()
+    assert cache.trim_if_due(cdir, now + 120) == 1 and not old.exists()
+
+
+def test_a_stamp_from_the_future_or_unreadable_is_not_trusted(cdir: Path) -> None:
+    """A clock set back (or a stamp written by a skewed machine sharing the folder) would
+    otherwise stop trimming until that date; a damaged stamp, forever."""
+    now = time.time()
+    for stamp in (f"{int(now + 30 * DAY)}\n", "not a time\n"):
+        (old,) = _stored(cdir, "0.05")
+        _age(old, 6 * DAY, now)
+        _stamp(cdir).write_text(stamp)
+        assert cache.trim_if_due(cdir, now) == 1 and not old.exists()
+        assert int(_stamp(cdir).read_text()) == int(now)
+
+
+def test_a_hit_marks_its_entry_used_once_an_hour(cdir: Path) -> None:
+    """The mtime is the entry's last use: refreshed by a hit when over an hour old, so a
+    program every build reads is never trimmed; not written again on every hit."""
+    now = time.time()
+    (entry,) = _stored(cdir, "0.06")
+    _age(entry, 2 * 3600, now)
+    compile_fresh(FRAG.replace("VALUE", "0.06"))
+    assert entry.stat().st_mtime >= now - 1
+    _age(entry, 600, now)
+    recent = entry.stat().st_mtime
+    compile_fresh(FRAG.replace("VALUE", "0.06"))
+    assert entry.stat().st_mtime == recent
+
+
+def test_a_new_cache_starts_the_clock_without_a_walk(cdir: Path) -> None:
+    """A cache without a stamp (new, or filled by an fxc before trimming) gets one and is
+    first trimmed a day later, so a cold build walks nothing; no folder, no stamp."""
+    now = time.time()
+    assert cache.trim_if_due(cdir, now) is None and not cdir.exists()
+    (old,) = _stored(cdir, "0.07")
+    _age(old, 60 * DAY, now)
+    assert cache.trim_if_due(cdir, now) is None and old.exists()
+    assert int(_stamp(cdir).read_text()) == int(now)
+    assert cache.trim_if_due(cdir, now + DAY + 1) == 1 and not old.exists()
+
+
+def test_a_stamp_that_cannot_be_written_stops_the_trim(cdir: Path) -> None:
+    """A cache this process may not write (here a folder where the stamp goes) is not
+    walked on every command: the stamp is claimed before the walk."""
+    now = time.time()
+    (old,) = _stored(cdir, "0.08")
+    _age(old, 6 * DAY, now)
+    _stamp(cdir).mkdir()
+    assert cache.trim_if_due(cdir, now) is None and old.exists()
+
+
+def test_a_command_ends_with_the_trim_it_is_due(tmp_path: Path) -> None:
+    """`fxc compile` (through `cache.using`, as every command and the API) trims at its
+    end; its own entries, just used, stay."""
+    now = time.time()
+    cdir = tmp_path / "cache"
+    src = REPO / "examples" / "spheres-1.4.1.dae"
+    stale = cdir / cache.FORMAT / "ab" / ("ab" + "0" * 62)  # an older fxc's entry
+    stale.parent.mkdir(parents=True)
+    stale.write_bytes(b"fxc-cache 1\n")
+    _age(stale, 10 * DAY, now)
+    _stamp(cdir).write_text(f"{int(now - 3 * DAY)}\n")
+    proc = subprocess.run([sys.executable, "-m", "fxc", "compile", str(src), "-o",
+                           str(tmp_path / "out"), "--cache-dir", str(cdir)],
+                          capture_output=True, text=True, cwd=REPO)
+    assert proc.returncode == 0, proc.stderr
+    assert not stale.exists()
+    assert abs(int(_stamp(cdir).read_text()) - now) < 600
+    kept = [p for p in entries(cdir) if p.parent.name != cache.TEMPORARIES and p.name !=
+            cache.TRIM_STAMP]
+    assert kept  # the compile's own entries
