@@ -142,8 +142,10 @@ def build_assets(inputs: Iterable[str | Path], output: str | Path, *,
                  root: str | Path | None = None, targets: Sequence[str] | None = None,
                  strict: bool = False, cache_dir: str | Path | None = None) -> BuildResult:
     """`fxc build`: bring `output` up to date with every document of `inputs`, incrementally
-    (one tree per document, depfiles, index.json; docs/build.md). `cache_dir` turns the
-    persistent glslang cache on for this call. Returns a `fxc.build.BuildResult`."""
+    (one tree per document, depfiles, index.json; docs/build.md); while another build of
+    `output` runs (another thread's, another process's), it waits for that one to end.
+    `cache_dir` turns the persistent glslang cache on for this call. Returns a
+    `fxc.build.BuildResult`."""
     from . import cache
     from .build import build
 

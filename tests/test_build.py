@@ -21,6 +21,7 @@ from fxc import build as fxbuild
 from fxc import depfile, digest, glslang
 from fxc.cli import main
 from fxc.document import Loader
+from fxc.inputs import find_inputs
 from fxc.manifest import program_files
 from fxc.pipeline import resolve_file
 
@@ -711,6 +712,61 @@ def test_python_api_build(tree: Path) -> None:
     assert all(d.rebuilt for d in result.documents)
     again = fxc.build_assets(["assets"], "api-out")
     assert not any(d.rebuilt for d in again.documents) and again.compiled == 0
+
+
+def test_a_second_build_of_one_outdir_waits_for_the_first(tree: Path) -> None:
+    """Two builds into one OUTDIR at once left manifests naming shaders the other had
+    pruned (one `--target vulkan`, one of all targets: 12-1,194 of the CTS's 4,656 in 3
+    of 4 tries); now the second says why it waits, writes nothing meanwhile, then builds."""
+    from fxc.build import outdir_lock
+
+    (tree / "out").mkdir()
+    with outdir_lock.exclusive(tree / "out") as waited:  # the first build, holding OUTDIR
+        assert not waited
+        proc = subprocess.Popen([sys.executable, "-m", "fxc", "build", "assets", "-o", "out",
+                                 "--no-cache"], stderr=subprocess.PIPE, text=True,
+                                stdout=subprocess.DEVNULL,
+                                env={**os.environ, "PYTHONPATH": str(REPO)})
+        assert proc.stderr is not None
+        line = proc.stderr.readline()  # '' at its end: it did not wait
+        assert line == ("fxc build: waiting for another build of out to finish (it holds "
+                        f"out/{outdir_lock.LOCK})\n")
+        assert proc.poll() is None
+        assert sorted(p.name for p in (tree / "out").iterdir()) == [outdir_lock.LOCK]
+    rest = proc.stderr.read()
+    assert proc.wait() == 0, rest
+    index = json.loads((tree / "out" / fxbuild.INDEX).read_text())["documents"]
+    assert len(index) == len(ALL)
+    assert f"({len(ALL)} rebuilt, 0 up to date)" in rest.splitlines()[-1]
+
+
+def test_a_build_through_the_api_waits_for_one_on_another_thread(tree: Path) -> None:
+    """The lock is the open file's (flock), not the process's: a pipeline building one
+    OUTDIR from two threads gets one build after the other, and the second, finding the
+    first's trees, rebuilds nothing."""
+    import threading
+
+    from fxc.build import outdir_lock
+
+    first = fxc.build_assets(["assets"], "api-out")
+    (tree / "assets" / ALL[0]).write_bytes((tree / "assets" / ALL[0]).read_bytes() + b" ")
+    waited = threading.Event()
+    results = []
+
+    def second() -> None:
+        results.append(fxbuild.build(find_inputs(["assets"], skip="api-out"),
+                                     Path("api-out"), tree, waiting=waited.set))
+
+    with outdir_lock.exclusive(tree / "api-out"):
+        thread = threading.Thread(target=second)
+        thread.start()
+        while thread.is_alive() and not waited.is_set():  # no time limit: it waits or ends
+            waited.wait(0.01)
+        assert waited.is_set() and thread.is_alive() and not results
+    thread.join()
+    (result,) = results
+    assert first.ok and result.ok
+    assert [d.source for d in result.documents if d.rebuilt] == [f"assets/{ALL[0]}"]
 
 
 def test_progress_on_a_terminal_is_one_line(tree: Path) -> None:

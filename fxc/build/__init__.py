@@ -47,6 +47,7 @@ from ..diagnostics import strict as strict_diags
 from ..inputs import printable_path, unlistable
 from ..model import Diagnostic, ResolvedDocument
 from ..real_paths import RealPaths
+from . import outdir_lock
 
 if TYPE_CHECKING:
     from ..compile import DocumentOutput
@@ -406,26 +407,43 @@ def _rel(real: str, path: Path, inside: str) -> str:
 
 def build(inputs: Sequence[Path], outdir: Path, root: Path,
           targets: Sequence[str] = ("glsl", "gles2", "vulkan"), *, strict: bool = False,
-          progress: Progress | None = None, jobs: int | None = None) -> BuildResult:
+          progress: Progress | None = None, jobs: int | None = None,
+          waiting: Callable[[], None] | None = None) -> BuildResult:
     """Bring OUTDIR up to date with `inputs` (document files), incrementally, in `jobs`
-    processes (default: `fxc.glslang.WORKERS`, else one per CPU; `fxc.build.workers`).
+    processes (default: `fxc.glslang.WORKERS`, else one per CPU; `fxc.build.workers`),
+    one build per OUTDIR at a time: `waiting` is called when another holds it, before
+    this one waits for it to end (`fxc.build.outdir_lock`).
 
     Never raises for a bad document (its problems are its diagnostics, a tree or state it
     could not write among them: FXC117; an index it could not write is a note, FXC117);
     OSError only when OUTDIR itself cannot be made, ValueError when it is the asset root.
     """
-    from ..atomic import make_folder, remove_stale, write_atomic
+    from ..atomic import make_folder
 
-    start = time.perf_counter()
-    since_ns = time.time_ns()  # a state written from now on is this build's
-    runs0 = _stage_runs()
-    hits0 = cache.STATS["stage_hits"]
     root = Path(root).resolve()
     outdir = Path(outdir)
     if outdir.resolve() == root:  # `fxc build . -o .`: a tree would be where its document is
         raise ValueError(f"{outdir}: OUTDIR is the asset root, where each document's tree "
                          "(OUTDIR/<document>/) would take the document's own place; name "
                          "another folder (-o build/, say)")
+    had_outdir = outdir.exists()  # else no earlier build left trees to forget
+    make_folder(outdir)  # OUTDIR a file (a typo'd -o): one error, not one per output
+    with outdir_lock.exclusive(outdir, waiting) as waited:  # then another build's are there
+        return _build_locked(inputs, outdir, root, targets, strict, progress, jobs,
+                             had_outdir or waited)
+
+
+def _build_locked(inputs: Sequence[Path], outdir: Path, root: Path, targets: Sequence[str],
+                  strict: bool, progress: Progress | None, jobs: int | None,
+                  had_outdir: bool) -> BuildResult:
+    """`build` once it holds OUTDIR (`root` resolved; `had_outdir`: an earlier build may
+    have left trees and states there)."""
+    from ..atomic import remove_stale, write_atomic
+
+    start = time.perf_counter()
+    since_ns = time.time_ns()  # a state written from now on is this build's
+    runs0 = _stage_runs()
+    hits0 = cache.STATS["stage_hits"]
     config = _config(root, targets)
     results: dict[int, DocumentResult] = {}
     notes: dict[Diagnostic, None] = {}
@@ -440,8 +458,6 @@ def build(inputs: Sequence[Path], outdir: Path, root: Path,
         if progress is not None:
             progress(len(results), expected, res)  # its value when called: set below
 
-    had_outdir = outdir.exists()  # else no earlier build left trees to forget
-    make_folder(outdir)  # OUTDIR a file (a typo'd -o): one error, not one per output
     real_paths = RealPaths()  # the scan's, then the readers' (a worker inherits it)
     stale, new, folders = _scan(inputs, outdir, root, config, finished, real_paths,
                                 states=had_outdir)

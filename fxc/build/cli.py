@@ -16,7 +16,7 @@ import time
 from pathlib import Path
 
 from .. import cache, glslang
-from . import BuildResult, DocumentResult, build, without_cycle_collector
+from . import BuildResult, DocumentResult, build, outdir_lock, without_cycle_collector
 
 
 def add_cache_options(parser: argparse.ArgumentParser) -> None:
@@ -117,6 +117,16 @@ def summary(result: BuildResult) -> str:
             f"{sum(d.errors for d in docs)} error(s), {result.seconds:.2f} s")
 
 
+def _say_waiting(outdir: str) -> None:
+    """Why a build seems to hang: another one holds OUTDIR (`fxc.build.outdir_lock`)."""
+    try:
+        sys.stderr.write(f"fxc build: waiting for another build of {outdir} to finish "
+                         f"(it holds {outdir}/{outdir_lock.LOCK})\n")
+        sys.stderr.flush()
+    except (OSError, ValueError):  # a reader gone: the build waits all the same
+        pass
+
+
 def cmd_build(args: argparse.Namespace) -> int:
     from ..cli import _inputs, _report, _root
 
@@ -127,7 +137,8 @@ def cmd_build(args: argparse.Namespace) -> int:
     with cache.using(cache_dir(args)), without_cycle_collector():
         try:
             result = build(inputs, Path(args.output), root, args.target or args.all_targets,
-                           strict=args.strict, progress=progress, jobs=args.jobs)
+                           strict=args.strict, progress=progress, jobs=args.jobs,
+                           waiting=lambda: _say_waiting(args.output))
         except OSError as exc:
             progress.clear()
             sys.stderr.write(f"fxc build: error: {args.output}: {exc.strerror or exc}\n")
