@@ -25,7 +25,6 @@ new document whose programs other documents already use, runs no glslang at all.
   folders, 2.7 ms for 4,000 names).
 - The cache is an optimisation, never a cause of failure: any OSError reading or writing
   it is a miss. Results with a tool problem (a missing or failing tool) are never stored.
-
 - Entries nobody uses are removed, as Go's build cache does it (cmd/go/internal/cache):
   a hit refreshes its entry's mtime when that is over an hour old (`USE_RESOLUTION`:
   one `fstat` a hit, a write an hour at most), and the first command to end a day after
@@ -37,8 +36,8 @@ new document whose programs other documents already use, runs no glslang at all.
 
 The cache is off unless a command turns it on (`fxc compile`/`fxc build` do, in
 `default_dir()`, unless `--no-cache`); `using(dir)` does so for one command and restores
-the previous state, so library callers and tests are not affected by a CLI run; its end
-is where a trim that is due runs (`trim_if_due`).
+the previous state, so library callers and tests are not affected by a CLI run; its
+normal end is where a trim that is due runs (`trim_if_due`).
 """
 
 from __future__ import annotations
@@ -104,8 +103,8 @@ def using(directory: Path | None) -> Iterator[None]:
         yield
     finally:
         _directory[0] = before
-        if directory is not None:
-            trim_if_due(Path(directory))
+    if directory is not None:  # a command that ended, not one stopped (Ctrl-C) or failing
+        trim_if_due(Path(directory))
 
 
 def fxc_id() -> str:

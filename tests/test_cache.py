@@ -318,3 +318,20 @@ def test_a_command_ends_with_the_trim_it_is_due(tmp_path: Path) -> None:
     kept = [p for p in entries(cdir) if p.parent.name != cache.TEMPORARIES and p.name !=
             cache.TRIM_STAMP]
     assert kept  # the compile's own entries
+
+
+def test_a_command_stopped_does_not_trim(tmp_path: Path) -> None:
+    """Ctrl-C (or a failure) ends the command now, not after a walk of every entry."""
+    now = time.time()
+    cdir = tmp_path / "cache"
+    stale = cdir / cache.FORMAT / "cd" / ("cd" + "0" * 62)
+    stale.parent.mkdir(parents=True)
+    stale.write_bytes(b"fxc-cache 1\n")
+    _age(stale, 10 * DAY, now)
+    _stamp(cdir).write_text(f"{int(now - 3 * DAY)}\n")
+    with pytest.raises(KeyboardInterrupt), cache.using(cdir):
+        raise KeyboardInterrupt
+    assert stale.exists() and cache.active() is None
+    with cache.using(cdir):
+        pass
+    assert not stale.exists()
