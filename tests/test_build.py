@@ -871,6 +871,81 @@ def test_a_deleted_document_loses_its_tree(tree: Path) -> None:
     assert (tree / "out" / "assets" / "wood1.dae" / "manifest.json").is_file()
 
 
+def _recorded(tree: Path) -> set[str]:
+    from fxc.build import trees
+
+    recorded = trees.read(tree / "out")
+    assert recorded is not None
+    return recorded
+
+
+def test_a_no_change_build_finds_the_trees_without_walking_outdir(
+        tree: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """The trees builds made are recorded (`fxc.build.trees`): a third of a no-change
+    build of 5,136 documents was the walk of OUTDIR that found them."""
+    from fxc.build import trees
+
+    run_build()
+    walked = trees.walk(tree / "out", fxbuild.STATE)
+    assert walked == {f"assets/{n}" for n in ALL} == _recorded(tree)
+
+    def no_walk(*_args):
+        raise AssertionError("OUTDIR walked")
+
+    monkeypatch.setattr(trees, "walk", no_walk)
+    before = (tree / "out" / trees.RECORD).stat().st_mtime_ns
+    assert run_build() == 0
+    (tree / "assets" / "wood2.dae").unlink()  # a deleted document is still found
+    assert run_build() == 0
+    assert not (tree / "out" / "assets" / "wood2.dae").exists()
+    assert _recorded(tree) == {f"assets/{n}" for n in ALL if n != "wood2.dae"}
+    assert (tree / "out" / trees.RECORD).stat().st_mtime_ns != before
+
+
+def test_an_outdir_without_the_record_is_walked_once(tree: Path) -> None:
+    """An OUTDIR an older fxc built (or one copied without its hidden files)."""
+    from fxc.build import trees
+
+    run_build()
+    (tree / "out" / trees.RECORD).unlink()
+    (tree / "assets" / "plain.dae").unlink()
+    assert run_build() == 0
+    assert not (tree / "out" / "assets" / "plain.dae").exists()
+    assert _recorded(tree) == {f"assets/{n}" for n in ALL if n != "plain.dae"}
+
+
+def test_a_partial_builds_trees_are_recorded_for_the_next_build(tree: Path) -> None:
+    """The record is the union over the builds into OUTDIR: a tree a partial build made
+    is forgotten by a later build once its document is gone."""
+    assert main(["build", "assets/wood1.dae", "-o", "out", "--no-cache"]) == 0
+    assert main(["build", "assets/plain.dae", "-o", "out", "--no-cache"]) == 0
+    assert _recorded(tree) == {"assets/wood1.dae", "assets/plain.dae"}
+    (tree / "assets" / "wood1.dae").unlink()
+    assert main(["build", "assets/plain.dae", "-o", "out", "--no-cache"]) == 0
+    assert not (tree / "out" / "assets" / "wood1.dae").exists()
+    assert _recorded(tree) == {"assets/plain.dae"}
+    shutil.rmtree(tree / "out" / "assets" / "plain.dae")  # removed by hand: no longer a tree
+    assert main(["build", "assets/wood2.dae", "-o", "out", "--no-cache"]) == 0
+    assert _recorded(tree) == {"assets/wood2.dae"}
+
+
+def test_the_record_lists_a_builds_trees_before_it_writes_them(
+        tree: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """Written ahead: a build killed part-way has recorded every tree it may have made,
+    so none is left behind unknown when its document goes."""
+    seen = []
+    original = fxbuild._build_here
+
+    def building(stale, *args):
+        seen.append((_recorded(tree), {s.rel for s in stale}))
+        return original(stale, *args)
+
+    monkeypatch.setattr(fxbuild, "_build_here", building)
+    assert run_build("-j", "1") == 0
+    ((recorded, stale),) = seen
+    assert stale == {f"assets/{n}" for n in ALL} and stale <= recorded
+
+
 def test_other_limits_rebuild(tree: Path, capsys) -> None:
     run_build()
     capsys.readouterr()

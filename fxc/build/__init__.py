@@ -47,7 +47,7 @@ from ..diagnostics import strict as strict_diags
 from ..inputs import printable_path, unlistable
 from ..model import Diagnostic, ResolvedDocument
 from ..real_paths import RealPaths
-from . import outdir_lock
+from . import outdir_lock, trees
 
 if TYPE_CHECKING:
     from ..compile import DocumentOutput
@@ -461,6 +461,7 @@ def _build_locked(inputs: Sequence[Path], outdir: Path, root: Path, targets: Seq
     real_paths = RealPaths()  # the scan's, then the readers' (a worker inherits it)
     stale, new, folders = _scan(inputs, outdir, root, config, finished, real_paths,
                                 states=had_outdir)
+    known = _record_trees(outdir, folders, had_outdir)  # before any is built
     expected = len(results) + len(stale)  # links to one document: it is built once
     if new:  # a document never built: its stages are likely not cached. The tables are
         # built while the documents are read, or before the workers fork, who inherit them
@@ -488,7 +489,7 @@ def _build_locked(inputs: Sequence[Path], outdir: Path, root: Path, targets: Seq
                         real_paths)
     results_list = [results[k] for k in sorted(results)]
     if had_outdir:
-        _forget_deleted(outdir, folders)
+        _forget_deleted(outdir, folders, known)
     remove_stale(outdir)  # a killed build's index temporary (document folders: compile's)
     index: tuple[Diagnostic, ...] = ()
     try:
@@ -592,23 +593,46 @@ def _compile_here(stale: list[Stale], root: Path, outdir: Path,
     notes.update(dict.fromkeys(run_notes))
 
 
-def _forget_deleted(outdir: Path, kept: set[str]) -> None:
-    """Remove the output tree of every document an earlier build made whose source file is
-    gone (not merely left out of this build's inputs: a partial build keeps the rest), or
-    is a folder that can be listed now (one a folder input's walk could not list, once
-    its documents are what a build takes).
-    Only files fxc wrote are removed, and folders only when that leaves them empty."""
-    for state_path in _states_under(outdir):  # listed before anything is removed
-        folder = state_path.parent
-        if str(folder) in kept:  # this build's input: its state is read by _scan already
-            continue
-        state = _read_state(state_path)
+def _record_trees(outdir: Path, folders: set[str], had_outdir: bool) -> set[str]:
+    """The trees earlier builds made in OUTDIR (relative to it: `fxc.build.trees`), with
+    this build's `folders` (full paths) recorded before it builds any of them."""
+    known = trees.read(outdir) if had_outdir else set()
+    if known is None:  # no record to trust: an older fxc's OUTDIR, say
+        known = trees.walk(outdir, STATE)
+    mine = _relative(outdir, folders)
+    if not mine <= known or not os.path.exists(os.path.join(outdir, trees.RECORD)):
+        try:
+            trees.write(outdir, known | mine)
+        except OSError:  # OUTDIR not writable: each tree reports its own FXC117
+            pass
+    return known | mine
+
+
+def _relative(outdir: Path, folders: Iterable[str]) -> set[str]:
+    n = len(str(outdir)) + 1
+    return {folder[n:] for folder in folders}
+
+
+def _forget_deleted(outdir: Path, kept: set[str], known: set[str]) -> None:
+    """Remove the output tree of every document an earlier build made (`known`, relative
+    to OUTDIR) whose source file is gone (not merely left out of this build's inputs,
+    `kept`: a partial build keeps the rest), or is a folder that can be listed now (one a
+    folder input's walk could not list, once its documents are what a build takes).
+    Only files fxc wrote are removed, and folders only when that leaves them empty; the
+    record of trees loses those, and any folder that no longer holds a tree."""
+    gone = set()
+    for rel in sorted(known - _relative(outdir, kept)):
+        folder = outdir / rel
+        state = _read_state(folder / STATE)
         source = _source_of(state)
-        if state is None or source is None or (os.path.lexists(source) and (
-                not os.path.isdir(source) or unlistable(source) is not None)):
+        if state is None or source is None:
+            gone.add(rel)  # no tree there now (removed by hand), or not one of fxc's
+            continue
+        if os.path.lexists(source) and (not os.path.isdir(source)
+                                        or unlistable(source) is not None):
             continue  # there, or a folder still unlistable (a partial build keeps it)
-        names = ["manifest.json", "manifest.json.d", *state.get("outputs", ()), STATE]
-        for name in names:
+        gone.add(rel)
+        for name in ["manifest.json", "manifest.json.d", *state.get("outputs", ()), STATE]:
             try:
                 (folder / name).unlink()
             except OSError:
@@ -618,6 +642,11 @@ def _forget_deleted(outdir: Path, kept: set[str]) -> None:
                 d.rmdir()
             except OSError:
                 pass
+    if gone:
+        try:
+            trees.write(outdir, known - gone)
+        except OSError:
+            pass
 
 
 def _source_of(state: dict | None) -> str | None:
@@ -630,12 +659,6 @@ def _source_of(state: dict | None) -> str | None:
         return state["deps"][0]["path"]
     root, source = state.get("config", {}).get("root"), state.get("source")
     return os.path.join(root, source) if root and source else None
-
-
-def _states_under(outdir: Path) -> list[Path]:
-    """Every document state file in OUTDIR, sorted (os.walk: a third of Path.rglob's time
-    on a tree of a thousand folders, which a no-change build walks)."""
-    return sorted(Path(top) / STATE for top, _dirs, files in os.walk(outdir) if STATE in files)
 
 
 def _stage_runs() -> int:
