@@ -849,14 +849,23 @@ def test_a_progress_reader_that_goes_away_does_not_stop_the_build(tree: Path,
     assert all((tree / "out" / "assets" / n / fxbuild.STATE).is_file() for n in ALL)
 
 
-def test_a_deleted_output_is_written_again(tree: Path, capsys) -> None:
+@pytest.mark.parametrize("output", ["shader", "manifest.json", "manifest.json.d",
+                                    "shaders"])
+def test_a_deleted_output_is_written_again(tree: Path, capsys, output: str) -> None:
     run_build()
     folder = tree / "out" / "assets" / "wood1.dae"
-    shader = next((folder / "shaders").iterdir())
-    data = shader.read_bytes()
-    shader.unlink()
+    gone = next((folder / "shaders").iterdir()) if output == "shader" else folder / output
+    data = snapshot(folder)
+    if gone.is_dir():
+        shutil.rmtree(gone)
+    else:
+        gone.unlink()
     run_build()
-    assert "1 rebuilt" in rebuilt(capsys) and shader.read_bytes() == data
+    assert "1 rebuilt" in rebuilt(capsys)
+    def outputs(snap: dict) -> dict:  # the state says when it was taken: not an output
+        return {k: v[0] for k, v in snap.items() if k != fxbuild.STATE}
+
+    assert outputs(snapshot(folder)) == outputs(data)
 
 
 def test_a_deleted_document_loses_its_tree(tree: Path) -> None:

@@ -257,11 +257,35 @@ def _fresh(state: dict | None, config: dict, source: str, folder: str) -> bool:
     taken = state.get("taken_ns", 0)
     if not all(_unchanged(d, taken) for d in deps):
         return False
-    # joined as text: a no-change build checks thousands of files
-    if not all(os.path.isfile(f"{folder}/{rel}") for rel in ("manifest.json", "manifest.json.d",
-                                                             *state.get("outputs", ()))):
+    if not _all_there(folder, ("manifest.json", "manifest.json.d", *state.get("outputs", ()))):
         return False  # an output was deleted: write it again
     return not any(os.path.lexists(p) for p in state.get("missing", ()))
+
+
+def _all_there(folder: str, rels: Iterable[str]) -> bool:
+    """Whether every file `rels` (relative to `folder`) is there: a listing per folder they
+    are in, not a stat per file (a document's tree is two folders and a dozen files; a
+    no-change build of 5,136 documents stat'ed 60,000 paths 16 folders deep, a fifth of
+    its time)."""
+    listed: dict[str, set[str]] = {}
+    for rel in rels:
+        sub, _, name = rel.rpartition("/")
+        names = listed.get(sub)
+        if names is None:
+            names = listed[sub] = _files_in(f"{folder}/{sub}" if sub else folder)
+        if name not in names:
+            return False
+    return True
+
+
+def _files_in(folder: str) -> set[str]:
+    """The names of the files in `folder` (links to files included), none where it cannot
+    be listed."""
+    try:
+        with os.scandir(folder) as listing:
+            return {e.name for e in listing if e.is_file()}
+    except OSError:
+        return set()
 
 
 # --------------------------------------------------------------------------- one document
