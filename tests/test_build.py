@@ -936,6 +936,10 @@ def test_a_partial_builds_trees_are_recorded_for_the_next_build(tree: Path) -> N
     shutil.rmtree(tree / "out" / "assets" / "plain.dae")  # removed by hand: no longer a tree
     assert main(["build", "assets/wood2.dae", "-o", "out", "--no-cache"]) == 0
     assert _recorded(tree) == {"assets/wood2.dae"}
+    state = tree / "out" / "assets" / "wood2.dae" / fxbuild.STATE  # another fxc's state:
+    state.write_text('{"version": 99}')  # still a tree, whose source it can say next time
+    assert main(["build", "assets/toon1.dae", "-o", "out", "--no-cache"]) == 0
+    assert _recorded(tree) == {"assets/wood2.dae", "assets/toon1.dae"}
 
 
 def test_the_record_lists_a_builds_trees_before_it_writes_them(

@@ -620,11 +620,11 @@ def _compile_here(stale: list[Stale], root: Path, outdir: Path,
 def _record_trees(outdir: Path, folders: set[str], had_outdir: bool) -> set[str]:
     """The trees earlier builds made in OUTDIR (relative to it: `fxc.build.trees`), with
     this build's `folders` (full paths) recorded before it builds any of them."""
-    known = trees.read(outdir) if had_outdir else set()
-    if known is None:  # no record to trust: an older fxc's OUTDIR, say
-        known = trees.walk(outdir, STATE)
+    recorded = trees.read(outdir) if had_outdir else None
+    known = recorded if recorded is not None else \
+        trees.walk(outdir, STATE) if had_outdir else set()  # no record: an older fxc's OUTDIR
     mine = _relative(outdir, folders)
-    if not mine <= known or not os.path.exists(os.path.join(outdir, trees.RECORD)):
+    if recorded is None or not mine <= recorded:
         try:
             trees.write(outdir, known | mine)
         except OSError:  # OUTDIR not writable: each tree reports its own FXC117
@@ -649,8 +649,9 @@ def _forget_deleted(outdir: Path, kept: set[str], known: set[str]) -> None:
         folder = outdir / rel
         state = _read_state(folder / STATE)
         source = _source_of(state)
-        if state is None or source is None:
-            gone.add(rel)  # no tree there now (removed by hand), or not one of fxc's
+        if state is None or source is None:  # a state of another fxc's stays recorded
+            if not os.path.lexists(folder / STATE):
+                gone.add(rel)  # no tree there now (removed by hand, or never finished)
             continue
         if os.path.lexists(source) and (not os.path.isdir(source)
                                         or unlistable(source) is not None):
