@@ -862,6 +862,7 @@ def test_a_deleted_output_is_written_again(tree: Path, capsys, output: str) -> N
         gone.unlink()
     run_build()
     assert "1 rebuilt" in rebuilt(capsys)
+
     def outputs(snap: dict) -> dict:  # the state says when it was taken: not an output
         return {k: v[0] for k, v in snap.items() if k != fxbuild.STATE}
 

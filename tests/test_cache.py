@@ -314,7 +314,7 @@ def test_a_command_ends_with_the_trim_it_is_due(tmp_path: Path) -> None:
                           capture_output=True, text=True, cwd=REPO)
     assert proc.returncode == 0, proc.stderr
     assert not stale.exists()
-    assert abs(int(_stamp(cdir).read_text()) - now) < 600
+    assert int(_stamp(cdir).read_text()) >= int(now)  # the trim ran, and said when
     kept = [p for p in entries(cdir) if p.parent.name != cache.TEMPORARIES and p.name !=
             cache.TRIM_STAMP]
     assert kept  # the compile's own entries
