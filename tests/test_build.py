@@ -960,6 +960,59 @@ def test_the_record_lists_a_builds_trees_before_it_writes_them(
     assert stale == {f"assets/{n}" for n in ALL} and stale <= recorded
 
 
+def test_a_poisoned_outdir_cannot_make_a_build_delete_outside_it(tree: Path) -> None:
+    """OUTDIR restored from a CI cache that an untrusted change could fill: a state whose
+    outputs climb out of its tree, a record naming a folder above OUTDIR or reached
+    through a link, each with a state whose source is gone. A build removed what they
+    named (`../../../victim.txt` was unlinked); now only a tree's own files go."""
+    from fxc.build import trees
+
+    run_build()
+    out = tree / "out"
+    victim = tree / "victim.txt"
+    victim.write_text("keep me")
+    state_path = out / "assets" / "wood2.dae" / fxbuild.STATE
+    state = json.loads(state_path.read_text())
+    state["outputs"] = [*state["outputs"], "../../../victim.txt", "shaders/../../../victim.txt"]
+    state_path.write_text(json.dumps(state))
+    (tree / "assets" / "wood2.dae").unlink()
+    outside = []
+    for name in ("above", "linked"):  # a folder above OUTDIR with a state fxc would act on
+        folder = tree / name
+        folder.mkdir()
+        (folder / "manifest.json").write_text("{}")
+        (folder / fxbuild.STATE).write_text(json.dumps(
+            {**state, "deps": [{**state["deps"][0], "path": str(tree / "gone.dae")}],
+             "outputs": []}))
+        outside.append(folder / "manifest.json")
+    (out / "link").symlink_to(tree / "linked")
+    trees.write(out, {*_recorded(tree), "../above", "link"})
+    assert run_build() == 0
+    assert victim.read_text() == "keep me"
+    assert all(m.exists() for m in outside)
+    assert not (out / "assets" / "wood2.dae").exists()  # its own files did go
+    assert _recorded(tree) == {f"assets/{n}" for n in ALL if n != "wood2.dae"}
+
+
+def test_a_poisoned_state_cannot_put_escape_sequences_on_the_terminal(tree: Path,
+                                                                      capsys) -> None:
+    """An up-to-date document's diagnostics are replayed from its state: one restored from
+    a cache others could fill wrote ESC sequences (a window title, a cleared screen) to
+    the user's terminal raw; they come out as \\xNN, as a document's own names do."""
+    run_build()
+    capsys.readouterr()
+    state_path = tree / "out" / "assets" / "plain.dae" / fxbuild.STATE
+    state = json.loads(state_path.read_text())
+    state["diagnostics"] = [{"severity": "warning", "code": "FXC113", "line": 1,
+                             "message": "m \x1b]0;pwned\x07 \x1b[31mred",
+                             "file": "assets/x\x1b[2J.dae"}]
+    state_path.write_text(json.dumps(state))
+    assert run_build() == 0
+    err = capsys.readouterr().err
+    assert "\x1b" not in err and "\x07" not in err
+    assert "assets/x\\x1b[2J.dae:1: warning FXC113: m \\x1b]0;pwned\\x07 \\x1b[31mred" in err
+
+
 def test_other_limits_rebuild(tree: Path, capsys) -> None:
     run_build()
     capsys.readouterr()

@@ -42,7 +42,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, NamedTuple
 
 from .. import __version__, cache, depfile, digest, glslang, glslang_warm, json_text
-from ..diagnostics import make, not_written
+from ..diagnostics import make, not_written, printable
 from ..diagnostics import strict as strict_diags
 from ..inputs import printable_path, unlistable
 from ..model import Diagnostic, ResolvedDocument
@@ -292,7 +292,13 @@ def _files_in(folder: str) -> set[str]:
 
 
 def _diag(d: dict) -> Diagnostic:
-    return Diagnostic(d["severity"], d["code"], d["message"], d.get("file"), d.get("line"))
+    """A diagnostic an up-to-date document's state replays, its text made printable again:
+    fxc wrote it so, but an OUTDIR restored from a cache others could fill must not put
+    ESC sequences on the user's terminal through it."""
+    file = d.get("file")
+    return Diagnostic(printable(str(d["severity"])), printable(str(d["code"])),
+                      printable(str(d["message"])), None if file is None else printable(str(file)),
+                      d.get("line"))
 
 
 def _prune(folder: Path, keep: set[str]) -> None:
@@ -645,8 +651,13 @@ def _forget_deleted(outdir: Path, kept: set[str], known: set[str]) -> None:
     Only files fxc wrote are removed, and folders only when that leaves them empty; the
     record of trees loses those, and any folder that no longer holds a tree."""
     gone = set()
+    real = RealPaths()  # each folder of the trees resolved once: a partial build's are many
+    inside = real.real(outdir) + os.sep
     for rel in sorted(known - _relative(outdir, kept)):
         folder = outdir / rel
+        if not real.real(folder).startswith(inside):
+            gone.add(rel)  # a record naming a folder outside OUTDIR (`..`, a link) is not
+            continue  # fxc's: a poisoned OUTDIR (a CI cache restored) must not reach out
         state = _read_state(folder / STATE)
         source = _source_of(state)
         if state is None or source is None:  # a state of another fxc's stays recorded
@@ -657,7 +668,7 @@ def _forget_deleted(outdir: Path, kept: set[str], known: set[str]) -> None:
                                         or unlistable(source) is not None):
             continue  # there, or a folder still unlistable (a partial build keeps it)
         gone.add(rel)
-        for name in ["manifest.json", "manifest.json.d", *state.get("outputs", ()), STATE]:
+        for name in ["manifest.json", "manifest.json.d", *_own_outputs(state), STATE]:
             try:
                 (folder / name).unlink()
             except OSError:
@@ -672,6 +683,17 @@ def _forget_deleted(outdir: Path, kept: set[str], known: set[str]) -> None:
             trees.write(outdir, known - gone)
         except OSError:
             pass
+
+
+def _own_outputs(state: dict) -> list[str]:
+    """The shader files a state names that a build may have written: `shaders/<name>`,
+    nothing else. A state is fxc's own file, but OUTDIR may not be fxc's alone (restored
+    from a CI cache an untrusted change could fill): one naming `../../.bashrc` must not
+    make a build delete it."""
+    outputs = state.get("outputs")
+    return [rel for rel in outputs if isinstance(rel, str) and rel.startswith("shaders/")
+            and rel.count("/") == 1 and rel[8:] not in ("", ".", "..") and "\0" not in rel
+            ] if isinstance(outputs, list) else []
 
 
 def _source_of(state: dict | None) -> str | None:
