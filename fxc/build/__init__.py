@@ -627,8 +627,10 @@ def _record_trees(outdir: Path, folders: set[str], had_outdir: bool) -> set[str]
     """The trees earlier builds made in OUTDIR (relative to it: `fxc.build.trees`), with
     this build's `folders` (full paths) recorded before it builds any of them."""
     recorded = trees.read(outdir) if had_outdir else None
-    known = recorded if recorded is not None else \
-        trees.walk(outdir, STATE) if had_outdir else set()  # no record: an older fxc's OUTDIR
+    if recorded is not None:
+        known = recorded
+    else:  # a new OUTDIR, or no record to trust (an older fxc's OUTDIR): what is there
+        known = trees.walk(outdir, STATE) if had_outdir else set()
     mine = _relative(outdir, folders)
     if recorded is None or not mine <= recorded:
         try:
@@ -668,19 +670,24 @@ def _forget_deleted(outdir: Path, kept: set[str], known: set[str]) -> None:
                                         or unlistable(source) is not None):
             continue  # there, or a folder still unlistable (a partial build keeps it)
         gone.add(rel)
-        for name in ["manifest.json", "manifest.json.d", *_own_outputs(state), STATE]:
-            try:
-                (folder / name).unlink()
-            except OSError:
-                pass
-        for d in (folder / "shaders", folder):
-            try:
-                d.rmdir()
-            except OSError:
-                pass
+        _remove_tree(folder, state)
     if gone:
         try:
             trees.write(outdir, known - gone)
+        except OSError:
+            pass
+
+
+def _remove_tree(folder: Path, state: dict) -> None:
+    """The files a build wrote in `folder` (`state`'s), and the folders they leave empty."""
+    for name in ["manifest.json", "manifest.json.d", *_own_outputs(state), STATE]:
+        try:
+            (folder / name).unlink()
+        except OSError:
+            pass
+    for d in (folder / "shaders", folder):
+        try:
+            d.rmdir()
         except OSError:
             pass
 
