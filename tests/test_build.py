@@ -1013,6 +1013,24 @@ def test_a_poisoned_state_cannot_put_escape_sequences_on_the_terminal(tree: Path
     assert "assets/x\\x1b[2J.dae:1: warning FXC113: m \\x1b]0;pwned\\x07 \\x1b[31mred" in err
 
 
+@pytest.mark.parametrize("damage", [
+    {"diagnostics": [{}]}, {"diagnostics": 5}, {"deps": [{"path": 1}]}, {"materials": "x"},
+    {"outputs": [None]}, {"config": {"root": 5}}, {"retry": "no"}])
+def test_a_damaged_state_costs_its_document_a_build_not_the_batch(tree: Path, capsys,
+                                                                  damage: dict) -> None:
+    """A state of this fxc's version but not its shape (a disk, a hand edit, an OUTDIR
+    restored from a cache others could fill) made the whole build an internal error
+    (`diagnostics: [{}]`: KeyError, exit 3, nothing indexed); now that document is built
+    again and the others stay up to date."""
+    run_build()
+    capsys.readouterr()
+    state_path = tree / "out" / "assets" / "plain.dae" / fxbuild.STATE
+    state_path.write_text(json.dumps({**json.loads(state_path.read_text()), **damage}))
+    assert run_build() == 0
+    assert f"(1 rebuilt, {len(ALL) - 1} up to date)" in rebuilt(capsys)
+    assert json.loads(state_path.read_text())["version"] == fxbuild.STATE_VERSION
+
+
 def test_other_limits_rebuild(tree: Path, capsys) -> None:
     run_build()
     capsys.readouterr()

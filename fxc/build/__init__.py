@@ -239,12 +239,43 @@ def _config(root: Path, targets: Sequence[str]) -> dict:
 
 
 def _read_state(path: str | Path) -> dict | None:
+    """The state at `path`, or None: missing, another fxc's, or not of the shape this fxc
+    writes (`_well_formed`: then its document is built again)."""
     try:
         with open(path, "rb") as f:
             state = json.loads(f.read())
     except (OSError, ValueError):
         return None
-    return state if isinstance(state, dict) and state.get("version") == STATE_VERSION else None
+    return state if _well_formed(state) else None
+
+
+_NONE = type(None)
+#: What `_record` writes, field by field: what every reader of a state may then take as
+#: given (`_fresh`, `_from_state`, `_forget_deleted`, a dead worker's `_Pool`).
+_STATE_FIELDS = {"config": dict, "taken_ns": int, "deps": list, "missing": list,
+                 "retry": bool, "outputs": list, "source": str, "materials": int,
+                 "programs": list, "diagnostics": list}
+_DEP_FIELDS = {"path": str, "size": int, "mtime_ns": int, digest.NAME: (str, _NONE)}
+_DIAG_FIELDS = {"severity": str, "code": str, "message": str, "file": (str, _NONE),
+                "line": (int, _NONE)}
+
+
+def _fields(d: object, fields: dict) -> bool:
+    return isinstance(d, dict) and all(isinstance(d.get(k), t) for k, t in fields.items())
+
+
+def _well_formed(state: object) -> bool:
+    """Whether `state` is a state of this fxc, of the shape it writes, checked once where it
+    is read. A damaged one (a disk, a hand edit, an OUTDIR restored from a cache others
+    could fill) made the whole build an internal error (`diagnostics: [{}]`: KeyError);
+    now its document is built again."""
+    if not isinstance(state, dict) or not _fields(state, {"version": int, **_STATE_FIELDS}):
+        return False
+    return (state["version"] == STATE_VERSION and isinstance(state["config"].get("root"), str)
+            and all(_fields(d, _DEP_FIELDS) for d in state["deps"])
+            and all(_fields(d, _DIAG_FIELDS) for d in state["diagnostics"])
+            and all(isinstance(x, str) for key in ("missing", "outputs", "programs")
+                    for x in state[key]))
 
 
 def _fresh(state: dict | None, config: dict, source: str, folder: str) -> bool:
@@ -295,10 +326,9 @@ def _diag(d: dict) -> Diagnostic:
     """A diagnostic an up-to-date document's state replays, its text made printable again:
     fxc wrote it so, but an OUTDIR restored from a cache others could fill must not put
     ESC sequences on the user's terminal through it."""
-    file = d.get("file")
-    return Diagnostic(printable(str(d["severity"])), printable(str(d["code"])),
-                      printable(str(d["message"])), None if file is None else printable(str(file)),
-                      d.get("line"))
+    file = d["file"]
+    return Diagnostic(printable(d["severity"]), printable(d["code"]), printable(d["message"]),
+                      file and printable(file), d["line"])
 
 
 def _prune(folder: Path, keep: set[str]) -> None:
@@ -697,10 +727,8 @@ def _own_outputs(state: dict) -> list[str]:
     nothing else. A state is fxc's own file, but OUTDIR may not be fxc's alone (restored
     from a CI cache an untrusted change could fill): one naming `../../.bashrc` must not
     make a build delete it."""
-    outputs = state.get("outputs")
-    return [rel for rel in outputs if isinstance(rel, str) and rel.startswith("shaders/")
-            and rel.count("/") == 1 and rel[8:] not in ("", ".", "..") and "\0" not in rel
-            ] if isinstance(outputs, list) else []
+    return [rel for rel in state["outputs"] if rel.startswith("shaders/")
+            and rel.count("/") == 1 and rel[8:] not in ("", ".", "..") and "\0" not in rel]
 
 
 def _source_of(state: dict | None) -> str | None:
