@@ -145,7 +145,9 @@ def build_assets(inputs: Iterable[str | Path], output: str | Path, *,
     (one tree per document, depfiles, index.json; docs/build.md); while another build of
     `output` runs (another thread's, another process's), it waits for that one to end.
     `cache_dir` turns the persistent glslang cache on for this call. Returns a
-    `fxc.build.BuildResult`."""
+    `fxc.build.BuildResult`; a bad document is its diagnostics, never an exception.
+    OSError where `output` cannot be made, or nothing can be written in it and a
+    document is out of date (nothing is built then)."""
     from . import cache
     from .build import build
 

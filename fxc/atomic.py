@@ -110,6 +110,19 @@ def _temporary_name(path: str | Path, folder: str | Path | None = None) -> str:
            f"{_NAMES.next()}.tmp"
 
 
+def check_writable(folder: str | Path) -> None:
+    """OSError (as creating a file says it) where no file can be made in `folder`, an
+    existing folder: a read-only mount, another user's folder. Asked by a batch before it
+    builds anything, so that one cause is one error, not one per document after all of
+    them were compiled. A temporary file is made and removed, not `os.access` asked,
+    which says yes where the server refuses (NFS squashing root, a FUSE mount); it is
+    named like the others, so a run killed between the two leaves what `remove_stale`
+    sweeps."""
+    tmp, fd = _open_temporary(os.path.join(os.fspath(folder), ".fxc-write-check"))
+    os.close(fd)
+    discard(tmp)
+
+
 def discard(tmp: str) -> None:
     try:
         os.unlink(tmp)

@@ -57,6 +57,74 @@ def test_overlapping_folders_build_each_document_once(tree: Path, capsys) -> Non
     assert sorted(d["source"] for d in index) == sorted(f"assets/{n}" for n in ALL)
 
 
+@pytest.fixture
+def deny_writes(monkeypatch: pytest.MonkeyPatch):
+    """`deny_writes(folder)`: nothing can be made in `folder` or below it from now on, as
+    on a read-only mount. As root, whom permissions do not stop, the file system's answer
+    to every open that creates and every mkdir there (what a build and its check ask)."""
+    real_open, real_mkdir = os.open, os.mkdir
+    denied: list[str] = []
+
+    def inside(path) -> bool:
+        path = os.path.abspath(os.fspath(path))
+        return any(path == d or path.startswith(d + os.sep) for d in denied)
+
+    def open_(path, flags, *args, **kwargs):
+        if flags & (os.O_CREAT | os.O_WRONLY | os.O_RDWR) and inside(path):
+            raise PermissionError(13, "Permission denied", os.fspath(path))
+        return real_open(path, flags, *args, **kwargs)
+
+    def mkdir(path, *args, **kwargs):
+        if inside(path):
+            raise PermissionError(13, "Permission denied", os.fspath(path))
+        return real_mkdir(path, *args, **kwargs)
+
+    def deny(folder: Path) -> None:
+        denied.append(str(folder.resolve()))
+        if os.geteuid() != 0:
+            for here, _dirs, _files in os.walk(folder):
+                os.chmod(here, 0o555)
+        else:
+            monkeypatch.setattr(os, "open", open_)
+            monkeypatch.setattr(os, "mkdir", mkdir)
+
+    yield deny
+    monkeypatch.undo()
+    for folder in denied:  # writable again, for tmp_path's removal
+        for here, _dirs, _files in os.walk(folder):
+            os.chmod(here, 0o755)
+
+
+def test_an_outdir_that_cannot_be_written_is_one_error_and_nothing_built(
+        tree: Path, capsys, deny_writes) -> None:
+    """An OUTDIR nothing can be written in (a read-only mount, another user's folder):
+    one error, and nothing compiled. Every document was built, then each got an FXC117
+    of its own: 10,000 errors for one cause, after minutes of compiling. An up-to-date
+    OUTDIR there still works (a build with nothing to do writes nothing); one with a
+    changed document stops the same way, its old tree left as it was."""
+    out = tree / "out"
+    out.mkdir()
+    deny_writes(out)
+    assert run_build("-j", "2") == 1
+    assert capsys.readouterr().err.splitlines() == [
+        "fxc build: error: out: cannot write into it (Permission denied); nothing was built"]
+    assert os.listdir(out) == []
+
+    writable = tree / "out2"
+    assert main(["build", "assets", "-o", "out2", "--no-cache"]) == 0
+    before = snapshot(writable)
+    capsys.readouterr()
+    deny_writes(writable)
+    assert main(["build", "assets", "-o", "out2", "--no-cache"]) == 0
+    assert rebuilt(capsys).startswith(f"fxc build: {len(ALL)} document(s) (0 rebuilt")
+    doc = tree / "assets" / ALL[0]
+    doc.write_bytes(doc.read_bytes().replace(b"</COLLADA>", b"<!-- edited --></COLLADA>"))
+    assert main(["build", "assets", "-o", "out2", "--no-cache"]) == 1
+    assert capsys.readouterr().err.splitlines() == [
+        "fxc build: error: out2: cannot write into it (Permission denied); nothing was built"]
+    assert snapshot(writable) == before
+
+
 def test_a_state_that_cannot_be_written_is_its_documents_error(tree: Path, capsys) -> None:
     """A document whose state cannot be written (a full disk; here a folder in its way)
     gets FXC117 and the rest of the batch is built: the write raised, and the whole build

@@ -476,7 +476,8 @@ def build(inputs: Sequence[Path], outdir: Path, root: Path,
 
     Never raises for a bad document (its problems are its diagnostics, a tree or state it
     could not write among them: FXC117; an index it could not write is a note, FXC117);
-    OSError only when OUTDIR itself cannot be made, ValueError when it is the asset root.
+    OSError only when OUTDIR itself cannot be made, or nothing can be written in it
+    while a document must be built; ValueError when it is the asset root.
     """
     from ..atomic import make_folder
 
@@ -521,6 +522,8 @@ def _build_locked(inputs: Sequence[Path], outdir: Path, root: Path, targets: Seq
     real_paths = RealPaths()  # the scan's, then the readers' (a worker inherits it)
     stale, new, folders = _scan(inputs, outdir, root, config, finished, real_paths,
                                 states=had_outdir)
+    if stale:
+        _check_writable(outdir)
     known = _record_trees(outdir, folders, had_outdir)  # before any is built
     expected = len(results) + len(stale)  # links to one document: it is built once
     if new:  # a document never built: its stages are likely not cached. The tables are
@@ -651,6 +654,20 @@ def _compile_here(stale: list[Stale], root: Path, outdir: Path,
     run_notes = compile_each(_read_stale(stale, root, pending, real_paths),
                              lambda n, _source: outdir / pending[n].stale.rel, targets, done)
     notes.update(dict.fromkeys(run_notes))
+
+
+def _check_writable(outdir: Path) -> None:
+    """OSError, nothing built, where no file can be made in OUTDIR (a read-only mount,
+    another user's folder): each stale document was built and then got an FXC117 of its
+    own, thousands of errors for one cause after minutes of compiling. Asked only when
+    something is stale: a build with nothing to do writes nothing, and works there."""
+    from ..atomic import check_writable
+
+    try:
+        check_writable(outdir)
+    except OSError as exc:
+        raise OSError(exc.errno, f"cannot write into it ({exc.strerror or exc}); nothing "
+                      "was built", str(outdir)) from None
 
 
 def _record_trees(outdir: Path, folders: set[str], had_outdir: bool) -> set[str]:
