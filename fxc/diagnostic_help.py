@@ -427,7 +427,9 @@ HELP: dict[str, str] = {
         "shaders are not written either (one FXC117 says so for all). Where the cause is a "
         "folder above the file (one that could not be made, a file standing in a folder's "
         "place), the message names it. Fix the -o folder's permissions or free space; the "
-        "previous output is left intact."
+        "previous output is left intact. Where the file system refuses writes as a whole "
+        "(a full disk, a quota, a read-only mount), fxc build stops starting documents: "
+        "one FXC117 counts those not built, which the next build builds."
     ),
     "FXC118": (
         "shininess, reflectivity, transparency and index_of_refraction are floats; given a "

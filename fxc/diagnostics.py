@@ -175,6 +175,22 @@ def not_written(file: str | os.PathLike, exc: Exception, what: str | None = None
     return make("error", "FXC117", f"could not write {what or file}: {why}", file=file)
 
 
+#: What a write says when the file system refuses every write, not one file's: a full
+#: disk, a quota, a mount gone read-only. A build stops at it (`fxc.build`): each document
+#: after would be compiled only to fail the same way, and say so three times.
+FILE_SYSTEM_REFUSALS = tuple(os.strerror(e) for e in (errno.ENOSPC, errno.EDQUOT, errno.EROFS))
+
+
+def file_system_refusal(d: Diagnostic) -> str | None:
+    """The reason (`os.strerror`'s text), where `d` is an FXC117 (`not_written`'s) that the
+    file system as a whole refused; None for any other."""
+    if d.code == "FXC117":
+        for why in FILE_SYSTEM_REFUSALS:
+            if d.message.endswith(": " + why):
+                return why
+    return None
+
+
 def _text(path) -> str | None:
     """An OSError's filename as text; None where there is none (or bytes, a descriptor)."""
     path = os.fspath(path) if isinstance(path, os.PathLike) else path

@@ -2,10 +2,12 @@
 
 from __future__ import annotations
 
+import errno
 import gc
 import io
 import json
 import os
+import re
 import shutil
 import subprocess
 import sys
@@ -123,6 +125,77 @@ def test_an_outdir_that_cannot_be_written_is_one_error_and_nothing_built(
     assert capsys.readouterr().err.splitlines() == [
         "fxc build: error: out2: cannot write into it (Permission denied); nothing was built"]
     assert snapshot(writable) == before
+
+
+@pytest.mark.parametrize("jobs", ["1", "2"])
+def test_a_full_disk_stops_the_build_with_one_error_and_the_next_build_finishes(
+        tree: Path, capsys, monkeypatch, jobs: str) -> None:
+    """The file system fills while a build runs (ENOSPC: a full disk, a quota): the first
+    document it refuses says so with its own FXC117s, the build starts no other, and one
+    error says how many were not built. Each document after was compiled and then got
+    three FXC117s (manifest, depfile, state): the CTS corpus into a full 3 MB tmpfs
+    printed 1,444. With room again, the next build builds exactly those, and the outputs
+    are a clean build's. Simulated: past a budget of files, every file created in OUTDIR
+    is refused as a full disk refuses it (each worker has the budget, forked)."""
+    from fxc import compile as fxcompile
+    from fxc import pipeline
+    from fxc.build import workers
+
+    monkeypatch.setattr(workers, "MIN_DOCUMENTS", 1)  # -j 2: workers even for these
+    monkeypatch.setattr(fxcompile, "GROUP_MATERIALS", 2)  # -j 1: groups of 2, not all
+    reads = tree / "reads.txt"  # a line per document read, by any process
+    resolve = pipeline.resolve_file
+
+    def counted(loader, path):
+        with open(reads, "a") as f:
+            f.write(f"{path}\n")
+        return resolve(loader, path)
+
+    monkeypatch.setattr(pipeline, "resolve_file", counted)
+    for n in range(12):
+        shutil.copy(tree / "assets" / "plain.dae", tree / "assets" / f"more{n:02}.dae")
+    docs = len(ALL) + 12
+    out = str((tree / "out").resolve()) + os.sep
+    room = {"files": 30}
+    real_open = os.open
+
+    def open_(path, flags, *args, **kwargs):
+        if flags & os.O_CREAT and os.path.abspath(os.fspath(path)).startswith(out):
+            if room["files"] <= 0:
+                raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC), os.fspath(path))
+            room["files"] -= 1
+        return real_open(path, flags, *args, **kwargs)
+
+    monkeypatch.setattr(os, "open", open_)
+    assert run_build("-j", jobs) == 1
+    lines = capsys.readouterr().err.splitlines()
+    refused = {x.split(": error FXC117")[0].rsplit("/", 1)[0].split("/shaders")[0]
+               for x in lines if "FXC117" in x and "not built" not in x
+               and not x.startswith("out/index.json")}
+    assert len(refused) == 1, lines  # one document's writes, then no other's
+    (note,) = [x for x in lines if "FXC117" in x and "not built" in x]
+    stopped = re.fullmatch(r"out: error FXC117: (\d+) more document\(s\) not built: the file "
+                           r"system refused this build's writes \(No space left on device\), "
+                           r"first (\S+)'s, and the build stopped there; make room and build "
+                           r"again: the next build takes them up", note)
+    assert stopped and f"out/{stopped[2]}" in refused, note
+    not_built = int(stopped[1])
+    assert 0 < not_built < docs - 1
+    assert f", {not_built} not built)" in lines[-1], lines[-1]
+    assert len(reads.read_text().splitlines()) < docs  # some were never started
+    reads.unlink()
+
+    room["files"] = 10 ** 9  # room again
+    assert run_build("-j", jobs) == 0
+    assert rebuilt(capsys).startswith(f"fxc build: {docs} document(s) ({not_built + 1} "
+                                      f"rebuilt, {docs - not_built - 1} up to date)")
+    assert main(["build", "assets", "-o", "clean", "--no-cache"]) == 0
+    mine, clean = snapshot(tree / "out"), snapshot(tree / "clean")
+    assert {k: v[0] for k, v in mine.items() if not k.endswith((".d", ".json"))
+            and "/." not in k} == \
+        {k: v[0] for k, v in clean.items() if not k.endswith((".d", ".json")) and "/." not in k}
+    assert json.loads((tree / "out" / fxbuild.INDEX).read_text())["documents"] == \
+        json.loads((tree / "clean" / fxbuild.INDEX).read_text())["documents"]
 
 
 def test_a_state_that_cannot_be_written_is_its_documents_error(tree: Path, capsys) -> None:

@@ -317,6 +317,7 @@ def test_a_worker_that_died_after_asking_ahead(tmp_path: Path, monkeypatch,
     pool.job = workers._Job(tmp_path, tmp_path / "out", ["glsl"], {}, None, 0)
     results: dict[int, object] = {}
     pool.finished = lambda k, res: results.__setitem__(k, res)
+    pool.stopped = lambda: False
     pool.totals = workers.Totals()
     pool.selector = selectors.PollSelector()
     held = [[given[0]], [given[1]]] if shares_held == "one document each" else [given[:2]]

@@ -75,6 +75,9 @@ class DocumentResult:
     materials: int
     programs: tuple[str, ...]  # the ids of its distinct programs (shared ids: same program)
     diagnostics: tuple[Diagnostic, ...]
+    # False: this build did not build it, though it is out of date (the file system
+    # refused the build's writes: `fxc.build.refusal`); its outputs are an earlier build's
+    built: bool = True
 
     # counted once (the index, the summary and the exit status each ask, per document):
     # kept in the instance's __dict__, which a frozen dataclass allows to cached_property
@@ -500,6 +503,7 @@ def _build_locked(inputs: Sequence[Path], outdir: Path, root: Path, targets: Seq
     """`build` once it holds OUTDIR (`root` resolved; `had_outdir`: an earlier build may
     have left trees and states there)."""
     from ..atomic import remove_stale, write_atomic
+    from .refusal import Refusal  # (it builds this module's DocumentResult)
 
     start = time.perf_counter()
     since_ns = time.time_ns()  # a state written from now on is this build's
@@ -511,10 +515,12 @@ def _build_locked(inputs: Sequence[Path], outdir: Path, root: Path, targets: Seq
 
     expected = len(inputs)  # documents this build reports, for the progress display
 
+    refusal = Refusal(outdir)  # a file system refusing all writes stops the build
+
     def finished(k: int, res: DocumentResult) -> None:
+        res = refusal.seen(res)
         if strict:
-            res = DocumentResult(res.source, res.manifest, res.rebuilt, res.materials,
-                                 res.programs, tuple(strict_diags(res.diagnostics)))
+            res = replace(res, diagnostics=tuple(strict_diags(res.diagnostics)))
         results[k] = res
         if progress is not None:
             progress(len(results), expected, res)  # its value when called: set below
@@ -529,27 +535,15 @@ def _build_locked(inputs: Sequence[Path], outdir: Path, root: Path, targets: Seq
     if new:  # a document never built: its stages are likely not cached. The tables are
         # built while the documents are read, or before the workers fork, who inherit them
         glslang.warm_up(targets, languages=WARM_LANGUAGES)
-    in_workers = 0, 0  # stages compiled and read from the cache in worker processes
+    in_workers: tuple[int, int] = (0, 0)  # stages compiled, read from the cache: workers'
     exiting: list = []  # worker processes done and still exiting, joined after the index
     if stale:
-        from .workers import build_in_workers, workers_for
-
-        n = workers_for(jobs or glslang.WORKERS, len(stale))
-        if n > 1:
-            totals = build_in_workers(stale, n, root, outdir, list(targets), config,
-                                      finished, real_paths, since_ns)
-            notes.update(dict.fromkeys(totals.ordered_notes()))
-            in_workers = totals.compiled, totals.from_cache
-            exiting = totals.exiting
-            if totals.left:  # no worker could be kept running: the rest here, as -j 1
-                notes[make("warning", "FXC091", f"the build's worker processes "
-                           f"{totals.start_failure}; its other {len(totals.left)} "
-                           "document(s) were built in this process")] = None
-                _build_here(totals.left, root, outdir, list(targets), config, finished,
-                            notes, real_paths)
-        else:
-            _build_here(stale, root, outdir, list(targets), config, finished, notes,
-                        real_paths)
+        here = _Here(root, outdir, list(targets), config, finished, notes, real_paths,
+                     refusal.stopped)
+        in_workers, exiting = _build_stale(stale, here, jobs, since_ns)
+        for s in stale if refusal.stopped() else ():  # those not started (or lost) after
+            if s.k not in results:
+                finished(s.k, refusal.not_built(s.rel, f"{s.rel}/manifest.json"))
     results_list = [results[k] for k in sorted(results)]
     if had_outdir:
         _forget_deleted(outdir, folders, known)
@@ -565,7 +559,31 @@ def _build_locked(inputs: Sequence[Path], outdir: Path, root: Path, targets: Seq
     return BuildResult(tuple(results_list), _stage_runs() - runs0 + in_workers[0],
                        cache.STATS["stage_hits"] - hits0 + in_workers[1],
                        time.perf_counter() - start,
-                       tuple(d for d in notes if d.file is None) + index)
+                       tuple(d for d in notes if d.file is None)
+                       + tuple(d for d in [refusal.note()] if d is not None) + index)
+
+
+def _build_stale(stale: list[Stale], here: _Here, jobs: int | None, since_ns: int
+                 ) -> tuple[tuple[int, int], list]:
+    """Build the `stale` documents, in worker processes where there are enough of them
+    (`fxc.build.workers`), else here: (the stages the workers compiled and read from the
+    cache, the workers still exiting)."""
+    from .workers import build_in_workers, workers_for
+
+    n = workers_for(jobs or glslang.WORKERS, len(stale))
+    if n < 2:
+        _build_here(stale, here)
+        return (0, 0), []
+    totals = build_in_workers(stale, n, here.root, here.outdir, here.targets, here.config,
+                              here.finished, here.real_paths, since_ns, here.stopped)
+    here.notes.update(dict.fromkeys(totals.ordered_notes()))
+    if totals.left and not here.stopped():  # no worker could be kept running: the rest
+        # here, as -j 1
+        here.notes[make("warning", "FXC091", f"the build's worker processes "
+                        f"{totals.start_failure}; its other {len(totals.left)} "
+                        "document(s) were built in this process")] = None
+        _build_here(totals.left, here)
+    return (totals.compiled, totals.from_cache), totals.exiting
 
 
 def _scan(inputs: Sequence[Path], outdir: Path, root: Path, config: dict,
@@ -608,9 +626,21 @@ def lost(s: Stale, how: str) -> DocumentResult:
     return DocumentResult(s.rel, f"{s.rel}/manifest.json", True, 0, (), (d,))
 
 
-def _build_here(stale: list[Stale], root: Path, outdir: Path,
-                targets: list[str], config: dict, finished: Finished,
-                notes: dict[Diagnostic, None], real_paths: RealPaths) -> None:
+@dataclass(frozen=True)
+class _Here:
+    """What a build's documents are built with in its own process (`_build_here`)."""
+
+    root: Path
+    outdir: Path
+    targets: list[str]
+    config: dict
+    finished: Finished
+    notes: dict[Diagnostic, None]  # about the run: this process's are added here
+    real_paths: RealPaths
+    stopped: Callable[[], bool]  # True: start no other document (`fxc.build.refusal`)
+
+
+def _build_here(stale: list[Stale], here: _Here) -> None:
     """The stale documents compiled in this process, in one run (`_compile_here`). A bug
     (an exception: `fxc build` said "error: OUTDIR: <what>" for an OSError anywhere, the
     batch lost) costs the document it is in, as in a worker (`fxc.build.workers`): which
@@ -620,15 +650,15 @@ def _build_here(stale: list[Stale], root: Path, outdir: Path,
 
     def finish(k: int, res: DocumentResult) -> None:
         done.add(k)
-        finished(k, res)
+        here.finished(k, res)
 
     try:
-        return _compile_here(stale, root, outdir, targets, config, finish, notes, real_paths)
+        return _compile_here(stale, here, finish)
     except Exception:  # noqa: BLE001 - a bug: reported per document below
         pass
     for s in [s for s in stale if s.k not in done]:
         try:
-            _compile_here([s], root, outdir, targets, config, finish, notes, real_paths)
+            _compile_here([s], here, finish)
         except Exception as exc:  # noqa: BLE001 - the document's FXC090
             if s.k not in done:
                 finish(s.k, lost(s, f"building this document raised {type(exc).__name__}: "
@@ -636,24 +666,26 @@ def _build_here(stale: list[Stale], root: Path, outdir: Path,
     return None
 
 
-def _compile_here(stale: list[Stale], root: Path, outdir: Path,
-                  targets: list[str], config: dict, finished: Finished,
-                  notes: dict[Diagnostic, None], real_paths: RealPaths) -> None:
-    """`_build_here`'s one run: the documents `stale` through one `compile_each`."""
+def _compile_here(stale: list[Stale], here: _Here, finished: Finished) -> None:
+    """`_build_here`'s one run: the documents `stale` through one `compile_each`, until
+    `here.stopped()` says to start no other (checked as each is read: a group read is
+    built)."""
     from ..compile import compile_each
 
     pending: dict[int, _Pending] = {}
-    outdir_run = depfile.as_run(outdir)
+    outdir_run = depfile.as_run(here.outdir)
 
     def done(out: DocumentOutput) -> None:
         p = pending.pop(out.index)
-        res, more = _record(p, out, config, outdir_run)
-        notes.update(dict.fromkeys(more))
+        res, more = _record(p, out, here.config, outdir_run)
+        here.notes.update(dict.fromkeys(more))
         finished(p.stale.k, res)
 
-    run_notes = compile_each(_read_stale(stale, root, pending, real_paths),
-                             lambda n, _source: outdir / pending[n].stale.rel, targets, done)
-    notes.update(dict.fromkeys(run_notes))
+    todo = (s for s in stale if not here.stopped())
+    run_notes = compile_each(_read_stale(todo, here.root, pending, here.real_paths),
+                             lambda n, _source: here.outdir / pending[n].stale.rel,
+                             here.targets, done)
+    here.notes.update(dict.fromkeys(run_notes))
 
 
 def _check_writable(outdir: Path) -> None:

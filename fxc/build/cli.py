@@ -109,8 +109,11 @@ class _Progress:
 def summary(result: BuildResult) -> str:
     docs = result.documents
     rebuilt = sum(d.rebuilt for d in docs)
-    return (f"fxc build: {len(docs)} document(s) ({rebuilt} rebuilt, {len(docs) - rebuilt} up "
-            f"to date), {sum(d.materials for d in docs)} material(s), "
+    not_built = sum(not d.built for d in docs)
+    return (f"fxc build: {len(docs)} document(s) ({rebuilt} rebuilt, "
+            f"{len(docs) - rebuilt - not_built} up to date"
+            f"{f', {not_built} not built' if not_built else ''}), "
+            f"{sum(d.materials for d in docs)} material(s), "
             f"{len({p for d in docs for p in d.programs})} distinct program(s), "
             f"{result.compiled} compiled, "
             f"{result.from_cache} from cache, {sum(d.warnings for d in docs)} warning(s), "
@@ -149,7 +152,8 @@ def cmd_build(args: argparse.Namespace) -> int:
         finally:
             progress.clear()
     _report(list(result.notes), args.verbose)
-    for doc in result.documents:
-        _report(doc.diagnostics, args.verbose)
+    for doc in result.documents:  # those not built: one of the notes says so for all
+        if doc.built:
+            _report(doc.diagnostics, args.verbose)
     sys.stderr.write(summary(result) + "\n")
     return 0 if result.ok else 1

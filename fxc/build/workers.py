@@ -30,7 +30,7 @@ import selectors
 import signal
 import sys
 import time
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 
@@ -90,7 +90,8 @@ class Totals:
     # has written what it writes (a worker's exit, its memory given back, takes ~10 ms)
     exiting: list[multiprocessing.process.BaseProcess] = field(default_factory=list)
     # no worker could be kept running (each one died before it took a document, or fork
-    # failed): what was left, for the caller to build in its own process, and why
+    # failed): what was left, for the caller to build in its own process, and why; or
+    # the build stopped (`build_in_workers`' `stopped`): what no worker was given
     left: list[Stale] = field(default_factory=list)
     start_failure: str | None = None
 
@@ -283,8 +284,10 @@ class _Worker:
 class _Pool:
     """The parent's side: start workers, feed them documents, take their results."""
 
-    def __init__(self, stale: list[Stale], n: int, job: _Job, finished: Finished) -> None:
+    def __init__(self, stale: list[Stale], n: int, job: _Job, finished: Finished,
+                 stopped: Callable[[], bool]) -> None:
         self.ctx = multiprocessing.get_context("fork")
+        self.stopped = stopped
         # imported once here, not once per worker (Jinja2, the generator, the readers:
         # 0.1-0.2 s each worker would spend before its first document), while a warm-up
         # the build started runs. Not the hand-written path (fxc.programmable, 6 ms): the
@@ -365,7 +368,7 @@ class _Pool:
             self._reported(w, msg[1])
         elif kind == "next":  # with the documents done since the last report
             self._reported(w, msg[1])
-            chunk = self.todo.take(w.slot, len(self.live))
+            chunk = None if self.stopped() else self.todo.take(w.slot, len(self.live))
             if chunk:
                 w.sent.append(chunk)
             w.took = w.took or bool(chunk)
@@ -404,7 +407,7 @@ class _Pool:
         self._blame(w, how)
         if not w.took:  # it died starting: so would the next (and the next, for ever)
             self.totals.start_failure = f"{how} before taking a document"
-        elif self.todo:
+        elif self.todo and not self.stopped():
             self._start()
 
     def _recovered(self, held: list[Stale]) -> list[Stale]:
@@ -446,12 +449,15 @@ class _Pool:
 
 def build_in_workers(stale: list[Stale], n: int, root: Path, outdir: Path,
                      targets: list[str], config: dict, finished: Finished,
-                     real_paths: RealPaths, since_ns: int) -> Totals:
+                     real_paths: RealPaths, since_ns: int,
+                     stopped: Callable[[], bool] = lambda: False) -> Totals:
     """Build the `stale` documents in `n` worker processes; `finished` is called in the
     parent as each is done (in the order they finish: the caller orders by input place).
     A glslang warm-up running (`glslang.warm_up`) is waited for before the workers start,
     which inherit its tables, as they do the folders `real_paths` resolved (the scan's).
     `since_ns`: time.time_ns() when the build started (a state written since is this
-    build's). The caller joins `Totals.exiting`."""
+    build's). `stopped()` True: no worker is given another share (`fxc.build.refusal`),
+    and what no worker was given is left (`Totals.left`). The caller joins
+    `Totals.exiting`."""
     job = _Job(root, outdir, targets, config, real_paths, since_ns)
-    return _Pool(stale, n, job, finished).run()
+    return _Pool(stale, n, job, finished, stopped).run()
