@@ -583,3 +583,55 @@ def test_sarif_rule_levels_follow_the_catalogue():
     assert levels["FXC041"] == "note"
     assert all(levels[c] == {"info": "note"}.get(s[0], s[0]) for c, s in SEVERITY.items()
                if c in levels)
+
+
+# --------------------------------------------------------------------------- scale
+
+
+def test_a_large_lint_holds_a_chunk_of_documents_not_all(tmp_path: Path, monkeypatch):
+    """Lint takes its inputs a chunk at a time (`CHUNK_DOCUMENTS`) and keeps the text of
+    the last few files its findings point at (`KEEP_FILES`), so its memory does not grow
+    with the inputs: it held every resolved document and every file with a finding, all
+    its lines, until the report (a lint of 5,136 documents: 427 MB, now 129 MB). The
+    report is the same as with everything held at once: every format, inline
+    suppressions and the schema check included."""
+    import weakref
+
+    from fxc.lint import run as lint_run
+    from fxc.lint import sources
+
+    root = tmp_path / "assets"
+    for n in range(40):  # documents with findings, suppressions and schema errors
+        for name in ("findings.dae", "suppressed.dae", "schema_error.dae", "clean.dae"):
+            (root / f"d{n:02}").mkdir(parents=True, exist_ok=True)
+            shutil.copy(DATA / name, root / f"d{n:02}" / name)
+    reports = {}
+    for chunk, keep in ((10 ** 6, 10 ** 6), (8, 4)):  # all at once, then bounded
+        monkeypatch.setattr(lint_run, "CHUNK_DOCUMENTS", chunk)
+        monkeypatch.setattr(sources, "KEEP_FILES", keep)
+        alive: list[weakref.ref] = []  # the resolved documents of the chunks so far
+        most = {"documents": 0, "earlier": 0, "files": 0}
+        chunk_of, lines = lint_run._chunk, sources.Sources.lines
+
+        def resolved(*args, alive=alive, most=most, chunk_of=chunk_of):
+            most["earlier"] = max(most["earlier"], sum(r() is not None for r in alive))
+            out = chunk_of(*args)
+            alive.extend(weakref.ref(doc) for doc in out[0])
+            most["documents"] = max(most["documents"], sum(r() is not None for r in alive))
+            return out
+
+        def kept(self, display, most=most, lines=lines):
+            out = lines(self, display)
+            most["files"] = max(most["files"], len(self._lines))
+            return out
+
+        monkeypatch.setattr(lint_run, "_chunk", resolved)
+        monkeypatch.setattr(sources.Sources, "lines", kept)
+        reports[chunk] = [run("--format", fmt, "--schema", str(root), root=root)
+                          for fmt in ("json", "sarif", "junit", "text")]
+        if chunk == 8:  # a chunk's documents, none of an earlier chunk's; a few files
+            assert most == {"documents": 8, "earlier": 0, "files": 4}, most
+        else:  # what it held before
+            assert most["documents"] == 160 and most["files"] >= 80, most
+    assert reports[8] == reports[10 ** 6]
+    assert reports[8][0][0] == 1 and len(json.loads(reports[8][0][1])) >= 160

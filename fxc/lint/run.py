@@ -68,37 +68,46 @@ class LintResult:
         return Counter(f.severity for f in self.findings)
 
 
+#: Documents linted at once: read and resolved, compiled, made findings, then let go, so
+#: that a lint's memory does not grow with the inputs (it held every resolved document
+#: until the report: 22 KB each, a gigabyte for an asset tree of 50,000).
+CHUNK_DOCUMENTS = 256
+
+
 def lint(inputs: list[Path], root: Path, opts: LintOptions) -> LintResult:
     """Lint every input for every target in `opts`; nothing is written anywhere."""
     loader = Loader(root)
-    resolved: list[ResolvedDocument] = []
     columns: dict[Diagnostic, int] = {}
-    for path in inputs:
-        doc = resolve_file(loader, path)
-        tree = _tree(loader, path) if opts.schema else None
-        if tree is not None:
-            extra = tuple(xsd.validate(tree.root, tree.version, doc.source, columns))
-            doc = ResolvedDocument(doc.source, doc.collada_version, doc.materials,
-                                   doc.effects, doc.images, doc.diagnostics + extra)
-        resolved.append(doc)
-    trees = _Trees(loader, inputs)
-    owners: dict[tuple[int, int, str | None], list[Diagnostic]] = {}
-    items = [(d.source, d.collada_version, list(d.materials), list(d.diagnostics))
-             for d in resolved]
-    _, every = compile_materials(items, None, list(opts.targets), owners, keep_documents=False)
-    result = _report(resolved, trees, owners, every, columns, Sources(loader), opts)
+    report = _Report(Sources(loader), columns, opts)
+    for lo in range(0, len(inputs), CHUNK_DOCUMENTS):
+        report.add(*_chunk(loader, inputs[lo:lo + CHUNK_DOCUMENTS], columns, opts))
+    result = report.result()
     result.root = loader.root.as_posix()
     return result
 
 
-class _Trees:
-    """The inputs' parsed documents, asked for only where a finding needs an owner."""
-
-    def __init__(self, loader: Loader, inputs: list[Path]) -> None:
-        self.loader, self.inputs = loader, inputs
-
-    def __getitem__(self, i: int) -> Document | None:
-        return _tree(self.loader, self.inputs[i])
+def _chunk(loader: Loader, paths: list[Path], columns: dict[Diagnostic, int],
+           opts: LintOptions) -> tuple[list[ResolvedDocument], list[list[list[tuple]]],
+                                       dict, list[Diagnostic]]:
+    """Some documents read, resolved and compiled: (the documents, each one's material
+    spans, the diagnostics each material × target caused, every diagnostic)."""
+    resolved: list[ResolvedDocument] = []
+    spans: list[list[list[tuple]]] = []
+    for path in paths:
+        doc = resolve_file(loader, path)
+        tree = _tree(loader, path)  # the one just parsed: kept by the loader, not read again
+        if opts.schema and tree is not None:
+            extra = tuple(xsd.validate(tree.root, tree.version, doc.source, columns))
+            doc = ResolvedDocument(doc.source, doc.collada_version, doc.materials,
+                                   doc.effects, doc.images, doc.diagnostics + extra)
+        placed = any(d.file == doc.source and d.line for d in doc.diagnostics)
+        spans.append(_material_spans(doc, tree) if placed and doc.materials else [])
+        resolved.append(doc)
+    owners: dict[tuple[int, int, str | None], list[Diagnostic]] = {}
+    items = [(d.source, d.collada_version, list(d.materials), list(d.diagnostics))
+             for d in resolved]
+    _, every = compile_materials(items, None, list(opts.targets), owners, keep_documents=False)
+    return resolved, spans, owners, every
 
 
 def _tree(loader: Loader, path: Path) -> Document | None:
@@ -133,12 +142,11 @@ def _material_spans(doc: ResolvedDocument, tree: Document | None) -> list[list[t
     return out
 
 
-def _owned(doc: ResolvedDocument, trees: _Trees, i: int,
+def _owned(doc: ResolvedDocument, spans: list[list[tuple]],
            owned: list[tuple[int, str | None, list[Diagnostic]]]
            ) -> list[tuple[Diagnostic, Owner | None]]:
-    """Every diagnostic of document i with its owner (None: the document's own)."""
-    placed = [d for d in doc.diagnostics if d.file == doc.source and d.line]
-    spans = _material_spans(doc, trees[i]) if placed and doc.materials else []
+    """Every diagnostic of a document with its owner (None: the document's own); `spans`:
+    its materials' (`_material_spans`), [] where none of its diagnostics has a line."""
     out: list[tuple[Diagnostic, Owner | None]] = []
     for d in doc.diagnostics:  # load/read/resolve: owned by the material whose lines hold it
         hits = [j for j, sp in enumerate(spans) if d.file == doc.source and d.line
@@ -196,41 +204,58 @@ def _findings(diags: list[Diagnostic], sources: Sources, columns: dict[Diagnosti
     return [finding(d, sources.line(d.file, d.line), column=columns.get(d)) for d in diags]
 
 
-def _report(resolved: list[ResolvedDocument], trees: _Trees,
-            owners: dict, every: list[Diagnostic], columns: dict[Diagnostic, int],
-            sources: Sources, opts: LintOptions) -> LintResult:
-    filt = _Filter(sources, opts)
-    documents: list[DocumentReport] = []
-    seen: set[Diagnostic] = set()
-    by_doc: dict[int, list[tuple[int, str | None, list[Diagnostic]]]] = {}
-    for (i, j, target), diags in owners.items():
-        by_doc.setdefault(i, []).append((j, target, diags))
-    for i, doc in enumerate(resolved):
-        pairs = _owned(doc, trees, i, by_doc.get(i, []))
-        seen.update(d for d, _ in pairs)
-        report = _cases(doc, pairs, sources, columns, opts, filt)
-        bad = filt.bad_comments(doc.source)
-        report.cases[0].findings += [f for f in _findings(bad, sources, columns, False)
-                                     if filt.keep(f)]
-        report.cases[0].findings.sort(key=Finding.sort_key)
-        documents.append(report)
-    stray = [d for d in every if d not in seen] + filt.bad  # run-level; other files'
-    if stray:
-        documents.append(_cases(ResolvedDocument("fxc", "", (), (), (), ()),
-                                [(d, None) for d in stray], sources, columns, opts, filt))
-    flat = sorted({f for r in documents for c in r.cases for f in c.findings},
-                  key=Finding.sort_key)
-    new, baselined = (flat, 0) if opts.baseline is None else baselines.split_new(
-        flat, opts.baseline)
-    if baselined:
-        keep = set(new)
-        for r in documents:
-            for c in r.cases:
-                c.findings = [f for f in c.findings if f in keep]
-    documents = [r for r in documents if r.source != "fxc" or any(c.findings
-                                                                  for c in r.cases)]
-    return LintResult(new, documents, flat, len(filt.suppressed), baselined,
-                      sum(len(d.materials) for d in resolved), opts.targets)
+class _Report:
+    """The findings of a lint, taken chunk by chunk (`add`), then sorted, filtered and
+    split by the baseline (`result`)."""
+
+    def __init__(self, sources: Sources, columns: dict[Diagnostic, int],
+                 opts: LintOptions) -> None:
+        self.sources, self.columns, self.opts = sources, columns, opts
+        self.filt = _Filter(sources, opts)
+        self.documents: list[DocumentReport] = []
+        self.stray: dict[Diagnostic, None] = {}  # run-level, or other files': in order
+        self.materials = 0
+
+    def add(self, resolved: list[ResolvedDocument], spans: list[list[list[tuple]]],
+            owners: dict, every: list[Diagnostic]) -> None:
+        """One chunk's documents (`_chunk`'s), each its report."""
+        filt, sources, columns = self.filt, self.sources, self.columns
+        seen: set[Diagnostic] = set()
+        by_doc: dict[int, list[tuple[int, str | None, list[Diagnostic]]]] = {}
+        for (i, j, target), diags in owners.items():
+            by_doc.setdefault(i, []).append((j, target, diags))
+        for i, doc in enumerate(resolved):
+            pairs = _owned(doc, spans[i], by_doc.get(i, []))
+            seen.update(d for d, _ in pairs)
+            report = _cases(doc, pairs, sources, columns, self.opts, filt)
+            bad = filt.bad_comments(doc.source)
+            report.cases[0].findings += [f for f in _findings(bad, sources, columns, False)
+                                         if filt.keep(f)]
+            report.cases[0].findings.sort(key=Finding.sort_key)
+            self.documents.append(report)
+        self.stray.update(dict.fromkeys(d for d in every if d not in seen))
+        self.materials += sum(len(d.materials) for d in resolved)
+
+    def result(self) -> LintResult:
+        filt, opts, documents = self.filt, self.opts, self.documents
+        stray = list(self.stray) + filt.bad
+        if stray:
+            documents.append(_cases(ResolvedDocument("fxc", "", (), (), (), ()),
+                                    [(d, None) for d in stray], self.sources, self.columns,
+                                    opts, filt))
+        flat = sorted({f for r in documents for c in r.cases for f in c.findings},
+                      key=Finding.sort_key)
+        new, baselined = (flat, 0) if opts.baseline is None else baselines.split_new(
+            flat, opts.baseline)
+        if baselined:
+            keep = set(new)
+            for r in documents:
+                for c in r.cases:
+                    c.findings = [f for f in c.findings if f in keep]
+        documents = [r for r in documents if r.source != "fxc" or any(c.findings
+                                                                      for c in r.cases)]
+        return LintResult(new, documents, flat, len(filt.suppressed), baselined,
+                          self.materials, opts.targets)
 
 
 def _cases(doc: ResolvedDocument, pairs: list[tuple[Diagnostic, Owner | None]],
