@@ -1,4 +1,5 @@
-"""A persistent, content-addressed cache of glslang and spirv-val results, shared by runs.
+"""A persistent, content-addressed cache of glslang and spirv-val results, and of the
+program texts fxc generates, shared by runs.
 
 The in-memory cache in fxc.glslang makes a program compile once per process; this one makes
 it compile once per machine (or per CI cache folder): a rebuild with nothing changed, or a
@@ -10,6 +11,10 @@ new document whose programs other documents already use, runs no glslang at all.
   an edited parser in a checkout must not be served results of the old one) and
   `glslang.version()` (the native module's glslang/SPIRV-Tools versions, or the CLIs'
   `--version`). A spirv-val result is keyed on the module's hash and the environment.
+  A generated text (a profile_COMMON variant's vertex and fragment stage) is keyed on
+  the templates' context and fxc's code id (`fxc.code_id`: its code, templates and
+  profiles), so that a run whose texts are all here renders none and never imports
+  Jinja2 (20-30 ms of a small `fxc compile`).
 - An entry is one file, `DIR/v1/<2 hex>/<key>`: a magic line, the payload's SHA-256, the
   payload (JSON; SPIR-V in base64). It is verified on every read; a damaged or truncated
   entry is a miss (counted in `STATS["damaged"]`), compiled again and written over.
@@ -423,3 +428,44 @@ def store_validation(module_sha256: str, env: str, ok: bool, msgs) -> None:
         return
     write_entry(key("spirv-val", module=module_sha256, env=env),
                 {"ok": ok, "messages": _messages_json(msgs)})
+
+
+# --------------------------------------------------------------------------- generated texts
+
+
+def _text_key(spec: str) -> str:
+    """A generated variant's entry name: its inputs (`spec`, the templates' context as
+    `fxc.generate._text` spells it) and fxc's code id, which covers the templates, the
+    profiles and the generator (an edited template in a checkout is not served the text of
+    the one before)."""
+    from .code_id import code_id
+
+    last = _LAST_TEXT_KEY[0]  # a miss asks again to store what it rendered
+    if last is not None and last[0] == spec:
+        return last[1]
+    name = key("text", code=code_id(), spec=spec)
+    _LAST_TEXT_KEY[0] = (spec, name)
+    return name
+
+
+_LAST_TEXT_KEY: list[tuple[str, str] | None] = [None]
+
+
+def load_text(spec: str) -> tuple[str, str] | None:
+    """A stored (vertex, fragment) text of a profile_COMMON variant, or None."""
+    if _directory[0] is None:
+        return None
+    value = read_entry(_text_key(spec))
+    if value is None:
+        return None
+    vertex, fragment = value.get("vertex"), value.get("fragment")
+    if not isinstance(vertex, str) or not isinstance(fragment, str):
+        STATS["damaged"] += 1  # a valid entry of another shape: a miss
+        return None
+    return vertex, fragment
+
+
+def store_text(spec: str, vertex: str, fragment: str) -> None:
+    if _directory[0] is None:
+        return
+    write_entry(_text_key(spec), {"vertex": vertex, "fragment": fragment})

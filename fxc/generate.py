@@ -12,17 +12,11 @@ too; its names (`UniformInfo`, `SamplerInfo`...) are importable from here as bef
 
 from __future__ import annotations
 
-import os
-import re
 from dataclasses import dataclass, replace
 from functools import cache, lru_cache
-from pathlib import Path
-
-import jinja2
-import jinja2.bccache
 
 from .blend import MODES, BlendPlan, plan_blend
-from .cache import active as cache_folder
+from .cache import load_text, store_text
 from .diagnostics import make
 from .interface import (
     LIGHT_TYPES,
@@ -57,7 +51,6 @@ from .passes import (
     image_json,
     target_sampler_states,
 )
-from .resources import data_dir
 from .targets import Target, load_target
 
 # --------------------------------------------------------------------------- the interface
@@ -365,65 +358,14 @@ class _Builder:
 # --------------------------------------------------------------------------- templates
 
 
-class _CompiledTemplates(jinja2.FileSystemBytecodeCache):
-    """The templates compiled to Python bytecode, as Python keeps a module's: in
-    `templates/__pycache__/` where fxc may write there (a checkout, a user install), else
-    in the persistent cache's folder (`DIR/jinja-v1/`), else nowhere.
-
-    Why: compiling fxc's templates from their source is 60-70 ms in every process that
-    generates a program, a third of what `fxc compile` of a small document costs when its
-    programs are cached. Beside the templates, the compiled ones are part of fxc's code,
-    as its modules' .pyc files are, and survive an emptied result cache. Jinja keys an
-    entry on the template's name and file, checks its source's hash and the Python version
-    on load, and writes through a temporary file and a rename, so concurrent runs and
-    edited templates are safe. Any error reading or writing is a miss: the cache is an
-    optimisation, never a cause of failure.
-    """
-
-    def load_bytecode(self, bucket: jinja2.bccache.Bucket) -> None:
-        try:
-            super().load_bytecode(bucket)
-        except (OSError, ValueError, EOFError, TypeError):
-            bucket.reset()
-
-    def dump_bytecode(self, bucket: jinja2.bccache.Bucket) -> None:
-        try:
-            os.makedirs(self.directory, exist_ok=True)
-            super().dump_bytecode(bucket)
-        except OSError:
-            pass
-
-
-def _environment() -> jinja2.Environment:
-    templates = data_dir("templates")
-    if os.access(templates, os.W_OK):
-        return _environment_for(templates / "__pycache__")
-    folder = cache_folder()
-    return _environment_for(None if folder is None else folder / "jinja-v1")
-
-
-@lru_cache(maxsize=4)
-def _environment_for(folder: Path | None) -> jinja2.Environment:
-    """The templates' environment; with a `folder`, its compiled templates are kept there
-    (`_CompiledTemplates`)."""
-    return jinja2.Environment(
-        loader=jinja2.FileSystemLoader(str(data_dir("templates"))),
-        undefined=jinja2.StrictUndefined,
-        trim_blocks=True,
-        lstrip_blocks=True,
-        keep_trailing_newline=True,
-        autoescape=False,
-        auto_reload=False,  # fxc's own files: they do not change during a run (2 stats a render)
-        bytecode_cache=None if folder is None else _CompiledTemplates(str(folder)),
-    )
-
-
 _TEXTS: dict[tuple, tuple[str, str]] = {}
 
 
 def _text(t: Target, fx: Features, vertex_blocks: tuple[BlockDecl, ...],
           fragment_blocks: tuple[BlockDecl, ...]) -> tuple[str, str]:
-    """(vertex, fragment) text of a variant, rendered once per process.
+    """(vertex, fragment) text of a variant, rendered once per process, and once per
+    machine where the persistent cache is on (`fxc.cache.load_text`; then a process whose
+    texts are all there never imports Jinja2, `fxc.templating`).
 
     A library of thousands of materials has a few dozen variants; rendering the Jinja
     templates per material was 40% of a large compile. The templates see only these
@@ -432,25 +374,22 @@ def _text(t: Target, fx: Features, vertex_blocks: tuple[BlockDecl, ...],
     key = (t.name, fx, vertex_blocks, fragment_blocks)
     hit = _TEXTS.get(key)
     if hit is None:
-        vertex = _render("common.vert.j2", t=t.stage("vertex"), fx=fx,
-                         blocks=vertex_blocks)
-        fragment = _render("common.frag.j2", t=t.stage("fragment"), fx=fx,
-                           blocks=fragment_blocks, max_lights=t.max_lights,
-                           light_types=LIGHT_TYPES)
-        hit = _TEXTS[key] = (vertex, fragment)
+        spec = repr(key)  # its fields' values only, in order: the same text each run
+        hit = load_text(spec)
+        if hit is None:
+            hit = _render_variant(t, fx, vertex_blocks, fragment_blocks)
+            store_text(spec, *hit)
+        _TEXTS[key] = hit
     return hit
 
 
-def _render(name: str, **context) -> str:
-    text = _environment().get_template(name).render(**context)
-    # One blank line at most, no trailing blanks: templates stay readable, output stays tidy.
-    # (In C-speed string operations where they do: the two regular expressions this took
-    # were a third of rendering a variant.)
-    if " \n" in text or "\t\n" in text:
-        text = re.sub(r"[ \t]+\n", "\n", text)
-    while "\n\n\n" in text:  # each pass shortens every run of 3 or more newlines
-        text = text.replace("\n\n\n", "\n\n")
-    return text.strip("\n") + "\n"
+def _render_variant(t: Target, fx: Features, vertex_blocks: tuple[BlockDecl, ...],
+                    fragment_blocks: tuple[BlockDecl, ...]) -> tuple[str, str]:
+    from .templating import render
+
+    return (render("common.vert.j2", t=t.stage("vertex"), fx=fx, blocks=vertex_blocks),
+            render("common.frag.j2", t=t.stage("fragment"), fx=fx, blocks=fragment_blocks,
+                   max_lights=t.max_lights, light_types=LIGHT_TYPES))
 
 
 # --------------------------------------------------------------------------- blocks

@@ -22,6 +22,7 @@ from build_tree import ALL, IMAGE_USERS, INCLUDE_USERS, make_tree, snapshot
 from fxc import build as fxbuild
 from fxc import depfile, digest, glslang
 from fxc.cli import main
+from fxc.code_id import _code_files as code_files
 from fxc.document import Loader
 from fxc.inputs import find_inputs
 from fxc.manifest import program_files
@@ -652,7 +653,7 @@ def test_code_id_hashes_code_and_data_files_in_path_order(tmp_path: Path) -> Non
     for rel in ("a/z.py", "a-b.txt", "a/__pycache__/z.cpython-311.pyc", "m.so", "t/x.j2"):
         (tmp_path / rel).parent.mkdir(parents=True, exist_ok=True)
         (tmp_path / rel).write_text(rel)
-    found = fxbuild._code_files(str(tmp_path))
+    found = code_files(str(tmp_path))
     assert [parts for parts, _path in found] == [("a", "z.py"), ("a-b.txt",), ("t", "x.j2")]
     assert found[0][1] == str(tmp_path / "a" / "z.py")
     assert sorted(Path(p) for _parts, p in found) == [Path(p) for _parts, p in found]

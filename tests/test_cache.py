@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import hashlib
 import json
 import os
 import subprocess
@@ -335,3 +336,90 @@ def test_a_command_stopped_does_not_trim(tmp_path: Path) -> None:
     with cache.using(cdir):
         pass
     assert not stale.exists()
+
+
+# --------------------------------------------------------------------------- generated texts
+
+
+def compile_example(out: Path, cache_dir: Path) -> tuple[subprocess.CompletedProcess, dict]:
+    """`fxc compile examples/spheres-1.4.1.dae` in a fresh process: (the run, with the
+    modules it imported in its stderr (-X importtime), the files it wrote)."""
+    run = subprocess.run([sys.executable, "-X", "importtime", "-m", "fxc", "compile",
+                          str(REPO / "examples" / "spheres-1.4.1.dae"), "-o", str(out),
+                          "--cache-dir", str(cache_dir)], capture_output=True, text=True,
+                         cwd=REPO)
+    assert run.returncode == 0, run.stderr[-2000:]
+    return run, {p.relative_to(out).as_posix(): p.read_bytes()
+                 for p in sorted(out.rglob("*")) if p.is_file()}
+
+
+def imported(run: subprocess.CompletedProcess, module: str) -> bool:
+    return any(line.rsplit("|", 1)[-1].strip() == module for line in run.stderr.splitlines()
+               if line.startswith("import time:"))
+
+
+def text_entries(directory: Path) -> list[Path]:
+    """The cache's generated-text entries (a payload with a vertex and a fragment)."""
+    out = []
+    for p in entries(directory):
+        try:
+            value = json.loads(p.read_bytes().split(b"\n", 2)[2])
+        except (IndexError, ValueError):
+            continue
+        if isinstance(value, dict) and "vertex" in value and "fragment" in value:
+            out.append(p)
+    return out
+
+
+def test_generated_texts_are_cached_so_a_warm_compile_renders_none(tmp_path: Path) -> None:
+    """A compile whose program texts the cache holds renders no template and never imports
+    Jinja2, the largest import of a small compile (20-30 ms of 0.2 s): what each `fxc
+    compile` under a build engine and each small incremental `fxc build` pays again. Its
+    outputs are the cold compile's, byte for byte; a damaged text entry is a miss, rendered
+    and written again."""
+    cold, first = compile_example(tmp_path / "cold", tmp_path / "c")
+    assert imported(cold, "jinja2")
+    stored = text_entries(tmp_path / "c")
+    assert stored  # a text per variant, with the stages' results
+    warm, again = compile_example(tmp_path / "warm", tmp_path / "c")
+    assert not imported(warm, "jinja2") and again == first
+    for entry in stored:  # damaged: flipped bytes in the payload
+        data = bytearray(entry.read_bytes())
+        data[-3] ^= 0x20
+        entry.write_bytes(bytes(data))
+    damaged, third = compile_example(tmp_path / "damaged", tmp_path / "c")
+    assert imported(damaged, "jinja2") and third == first
+    for entry in stored:  # written again, whole
+        _magic, digest, payload = entry.read_bytes().split(b"\n", 2)
+        assert digest.decode() == hashlib.sha256(payload).hexdigest()
+
+
+def test_a_generated_text_is_keyed_on_fxcs_code(cdir: Path, monkeypatch) -> None:
+    """The text cache's key holds fxc's code id (its code, templates and profiles): an
+    edited template in a checkout, or another fxc, renders again instead of being served
+    the old text."""
+    from fxc import code_id, generate, templating
+    from fxc.document import Loader
+    from fxc.pipeline import resolve_file
+
+    doc = resolve_file(Loader(REPO / "examples"), REPO / "examples" / "spheres-1.4.1.dae")
+    renders = []
+    real = templating.render
+
+    def counted(name, **context):
+        renders.append(name)
+        return real(name, **context)
+
+    monkeypatch.setattr(templating, "render", counted)
+
+    def generate_all() -> list:
+        generate._TEXTS.clear()  # as a new process
+        generate._VARIANTS.clear()
+        return [generate.generate(m, t) for m in doc.materials for t in ("glsl", "vulkan")]
+
+    first = generate_all()
+    assert renders
+    done = len(renders)
+    assert generate_all() == first and len(renders) == done  # from the cache
+    monkeypatch.setattr(code_id, "_code_id", ["another-fxc"])
+    assert generate_all() == first and len(renders) == 2 * done  # rendered again

@@ -293,7 +293,8 @@ class _Pool:
         # the build started runs. Not the hand-written path (fxc.programmable, 6 ms): the
         # workers fork when this is done, and most documents have no profile_GLSL; a
         # worker given one imports it then
-        from .. import compile, pipeline  # noqa: F401
+        from .. import compile, pipeline, templating  # noqa: F401  (Jinja2: the texts a
+        # cache does not hold are rendered in the workers, each would import it)
         try:  # and what _die_with_parent calls prctl with
             import ctypes  # noqa: F401
         except ImportError:
