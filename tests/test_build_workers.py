@@ -116,13 +116,14 @@ def test_a_worker_that_dies_costs_its_document_only(tree: Path, capsys, monkeypa
     record = fxbuild._record
     state = tree / "out" / "assets" / "copy3.dae" / fxbuild.STATE
     old = state.read_bytes() if earlier else None
+    me = os.getpid()
 
-    def dying(p, out, *args):
-        if p.stale.path.name == "copy3.dae":
+    def dying(p, out, *args):  # in a worker (forked: it has the patch), never this process
+        if p.stale.path.name == "copy3.dae" and os.getpid() != me:
             os.kill(os.getpid(), signal.SIGKILL)
         return record(p, out, *args)
 
-    monkeypatch.setattr(workers, "_record", dying)
+    monkeypatch.setattr(fxbuild, "_record", dying)
     capsys.readouterr()
     rc = main(["build", "assets", "-o", "out", "--no-cache", "-j", "2"])
     err = capsys.readouterr().err
@@ -135,7 +136,7 @@ def test_a_worker_that_dies_costs_its_document_only(tree: Path, capsys, monkeypa
     assert err.count("FXC090") == 1 and "stopped by signal 9" in err and "copy3.dae" in err
     assert "Traceback" not in err
     assert (state.read_bytes() if state.exists() else None) == old  # none written now
-    monkeypatch.setattr(workers, "_record", record)  # fixed: the next build retries it
+    monkeypatch.setattr(fxbuild, "_record", record)  # fixed: the next build retries it
     capsys.readouterr()
     assert main(["build", "assets", "-o", "out", "--no-cache", "-j", "2"]) == 0
     assert "1 rebuilt" in capsys.readouterr().err.strip().splitlines()[-1]
@@ -176,9 +177,10 @@ def test_a_bug_in_a_worker_is_fxc090_for_its_document(tree: Path, capsys, monkey
 
 _KILLS_ITS_PARENT = """
 import os, signal, sys, time
+import fxc.build
 from fxc.build import shares, workers
 workers.MIN_DOCUMENTS, shares.MAX_CHUNK = 1, 2
-record, work = workers._record, workers._work
+record, work = fxc.build._record, workers._work
 
 def started(*args):  # every worker, so the test can clean up what outlives the build
     with open("workers.txt", "a") as f:
@@ -193,7 +195,7 @@ def dying(p, out, *args):  # the build's parent SIGKILLed, as a build engine's t
             time.sleep(0.001)
     return record(p, out, *args)
 
-workers._work, workers._record = started, dying
+workers._work, fxc.build._record = started, dying
 from fxc.cli import main
 sys.exit(main(sys.argv[1:]))
 """
@@ -234,16 +236,17 @@ import os, signal, sys
 # Ctrl-C as a terminal delivers it: a shell starts a background job (`make test &` in a
 # script) with SIGINT ignored, which Python keeps, and then the build rightly ignores it
 signal.signal(signal.SIGINT, signal.default_int_handler)
+import fxc.build
 from fxc.build import shares, workers
 workers.MIN_DOCUMENTS, shares.MAX_CHUNK = 1, 2
-record = workers._record
+record = fxc.build._record
 
 def interrupting(p, out, *args):  # Ctrl-C while a worker builds copy3.dae
     if p.stale.path.name == "copy3.dae":
         os.kill(os.getppid(), signal.SIGINT)
     return record(p, out, *args)
 
-workers._record = interrupting
+fxc.build._record = interrupting
 from fxc.cli import main
 sys.exit(main(sys.argv[1:]))
 """
@@ -314,7 +317,7 @@ def test_a_worker_that_died_after_asking_ahead(tmp_path: Path, monkeypatch,
              for k in range(4)]
     pool = object.__new__(workers._Pool)
     pool.todo = shares.Shares(given[2:], 1)
-    pool.job = workers._Job(tmp_path, tmp_path / "out", ["glsl"], {}, None, 0)
+    pool.job = fxbuild.Job(tmp_path, tmp_path / "out", ["glsl"], {}, None, 0)
     results: dict[int, object] = {}
     pool.finished = lambda k, res: results.__setitem__(k, res)
     pool.stopped = lambda: False

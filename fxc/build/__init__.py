@@ -316,6 +316,20 @@ class Stale(NamedTuple):
     real: str  # its path with links resolved, found once (`RealPaths`), as text
 
 
+@dataclass(frozen=True)
+class Job:
+    """What a build's documents are built with, one build's and fixed: in its own process
+    (`_build_here`) and in every worker, which inherits it through the fork (not pickled:
+    `fxc.build.workers`)."""
+
+    root: Path  # the asset root, links resolved
+    outdir: Path
+    targets: list[str]
+    config: dict  # the states' configuration (`_config`)
+    real_paths: RealPaths  # the scan's, its folders already resolved
+    since_ns: int  # time.time_ns() when the build started: a state since is this build's
+
+
 @dataclass
 class _Pending:
     """A stale document between being read and its output being done."""
@@ -407,6 +421,28 @@ def _record(p: _Pending, out: DocumentOutput, config: dict, outdir_run: str
     return result, notes
 
 
+def compile_run(items: Iterable[Stale | None], job: Job,
+                on_done: Callable[[int, DocumentResult, list[Diagnostic]], None]
+                ) -> list[Diagnostic]:
+    """One `compile_each` over stale documents (GROUP_END passed on where `items` says
+    it), each document's tree, depfile and state written as it is done and handed to
+    `on_done` (its input place, result, notes about the run); the run's own notes are
+    returned. What the build's process and each worker run alike."""
+    from ..compile import compile_each
+
+    pending: dict[int, _Pending] = {}
+    outdir_run = depfile.as_run(job.outdir)
+
+    def done(out: DocumentOutput) -> None:
+        p = pending.pop(out.index)
+        res, notes = _record(p, out, job.config, outdir_run)
+        on_done(p.stale.k, res, notes)
+
+    return compile_each(_read_stale(items, job.root, pending, job.real_paths),
+                        lambda n, _source: job.outdir / pending[n].stale.rel, job.targets,
+                        done)
+
+
 def _from_state(state: dict, rel: str) -> DocumentResult:
     return DocumentResult(state["source"], f"{rel}/manifest.json", False, state["materials"],
                           tuple(state["programs"]), tuple(_diag(d) for d in state["diagnostics"]))
@@ -496,12 +532,13 @@ def _build_locked(inputs: Sequence[Path], outdir: Path, root: Path, targets: Seq
     in_workers: tuple[int, int] = (0, 0)  # stages compiled, read from the cache: workers'
     exiting: list = []  # worker processes done and still exiting, joined after the index
     if stale:
-        here = _Here(root, outdir, list(targets), config, finished, notes, real_paths,
-                     refusal.stopped)
-        in_workers, exiting = _build_stale(stale, here, jobs, since_ns)
-        for s in stale if refusal.stopped() else ():  # those not started (or lost) after
-            if s.k not in results:
-                finished(s.k, refusal.not_built(s.rel, f"{s.rel}/manifest.json"))
+        job = Job(root, outdir, list(targets), config, real_paths, since_ns)
+        here = _Here(job, finished, notes, refusal.stopped)
+        in_workers, exiting = _build_stale(stale, here, jobs)
+        if refusal.stopped():  # those not started (or lost) after it: not built
+            for s in stale:
+                if s.k not in results:
+                    finished(s.k, refusal.not_built(s.rel, f"{s.rel}/manifest.json"))
     results_list = [results[k] for k in sorted(results)]
     if had_outdir:
         _forget_deleted(outdir, folders, known)
@@ -521,7 +558,7 @@ def _build_locked(inputs: Sequence[Path], outdir: Path, root: Path, targets: Seq
                        + tuple(d for d in [refusal.note()] if d is not None) + index)
 
 
-def _build_stale(stale: list[Stale], here: _Here, jobs: int | None, since_ns: int
+def _build_stale(stale: list[Stale], here: _Here, jobs: int | None
                  ) -> tuple[tuple[int, int], list]:
     """Build the `stale` documents, in worker processes where there are enough of them
     (`fxc.build.workers`), else here: (the stages the workers compiled and read from the
@@ -532,8 +569,7 @@ def _build_stale(stale: list[Stale], here: _Here, jobs: int | None, since_ns: in
     if n < 2:
         _build_here(stale, here)
         return (0, 0), []
-    totals = build_in_workers(stale, n, here.root, here.outdir, here.targets, here.config,
-                              here.finished, here.real_paths, since_ns, here.stopped)
+    totals = build_in_workers(stale, n, here.job, here.finished, here.stopped)
     here.notes.update(dict.fromkeys(totals.ordered_notes()))
     if totals.left and not here.stopped():  # no worker could be kept running: the rest
         # here, as -j 1
@@ -586,15 +622,11 @@ def lost(s: Stale, how: str) -> DocumentResult:
 
 @dataclass(frozen=True)
 class _Here:
-    """What a build's documents are built with in its own process (`_build_here`)."""
+    """A build's documents in its own process (`_build_here`): what with, and where to."""
 
-    root: Path
-    outdir: Path
-    targets: list[str]
-    config: dict
+    job: Job
     finished: Finished
     notes: dict[Diagnostic, None]  # about the run: this process's are added here
-    real_paths: RealPaths
     stopped: Callable[[], bool]  # True: start no other document (`fxc.build.refusal`)
 
 
@@ -625,25 +657,16 @@ def _build_here(stale: list[Stale], here: _Here) -> None:
 
 
 def _compile_here(stale: list[Stale], here: _Here, finished: Finished) -> None:
-    """`_build_here`'s one run: the documents `stale` through one `compile_each`, until
+    """`_build_here`'s one run: the documents `stale` through one `compile_run`, until
     `here.stopped()` says to start no other (checked as each is read: a group read is
     built)."""
-    from ..compile import compile_each
 
-    pending: dict[int, _Pending] = {}
-    outdir_run = depfile.as_run(here.outdir)
-
-    def done(out: DocumentOutput) -> None:
-        p = pending.pop(out.index)
-        res, more = _record(p, out, here.config, outdir_run)
-        here.notes.update(dict.fromkeys(more))
-        finished(p.stale.k, res)
+    def done(k: int, res: DocumentResult, notes: list[Diagnostic]) -> None:
+        here.notes.update(dict.fromkeys(notes))
+        finished(k, res)
 
     todo = (s for s in stale if not here.stopped())
-    run_notes = compile_each(_read_stale(todo, here.root, pending, here.real_paths),
-                             lambda n, _source: here.outdir / pending[n].stale.rel,
-                             here.targets, done)
-    here.notes.update(dict.fromkeys(run_notes))
+    here.notes.update(dict.fromkeys(compile_run(todo, here.job, done)))
 
 
 def _check_writable(outdir: Path) -> None:

@@ -32,23 +32,20 @@ import sys
 import time
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field, replace
-from pathlib import Path
 
-from .. import cache, depfile, glslang, glslang_warm
+from .. import cache, glslang, glslang_warm
 from ..compile import GROUP_END
 from ..model import Diagnostic
 from . import (
     STATE,
     DocumentResult,
     Finished,
-    RealPaths,
+    Job,
     Stale,
     _from_state,
-    _Pending,
-    _read_stale,
     _read_state,
-    _record,
     _stage_runs,
+    compile_run,
     lost,
     without_cycle_collector,
 )
@@ -169,18 +166,6 @@ class _Reports:
         return ("next", batch)
 
 
-@dataclass(frozen=True)
-class _Job:
-    """What every worker of one build is given, inherited through the fork (not pickled)."""
-
-    root: Path  # the asset root, links resolved
-    outdir: Path
-    targets: list[str]
-    config: dict  # the states' configuration (`fxc.build._config`)
-    real_paths: RealPaths  # the scan's, its folders already resolved
-    since_ns: int  # time.time_ns() when the build started: a state since is this build's
-
-
 def _die_with_parent(parent: int) -> None:
     """A worker must not outlive its build. A parent killed with SIGKILL (a build engine's
     or CI's timeout, the OOM killer) cannot stop its workers: they went on writing into
@@ -207,7 +192,7 @@ def _die_with_parent(parent: int) -> None:
         os._exit(1)
 
 
-def _work(conn, job: _Job, parent: int, inherited: list) -> None:
+def _work(conn, job: Job, parent: int, inherited: list) -> None:
     """A worker: one `compile_each` for its whole life (each distinct program generated,
     compiled and written once per worker, whatever the chunks), its documents asked from
     the parent a chunk at a time, one ahead (`_Feed`; "next", None: no more), the ones it
@@ -227,31 +212,18 @@ def _work(conn, job: _Job, parent: int, inherited: list) -> None:
         os._exit(1)  # the parent is gone: no one to tell, and nothing for stderr
 
 
-def _serve(conn, job: _Job) -> None:
+def _serve(conn, job: Job) -> None:
     """`_work`'s loop, for as long as the parent has documents."""
-    from .. import compile as fxcompile
-
     reports = _Reports(conn)
     feed = _Feed(conn, reports)
-    outdir_run = depfile.as_run(job.outdir)
     while True:  # again after a bug, with the documents still to come
         runs, hits = _stage_runs(), cache.STATS["stage_hits"]
-        pending: dict[int, _Pending] = {}
-
-        def done(out, pending=pending) -> None:
-            p = pending.pop(out.index)
-            res, notes = _record(p, out, job.config, outdir_run)
-            reports.add(p.stale.k, res, notes)
-
         # a group per share (the feed's GROUP_END): a crash or a bug in a group cannot be
         # told from its neighbours', so the parent builds the share's unfinished documents
         # again one share each (`_Pool._blame`); and a group does not sit on documents
         # another worker could take
         try:
-            notes = fxcompile.compile_each(
-                _read_stale(feed.documents(), job.root, pending, job.real_paths),
-                lambda n, _s, pending=pending: job.outdir / pending[n].stale.rel,
-                job.targets, done)
+            notes = compile_run(feed.documents(), job, reports.add)
         except Exception as exc:  # noqa: BLE001 - a bug: the parent reports it per document
             reports.flush()  # then the first the parent has not been told of is this one
             feed.drop()  # the parent gives what this run did not start to whoever asks
@@ -284,7 +256,7 @@ class _Worker:
 class _Pool:
     """The parent's side: start workers, feed them documents, take their results."""
 
-    def __init__(self, stale: list[Stale], n: int, job: _Job, finished: Finished,
+    def __init__(self, stale: list[Stale], n: int, job: Job, finished: Finished,
                  stopped: Callable[[], bool]) -> None:
         self.ctx = multiprocessing.get_context("fork")
         self.stopped = stopped
@@ -448,17 +420,13 @@ class _Pool:
             self.finished(s.k, lost(s, f"the worker process building this document {how}"))
 
 
-def build_in_workers(stale: list[Stale], n: int, root: Path, outdir: Path,
-                     targets: list[str], config: dict, finished: Finished,
-                     real_paths: RealPaths, since_ns: int,
+def build_in_workers(stale: list[Stale], n: int, job: Job, finished: Finished,
                      stopped: Callable[[], bool] = lambda: False) -> Totals:
     """Build the `stale` documents in `n` worker processes; `finished` is called in the
     parent as each is done (in the order they finish: the caller orders by input place).
     A glslang warm-up running (`glslang.warm_up`) is waited for before the workers start,
-    which inherit its tables, as they do the folders `real_paths` resolved (the scan's).
-    `since_ns`: time.time_ns() when the build started (a state written since is this
-    build's). `stopped()` True: no worker is given another share (`fxc.build.refusal`),
+    which inherit its tables, as they do `job` (the folders its `real_paths` resolved, the
+    scan's, among it). `stopped()` True: no worker is given another share (`fxc.build.refusal`),
     and what no worker was given is left (`Totals.left`). The caller joins
     `Totals.exiting`."""
-    job = _Job(root, outdir, targets, config, real_paths, since_ns)
     return _Pool(stale, n, job, finished, stopped).run()
