@@ -433,29 +433,21 @@ def store_validation(module_sha256: str, env: str, ok: bool, msgs) -> None:
 # --------------------------------------------------------------------------- generated texts
 
 
-def _text_key(spec: str) -> str:
-    """A generated variant's entry name: its inputs (`spec`, the templates' context as
-    `fxc.generate._text` spells it) and fxc's code id, which covers the templates, the
-    profiles and the generator (an edited template in a checkout is not served the text of
-    the one before)."""
-    from .code_id import code_id
-
-    last = _LAST_TEXT_KEY[0]  # a miss asks again to store what it rendered
-    if last is not None and last[0] == spec:
-        return last[1]
-    name = key("text", code=code_id(), spec=spec)
-    _LAST_TEXT_KEY[0] = (spec, name)
-    return name
-
-
-_LAST_TEXT_KEY: list[tuple[str, str] | None] = [None]
-
-
-def load_text(spec: str) -> tuple[str, str] | None:
-    """A stored (vertex, fragment) text of a profile_COMMON variant, or None."""
+def text_key(spec: str) -> str | None:
+    """A generated variant's entry name, None with no cache: its inputs (`spec`, the
+    templates' context as `fxc.generate._text` spells it) and fxc's code id, which covers
+    the templates, the profiles and the generator (an edited template in a checkout is not
+    served the text of the one before). Found once for the lookup and the store."""
     if _directory[0] is None:
         return None
-    value = read_entry(_text_key(spec))
+    from .code_id import code_id
+
+    return key("text", code=code_id(), spec=spec)
+
+
+def load_text(name: str | None) -> tuple[str, str] | None:
+    """The (vertex, fragment) text stored under `name` (`text_key`'s), or None."""
+    value = None if name is None else read_entry(name)
     if value is None:
         return None
     vertex, fragment = value.get("vertex"), value.get("fragment")
@@ -465,7 +457,6 @@ def load_text(spec: str) -> tuple[str, str] | None:
     return vertex, fragment
 
 
-def store_text(spec: str, vertex: str, fragment: str) -> None:
-    if _directory[0] is None:
-        return
-    write_entry(_text_key(spec), {"vertex": vertex, "fragment": fragment})
+def store_text(name: str | None, vertex: str, fragment: str) -> None:
+    if name is not None:
+        write_entry(name, {"vertex": vertex, "fragment": fragment})

@@ -16,7 +16,7 @@ from dataclasses import dataclass, replace
 from functools import cache, lru_cache
 
 from .blend import MODES, BlendPlan, plan_blend
-from .cache import load_text, store_text
+from .cache import load_text, store_text, text_key
 from .diagnostics import make
 from .interface import (
     LIGHT_TYPES,
@@ -374,11 +374,11 @@ def _text(t: Target, fx: Features, vertex_blocks: tuple[BlockDecl, ...],
     key = (t.name, fx, vertex_blocks, fragment_blocks)
     hit = _TEXTS.get(key)
     if hit is None:
-        spec = repr(key)  # its fields' values only, in order: the same text each run
-        hit = load_text(spec)
+        name = text_key(repr(key))  # its fields' values, in order: the same each run
+        hit = load_text(name)
         if hit is None:
             hit = _render_variant(t, fx, vertex_blocks, fragment_blocks)
-            store_text(spec, *hit)
+            store_text(name, *hit)
         _TEXTS[key] = hit
     return hit
 
