@@ -95,13 +95,15 @@ def _chunk(loader: Loader, paths: list[Path], columns: dict[Diagnostic, int],
     spans: list[list[list[tuple]]] = []
     for path in paths:
         doc = resolve_file(loader, path)
-        tree = _tree(loader, path)  # the one just parsed: kept by the loader, not read again
-        if opts.schema and tree is not None:
+        # the tree just parsed, kept by the loader (not read again), where it is needed
+        tree = _tree(loader, path) if opts.schema else None
+        if tree is not None:
             extra = tuple(xsd.validate(tree.root, tree.version, doc.source, columns))
             doc = ResolvedDocument(doc.source, doc.collada_version, doc.materials,
                                    doc.effects, doc.images, doc.diagnostics + extra)
         placed = any(d.file == doc.source and d.line for d in doc.diagnostics)
-        spans.append(_material_spans(doc, tree) if placed and doc.materials else [])
+        spans.append(_material_spans(doc, tree if opts.schema else _tree(loader, path))
+                     if placed and doc.materials else [])
         resolved.append(doc)
     owners: dict[tuple[int, int, str | None], list[Diagnostic]] = {}
     items = [(d.source, d.collada_version, list(d.materials), list(d.diagnostics))
