@@ -321,6 +321,15 @@ HELP: dict[str, str] = {
         "Check the process and memory limits of the environment (ulimit -u, a container's "
         "pids limit), or build with -j 1 to silence this."
     ),
+    "FXC092": (
+        "fxc build puts each document's tree at its path below the asset root "
+        "(OUTDIR/<path>/), and this build's root is not the one the trees in OUTDIR were "
+        "built with, so every tree moved: each was built again at its new place and "
+        "removed from the old one, and OUTDIR holds one layout. The default root is the "
+        "current folder, or the inputs' folder when they lie outside it, so running the "
+        "same command from another folder changes it. Give every build of one OUTDIR the "
+        "same --root (a build engine runs from one folder, so its builds do already)."
+    ),
     # ------------------------------------------------------------------ FXC1xx generation
     "FXC100": (
         "glslangValidator rejected a shader that fxc generated from profile_COMMON, which "
@@ -728,6 +737,7 @@ SEVERITY: dict[str, tuple[str, ...]] = {
     "FXC052": ("error",),
     "FXC090": ("error",),
     "FXC091": ("warning",),
+    "FXC092": ("warning",),
     "FXC100": ("error",),
     "FXC101": ("warning",),
     "FXC102": ("error",),

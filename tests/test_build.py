@@ -1023,6 +1023,62 @@ def test_a_deleted_document_loses_its_tree(tree: Path) -> None:
     assert (tree / "out" / "assets" / "wood1.dae" / "manifest.json").is_file()
 
 
+def test_a_deleted_documents_tree_leaves_no_empty_folders(tree: Path) -> None:
+    """A document deep in the assets takes its tree's folders with it, up to the first
+    that still holds something (the folders of the path below the root were left, empty)."""
+    deep = tree / "assets" / "props" / "crates"
+    deep.mkdir(parents=True)
+    shutil.copy(tree / "assets" / "plain.dae", deep / "crate.dae")
+    run_build()
+    assert (tree / "out" / "assets" / "props" / "crates" / "crate.dae" / "manifest.json").is_file()
+    shutil.rmtree(tree / "assets" / "props")
+    run_build()
+    assert not (tree / "out" / "assets" / "props").exists()
+    assert (tree / "out" / "assets" / "plain.dae" / "manifest.json").is_file()
+
+
+def test_a_moved_asset_root_moves_the_trees_and_says_so(tree: Path, capsys) -> None:
+    """The same build from another folder has another default asset root, so every tree's
+    path moved (OUTDIR/assets/wood1.dae/ becomes OUTDIR/wood1.dae/): the trees at the old
+    paths were left beside the new ones, stale and in no index, for ever. They are removed,
+    and one warning says why everything was built again."""
+    assert run_build() == 0
+    old = snapshot(tree / "out" / "assets" / "wood1.dae")
+    capsys.readouterr()
+    assert run_build("--root", "assets") == 0
+    err = capsys.readouterr().err
+    moved = [line for line in err.splitlines() if "FXC092" in line]
+    assert len(moved) == 1, err
+    assert moved[0].startswith("out: warning FXC092: 5 document tree(s) moved")
+    assert f"root is {tree / 'assets'}, the build that made them had {tree} " in moved[0]
+    assert "(5 rebuilt, 0 up to date)" in err
+    assert not (tree / "out" / "assets").exists()  # no tree there, nor an empty folder
+    assert _recorded(tree) == set(ALL)
+    index = json.loads((tree / "out" / "index.json").read_bytes())
+    assert sorted(d["source"] for d in index["documents"]) == sorted(ALL)
+    new = snapshot(tree / "out" / "wood1.dae")  # the same shaders (the manifest names
+    # the document by its path below the root)
+    assert {k: v[0] for k, v in new.items() if k.startswith("shaders/")} \
+        == {k: v[0] for k, v in old.items() if k.startswith("shaders/")} != {}
+    assert run_build("--root", "assets") == 0  # one layout now: nothing to move, or build
+    err = capsys.readouterr().err
+    assert "FXC092" not in err and "(0 rebuilt, 5 up to date)" in err
+
+
+def test_a_partial_build_under_another_root_moves_only_its_own_trees(tree: Path,
+                                                                      capsys) -> None:
+    """A tree moves only for a document the build took: a partial build under the new root
+    keeps the other documents' trees where they are, as any partial build does."""
+    assert run_build() == 0
+    assert main(["build", "assets/plain.dae", "--root", "assets", "-o", "out",
+                 "--no-cache"]) == 0
+    assert "FXC092: 1 document tree(s) moved" in capsys.readouterr().err
+    assert (tree / "out" / "plain.dae" / "manifest.json").is_file()
+    assert not (tree / "out" / "assets" / "plain.dae").exists()
+    for name in ALL[:-1]:
+        assert (tree / "out" / "assets" / name / "manifest.json").is_file()
+
+
 def _recorded(tree: Path) -> set[str]:
     from fxc.build import trees
 

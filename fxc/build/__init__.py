@@ -540,8 +540,7 @@ def _build_locked(inputs: Sequence[Path], outdir: Path, root: Path, targets: Seq
                 if s.k not in results:
                     finished(s.k, refusal.not_built(s.rel, f"{s.rel}/manifest.json"))
     results_list = [results[k] for k in sorted(results)]
-    if had_outdir:
-        _forget_deleted(outdir, folders, known)
+    moved = _forget_deleted(outdir, folders, known, root) if had_outdir else None
     remove_stale(outdir)  # a killed build's index temporary (document folders: compile's)
     index: tuple[Diagnostic, ...] = ()
     try:
@@ -555,7 +554,7 @@ def _build_locked(inputs: Sequence[Path], outdir: Path, root: Path, targets: Seq
                        cache.STATS["stage_hits"] - hits0 + in_workers[1],
                        time.perf_counter() - start,
                        tuple(d for d in notes if d.file is None)
-                       + tuple(d for d in [refusal.note()] if d is not None) + index)
+                       + tuple(d for d in [refusal.note(), moved] if d is not None) + index)
 
 
 def _build_stale(stale: list[Stale], here: _Here, jobs: int | None
@@ -582,16 +581,17 @@ def _build_stale(stale: list[Stale], here: _Here, jobs: int | None
 
 def _scan(inputs: Sequence[Path], outdir: Path, root: Path, config: dict,
           finished: Finished, real_paths: RealPaths, states: bool = True
-          ) -> tuple[list[Stale], bool, set[str]]:
+          ) -> tuple[list[Stale], bool, dict[str, str]]:
     """Each input up to date (`finished` with its stored result) or stale: (the stale
-    ones, whether one of them was never built, every input's output folder). `states`
+    ones, whether one of them was never built, every input's output folder with its
+    document's real path). `states`
     False: OUTDIR is new, there is no state to read. Paths are text here: Python 3.11's
     pathlib parses a deep path into parts each time one is made, several per document.
     An input that is an earlier one's document (a link to it: trees go by the document's
     real path) is that document: built, counted and listed once."""
     stale: list[Stale] = []
     new = False  # a document built for the first time: its stages are likely not cached
-    folders: set[str] = set()
+    folders: dict[str, str] = {}
     reals: set[str] = set()
     out, inside = str(outdir), str(root).rstrip("/") + "/"
     for k, path in enumerate(inputs):
@@ -601,7 +601,7 @@ def _scan(inputs: Sequence[Path], outdir: Path, root: Path, config: dict,
         reals.add(real)
         rel = _rel(real, path, inside)
         folder = f"{out}/{rel}"
-        folders.add(folder)
+        folders[folder] = real
         state = _read_state(f"{folder}/{STATE}") if states else None
         if _fresh(state, config, real, folder):
             finished(k, _from_state(state, rel))
@@ -683,7 +683,7 @@ def _check_writable(outdir: Path) -> None:
                       "was built", str(outdir)) from None
 
 
-def _record_trees(outdir: Path, folders: set[str], had_outdir: bool) -> set[str]:
+def _record_trees(outdir: Path, folders: Iterable[str], had_outdir: bool) -> set[str]:
     """The trees earlier builds made in OUTDIR (relative to it: `fxc.build.trees`), with
     this build's `folders` (full paths) recorded before it builds any of them."""
     recorded = trees.read(outdir) if had_outdir else None
@@ -705,14 +705,21 @@ def _relative(outdir: Path, folders: Iterable[str]) -> set[str]:
     return {folder[n:] for folder in folders}
 
 
-def _forget_deleted(outdir: Path, kept: set[str], known: set[str]) -> None:
+def _forget_deleted(outdir: Path, kept: dict[str, str], known: set[str], root: Path
+                    ) -> Diagnostic | None:
     """Remove the output tree of every document an earlier build made (`known`, relative
     to OUTDIR) whose source file is gone (not merely left out of this build's inputs,
-    `kept`: a partial build keeps the rest), or is a folder that can be listed now (one a
-    folder input's walk could not list, once its documents are what a build takes).
-    Only files fxc wrote are removed, and folders only when that leaves them empty; the
-    record of trees loses those, and any folder that no longer holds a tree."""
+    `kept`, this build's folders with their documents' real paths: a partial build keeps
+    the rest), or is a folder that can be listed now (one a folder input's walk could not
+    list, once its documents are what a build takes), or is one of this build's documents,
+    whose tree is now elsewhere: the asset root (`root`) moved, so every path below it
+    did (another working folder, whose default root is another, or another --root). Only
+    files fxc wrote are removed, and folders only when that leaves them empty; the
+    record of trees loses those, and any folder that no longer holds a tree. Returns the
+    warning that says trees moved, or None."""
     gone = set()
+    moved: dict[str, int] = {}  # the asset roots trees were moved away from: how many
+    built = set(kept.values())
     real = RealPaths()  # each folder of the trees resolved once: a partial build's are many
     inside = real.real(outdir) + os.sep
     for rel in sorted(known - _relative(outdir, kept)):
@@ -726,30 +733,55 @@ def _forget_deleted(outdir: Path, kept: set[str], known: set[str]) -> None:
             if not os.path.lexists(folder / STATE):
                 gone.add(rel)  # no tree there now (removed by hand, or never finished)
             continue
-        if os.path.lexists(source) and (not os.path.isdir(source)
-                                        or unlistable(source) is not None):
+        if source in built:  # this build wrote its tree elsewhere: this one is stale
+            was = str(state["config"].get("root"))
+            moved[was] = moved.get(was, 0) + 1
+        elif os.path.lexists(source) and (not os.path.isdir(source)
+                                          or unlistable(source) is not None):
             continue  # there, or a folder still unlistable (a partial build keeps it)
         gone.add(rel)
-        _remove_tree(folder, state)
+        _remove_tree(folder, state, outdir)
     if gone:
         try:
             trees.write(outdir, known - gone)
         except OSError:
             pass
+    return _moved_note(outdir, root, moved) if moved else None
 
 
-def _remove_tree(folder: Path, state: dict) -> None:
-    """The files a build wrote in `folder` (`state`'s), and the folders they leave empty."""
+def _moved_note(outdir: Path, root: Path, moved: dict[str, int]) -> Diagnostic:
+    """FXC092: trees moved because the asset root did (`moved`: the earlier roots, with
+    how many trees each had that this build wrote elsewhere). A warning, not a note: what
+    reads OUTDIR by path (a packaging step, an engine's asset table) finds nothing where
+    it looked, and a root that changes with the working folder is a build run two ways."""
+    was = ", ".join(sorted(moved))
+    return make("warning", "FXC092", f"{sum(moved.values())} document tree(s) moved: this "
+                f"build's asset root is {printable_path(str(root))}, the build that made them "
+                f"had {printable_path(was)} (the default root is the current folder, or the "
+                "inputs' folder when they lie outside it); each was built again at its new "
+                "place and removed from the old one. Give every build of one OUTDIR the same "
+                "--root to keep one layout", file=str(outdir))
+
+
+def _remove_tree(folder: Path, state: dict, outdir: Path) -> None:
+    """The files a build wrote in `folder` (`state`'s), and the folders they leave empty,
+    up to OUTDIR (`outdir`): a deleted document's tree leaves no folder of its path behind,
+    nor do the trees the asset root moved (`_forget_deleted`), which are all of them."""
     for name in ["manifest.json", "manifest.json.d", *_own_outputs(state), STATE]:
         try:
             (folder / name).unlink()
         except OSError:
             pass
-    for d in (folder / "shaders", folder):
+    try:
+        (folder / "shaders").rmdir()
+    except OSError:
+        pass
+    while folder != outdir and outdir in folder.parents and ".." not in folder.parts:
         try:
-            d.rmdir()
-        except OSError:
-            pass
+            folder.rmdir()
+        except OSError:  # not empty (another tree, files not fxc's): it stays, and above it
+            return
+        folder = folder.parent
 
 
 def _own_outputs(state: dict) -> list[str]:
