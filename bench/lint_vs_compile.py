@@ -7,8 +7,11 @@ process (glslang's cache is per process, so no side warms another), the sides al
 within each repetition so that a noisy neighbour hurts them alike, and the median of the
 repetitions is reported.
 
-Both are measured twice: with no persistent cache (`--no-cache`: what checking costs) and
-with one warm cache shared by every side (what a CI re-run costs). Run:
+`fxc lint` is measured with `-j 1` too: its default, one worker process per CPU
+(`fxc.lint.workers`), is no longer compile's one process, so `-j 1` is the like-for-like
+side and the default is what a CI job gets. Both are measured twice: with no persistent
+cache (`--no-cache`: what checking costs) and with one warm cache shared by every side
+(what a CI re-run costs). Run:
 `.venv/bin/python bench/lint_vs_compile.py [--repeat N]`; it prints wall and CPU seconds
 per side and the ratios lint/compile and lint --schema/compile.
 """
@@ -58,18 +61,20 @@ def timed(args: list[str], cwd: Path, product: Path) -> tuple[float, float]:
 def measure(root: Path, docs: list[str], repeat: int, cache: list[str]
             ) -> dict[str, list[tuple[float, float]]]:
     """Each side `repeat` times, the order rotated, with the cache options `cache`."""
-    sides: dict[str, list[tuple[float, float]]] = {"compile": [], "lint": [],
-                                                   "lint --schema": []}
+    sides: dict[str, list[tuple[float, float]]] = {"compile": [], "lint -j 1": [],
+                                                   "lint": [], "lint --schema": []}
     for rep in range(repeat):
         with tempfile.TemporaryDirectory() as tmp:
             report = Path(tmp) / "lint.json"
             lint = ["lint", *cache, "--format", "json", "--output", str(report)]
             commands = {
                 "compile": (["compile", *cache, *docs, "-o", tmp], Path(tmp) / "manifest.json"),
+                "lint -j 1": ([*lint, "-j", "1", *docs], report),
                 "lint": ([*lint, *docs], report),
                 "lint --schema": ([*lint, "--schema", *docs], report)}
             names = list(commands)
-            for name in names[rep % 3:] + names[:rep % 3]:  # rotate: no side always first
+            k = rep % len(names)
+            for name in names[k:] + names[:k]:  # rotate: no side always first
                 args_, product = commands[name]
                 sides[name].append(timed(args_, root, product))
     return sides
@@ -81,8 +86,8 @@ def show(title: str, sides: dict[str, list[tuple[float, float]]]) -> None:
     print(title)
     for k in sides:
         runs = ", ".join(f"{w:.2f}" for w, _ in sides[k])
-        print(f"  fxc {k:<14}: {wall[k]:6.2f} s wall, {cpu[k]:6.2f} s CPU   (wall: {runs})")
-    for k in ("lint", "lint --schema"):
+        print(f"  fxc {k:<15}: {wall[k]:6.2f} s wall, {cpu[k]:6.2f} s CPU   (wall: {runs})")
+    for k in ("lint -j 1", "lint", "lint --schema"):
         print(f"  ratio {k + ' / compile':<24}: {wall[k] / wall['compile']:5.2f} wall, "
               f"{cpu[k] / cpu['compile']:5.2f} CPU")
 

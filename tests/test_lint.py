@@ -616,7 +616,7 @@ def test_a_large_lint_holds_a_chunk_of_documents_not_all(tmp_path: Path, monkeyp
         def resolved(*args, alive=alive, most=most, chunk_of=chunk_of):
             most["earlier"] = max(most["earlier"], sum(r() is not None for r in alive))
             out = chunk_of(*args)
-            alive.extend(weakref.ref(doc) for doc in out[0])
+            alive.extend(weakref.ref(doc) for doc in out.documents)
             most["documents"] = max(most["documents"], sum(r() is not None for r in alive))
             return out
 
@@ -627,7 +627,7 @@ def test_a_large_lint_holds_a_chunk_of_documents_not_all(tmp_path: Path, monkeyp
 
         monkeypatch.setattr(lint_run, "_chunk", resolved)
         monkeypatch.setattr(sources.Sources, "lines", kept)
-        reports[chunk] = [run("--format", fmt, "--schema", str(root), root=root)
+        reports[chunk] = [run("--format", fmt, "--schema", "-j", "1", str(root), root=root)
                           for fmt in ("json", "sarif", "junit", "text")]
         if chunk == 8:  # a chunk's documents, none of an earlier chunk's; a few files
             assert most == {"documents": 8, "earlier": 0, "files": 4}, most
@@ -635,3 +635,103 @@ def test_a_large_lint_holds_a_chunk_of_documents_not_all(tmp_path: Path, monkeyp
             assert most["documents"] == 160 and most["files"] >= 80, most
     assert reports[8] == reports[10 ** 6]
     assert reports[8][0][0] == 1 and len(json.loads(reports[8][0][1])) >= 160
+
+
+# --------------------------------------------------------------------------- -j N
+
+
+def _lint_tree(root: Path, copies: int) -> Path:
+    """`copies` folders of the lint documents (findings, suppressions, a schema error)."""
+    for n in range(copies):
+        for name in ("findings.dae", "suppressed.dae", "schema_error.dae", "clean.dae"):
+            (root / f"d{n:02}").mkdir(parents=True, exist_ok=True)
+            shutil.copy(DATA / name, root / f"d{n:02}" / name)
+    return root
+
+
+def _chunks_in(monkeypatch, log: Path, action=None) -> None:
+    """Each chunk linted appends its process id to `log` (workers are processes: a list
+    here would stay empty); `action(paths)` runs first."""
+    from fxc.lint import run as lint_run
+
+    chunk_of = lint_run._chunk
+
+    def logged(loader, paths, opts):
+        if action is not None:
+            action(paths)
+        with open(log, "a") as f:
+            f.write(f"{os.getpid()} {len(paths)}\n")
+        return chunk_of(loader, paths, opts)
+
+    monkeypatch.setattr(lint_run, "_chunk", logged)
+
+
+def test_lint_in_worker_processes_gives_the_same_report(tmp_path: Path, monkeypatch):
+    """`-j N` lints chunks of documents in N processes (fxc.lint.workers) and takes them
+    back in input order: every format's report, the baseline and the exit status are
+    those of `-j 1`, and the chunks were linted by several processes, none by this one."""
+    root = _lint_tree(tmp_path / "assets", 12)
+    log = tmp_path / "chunks.log"
+    _chunks_in(monkeypatch, log)
+    reports: dict[str, list] = {}
+
+    def linted(jobs: str, *args: str):
+        log.write_text("")
+        rc, out, err = run(*args, "-j", jobs, str(root), root=root)
+        pids = Counter(line.split()[0] for line in log.read_text().splitlines())
+        if jobs == "1":  # one chunk, here
+            assert pids == {str(os.getpid()): 1}, pids
+        else:  # 48 documents, 3 workers: 12 chunks of 4, spread over them
+            assert len(pids) == 3 and str(os.getpid()) not in pids, pids
+            assert sum(pids.values()) == 12, pids
+        return rc, out, err
+
+    for jobs in ("1", "3"):
+        reports[jobs] = [linted(jobs, "--format", fmt, "--schema")
+                         for fmt in ("json", "sarif", "junit", "text", "github")]
+        reports[jobs].append(linted(jobs, "--write-baseline",
+                                    str(tmp_path / f"b{jobs}.json"))[:2])  # (err names it)
+    assert reports["3"] == reports["1"]
+    assert reports["1"][0][0] == 1 and len(json.loads(reports["1"][0][1])) >= 48
+    assert (tmp_path / "b3.json").read_bytes() == (tmp_path / "b1.json").read_bytes()
+
+
+@pytest.mark.parametrize("how", ["dies", "raises"])
+def test_a_lint_worker_that_fails_costs_only_its_document(tmp_path: Path, monkeypatch,
+                                                          how: str):
+    """A worker that dies on a document (a native crash on a hostile input: SIGKILL
+    here) or raises in it costs that document alone: FXC090, exit status 1, and every
+    other document's findings as a lint without it reports them. Before workers, a
+    crash took the whole lint down, report and all."""
+    import signal
+
+    root = _lint_tree(tmp_path / "assets", 6)
+    rc, out, _ = run("--format", "json", "-j", "2", str(root), root=root)
+    expected = json.loads(out)
+    shutil.copy(DATA / "clean.dae", root / "d03" / "crash.dae")
+
+    def fail(paths):
+        if any(p.name == "crash.dae" for p in paths):
+            if how == "dies":
+                os.kill(os.getpid(), signal.SIGKILL)
+            raise RuntimeError("boom")
+
+    _chunks_in(monkeypatch, tmp_path / "chunks.log", fail)
+    rc2, out2, err2 = run("--format", "json", "-j", "2", str(root), root=root)
+    got = json.loads(out2)
+    lost = [f for f in got if f["code"] == "FXC090"]
+    assert len(lost) == 1 and lost[0]["file"] == "d03/crash.dae", lost
+    assert ("stopped by signal 9" if how == "dies" else "raised RuntimeError: boom") \
+        in lost[0]["message"]
+    assert [f for f in got if f["code"] != "FXC090"] == expected
+    errors = sum(f["severity"] == "error" for f in expected) + 1
+    assert rc2 == 1 and f"fxc lint: {errors} error(s)" in err2
+
+
+def test_o_names_the_report_file_as_output_does(tmp_path: Path):
+    """`-o FILE`, as `fxc compile -o` and most linters take it, is `--output FILE`."""
+    a, b = tmp_path / "a.sarif", tmp_path / "b.sarif"
+    assert run("--format", "sarif", "-o", str(a), str(DATA / "findings.dae"), root=REPO)[0] == 1
+    assert run("--format", "sarif", "--output", str(b), str(DATA / "findings.dae"),
+               root=REPO)[0] == 1
+    assert a.read_bytes() == b.read_bytes() and b"FXC040" in a.read_bytes()

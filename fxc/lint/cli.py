@@ -33,7 +33,8 @@ def add_parser(sub, common: argparse.ArgumentParser, inputs_help: str,
     p.add_argument("inputs", nargs="*", metavar="INPUT", help=inputs_help)
     p.add_argument("--format", choices=FORMATS, default="text",
                    help="report format (default: text)")
-    p.add_argument("--output", metavar="FILE", help="write the report to FILE, not stdout")
+    p.add_argument("-o", "--output", metavar="FILE",
+                   help="write the report to FILE, not stdout")
     if not any("--strict" in a.option_strings for a in common._actions):
         p.add_argument("--strict", action="store_true",
                        help="make lenient readings errors (decimal commas, Windows paths...):"
@@ -52,7 +53,8 @@ def add_parser(sub, common: argparse.ArgumentParser, inputs_help: str,
                    help="a target to compile for (repeatable; default: all)")
     p.add_argument("--explain", metavar="CODE", help="print a code's summary and help, exit 0")
     p.add_argument("-j", "--jobs", type=_jobs, metavar="N",
-                   help="compile N shaders at once, as for compile (default: the CPUs)")
+                   help="lint N documents at once, in N processes (and compile N shaders "
+                        "at once); the report is the same for every N (default: the CPUs)")
     from ..build.cli import add_cache_options  # compile's persistent glslang cache, shared
 
     add_cache_options(p)
@@ -142,7 +144,7 @@ def cmd_lint(args: argparse.Namespace) -> int:
     glslang.set_workers(args.jobs)
     glslang.warm_up(opts.targets)  # glslang's tables built while the documents are read
     with cache.using(cache.dir_from_args(args)):  # the results compile stored serve lint, and back
-        result = lint(inputs, _root(args, inputs), opts)
+        result = lint(inputs, _root(args, inputs), opts, args.jobs)
     target = args.output
     try:
         _emit(_render(result, args), args.output)

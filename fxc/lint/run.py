@@ -18,7 +18,7 @@ from ..compile import compile_materials
 from ..diagnostics import make
 from ..document import Document, Loader
 from ..model import Diagnostic, ResolvedDocument
-from ..pipeline import resolve_file
+from ..pipeline import _display, resolve_file
 from . import baseline as baselines
 from . import schema as xsd
 from . import suppress
@@ -74,42 +74,78 @@ class LintResult:
 CHUNK_DOCUMENTS = 256
 
 
-def lint(inputs: list[Path], root: Path, opts: LintOptions) -> LintResult:
-    """Lint every input for every target in `opts`; nothing is written anywhere."""
+@dataclass(frozen=True)
+class LintedDocument:
+    """What the report takes of a resolved document: its name, its materials' labels
+    (a JUnit case each per target) and its own diagnostics. Not the document: a chunk
+    linted in a worker process (`fxc.lint.workers`) comes back as these, a tenth of the
+    bytes."""
+
+    source: str
+    labels: tuple[str, ...]
+    diagnostics: tuple[Diagnostic, ...]
+
+
+@dataclass(frozen=True)
+class Chunk:
+    """One chunk of documents linted (`_chunk`), in this process or a worker's: what the
+    report (`_Report.add`) makes its findings from."""
+
+    documents: list[LintedDocument]
+    spans: list[list[list[tuple]]]  # per document, its materials' line spans
+    owners: dict[tuple[int, int, str | None], list[Diagnostic]]  # per material × target
+    every: list[Diagnostic]  # every diagnostic, the run's own included
+    columns: dict[Diagnostic, int]  # the schema check's columns
+
+
+def lint(inputs: list[Path], root: Path, opts: LintOptions, jobs: int = 1) -> LintResult:
+    """Lint every input for every target in `opts`; nothing is written anywhere. `jobs`:
+    worker processes (`fxc.lint.workers`), 1 for this one; the result is the same."""
+    from .workers import chunks_linted
+
     loader = Loader(root)
-    columns: dict[Diagnostic, int] = {}
-    report = _Report(Sources(loader), columns, opts)
-    for lo in range(0, len(inputs), CHUNK_DOCUMENTS):
-        report.add(*_chunk(loader, inputs[lo:lo + CHUNK_DOCUMENTS], columns, opts))
+    report = _Report(Sources(loader), opts)
+    for chunk in chunks_linted(inputs, lambda paths: _chunk(loader, paths, opts), jobs,
+                               lambda path: _display(path, loader.root),
+                               _compile_schemas if opts.schema else lambda: None):
+        report.add(chunk)
+        del chunk  # not held while the next one is linted
     result = report.result()
     result.root = loader.root.as_posix()
     return result
 
 
-def _chunk(loader: Loader, paths: list[Path], columns: dict[Diagnostic, int],
-           opts: LintOptions) -> tuple[list[ResolvedDocument], list[list[list[tuple]]],
-                                       dict, list[Diagnostic]]:
-    """Some documents read, resolved and compiled: (the documents, each one's material
-    spans, the diagnostics each material × target caused, every diagnostic)."""
-    resolved: list[ResolvedDocument] = []
+def _chunk(loader: Loader, paths: list[Path], opts: LintOptions) -> Chunk:
+    """Some documents read, resolved and compiled."""
+    documents: list[LintedDocument] = []
     spans: list[list[list[tuple]]] = []
+    columns: dict[Diagnostic, int] = {}
+    items = []
     for path in paths:
         doc = resolve_file(loader, path)
         # the tree just parsed, kept by the loader (not read again), where it is needed
         tree = _tree(loader, path) if opts.schema else None
+        diags = doc.diagnostics
         if tree is not None:
-            extra = tuple(xsd.validate(tree.root, tree.version, doc.source, columns))
-            doc = ResolvedDocument(doc.source, doc.collada_version, doc.materials,
-                                   doc.effects, doc.images, doc.diagnostics + extra)
-        placed = any(d.file == doc.source and d.line for d in doc.diagnostics)
+            diags += tuple(xsd.validate(tree.root, tree.version, doc.source, columns))
+        placed = any(d.file == doc.source and d.line for d in diags)
         spans.append(_material_spans(doc, tree if opts.schema else _tree(loader, path))
                      if placed and doc.materials else [])
-        resolved.append(doc)
+        documents.append(LintedDocument(doc.source, tuple(map(_label, doc.materials)),
+                                        diags))
+        items.append((doc.source, doc.collada_version, list(doc.materials), list(diags)))
     owners: dict[tuple[int, int, str | None], list[Diagnostic]] = {}
-    items = [(d.source, d.collada_version, list(d.materials), list(d.diagnostics))
-             for d in resolved]
     _, every = compile_materials(items, None, list(opts.targets), owners, keep_documents=False)
-    return resolved, spans, owners, every
+    return Chunk(documents, spans, owners, every, columns)
+
+
+def _compile_schemas() -> None:
+    """Both XSDs compiled (0.2 s), once for every worker process that inherits them."""
+    for version in ("1.4.1", "1.5.0"):
+        try:
+            xsd.compiled(version)
+        except xsd.SchemaUnavailable:  # each document's FXC052 says so
+            pass
 
 
 def _tree(loader: Loader, path: Path) -> Document | None:
@@ -144,7 +180,7 @@ def _material_spans(doc: ResolvedDocument, tree: Document | None) -> list[list[t
     return out
 
 
-def _owned(doc: ResolvedDocument, spans: list[list[tuple]],
+def _owned(doc: LintedDocument, spans: list[list[tuple]],
            owned: list[tuple[int, str | None, list[Diagnostic]]]
            ) -> list[tuple[Diagnostic, Owner | None]]:
     """Every diagnostic of a document with its owner (None: the document's own); `spans`:
@@ -207,27 +243,27 @@ def _findings(diags: list[Diagnostic], sources: Sources, columns: dict[Diagnosti
 
 
 class _Report:
-    """The findings of a lint, taken chunk by chunk (`add`), then sorted, filtered and
-    split by the baseline (`result`)."""
+    """The findings of a lint, taken chunk by chunk in input order (`add`), then sorted,
+    filtered and split by the baseline (`result`)."""
 
-    def __init__(self, sources: Sources, columns: dict[Diagnostic, int],
-                 opts: LintOptions) -> None:
-        self.sources, self.columns, self.opts = sources, columns, opts
+    def __init__(self, sources: Sources, opts: LintOptions) -> None:
+        self.sources, self.opts = sources, opts
+        self.columns: dict[Diagnostic, int] = {}
         self.filt = _Filter(sources, opts)
         self.documents: list[DocumentReport] = []
         self.stray: dict[Diagnostic, None] = {}  # run-level, or other files': in order
         self.materials = 0
 
-    def add(self, resolved: list[ResolvedDocument], spans: list[list[list[tuple]]],
-            owners: dict, every: list[Diagnostic]) -> None:
+    def add(self, chunk: Chunk) -> None:
         """One chunk's documents (`_chunk`'s), each its report."""
         filt, sources, columns = self.filt, self.sources, self.columns
+        columns.update(chunk.columns)
         seen: set[Diagnostic] = set()
         by_doc: dict[int, list[tuple[int, str | None, list[Diagnostic]]]] = {}
-        for (i, j, target), diags in owners.items():
+        for (i, j, target), diags in chunk.owners.items():
             by_doc.setdefault(i, []).append((j, target, diags))
-        for i, doc in enumerate(resolved):
-            pairs = _owned(doc, spans[i], by_doc.get(i, []))
+        for i, doc in enumerate(chunk.documents):
+            pairs = _owned(doc, chunk.spans[i], by_doc.get(i, []))
             seen.update(d for d, _ in pairs)
             report = _cases(doc, pairs, sources, columns, self.opts, filt)
             bad = filt.bad_comments(doc.source)
@@ -235,14 +271,14 @@ class _Report:
                                          if filt.keep(f)]
             report.cases[0].findings.sort(key=Finding.sort_key)
             self.documents.append(report)
-        self.stray.update(dict.fromkeys(d for d in every if d not in seen))
-        self.materials += sum(len(d.materials) for d in resolved)
+        self.stray.update(dict.fromkeys(d for d in chunk.every if d not in seen))
+        self.materials += sum(len(d.labels) for d in chunk.documents)
 
     def result(self) -> LintResult:
         filt, opts, documents = self.filt, self.opts, self.documents
         stray = list(self.stray) + filt.bad
         if stray:
-            documents.append(_cases(ResolvedDocument("fxc", "", (), (), (), ()),
+            documents.append(_cases(LintedDocument("fxc", (), ()),
                                     [(d, None) for d in stray], self.sources, self.columns,
                                     opts, filt))
         flat = sorted({f for r in documents for c in r.cases for f in c.findings},
@@ -260,12 +296,12 @@ class _Report:
                           self.materials, opts.targets)
 
 
-def _cases(doc: ResolvedDocument, pairs: list[tuple[Diagnostic, Owner | None]],
+def _cases(doc: LintedDocument, pairs: list[tuple[Diagnostic, Owner | None]],
            sources: Sources, columns: dict[Diagnostic, int], opts: LintOptions,
            filt: _Filter) -> DocumentReport:
     """The document's cases: its own findings first, then one per material × target."""
     own = Case("document", None)
-    cases = {(j, t): Case(_label(m), t) for j, m in enumerate(doc.materials)
+    cases = {(j, t): Case(label, t) for j, label in enumerate(doc.labels)
              for t in opts.targets}
     diags = [d for d, _ in pairs]
     for (_, owner), f in zip(pairs, _findings(diags, sources, columns, opts.strict)):
