@@ -309,9 +309,11 @@ HELP: dict[str, str] = {
     ),
     # ------------------------------------------------------------------ FXC09x fxc itself
     "FXC090": (
-        "fxc failed on this input with an unexpected exception: this is a bug in fxc, not "
-        "in the document. The other inputs are still processed. Please report it with the "
-        "input file and the message, which names the stage and the exception."
+        "fxc failed on this input with an unexpected exception, or the worker process of "
+        "fxc build or fxc lint -j that was on it died (a native library crashing, the "
+        "kernel's OOM killer): this is a bug in fxc, not in the document. The other inputs "
+        "are still processed. Please report it with the input file and the message, which "
+        "names the stage and the exception, or how the process ended."
     ),
     "FXC091": (
         "fxc build -j N forks worker processes, and none could be kept running: fork "
