@@ -95,7 +95,7 @@ def cmd_compile(args: argparse.Namespace) -> int:
             counted[0] += len(d.materials)
             yield d.source, d.collada_version, list(d.materials), list(d.diagnostics)
 
-    targets = args.target or list(TARGETS)
+    targets = list(dict.fromkeys(args.target or TARGETS))  # named twice: once
     glslang.set_workers(args.jobs)
     with cache.using(cache.dir_from_args(args)):  # fxc/cache.py: earlier runs' results
         _, diags = compile_materials(items(), Path(args.output), targets,

@@ -342,7 +342,8 @@ def _start(targets: list[str], writer: _Writer, owners) -> tuple[_Compilation, d
                                                                   list[Diagnostic]]:
     all_diags: list[Diagnostic] = glslang.backend_notes()  # FXC106: CLI fallback, once
     resolved: list[Target] = []
-    for name in targets:
+    for name in dict.fromkeys(targets):  # a target named twice is one (`--target glsl`
+        # twice): each material's program per target is keyed by its name
         try:
             resolved.append(load_target(name))
         except KeyError as exc:

@@ -136,3 +136,42 @@ def test_double_sided_extra_turns_culling_off() -> None:
                          ({"double_sided": {"MAX3D": False, "GOOGLEEARTH": True}}, False)):
         prog = generate(replace(base, extras=extras), "glsl")
         assert prog.info.states["raster"]["cull_enable"] is cull, extras
+
+
+def test_a_target_named_twice_is_named_once(tmp_path: Path, monkeypatch) -> None:
+    """`--target glsl --target glsl` (a script that adds the targets it needs, twice):
+    compile, build and lint raised KeyError (an internal error, FXC090 for each document
+    of a build), and so did the API. It is the one target: the same outputs, reports and
+    build state (the next build with it once is up to date)."""
+    import shutil
+
+    import fxc
+    from fxc.cli import main
+
+    example = Path(__file__).resolve().parents[1] / "examples" / "spheres-1.4.1.dae"
+    (tmp_path / "a").mkdir()
+    shutil.copy(example, tmp_path / "a" / "s.dae")
+    monkeypatch.chdir(tmp_path)
+    twice, once = ["--target", "glsl", "--target", "vulkan", "--target", "glsl"], \
+        ["--target", "glsl", "--target", "vulkan"]
+    for name, targets in (("twice", twice), ("once", once)):
+        assert main(["compile", "a/s.dae", "-o", f"c-{name}", "--no-cache", *targets]) == 0
+    assert _tree(tmp_path / "c-twice") == _tree(tmp_path / "c-once")
+    manifest = json.loads((tmp_path / "c-twice" / "manifest.json").read_bytes())
+    assert manifest["targets"] == ["glsl", "vulkan"]
+    assert main(["build", "a", "-o", "b", "--no-cache", *twice]) == 0
+    state = json.loads((tmp_path / "b" / "a" / "s.dae" / ".fxc-build.json").read_bytes())
+    assert state["config"]["targets"] == ["glsl", "vulkan"] and not any(
+        d["code"] == "FXC090" for d in state["diagnostics"])
+    assert (tmp_path / "b" / "a" / "s.dae" / "manifest.json").read_bytes() == \
+        (tmp_path / "c-once" / "manifest.json").read_bytes()
+    reports = {}
+    for name, targets in (("twice", twice), ("once", once)):
+        out = tmp_path / f"lint-{name}.json"
+        assert main(["lint", "a/s.dae", "--no-cache", "--format", "json", "-o", str(out),
+                     *targets]) == 0
+        reports[name] = out.read_bytes()
+    assert reports["twice"] == reports["once"]
+    docs = fxc.load(["a/s.dae"])
+    assert fxc.compile_documents(docs, targets=["glsl", "glsl"]).manifest_json() == \
+        fxc.compile_documents(docs, targets=["glsl"]).manifest_json()

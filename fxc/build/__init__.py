@@ -480,6 +480,7 @@ def build(inputs: Sequence[Path], outdir: Path, root: Path,
 
     root = Path(root).resolve()
     outdir = Path(outdir)
+    targets = list(dict.fromkeys(targets))  # named twice, once: the same build, state too
     if outdir.resolve() == root:  # `fxc build . -o .`: a tree would be where its document is
         raise ValueError(f"{outdir}: OUTDIR is the asset root, where each document's tree "
                          "(OUTDIR/<document>/) would take the document's own place; name "

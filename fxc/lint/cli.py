@@ -95,7 +95,7 @@ def _options(args: argparse.Namespace):
     from .run import LintOptions
 
     known = baselines.read_baseline(Path(args.baseline)) if args.baseline else None
-    return LintOptions(targets=tuple(args.target or args.all_targets), schema=args.schema,
+    return LintOptions(targets=tuple(dict.fromkeys(args.target or args.all_targets)), schema=args.schema,
                        strict=bool(getattr(args, "strict", False)),
                        select=parse_patterns(args.select), ignore=parse_patterns(args.ignore),
                        baseline=known)
