@@ -95,7 +95,8 @@ def _options(args: argparse.Namespace):
     from .run import LintOptions
 
     known = baselines.read_baseline(Path(args.baseline)) if args.baseline else None
-    return LintOptions(targets=tuple(dict.fromkeys(args.target or args.all_targets)), schema=args.schema,
+    targets = tuple(dict.fromkeys(args.target or args.all_targets))  # named twice: once
+    return LintOptions(targets=targets, schema=args.schema,
                        strict=bool(getattr(args, "strict", False)),
                        select=parse_patterns(args.select), ignore=parse_patterns(args.ignore),
                        baseline=known)
