@@ -735,3 +735,16 @@ def test_o_names_the_report_file_as_output_does(tmp_path: Path):
     assert run("--format", "sarif", "--output", str(b), str(DATA / "findings.dae"),
                root=REPO)[0] == 1
     assert a.read_bytes() == b.read_bytes() and b"FXC040" in a.read_bytes()
+
+
+def test_lint_workers_that_die_at_start_still_give_the_whole_report(tmp_path: Path,
+                                                                    monkeypatch):
+    """Workers that end before they lint anything (killed as they start, a sandbox's
+    limits) lose nothing: what they were given is linted again, and the report is -j 1's,
+    without an FXC090 (no document did it)."""
+    from fxc.lint import workers
+
+    root = _lint_tree(tmp_path / "assets", 3)
+    expected = run("--format", "json", "-j", "1", str(root), root=root)
+    monkeypatch.setattr(workers, "_work", lambda *args: os._exit(1))
+    assert run("--format", "json", "-j", "2", str(root), root=root) == expected

@@ -82,7 +82,6 @@ def _work(conn, chunks: list[list[Path]], lint_chunk: LintChunk, parent: int,
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # the parent stops the lint
     if glslang.backend() == "native":
         glslang.set_workers(1)  # the other cores are the other workers'
-    gc.disable()  # as a build's workers: a lint's objects go by reference counting
     try:
         while (i := conn.recv()) is not None:
             try:
@@ -176,12 +175,15 @@ class _Pool:
         return self._feed(conn)
 
     def _lost(self, conn) -> None:
-        """A worker died (EOF): its chunk linted a document at a time; another started."""
+        """A worker died (EOF): its chunk linted a document at a time, and another started
+        in its place; not for one that died before it took a chunk (so would the next, for
+        ever): when none is left, this process lints the rest (`results`)."""
         _, i = self.live[conn]
         self._leave(conn)
-        if i >= 0 and i not in self.done:
-            self.done[i] = self._alone(i)
-        self._start()
+        if i >= 0:
+            if i not in self.done:
+                self.done[i] = self._alone(i)
+            self._start()
 
     def _leave(self, conn, wait: bool = True) -> None:
         proc, _ = self.live.pop(conn)
