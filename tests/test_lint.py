@@ -670,9 +670,12 @@ def test_lint_in_worker_processes_gives_the_same_report(tmp_path: Path, monkeypa
     """`-j N` lints chunks of documents in N processes (fxc.lint.workers) and takes them
     back in input order: every format's report, the baseline and the exit status are
     those of `-j 1`, and the chunks were linted by several processes, none by this one."""
+    from fxc.lint import workers
+
     root = _lint_tree(tmp_path / "assets", 12)
     log = tmp_path / "chunks.log"
     _chunks_in(monkeypatch, log)
+    monkeypatch.setattr(workers, "CHUNKS_PER_WORKER", 4)
     reports: dict[str, list] = {}
 
     def linted(jobs: str, *args: str):

@@ -38,7 +38,7 @@ from . import run
 MIN_DOCUMENTS = 8
 #: Chunks per worker at least, where the documents are few enough to cut finer than
 #: `run.CHUNK_DOCUMENTS`: the workers then finish together.
-CHUNKS_PER_WORKER = 4
+CHUNKS_PER_WORKER = 8
 
 LintChunk = Callable[[list[Path]], "run.Chunk"]
 Named = Callable[[Path], str]  # an input's name as its findings give it
