@@ -77,6 +77,10 @@ class Limits:
     tool_cpu_seconds: int = 60
     #: wall-clock seconds of one tool process (then it is killed: FXC104)
     tool_wall_seconds: int = 120
+    #: resident memory of one render backend's worker process, checked after each frame:
+    #: past it the worker is ended and the next frame starts a fresh one (Debian 12's
+    #: lavapipe compiles a lit shader again at every draw and keeps it: 1.6 MB a frame)
+    render_worker_bytes: int = 1024 * MiB
 
     def to_env(self) -> str:
         """The limits as `NAME=VALUE,...` (only those that differ from the defaults)."""

@@ -233,6 +233,40 @@ def test_worker_death_is_a_diagnostic_and_the_next_frame_recovers(tmp_path: Path
         assert img is not None and not diags
 
 
+@pytest.mark.parametrize("backend", ["gl", "vulkan"])
+def test_a_worker_past_its_memory_limit_is_recycled_with_the_same_pixels(backend: str
+                                                                          ) -> None:
+    """`render_worker_bytes`: a worker whose memory grew past it after a frame is ended,
+    and the next frame starts a fresh one. Debian 12's lavapipe keeps a compile of every
+    lit frame (1.6 MB each), so a batch's Vulkan worker grew without bound. At a limit of
+    one byte every frame has a worker of its own: the same images, every worker's
+    validation messages still reported (none), and one start per frame."""
+    from fxc import limits
+
+    items = _example_items()
+    plain, _ = render_items(items, ROOT, [backend], 32, env=VALIDATION)
+    started: list[int] = []
+    close = BackendProcess.close
+
+    def counted(self):
+        started.append(self.started)
+        return close(self)
+
+    with limits.use(limits.Limits(render_worker_bytes=1)):
+        BackendProcess.close = counted
+        try:
+            recycled, diags = render_items(items, ROOT, [backend], 32, env=VALIDATION)
+        finally:
+            BackendProcess.close = close
+    frames = sum(r.image is not None for r in plain)
+    assert frames >= 10 and max(started) == frames, (frames, started)
+    assert [(r.source, r.label, r.diagnostics) for r in recycled] == \
+        [(r.source, r.label, r.diagnostics) for r in plain]
+    for a, b in zip(plain, recycled):
+        assert (a.image is None and b.image is None) or np.array_equal(a.image, b.image)
+    assert not [d.format() for d in diags if d.code in ("FXC210", "FXC211", "FXC212")]
+
+
 def test_pyopengl_platform_is_fixed_per_process() -> None:
     """Asking one process for osmesa after gl (EGL) is refused with a clear reason, which is
     why every backend runs in a worker of its own."""

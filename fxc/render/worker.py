@@ -49,6 +49,7 @@ PACKAGES = {"gl": "libegl-mesa0 libegl1 libgl1-mesa-dri", "osmesa": "libosmesa6"
             "gles2": "libgles2 libegl-mesa0", "vulkan": "mesa-vulkan-drivers libvulkan1"}
 _PYOPENGL = {"gl": "egl", "osmesa": "osmesa", "gles2": "egl"}
 _HEADER = struct.Struct("<Q")
+_PAGE = os.sysconf("SC_PAGE_SIZE") if hasattr(os, "sysconf") else 4096
 
 
 def environment(backend: str, base: dict[str, str] | None = None) -> dict[str, str]:
@@ -128,8 +129,11 @@ class BackendProcess:
         self.info: dict = {}
         self.unavailable: str | None = None
         self._pending = False
+        self.started = 0  # worker processes started: more than one after a recycle
+        self._leftover: list[Diagnostic] = []  # what recycled workers said on their way out
 
     def _start(self) -> None:
+        self.started += 1
         self._log = tempfile.TemporaryFile()
         self._proc = subprocess.Popen(
             [sys.executable, "-m", "fxc.render", self.backend],
@@ -215,21 +219,43 @@ class BackendProcess:
                                file=job.source)]
         _kind, data, shape, diags = msg
         image = None if data is None else np.frombuffer(data, dtype=np.uint8).reshape(shape)
+        self._recycle_if_grown()
         return image, list(diags)
+
+    def _recycle_if_grown(self) -> None:
+        """End the worker when its memory grew past `render_worker_bytes`; the next frame
+        starts a fresh one, which renders the same pixels (a frame depends on its job
+        only). Why: a driver may keep memory for every frame. Debian 12's lavapipe
+        (Mesa 22.3) compiles a shader whose loop is bounded by a uniform (every lit
+        material's light loop) again at each draw, with the uniform's value inlined, and
+        never frees the compile: 1.6 MB a lit frame, 1.28 GB for a preview of a
+        2,000-material library (some 5 GB for 10,000). Its resident size is read from
+        /proc after each frame (a few microseconds); where there is none, nothing is
+        recycled."""
+        if self._proc is None:
+            return
+        try:
+            with open(f"/proc/{self._proc.pid}/statm", "rb") as f:
+                resident = int(f.read().split()[1]) * _PAGE
+        except (OSError, ValueError, IndexError):
+            return
+        if resident > limits.current().render_worker_bytes:
+            self._leftover += self.close()
 
     def render(self, job: RenderJob) -> tuple[np.ndarray | None, list[Diagnostic]]:
         self.submit(job)
         return self.result(job)
 
     def close(self) -> list[Diagnostic]:
-        """Stop the worker; returns what it reported on the way out (validation messages)."""
-        diags: list[Diagnostic] = []
+        """Stop the worker; returns what it reported on the way out (validation messages),
+        and what the workers recycled before it did."""
+        diags, self._leftover = self._leftover, []
         if self._proc is not None:
             try:
                 _send(self._proc.stdin, ("close",))
                 msg = _recv(self._proc.stdout)
                 if msg is not None and msg[0] == "closed":
-                    diags = list(msg[1])
+                    diags += list(msg[1])
             except (BrokenPipeError, OSError):
                 pass
         self._stop()
