@@ -86,6 +86,16 @@ def render_items(items, root: Path, backends: Sequence[str], size: int, *,
                  env: dict[str, str] | None = None) -> tuple[list[Rendered], list[Diagnostic]]:
     """`render_documents` for compile items (source, version, materials, diagnostics)."""
     diags: list[Diagnostic] = []
+    return list(rendered_items(items, root, backends, size, diags, env=env)), diags
+
+
+def rendered_items(items, root: Path, backends: Sequence[str], size: int,
+                   diags: list[Diagnostic], *, env: dict[str, str] | None = None
+                   ) -> Iterator[Rendered]:
+    """Each preview of `render_items` as it is rendered, its diagnostics and the run's
+    added to `diags` as they come (the backends' last words when the last one is taken).
+    A batch writes each image as it comes and lets it go: held until the end, the images
+    of 10,000 materials on four backends at 256 px took 10 GB."""
     wanted = []
     for b in backends:
         if b not in BACKENDS:
@@ -95,7 +105,6 @@ def render_items(items, root: Path, backends: Sequence[str], size: int, *,
             wanted.append(b)
     targets = sorted({TARGET_OF[b] for b in wanted})
     items = list(items)
-    out: list[Rendered] = []
     owners: dict[tuple[int, int, str | None], list[Diagnostic]] = {}
     with tempfile.TemporaryDirectory(prefix="fxc-preview-") as build:
         manifest, cdiags = compile_materials(items, Path(build), targets, owners)
@@ -105,11 +114,10 @@ def render_items(items, root: Path, backends: Sequence[str], size: int, *,
             for r in _render_manifest(manifest, _Owners(items, owners), build, Path(root),
                                       procs, size):
                 diags += r.diagnostics
-                out.append(r)
+                yield r
         finally:
             for proc in procs.values():
                 diags += proc.close()
-    return out, diags
 
 
 class _Owners:
@@ -317,10 +325,14 @@ def preview_documents(paths: Sequence[Path | str], root: Path | str,
     """
     out = Path(out_dir)
     docs = resolve_files([Path(p) for p in paths], Path(root).resolve())
-    rendered, diags = render_documents(docs, Path(root).resolve(), backends, size, env=env)
+    items = [(d.source, d.collada_version, list(d.materials), list(d.diagnostics))
+             for d in docs]
+    del docs
+    diags: list[Diagnostic] = []
+    unwritten: list[Diagnostic] = []  # after the run's own, as when they were written last
     index: list[dict] = []
     taken: set[str] = set()
-    for r in rendered:
+    for r in rendered_items(items, Path(root).resolve(), backends, size, diags, env=env):
         rel = None
         if r.image is not None:
             base = stable_name(r.source, r.material, r.effect, r.backend)
@@ -328,11 +340,12 @@ def preview_documents(paths: Sequence[Path | str], root: Path | str,
             while name in taken:  # same id twice in one document: keep document order
                 name, n = f"{base}-{n}", n + 1
             taken.add(name)
-            if _write(out / f"{name}.png", png_bytes(r.image), diags):
+            if _write(out / f"{name}.png", png_bytes(r.image), unwritten):
                 rel = f"{name}.png"
         shown = dict.fromkeys((*r.compiled, *r.diagnostics))
         index.append({"source": r.source, "material": r.material, "backend": r.backend,
                       "image": rel, "diagnostics": [d.to_json() for d in shown]})
+    diags += unwritten
     text = json.dumps(index, indent=2, ensure_ascii=False) + "\n"
     _write(out / "index.json", text.encode("utf-8"), diags)
     return index, diags

@@ -165,3 +165,36 @@ def test_nothing_to_render_says_why_per_target(tmp_path):
     assert ("macro-bomb.dae:60: error FXC304: glslang (GLSL 3.30, fragment): glslangValidator"
             " was stopped (SIGABRT, out of memory) after exceeding fxc's tool memory limit of "
             "256 MiB (raise it with --limit tool_memory_bytes=512MiB)") in r.stderr, r.stderr
+
+
+def test_a_batch_writes_each_image_as_it_comes_and_lets_it_go(tmp_path, monkeypatch):
+    """`--out-dir`: each preview's PNG is written when it is rendered and its pixels let
+    go; the batch held every image until the end (256 KB each at 256 px: 10 GB for 10,000
+    materials on four backends). The index and the files are what they were."""
+    import weakref
+
+    from fxc import preview
+
+    alive: list[weakref.ref] = []
+    most = [0]
+    rendered_items, png_bytes = preview.rendered_items, preview.png_bytes
+
+    def watched(*args, **kwargs):
+        for r in rendered_items(*args, **kwargs):
+            if r.image is not None:
+                alive.append(weakref.ref(r.image))
+            yield r
+
+    def encoded(image):
+        most[0] = max(most[0], sum(ref() is not None for ref in alive))
+        return png_bytes(image)
+
+    monkeypatch.setattr(preview, "rendered_items", watched)
+    monkeypatch.setattr(preview, "png_bytes", encoded)
+    docs = [str(REPO / "examples" / n) for n in ("spheres-1.4.1.dae", "spheres-1.5.0.dae")]
+    index, _ = preview.preview_documents(docs, REPO, ["gl", "gles2"], 16, tmp_path / "out")
+    images = [e["image"] for e in index if e["image"]]
+    assert len(images) >= 10 and len(alive) == len(images)
+    assert most[0] == 1  # the one being written, no earlier one
+    assert sorted(p.name for p in (tmp_path / "out").glob("*.png")) == sorted(images)
+    assert json.loads((tmp_path / "out" / "index.json").read_text()) == index
