@@ -82,11 +82,19 @@ class Limits:
     #: lavapipe compiles a lit shader again at every draw and keeps it: 1.6 MB a frame)
     render_worker_bytes: int = 1024 * MiB
 
-    def to_env(self) -> str:
-        """The limits as `NAME=VALUE,...` (only those that differ from the defaults)."""
+    def to_env(self, skip: frozenset[str] = frozenset()) -> str:
+        """The limits as `NAME=VALUE,...` (only those that differ from the defaults, and
+        not those named in `skip`)."""
         default = Limits()
         return ",".join(f"{f.name}={getattr(self, f.name)}" for f in fields(self)
-                        if getattr(self, f.name) != getattr(default, f.name))
+                        if f.name not in skip and getattr(self, f.name) != getattr(default,
+                                                                                   f.name))
+
+
+#: Limits that bound how fxc works, never what a document yields: a build's states do not
+#: record them, so changing one (a build script passing one --limit list to every command)
+#: rebuilds nothing.
+NOT_IN_OUTPUTS = frozenset({"render_worker_bytes"})
 
 
 NAMES: tuple[str, ...] = tuple(f.name for f in fields(Limits))

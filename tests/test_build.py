@@ -1236,6 +1236,20 @@ def test_other_limits_rebuild(tree: Path, capsys) -> None:
     assert f"{len(ALL)} rebuilt" in rebuilt(capsys)
 
 
+def test_a_limit_on_how_fxc_works_rebuilds_nothing(tree: Path, capsys) -> None:
+    """render_worker_bytes bounds a preview's worker, not what a document yields: a build
+    script that passes one --limit list to every command does not rebuild for it."""
+    from fxc.limits import NAMES, NOT_IN_OUTPUTS
+
+    assert NOT_IN_OUTPUTS <= set(NAMES)
+    run_build()
+    capsys.readouterr()
+    run_build("--limit", "render_worker_bytes=2GiB")
+    assert "(0 rebuilt" in rebuilt(capsys)
+    run_build("--limit", "render_worker_bytes=2GiB,include_depth=32")
+    assert f"({len(ALL)} rebuilt" in rebuilt(capsys)
+
+
 def test_stale_documents_are_compiled_without_their_parse_trees(tree: Path) -> None:
     """A build compiles a group of documents at once; each document's Loader keeps what
     it found (the depfile's input) but lets the parse trees go once it is resolved, so a

@@ -193,10 +193,11 @@ def _unchanged(dep: dict, taken_ns: int) -> bool:
 
 
 def _config(root: Path, targets: Sequence[str]) -> dict:
-    from ..limits import current  # --limit / FXC_LIMITS change what a document yields
+    from ..limits import NOT_IN_OUTPUTS, current  # --limit / FXC_LIMITS change what a
+    # document yields (but those of NOT_IN_OUTPUTS)
 
     return {"fxc": code_id(), "glslang": glslang.version(), "targets": list(targets),
-            "root": str(root), "limits": current().to_env()}
+            "root": str(root), "limits": current().to_env(skip=NOT_IN_OUTPUTS)}
 
 
 def _read_state(path: str | Path) -> dict | None:
