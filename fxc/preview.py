@@ -35,9 +35,10 @@ from PIL import Image, ImageDraw, ImageFont
 
 from .compile import compile_materials, write_atomic
 from .diagnostics import make
+from .document import Loader
 from .manifest import material_passes
 from .model import PROGRAMMABLE_PROFILES, Diagnostic, ResolvedDocument, ResolvedMaterial
-from .pipeline import resolve_files
+from .pipeline import resolve_file, resolve_files
 from .render.engine import RenderJob
 from .render.worker import BACKENDS, TARGET_OF, BackendProcess
 
@@ -89,13 +90,21 @@ def render_items(items, root: Path, backends: Sequence[str], size: int, *,
     return list(rendered_items(items, root, backends, size, diags, env=env)), diags
 
 
+#: Documents a batch compiles and renders at a time: its memory does not grow with the
+#: batch (every document resolved and one manifest of them all were held before the first
+#: frame). The previews, the index and each preview's diagnostics are the same for any
+#: size; in the run's diagnostics, a chunk's compile comes before its frames.
+CHUNK_DOCUMENTS = 256
+
+
 def rendered_items(items, root: Path, backends: Sequence[str], size: int,
                    diags: list[Diagnostic], *, env: dict[str, str] | None = None
                    ) -> Iterator[Rendered]:
     """Each preview of `render_items` as it is rendered, its diagnostics and the run's
     added to `diags` as they come (the backends' last words when the last one is taken).
-    A batch writes each image as it comes and lets it go: held until the end, the images
-    of 10,000 materials on four backends at 256 px took 10 GB."""
+    `items` are taken `CHUNK_DOCUMENTS` at a time (a generator of them is read as the
+    batch goes). A batch writes each image as it comes and lets it go: held until the
+    end, the images of 10,000 materials on four backends at 256 px took 10 GB."""
     wanted = []
     for b in backends:
         if b not in BACKENDS:
@@ -104,20 +113,37 @@ def rendered_items(items, root: Path, backends: Sequence[str], size: int,
         elif b not in wanted:
             wanted.append(b)
     targets = sorted({TARGET_OF[b] for b in wanted})
-    items = list(items)
-    owners: dict[tuple[int, int, str | None], list[Diagnostic]] = {}
+    run_notes: set[Diagnostic] = set()  # about the run (FXC106...): once, not once a chunk
     with tempfile.TemporaryDirectory(prefix="fxc-preview-") as build:
-        manifest, cdiags = compile_materials(items, Path(build), targets, owners)
-        diags += cdiags
         procs = {b: BackendProcess(b, env) for b in wanted}
         try:
-            for r in _render_manifest(manifest, _Owners(items, owners), build, Path(root),
-                                      procs, size):
-                diags += r.diagnostics
-                yield r
+            for chunk in _chunks(items, CHUNK_DOCUMENTS):
+                owners: dict[tuple[int, int, str | None], list[Diagnostic]] = {}
+                manifest, cdiags = compile_materials(chunk, Path(build), targets, owners)
+                for d in cdiags:
+                    if d.file is None:
+                        if d in run_notes:
+                            continue
+                        run_notes.add(d)
+                    diags.append(d)
+                for r in _render_manifest(manifest, _Owners(chunk, owners), build,
+                                          Path(root), procs, size):
+                    diags += r.diagnostics
+                    yield r
         finally:
             for proc in procs.values():
                 diags += proc.close()
+
+
+def _chunks(items, n: int) -> Iterator[list]:
+    chunk: list = []
+    for item in items:
+        chunk.append(item)
+        if len(chunk) >= n:
+            yield chunk
+            chunk = []
+    if chunk:
+        yield chunk
 
 
 class _Owners:
@@ -324,10 +350,7 @@ def preview_documents(paths: Sequence[Path | str], root: Path | str,
     rendering), each once.
     """
     out = Path(out_dir)
-    docs = resolve_files([Path(p) for p in paths], Path(root).resolve())
-    items = [(d.source, d.collada_version, list(d.materials), list(d.diagnostics))
-             for d in docs]
-    del docs
+    items = _items([Path(p) for p in paths], Path(root).resolve())
     diags: list[Diagnostic] = []
     unwritten: list[Diagnostic] = []  # after the run's own, as when they were written last
     index: list[dict] = []
@@ -349,6 +372,15 @@ def preview_documents(paths: Sequence[Path | str], root: Path | str,
     text = json.dumps(index, indent=2, ensure_ascii=False) + "\n"
     _write(out / "index.json", text.encode("utf-8"), diags)
     return index, diags
+
+
+def _items(paths: list[Path], root: Path) -> Iterator[tuple]:
+    """Each input resolved as the batch reaches it (`rendered_items`' chunks), as compile
+    items."""
+    loader = Loader(root)
+    for path in paths:
+        d = resolve_file(loader, path)
+        yield d.source, d.collada_version, list(d.materials), list(d.diagnostics)
 
 
 def preview_single(path: Path | str, material_id: str | None, backend: str = "gl",

@@ -198,3 +198,39 @@ def test_a_batch_writes_each_image_as_it_comes_and_lets_it_go(tmp_path, monkeypa
     assert most[0] == 1  # the one being written, no earlier one
     assert sorted(p.name for p in (tmp_path / "out").glob("*.png")) == sorted(images)
     assert json.loads((tmp_path / "out" / "index.json").read_text()) == index
+
+
+def test_a_batch_is_compiled_and_rendered_a_chunk_of_documents_at_a_time(tmp_path,
+                                                                          monkeypatch):
+    """`--out-dir` takes its documents `CHUNK_DOCUMENTS` at a time (resolved, compiled,
+    rendered, let go): every document resolved and one manifest of them all were held
+    before the first frame. Any chunk size gives the same images, index and diagnostics
+    (the run's notes once, not once a chunk)."""
+    from corpus import all_documents
+    from fxc import preview
+    from fxc.diagnostics import make
+
+    docs = [str(p) for p in all_documents()[:12]] + [str(REPO / EXAMPLE)]
+    note = make("info", "FXC107", "cache not written")  # about the run: each compile says it
+    runs = {}
+    for chunk in (1000, 5):
+        monkeypatch.setattr(preview, "CHUNK_DOCUMENTS", chunk)
+        compiled: list[int] = []
+        compile_materials = preview.compile_materials
+
+        def counted(items, *args, compiled=compiled, compile_materials=compile_materials,
+                    **kwargs):
+            compiled.append(len(items))
+            manifest, diags = compile_materials(items, *args, **kwargs)
+            return manifest, [*diags, note]
+
+        monkeypatch.setattr(preview, "compile_materials", counted)
+        out = tmp_path / str(chunk)
+        index, diags = preview.preview_documents(docs, REPO, ["gl"], 16, out)
+        runs[chunk] = (index, {p.name: p.read_bytes() for p in out.iterdir()},
+                       sorted(d.format() for d in diags))
+        assert compiled == ([13] if chunk == 1000 else [5, 5, 3]), compiled
+        assert len(set(runs[chunk][2])) == len(runs[chunk][2])  # each once
+        assert sum("FXC107" in d for d in runs[chunk][2]) == 1
+    assert runs[5] == runs[1000]
+    assert len(runs[5][0]) > 13
