@@ -688,6 +688,14 @@ HELP: dict[str, str] = {
         "be drawn on the backend), so no PNG was written rather than an empty sheet. "
         "Read the diagnostics above it for why each material did not render."
     ),
+    "FXC224": (
+        "fxc preview -o makes one contact sheet of every material of the document, held "
+        "whole in memory while it is drawn, and this document has more materials than fit "
+        "in sheet_pixels (8192 x 8192 by default: about a thousand 256-pixel tiles). "
+        "Nothing was rendered. Preview them with --out-dir DIR (an image each, in bounded "
+        "memory), one with --material ID, smaller tiles with --size, or raise the bound "
+        "with --limit sheet_pixels=..."
+    ),
 }
 
 #: Severities a code is reported with, the usual one first.
@@ -796,6 +804,7 @@ SEVERITY: dict[str, tuple[str, ...]] = {
     "FXC221": ("error",),
     "FXC222": ("error",),
     "FXC223": ("error",),
+    "FXC224": ("error",),
 }
 
 

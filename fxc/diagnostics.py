@@ -132,6 +132,7 @@ CODES: dict[str, str] = {
     "FXC221": "no such material in the document",
     "FXC222": "unknown render backend",
     "FXC223": "the requested preview has no image to write (nothing rendered)",
+    "FXC224": "contact sheet too large for sheet_pixels; nothing rendered",
 }
 
 

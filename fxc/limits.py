@@ -81,6 +81,10 @@ class Limits:
     #: past it the worker is ended and the next frame starts a fresh one (Debian 12's
     #: lavapipe compiles a lit shader again at every draw and keeps it: 1.6 MB a frame)
     render_worker_bytes: int = 1024 * MiB
+    #: pixels of one contact sheet (`preview -o`, all of a document's materials), held whole
+    #: while it is drawn: a document with more materials than fit is refused before any
+    #: is rendered (FXC224); 2,000 materials at 256 px made an 11,520 x 12,330 image
+    sheet_pixels: int = 8192 * 8192
 
     def to_env(self, skip: frozenset[str] = frozenset()) -> str:
         """The limits as `NAME=VALUE,...` (only those that differ from the defaults, and
@@ -94,7 +98,7 @@ class Limits:
 #: Limits that bound how fxc works, never what a document yields: a build's states do not
 #: record them, so changing one (a build script passing one --limit list to every command)
 #: rebuilds nothing.
-NOT_IN_OUTPUTS = frozenset({"render_worker_bytes"})
+NOT_IN_OUTPUTS = frozenset({"render_worker_bytes", "sheet_pixels"})
 
 
 NAMES: tuple[str, ...] = tuple(f.name for f in fields(Limits))

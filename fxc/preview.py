@@ -410,6 +410,10 @@ def preview_single(path: Path | str, material_id: str | None, backend: str = "gl
         docs = [ResolvedDocument(d.source, d.collada_version,
                                  tuple(m for m in d.materials if m.id == material_id),
                                  d.effects, d.images, d.diagnostics) for d in docs]
+    if material_id is None:
+        too_big = _sheet_too_big(docs[0], size)
+        if too_big is not None:
+            return list(docs[0].diagnostics) + [too_big]
     rendered, rdiags = render_documents(docs, asset_root, [backend], size, env=env)
     diags += rdiags
     if material_id is not None:
@@ -429,13 +433,35 @@ def preview_single(path: Path | str, material_id: str | None, backend: str = "gl
     return diags
 
 
+def _sheet_too_big(doc: ResolvedDocument, size: int) -> Diagnostic | None:
+    """FXC224 when a contact sheet of every material of `doc` would pass `sheet_pixels`
+    (found before anything is rendered: the sheet is held whole while it is drawn)."""
+    from .limits import current
+
+    width, height = sheet_size(len(doc.materials), size)
+    bound = current().sheet_pixels
+    if width * height <= bound:
+        return None
+    return make("error", "FXC224", f"{len(doc.materials)} materials make a contact sheet of "
+                f"{width} x {height} pixels, past sheet_pixels={bound} (--limit "
+                "sheet_pixels=...); nothing rendered: preview them with --out-dir DIR (an "
+                "image each), one with --material ID, or smaller tiles with --size",
+                file=doc.source)
+
+
+def sheet_size(tiles: int, size: int) -> tuple[int, int]:
+    """(width, height) of a contact sheet of `tiles` tiles of `size` pixels."""
+    n = max(1, tiles)
+    cols = math.ceil(math.sqrt(n))
+    return cols * size, math.ceil(n / cols) * (size + LABEL_HEIGHT)
+
+
 def contact_sheet(tiles: list[tuple[str, np.ndarray | None]], size: int) -> np.ndarray:
     """Tiles in a near-square grid, each labelled underneath; a missing image is grey."""
     n = max(1, len(tiles))
     cols = math.ceil(math.sqrt(n))
-    rows = math.ceil(n / cols)
     cell_h = size + LABEL_HEIGHT
-    sheet = Image.new("RGB", (cols * size, rows * cell_h), SHEET_BACKGROUND)
+    sheet = Image.new("RGB", sheet_size(n, size), SHEET_BACKGROUND)
     draw = ImageDraw.Draw(sheet)
     font = _font()
     for i, (label, image) in enumerate(tiles):

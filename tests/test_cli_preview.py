@@ -234,3 +234,24 @@ def test_a_batch_is_compiled_and_rendered_a_chunk_of_documents_at_a_time(tmp_pat
         assert sum("FXC107" in d for d in runs[chunk][2]) == 1
     assert runs[5] == runs[1000]
     assert len(runs[5][0]) > 13
+
+
+def test_a_contact_sheet_past_sheet_pixels_is_refused_before_rendering(tmp_path,
+                                                                       monkeypatch):
+    """`-o` of a document with more materials than `sheet_pixels` holds: FXC224, exit 1,
+    nothing rendered and nothing written (2,000 materials made an 11,520 x 12,330 sheet,
+    held whole); `--material ID` or a larger limit renders as before."""
+    from fxc.render import worker
+
+    starts: list[str] = []
+    start = worker.BackendProcess._start
+    monkeypatch.setattr(worker.BackendProcess, "_start",
+                        lambda self: (starts.append(self.backend), start(self))[1])
+    from fxc.cli import main
+
+    png = tmp_path / "sheet.png"
+    assert main(["preview", str(REPO / EXAMPLE), "-o", str(png), "--size", "16",
+                 "--limit", "sheet_pixels=100"]) == 1
+    assert not png.exists() and starts == []
+    assert main(["preview", str(REPO / EXAMPLE), "-o", str(png), "--size", "16"]) == 0
+    assert png.is_file() and starts == ["gl"]

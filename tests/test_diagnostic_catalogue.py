@@ -95,6 +95,8 @@ ENVIRONMENT: dict[str, str] = {
     "FXC221": "tests/test_cli_preview.py::test_failures_write_nothing_and_exit_1",
     "FXC222": "tests/test_diagnostic_catalogue.py::test_fxc222_unknown_backend",
     "FXC223": "tests/test_cli_preview.py::test_failures_write_nothing_and_exit_1",
+    "FXC224": "tests/test_cli_preview.py::"
+              "test_a_contact_sheet_past_sheet_pixels_is_refused_before_rendering",
 }
 
 #: Codes about a run, not a document: reported without a file on purpose.
