@@ -28,14 +28,15 @@ import multiprocessing
 import os
 import selectors
 import signal
-import sys
 import time
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field, replace
 
-from .. import cache, glslang, glslang_warm
+from .. import cache, glslang, worker_processes
 from ..compile import GROUP_END
 from ..model import Diagnostic
+from ..worker_processes import die_with_parent as _die_with_parent
+from ..worker_processes import ended
 from . import (
     STATE,
     DocumentResult,
@@ -63,16 +64,12 @@ MIN_DOCUMENTS = 8
 #: (`fxc.build.shares.MAX_CHUNK`), so that a share's reports wait for the request.
 REPORT_EVERY = 64
 REPORT_SECONDS = 0.1
-PR_SET_PDEATHSIG = 1  # <linux/prctl.h>
 
 
 def workers_for(jobs: int | None, stale: int) -> int:
     """How many worker processes a build of `stale` documents with `-j jobs` (None: one
     per CPU) uses; 1: none, the parent builds them."""
-    jobs = jobs or glslang_warm.cpus()
-    if jobs < 2 or sys.platform != "linux":  # Linux: fork is there
-        return 1
-    return max(1, min(jobs, stale // MIN_DOCUMENTS))
+    return worker_processes.workers_for(jobs, stale, MIN_DOCUMENTS)
 
 
 @dataclass
@@ -164,32 +161,6 @@ class _Reports:
         """A request for the next share ("next"), with the documents not reported yet."""
         batch, self.batch = self.batch, []
         return ("next", batch)
-
-
-def _die_with_parent(parent: int) -> None:
-    """A worker must not outlive its build. A parent killed with SIGKILL (a build engine's
-    or CI's timeout, the OOM killer) cannot stop its workers: they went on writing into
-    OUTDIR, then waited forever for their next documents, holding the build's stdout and
-    stderr open, so whoever read those to the end (a pipeline's `subprocess.run`, ninja)
-    waited forever too. The kernel kills the worker when the parent goes (Linux, where
-    workers are used; strictly, when the thread that forked it ends: the one running the
-    build, which joins its workers first); a parent gone before this call is seen by
-    `getppid`. Where prctl is refused (a seccomp sandbox) or ctypes is missing (a Python
-    without libffi), the worker still ends at its next message to the parent, its pipe's
-    other end closed (`_work`)."""
-    try:
-        import ctypes  # imported by the parent before it forks (`_Pool`): no cost here
-    except ImportError:
-        ctypes = None
-    if ctypes is not None:
-        try:
-            libc = ctypes.CDLL(None, use_errno=True)
-            arg = ctypes.c_ulong  # prctl(int option, unsigned long arg2, ...): registers
-            libc.prctl(PR_SET_PDEATHSIG, arg(signal.SIGKILL), arg(0), arg(0), arg(0))
-        except (OSError, AttributeError):  # no C library to load, or no prctl in it
-            pass
-    if os.getppid() != parent:
-        os._exit(1)
 
 
 def _work(conn, job: Job, parent: int, inherited: list) -> None:
@@ -371,9 +342,7 @@ class _Pool:
     def _died(self, w: _Worker) -> None:
         w.process.join()
         self._leave(w)
-        code = w.process.exitcode
-        how = (f"stopped by signal {-code}" if code is not None and code < 0
-               else f"exited with status {code}")
+        how = ended(w.process.exitcode)
         # documents are built in the order given: those it finished and had not reported
         # yet have this build's state; the first share left is the one it was on
         w.reported({s.k for s in self._recovered(w.held())})

@@ -26,11 +26,10 @@ import gc
 import os
 import selectors
 import signal
-import sys
 from collections.abc import Callable, Iterator
 from pathlib import Path
 
-from .. import glslang, glslang_warm
+from .. import glslang, worker_processes
 from ..diagnostics import make
 from . import run
 
@@ -47,10 +46,7 @@ Named = Callable[[Path], str]  # an input's name as its findings give it
 def workers_for(jobs: int | None, documents: int) -> int:
     """How many worker processes a lint of `documents` with `-j jobs` (None: one per
     CPU) uses; 1: none, this process lints them."""
-    jobs = jobs or glslang_warm.cpus()
-    if jobs < 2 or sys.platform != "linux":
-        return 1
-    return max(1, min(jobs, documents // MIN_DOCUMENTS))
+    return worker_processes.workers_for(jobs, documents, MIN_DOCUMENTS)
 
 
 def chunks_linted(inputs: list[Path], lint_chunk: LintChunk, jobs: int | None,
@@ -74,9 +70,7 @@ def chunks_linted(inputs: list[Path], lint_chunk: LintChunk, jobs: int | None,
 def _work(conn, chunks: list[list[Path]], lint_chunk: LintChunk, parent: int,
           inherited: list) -> None:
     """A worker: a chunk index from the parent, its chunk linted back, until None."""
-    from ..build.workers import _die_with_parent
-
-    _die_with_parent(parent)
+    worker_processes.die_with_parent(parent)
     for c in inherited:
         c.close()
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # the parent stops the lint
@@ -228,9 +222,7 @@ def _in_child(path: Path, lint_chunk: LintChunk, named: Named, ctx) -> run.Chunk
         mine.close()
         if proc.pid is not None:
             proc.join()
-            code = proc.exitcode
-            how = (f"stopped by signal {-code}" if code is not None and code < 0
-                   else f"exited with status {code}")
+            how = worker_processes.ended(proc.exitcode)
     if kind == "ok":
         return value
     if kind == "died":
