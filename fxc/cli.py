@@ -95,7 +95,7 @@ def cmd_compile(args: argparse.Namespace) -> int:
             counted[0] += len(d.materials)
             yield d.source, d.collada_version, list(d.materials), list(d.diagnostics)
 
-    targets = list(dict.fromkeys(args.target or TARGETS))  # named twice: once
+    targets = args.target or list(TARGETS)
     glslang.set_workers(args.jobs)
     with cache.using(cache.dir_from_args(args)):  # fxc/cache.py: earlier runs' results
         _, diags = compile_materials(items(), Path(args.output), targets,
@@ -203,17 +203,17 @@ def build_parser() -> argparse.ArgumentParser:
                           help="generate and check shaders; write OUTDIR/manifest.json")
     comp.add_argument("inputs", nargs="+", metavar="INPUT", help=INPUTS_HELP)
     comp.add_argument("-o", "--output", required=True, metavar="OUTDIR")
-    comp.add_argument("--target", action="append", choices=TARGETS,
-                      help="a target to generate for (repeatable; default: all three)")
+    from .build.cli import add_cache_options, add_target_option
+    from .build.cli import add_parser as add_build
+
+    add_target_option(comp, TARGETS, "a target to generate for (repeatable; default: all "
+                                     "three)")
     comp.add_argument("-v", "--verbose", action="store_true", help="also print info diagnostics")
     comp.add_argument("-j", "--jobs", type=_jobs, metavar="N",
                       help="compile N shaders at once (default: the number of CPUs); the "
                            "output is the same for every N")
     comp.add_argument("--depfile", metavar="FILE",
                       help="also write a Make/Ninja depfile: every file the inputs read")
-    from .build.cli import add_cache_options
-    from .build.cli import add_parser as add_build
-
     add_cache_options(comp)
     comp.set_defaults(func=cmd_compile)
     add_build(sub, common, lenient, INPUTS_HELP, TARGETS)

@@ -28,6 +28,21 @@ def add_cache_options(parser: argparse.ArgumentParser) -> None:
                        help="no persistent cache: compile every distinct stage again")
 
 
+class _Targets(argparse.Action):
+    """`--target T`, repeatable, each target once (`--target glsl --target glsl`: a script
+    adding the targets it needs, twice, is glsl once), in the order first named."""
+
+    def __call__(self, parser, namespace, value, option_string=None) -> None:
+        named = getattr(namespace, self.dest) or []
+        if value not in named:
+            setattr(namespace, self.dest, [*named, value])
+
+
+def add_target_option(parser: argparse.ArgumentParser, targets, help_text: str) -> None:
+    """compile's, build's and lint's `--target` (their default, every target, is theirs)."""
+    parser.add_argument("--target", action=_Targets, choices=targets, help=help_text)
+
+
 cache_dir = cache.dir_from_args  # the cache folder the options name (None: --no-cache)
 
 
@@ -41,8 +56,7 @@ def add_parser(sub, common: argparse.ArgumentParser, lenient: argparse.ArgumentP
                     "whose files did not change is not read again (docs/build.md).")
     p.add_argument("inputs", nargs="+", metavar="SRC", help=inputs_help)
     p.add_argument("-o", "--output", required=True, metavar="OUTDIR")
-    p.add_argument("--target", action="append", choices=targets,
-                   help="a target to generate for (repeatable; default: all three)")
+    add_target_option(p, targets, "a target to generate for (repeatable; default: all three)")
     p.add_argument("-j", "--jobs", type=_jobs, metavar="N",
                    help="build N documents (and compile N shaders) at once (default: the "
                         "number of CPUs)")

@@ -49,15 +49,14 @@ def add_parser(sub, common: argparse.ArgumentParser, inputs_help: str,
                    help="record today's findings in FILE (by fingerprint) and exit 0")
     p.add_argument("--schema", action="store_true",
                    help="also validate each document against its COLLADA XSD (slower)")
-    p.add_argument("--target", action="append", choices=targets,
-                   help="a target to compile for (repeatable; default: all)")
+    from ..build.cli import add_cache_options, add_target_option  # compile's, shared
+
+    add_target_option(p, targets, "a target to compile for (repeatable; default: all)")
     p.add_argument("--explain", metavar="CODE", help="print a code's summary and help, exit 0")
     p.add_argument("-j", "--jobs", type=_jobs, metavar="N",
                    help="lint N documents at once, in N processes (and compile N shaders "
                         "at once); the report is the same for every N (default: the CPUs)")
-    from ..build.cli import add_cache_options  # compile's persistent glslang cache, shared
-
-    add_cache_options(p)
+    add_cache_options(p)  # compile's persistent glslang cache
     p.set_defaults(func=cmd_lint, all_targets=targets)
     return p
 
@@ -95,8 +94,7 @@ def _options(args: argparse.Namespace):
     from .run import LintOptions
 
     known = baselines.read_baseline(Path(args.baseline)) if args.baseline else None
-    targets = tuple(dict.fromkeys(args.target or args.all_targets))  # named twice: once
-    return LintOptions(targets=targets, schema=args.schema,
+    return LintOptions(targets=tuple(args.target or args.all_targets), schema=args.schema,
                        strict=bool(getattr(args, "strict", False)),
                        select=parse_patterns(args.select), ignore=parse_patterns(args.ignore),
                        baseline=known)
