@@ -332,6 +332,18 @@ HELP: dict[str, str] = {
         "same command from another folder changes it. Give every build of one OUTDIR the "
         "same --root (a build engine runs from one folder, so its builds do already)."
     ),
+    "FXC093": (
+        "fxc build puts each document's tree at its path below the asset root "
+        "(OUTDIR/<path>/), and the default root is the input's folder when it lies outside "
+        "the current one, so /art/chars/hero.dae and /art/props/hero.dae, each built alone "
+        "into one OUTDIR, both map to OUTDIR/hero.dae/. The second would replace the "
+        "first's manifest and shaders, and an engine reading OUTDIR would load one asset's "
+        "materials for the other's, so it is not built and the first tree stays as it was. "
+        "A place is taken over only from a document that is gone, has the same bytes (the "
+        "same asset in another checkout) or is in the same build. Build both under one "
+        "asset root that holds them (the message names one: --root), or into another "
+        "OUTDIR; deleting the other tree by hand also frees the place."
+    ),
     # ------------------------------------------------------------------ FXC1xx generation
     "FXC100": (
         "glslangValidator rejected a shader that fxc generated from profile_COMMON, which "
@@ -748,6 +760,7 @@ SEVERITY: dict[str, tuple[str, ...]] = {
     "FXC090": ("error",),
     "FXC091": ("warning",),
     "FXC092": ("warning",),
+    "FXC093": ("error",),
     "FXC100": ("error",),
     "FXC101": ("warning",),
     "FXC102": ("error",),

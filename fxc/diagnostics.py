@@ -73,6 +73,7 @@ CODES: dict[str, str] = {
     "FXC090": "internal error while processing this input (a bug in fxc: please report it)",
     "FXC091": "fxc build's worker processes could not run; the build went on in one process",
     "FXC092": "fxc build's document trees moved in OUTDIR: the asset root changed",
+    "FXC093": "fxc build: another document's tree holds this document's place in OUTDIR",
     # FXC1xx: code generation (fxc.generate, fxc.blend, fxc.compile) and tools (fxc.glslang)
     "FXC100": "generated shader rejected by glslang (a bug in fxc: please report it)",
     "FXC101": "glslang warning on a generated shader",

@@ -1079,6 +1079,61 @@ def test_a_partial_build_under_another_root_moves_only_its_own_trees(tree: Path,
         assert (tree / "out" / "assets" / name / "manifest.json").is_file()
 
 
+def test_two_documents_never_share_a_tree(tree: Path, capsys,
+                                          monkeypatch: pytest.MonkeyPatch) -> None:
+    """`chars/hero.dae` and `props/hero.dae`, each built alone from its own folder (a
+    script building one document at a time), both mapped to OUTDIR/hero.dae/: the second
+    replaced the first's tree without a word, and each build of one undid the other's.
+    Now the later one is not built (FXC093, the rest of the batch is), the first tree
+    stays as it was, and a place is taken over only from a document that is gone or has
+    the same bytes."""
+    from build_tree import common_doc
+
+    for kind, colour in (("chars", "0.9 0.1 0.1"), ("props", "0.1 0.9 0.1")):
+        (tree / kind).mkdir()
+        (tree / kind / "hero.dae").write_text(common_doc(colour, None))
+    shutil.copy(tree / "assets" / "plain.dae", tree / "props" / "box.dae")
+    out = tree / "out"
+
+    def build_in(folder: str, *docs: str) -> int:
+        monkeypatch.chdir(tree / folder)
+        return main(["build", *docs, "-o", "../out", "--no-cache"])
+
+    def built_from() -> str:
+        return json.loads((out / "hero.dae" / fxbuild.STATE).read_bytes())["deps"][0]["path"]
+
+    assert build_in("chars", "hero.dae") == 0
+    first = snapshot(out / "hero.dae")
+    capsys.readouterr()
+    assert build_in("props", "hero.dae", "box.dae") == 1
+    err = capsys.readouterr().err
+    clash = [line for line in err.splitlines() if "FXC093" in line]
+    assert clash == [f"hero.dae: error FXC093: not built: its tree ../out/hero.dae/ holds "
+                     f"another document's outputs, {tree / 'chars' / 'hero.dae'}'s (built "
+                     f"with asset root {tree / 'chars'}; this build's is {tree / 'props'}), "
+                     "and two documents cannot share one; build both under one asset root "
+                     f"that holds them (--root {tree}), or into another OUTDIR"], err
+    assert "(1 rebuilt, 0 up to date, 1 not built)" in err
+    assert snapshot(out / "hero.dae") == first  # not a byte, not a time changed
+    assert (out / "box.dae" / "manifest.json").is_file()  # the rest of the batch: built
+    index = {d["source"]: d for d in json.loads((out / "index.json").read_bytes())["documents"]}
+    assert index["hero.dae"]["status"] == "errors" and index["box.dae"]["status"] == "ok"
+    assert build_in("props", "hero.dae") == 1  # every time, and the first stays up to date
+    assert build_in("chars", "hero.dae") == 0 and snapshot(out / "hero.dae") == first
+    assert "(0 rebuilt, 1 up to date)" in capsys.readouterr().err
+    # the same bytes (the same asset in another checkout) take the place over
+    shutil.copy(tree / "chars" / "hero.dae", tree / "props" / "hero.dae")
+    assert build_in("props", "hero.dae") == 0
+    assert "FXC093" not in capsys.readouterr().err
+    assert built_from() == str(tree / "props" / "hero.dae")
+    # ... and so does a document where the other is gone
+    (tree / "chars" / "hero.dae").write_text(common_doc("0.2 0.2 0.9", None))
+    assert build_in("chars", "hero.dae") == 1  # props' tree is there now
+    (tree / "props" / "hero.dae").unlink()
+    assert build_in("chars", "hero.dae") == 0
+    assert built_from() == str(tree / "chars" / "hero.dae")
+
+
 def _recorded(tree: Path) -> set[str]:
     from fxc.build import trees
 

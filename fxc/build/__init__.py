@@ -595,6 +595,7 @@ def _scan(inputs: Sequence[Path], outdir: Path, root: Path, config: dict,
     new = False  # a document built for the first time: its stages are likely not cached
     folders: dict[str, str] = {}
     reals: set[str] = set()
+    claimed: list[tuple[Stale, dict]] = []  # stale, and another document's tree is there
     out, inside = str(outdir), str(root).rstrip("/") + "/"
     for k, path in enumerate(inputs):
         real = real_paths.real(path)  # once per document, its folders once per build
@@ -607,10 +608,31 @@ def _scan(inputs: Sequence[Path], outdir: Path, root: Path, config: dict,
         state = _read_state(f"{folder}/{STATE}") if states else None
         if _fresh(state, config, real, folder):
             finished(k, _from_state(state, rel))
+        elif state is not None and _source_of(state) not in (real, None):
+            claimed.append((Stale(k, path, rel, real), state))  # another's tree is there
         else:
             stale.append(Stale(k, path, rel, real))
             new = new or state is None
+    if claimed:
+        stale = _take_places(claimed, stale, reals, (outdir, root), finished)
     return stale, new, folders
+
+
+def _take_places(claimed: list[tuple[Stale, dict]], stale: list[Stale], reals: set[str],
+                 where: tuple[Path, Path], finished: Finished) -> list[Stale]:
+    """`stale` with the `claimed` documents (each with the state of another document's
+    tree at its place) that may take that place (`fxc.build.clash`: it is gone, has the
+    same bytes, or is one of this build's, `reals`); the others are `finished`, FXC093."""
+    from .clash import other_document, refused
+
+    for s, state in claimed:
+        source = _source_of(state)
+        other = None if source in reals else other_document(state, s.real, source)
+        if other is None:
+            stale.append(s)
+        else:
+            finished(s.k, refused(s, other, state, *where))
+    return sorted(stale, key=lambda s: s.k)
 
 
 def lost(s: Stale, how: str) -> DocumentResult:

@@ -146,6 +146,7 @@ def _say_waiting(outdir: str) -> None:
 
 def cmd_build(args: argparse.Namespace) -> int:
     from ..cli import _inputs, _report, _root
+    from . import refusal
 
     inputs = _inputs(args.inputs, args.output)
     root = _root(args, inputs)
@@ -166,8 +167,8 @@ def cmd_build(args: argparse.Namespace) -> int:
         finally:
             progress.clear()
     _report(list(result.notes), args.verbose)
-    for doc in result.documents:  # those not built: one of the notes says so for all
-        if doc.built:
+    for doc in result.documents:  # those the file system refused: one note says so for all
+        if not refusal.counted(doc):
             _report(doc.diagnostics, args.verbose)
     sys.stderr.write(summary(result) + "\n")
     return 0 if result.ok else 1

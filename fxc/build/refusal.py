@@ -22,6 +22,12 @@ from ..model import Diagnostic
 from . import DocumentResult
 
 
+def counted(res: DocumentResult) -> bool:
+    """Whether `res` is one of the documents a `Refusal.note` counts (not built, and its
+    one diagnostic the FXC117 `not_built` gives), whose own line a report leaves out."""
+    return not res.built and [d.code for d in res.diagnostics] == ["FXC117"]
+
+
 class Refusal:
     """One build's: the first refusal seen (`seen`), then what it cost (`note`)."""
 
