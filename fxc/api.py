@@ -3,7 +3,8 @@
 Asset pipelines are mostly Python; shelling out to `fxc compile` and parsing its output
 costs a process start per call and loses the objects. This module is small on purpose:
 find inputs, load and resolve them, compile them (to a folder or in memory), read the
-result as objects or JSON, and render a preview. The CLI is built on the same functions,
+result as objects or JSON, build an OUTDIR, lint (a CI script's findings, in any of
+lint's report formats), and render a preview. The CLI is built on the same functions,
 so the two never disagree. Everything is re-exported from `fxc` itself (the names avoid
 the submodules `fxc.compile` and `fxc.preview`):
 
@@ -34,6 +35,7 @@ from .pipeline import resolve_files
 
 if TYPE_CHECKING:
     from .build import BuildResult
+    from .lint.run import LintResult
 
 TARGETS: tuple[str, ...] = ("glsl", "gles2", "vulkan")
 
@@ -155,6 +157,42 @@ def build_assets(inputs: Iterable[str | Path], output: str | Path, *,
     with cache.using(None if cache_dir is None else Path(cache_dir)):
         return build(find_inputs(given, skip=output), Path(output), asset_root(given, root),
                      list(targets or TARGETS), strict=strict)
+
+
+def lint_assets(inputs: Iterable[str | Path], *, root: str | Path | None = None,
+                targets: Sequence[str] | None = None, schema: bool = False,
+                strict: bool = False, select: Iterable[str] | str = (),
+                ignore: Iterable[str] | str = (), baseline: str | Path | None = None,
+                jobs: int | None = None, cache_dir: str | Path | None = None) -> LintResult:
+    """`fxc lint`: compile every material of `inputs` for `targets` as `fxc compile` does,
+    write nothing, and return the findings (a `fxc.lint.run.LintResult`: `findings`,
+    `ok`, `counts()`, `render(format)` for text, json, github, sarif or junit, and
+    `baseline_json()`, what `--write-baseline` writes). `select`/`ignore`: codes or
+    prefixes (`"FXC03"`, `["FXC034", "FXC115"]`); `baseline`: a baseline file, whose
+    findings are then left out; `jobs`: worker processes (default: one per CPU, as the
+    CLI); `cache_dir` turns the persistent glslang cache on for this call. A bad document
+    is findings, never an exception; ValueError for unusable arguments (a code pattern,
+    a baseline that cannot be read, no documents)."""
+    from . import cache, glslang
+    from .lint.baseline import read_baseline
+    from .lint.run import LintOptions, lint
+    from .lint.suppress import parse_patterns
+
+    opts = LintOptions(targets=tuple(dict.fromkeys(targets or TARGETS)), schema=schema,
+                       strict=strict, select=parse_patterns(_patterns(select)),
+                       ignore=parse_patterns(_patterns(ignore)),
+                       baseline=None if baseline is None else read_baseline(Path(baseline)))
+    given = list(inputs)
+    paths = find_inputs(given)
+    where = asset_root(given, root)
+    glslang.warm_up(opts.targets)  # its tables built while the documents are read
+    with cache.using(None if cache_dir is None else Path(cache_dir)):
+        return lint(paths, where, opts, jobs)
+
+
+def _patterns(value: Iterable[str] | str) -> list[str]:
+    """One pattern string or several (a bare string is not its characters)."""
+    return [value] if isinstance(value, str) else list(value)
 
 
 def render_preview(path: str | Path, output: str | Path, *, material: str | None = None,

@@ -87,3 +87,43 @@ def test_render_preview_writes_a_png(tmp_path: Path) -> None:
                                size=32, root=REPO)
     assert not [d for d in diags if d.severity == "error"], diags
     assert out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_lint_assets_reports_findings_in_every_format(tmp_path: Path) -> None:
+    """A CI script in Python lints without a process per call: the findings as objects,
+    the report in lint's formats, selection and a baseline, as `fxc lint` gives them."""
+    (tmp_path / "twins.dae").write_text(TWINS)
+    (tmp_path / "fine.dae").write_text(TWINS.replace('url="#nowhere"', 'url="#c"'))
+    result = fxc.lint_assets([tmp_path], root=tmp_path, targets=["glsl"], jobs=1)
+    assert not result.ok and result.counts()["error"] == 1
+    (err,) = [f for f in result.findings if f.severity == "error"]
+    assert (err.code, err.file, err.line) == ("FXC040", "twins.dae", 14)
+    assert len(err.fingerprint) == 32
+    assert result.materials == 7 and result.targets == ("glsl",)  # twins.dae: 3 and c unused
+    assert result.render().splitlines()[0] == f"twins.dae:14: error FXC040 {err.message}"
+    sarif = json.loads(result.render("sarif"))
+    assert sarif["version"] == "2.1.0"
+    assert [r["ruleId"] for r in sarif["runs"][0]["results"]] == \
+        [f.code for f in result.findings]
+    assert json.loads(result.render("json"))[0]["fingerprint"] == result.findings[0].fingerprint
+    assert result.render("junit").startswith("<?xml")
+    assert result.render("github").startswith("::")
+    only = fxc.lint_assets([tmp_path], root=tmp_path, targets=["glsl"], select="FXC04", jobs=1)
+    assert {f.code[:5] for f in only.findings} == {"FXC04"}
+    rest = fxc.lint_assets([tmp_path], root=tmp_path, targets=["glsl"], ignore=["FXC040"],
+                           jobs=1)
+    assert rest.ok and "FXC040" not in {f.code for f in rest.findings}
+    known = tmp_path / "baseline.json"
+    known.write_text(result.baseline_json())
+    again = fxc.lint_assets([tmp_path], root=tmp_path, targets=["glsl"], baseline=known,
+                            jobs=1)
+    assert again.ok and again.findings == [] and again.baselined == len(result.findings) > 0
+    for bad in (lambda: fxc.lint_assets([tmp_path], select="FXC0X4"),
+                lambda: fxc.lint_assets([tmp_path], baseline=tmp_path / "none.json"),
+                lambda: result.render("xml")):
+        try:
+            bad()
+        except ValueError as exc:
+            assert str(exc)
+        else:
+            raise AssertionError("expected ValueError")

@@ -9,3 +9,7 @@ Modules: run (the run), finding, sources, suppress, baseline, schema, formats
 (text/json/github), sarif, junit, cli (the subcommand). Nothing is imported here, so that
 `fxc --help` does not load the compiler.
 """
+
+#: The report formats (`--format`, `LintResult.render`): here, where the CLI's parser and
+#: the formats both take them without importing the compiler.
+FORMATS = ("text", "json", "github", "sarif", "junit")

@@ -14,10 +14,9 @@ import sys
 from pathlib import Path
 
 from ..diagnostics import CODES
+from . import FORMATS
 from . import baseline as baselines
 from .suppress import parse_patterns
-
-FORMATS = ("text", "json", "github", "sarif", "junit")
 
 
 def add_parser(sub, common: argparse.ArgumentParser, inputs_help: str,
@@ -121,7 +120,7 @@ def _render(result, args: argparse.Namespace) -> str:
 
     if args.format == "text":
         return formats.text(result, colour=args.output is None and _colour(sys.stdout))
-    return formats.formatter(args.format)(result)
+    return result.render(args.format)
 
 
 def cmd_lint(args: argparse.Namespace) -> int:
@@ -149,7 +148,7 @@ def cmd_lint(args: argparse.Namespace) -> int:
         _emit(_render(result, args), args.output)
         if args.write_baseline:
             target = args.write_baseline
-            write_atomic(Path(args.write_baseline), baselines.baseline_bytes(result.recorded))
+            write_atomic(Path(args.write_baseline), result.baseline_json().encode())
     except BrokenPipeError:
         if target is None:  # stdout's reader went away: fxc.cli's, as for every command
             raise

@@ -67,6 +67,27 @@ class LintResult:
     def counts(self) -> Counter[str]:
         return Counter(f.severity for f in self.findings)
 
+    @property
+    def ok(self) -> bool:
+        """No error reported: `fxc lint`'s exit status 0."""
+        return not self.counts()["error"]
+
+    def render(self, format: str = "text") -> str:
+        """The report in `format` (text, json, github, sarif, junit), as `fxc lint
+        --format` writes it (text without colour). ValueError for another name."""
+        from . import FORMATS
+        from .formats import formatter
+
+        if format not in FORMATS:
+            raise ValueError(f"no lint report format {format!r} (one of "
+                             f"{', '.join(FORMATS)})")
+        return formatter(format)(self)
+
+    def baseline_json(self) -> str:
+        """What `--write-baseline` writes: every finding before the baseline, so that a
+        later run given it reports only new ones."""
+        return baselines.baseline_bytes(self.recorded).decode("utf-8")
+
 
 #: Documents linted at once: read and resolved, compiled, made findings, then let go, so
 #: that a lint's memory does not grow with the inputs (it held every resolved document
