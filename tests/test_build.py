@@ -931,8 +931,28 @@ def test_progress_on_a_terminal_is_one_line(tree: Path) -> None:
     os.close(leader)
     text = b"".join(chunks).decode()
     assert proc.returncode == 0
-    assert f"[{len(ALL)}/{len(ALL)}]" in text and "\r" in text and "doc/s" in text
+    assert f"[1/{len(ALL)}]" in text and "\r" in text and "doc/s" in text
     assert text.rstrip().splitlines()[-1].lstrip("\r ").startswith("fxc build:")
+
+
+def test_progress_on_a_terminal_is_redrawn_ten_times_a_second_at_most() -> None:
+    """Redrawn at every document, the line cost a no-change build of 5,136 documents on a
+    terminal 0.3 s of its 0.8 (piped: 0.52 s) and wrote 1.3 MB there. The first document
+    is shown at once, then a redraw at most every `redraw` seconds."""
+    from fxc.build import cli as build_cli
+
+    class Terminal(io.StringIO):
+        def isatty(self) -> bool:
+            return True
+
+    doc = fxbuild.DocumentResult("a.dae", "a.dae/manifest.json", True, 1, (), ())
+    for redraw, drawn in ((3600.0, ["[1/5]"]), (0.0, [f"[{k}/5]" for k in range(1, 6)])):
+        stream = Terminal()
+        progress = build_cli._Progress(stream, redraw=redraw)
+        for k in range(1, 6):
+            progress(k, 5, doc)
+        assert [part.split()[0] for part in stream.getvalue().split("\r") if part] == drawn
+    assert build_cli.TTY_EVERY == 0.1
 
 
 def test_progress_elsewhere_is_a_plain_line_now_and_then(tree: Path, capsys,

@@ -1,7 +1,10 @@
 """`fxc build`'s command line, and the cache options `fxc compile` (and `fxc lint`) share.
 
 Progress: on a terminal, one line rewritten with `\\r` (documents done of all, rate, how
-many rebuilt, the current file). Elsewhere (a CI log, a pipe) a plain line of the same
+many rebuilt, the current file), at most every `TTY_EVERY` seconds (cargo's and rich's
+ten a second): it was redrawn at every document, 5,136 times in a no-change build of
+that many, 1.3 MB to the terminal and 0.80-0.86 s where the same build piped took
+0.52 s. Elsewhere (a CI log, a pipe) a plain line of the same
 counts at most every `PLAIN_EVERY` seconds, so a long build shows it is alive and how far
 it got, while a CI log of ten thousand documents still holds the problems rather than a
 line per document; a build shorter than that prints only the diagnostics and the summary.
@@ -73,16 +76,20 @@ def _jobs(value: str) -> int:
 
 #: Seconds between two plain progress lines when stderr is not a terminal.
 PLAIN_EVERY = 10.0
+#: Seconds between two redraws of the terminal's progress line (the first is at once).
+TTY_EVERY = 0.1
 
 
 class _Progress:
     """The one-line terminal display, or plain lines now and then (`PLAIN_EVERY`)."""
 
-    def __init__(self, stream=None, every: float | None = None) -> None:
+    def __init__(self, stream=None, every: float | None = None,
+                 redraw: float | None = None) -> None:
         self.stream = stream or sys.stderr
         self.tty = self.stream.isatty()
         self.start = self.last = time.perf_counter()
         self.every = PLAIN_EVERY if every is None else every
+        self.redraw = TTY_EVERY if redraw is None else redraw
         self.rebuilt = 0
         self.shown = False
 
@@ -91,6 +98,8 @@ class _Progress:
         now = time.perf_counter()
         if not self.tty and (now - self.last < self.every or done == total):
             return  # a plain line now and then; the summary says the end
+        if self.tty and self.shown and now - self.last < self.redraw:
+            return
         line = (f"[{done}/{total}] {done / max(now - self.start, 1e-9):.1f} doc/s, "
                 f"{self.rebuilt} rebuilt  {doc.source}")
         if self.tty:
@@ -99,7 +108,7 @@ class _Progress:
             self.shown = True
         else:
             self._write(f"fxc build: {line}\n")
-            self.last = now
+        self.last = now
 
     def clear(self) -> None:
         if self.shown:
