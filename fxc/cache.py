@@ -48,6 +48,7 @@ normal end is where a trim that is due runs (`trim_if_due`).
 from __future__ import annotations
 
 import base64
+import contextvars
 import hashlib
 import json
 import math
@@ -68,7 +69,12 @@ ENV_DIR = "FXC_CACHE_DIR"
 FORMAT = "v1"
 _MAGIC = b"fxc-cache 1\n"
 
-_directory: list[Path | None] = [None]  # the active cache folder; None: off
+#: The active cache folder (None: off), per thread and context, not per process: two
+#: threads of a pipeline calling `fxc.build_assets` at once, one with `cache_dir`, one
+#: without, each had the other's (the later `using` won, for both). A forked worker has
+#: its parent thread's; fxc's compile threads are given theirs (`fxc.glslang`).
+_directory: contextvars.ContextVar[Path | None] = contextvars.ContextVar(
+    "fxc_cache_directory", default=None)
 STATS = {"hits": 0, "misses": 0, "stores": 0, "damaged": 0, "stage_hits": 0}
 _fxc_id: list[str] = []
 
@@ -92,22 +98,21 @@ def dir_from_args(args) -> Path | None:
 
 def configure(directory: Path | None) -> None:
     """Use `directory` as the cache from now on (None: no persistent cache)."""
-    _directory[0] = None if directory is None else Path(directory)
+    _directory.set(None if directory is None else Path(directory))
 
 
 def active() -> Path | None:
-    return _directory[0]
+    return _directory.get()
 
 
 @contextmanager
 def using(directory: Path | None) -> Iterator[None]:
     """The cache in `directory` (None: off) for the duration of a command."""
-    before = _directory[0]
-    configure(directory)
+    token = _directory.set(None if directory is None else Path(directory))
     try:
         yield
     finally:
-        _directory[0] = before
+        _directory.reset(token)
     if directory is not None:  # a command that ended, not one stopped (Ctrl-C) or failing
         trim_if_due(Path(directory))
 
@@ -154,7 +159,7 @@ def _entry_file(directory: Path, name: str) -> str:
 
 def read_entry(name: str) -> dict | None:
     """The payload stored under `name`, verified; None when absent, damaged or off."""
-    directory = _directory[0]
+    directory = _directory.get()
     if directory is None:
         return None
     path = _entry_file(directory, name)
@@ -194,7 +199,7 @@ def _mark_used(path: str) -> None:
 def write_entry(name: str, value: dict) -> None:
     """Store `value` under `name`: a temporary file in `TEMPORARIES`, then os.replace
     (`fxc.atomic.write_atomic`)."""
-    directory = _directory[0]
+    directory = _directory.get()
     if directory is None:
         return
     payload = json_text.compact_ascii(value).encode("utf-8")
@@ -381,7 +386,7 @@ def _reflection(data: dict | None):
 
 def load_stage(text: str, ext: str, tname: str, args: tuple[str, ...], spirv: bool):
     """A stored glslang result (fxc.glslang._Result) for one stage, or None."""
-    if _directory[0] is None:
+    if _directory.get() is None:
         return None
     value = read_entry(_stage_key(text, ext, tname, args, spirv))
     if value is None:
@@ -403,7 +408,7 @@ def load_stage(text: str, ext: str, tname: str, args: tuple[str, ...], spirv: bo
 def store_stage(text: str, ext: str, tname: str, args: tuple[str, ...], spirv: bool,
                 result) -> None:
     """Store a glslang result that had no tool problem (those are never cached)."""
-    if _directory[0] is None or result.tool_problem is not None or result.extra:
+    if _directory.get() is None or result.tool_problem is not None or result.extra:
         return
     write_entry(_stage_key(text, ext, tname, args, spirv), {
         "ok": result.ok, "messages": _messages_json(result.messages),
@@ -413,7 +418,7 @@ def store_stage(text: str, ext: str, tname: str, args: tuple[str, ...], spirv: b
 
 def load_validation(module_sha256: str, env: str):
     """A stored spirv-val result: (ok, messages), or None."""
-    if _directory[0] is None:
+    if _directory.get() is None:
         return None
     value = read_entry(key("spirv-val", module=module_sha256, env=env))
     try:
@@ -424,7 +429,7 @@ def load_validation(module_sha256: str, env: str):
 
 
 def store_validation(module_sha256: str, env: str, ok: bool, msgs) -> None:
-    if _directory[0] is None:
+    if _directory.get() is None:
         return
     write_entry(key("spirv-val", module=module_sha256, env=env),
                 {"ok": ok, "messages": _messages_json(msgs)})
@@ -438,7 +443,7 @@ def text_key(spec: str) -> str | None:
     templates' context as `fxc.generate._text` spells it) and fxc's code id, which covers
     the templates, the profiles and the generator (an edited template in a checkout is not
     served the text of the one before). Found once for the lookup and the store."""
-    if _directory[0] is None:
+    if _directory.get() is None:
         return None
     from .code_id import code_id
 

@@ -694,10 +694,12 @@ def prefetch(jobs, workers: int | None = None) -> None:
         return
     # imported here: a build worker (one thread) never gets this far, and the import
     # (with logging's) is 15 ms each worker would pay
+    import contextvars
     from concurrent.futures import ThreadPoolExecutor
 
+    here = contextvars.copy_context()  # the caller's cache (`fxc.cache.using`), each job's
     with ThreadPoolExecutor(max_workers=n) as pool:
-        list(pool.map(lambda job: _compile(*job), todo))
+        list(pool.map(lambda job: here.copy().run(_compile, *job), todo))
 
 
 def compile_stage(text: str, stage: str, target) -> CompileOutcome:

@@ -423,3 +423,37 @@ def test_a_generated_text_is_keyed_on_fxcs_code(cdir: Path, monkeypatch) -> None
     assert generate_all() == first and len(renders) == done  # from the cache
     monkeypatch.setattr(code_id, "_code_id", ["another-fxc"])
     assert generate_all() == first and len(renders) == 2 * done  # rendered again
+
+
+def test_each_thread_has_its_own_cache(tmp_path: Path) -> None:
+    """Two threads of a pipeline, one calling `fxc.build_assets(..., cache_dir=D)` and one
+    without: the cache was the process's, so the later `using` set it for both (the first
+    build's cache was never written, the second's "no cache" used one). A thread keeps
+    its own while another changes its."""
+    import threading
+
+    mine = tmp_path / "mine"
+    inside, changed, looked = threading.Event(), threading.Event(), threading.Event()
+    seen: dict[str, object] = {}
+
+    def first() -> None:
+        with cache.using(mine):
+            inside.set()
+            changed.wait()  # the second's `using(None)` is in force now
+            seen["first"] = cache.active()
+            looked.set()
+
+    def second() -> None:
+        inside.wait()
+        with cache.using(None):
+            seen["second"] = cache.active()
+            changed.set()
+            looked.wait()  # and stays in force until the first has looked
+
+    threads = [threading.Thread(target=first), threading.Thread(target=second)]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join()
+    assert seen == {"first": mine, "second": None}
+    assert cache.active() is None  # this thread's own: neither's
