@@ -170,3 +170,29 @@ def test_broken_tool_earlier_on_path_is_passed_over(tmp_path: Path, monkeypatch)
     monkeypatch.setenv("PATH", str(fake))
     d = glslang.missing_tool("glslangValidator")
     assert d is not None and "not working" in d.message and "glslang-tools" in d.message
+
+
+def test_compile_threads_run_under_their_callers_limits_and_cache(tmp_path: Path,
+                                                                  monkeypatch) -> None:
+    """The cache and the limits in force are the caller's context's (`fxc.cache.using`,
+    `fxc.limits.use`), and `prefetch`'s threads start in an empty one: without a copy of
+    the caller's, its jobs compiled with no cache, and ran the fallback's tools under the
+    process's FXC_LIMITS (the last `use` of any thread), not the caller's limits."""
+    import threading
+
+    from fxc import cache, limits
+
+    seen = []
+
+    def record(text, stage, target):
+        seen.append((threading.current_thread().name, limits.current(), cache.active()))
+        return glslang._Result(True, (), None, None, None, ())
+
+    monkeypatch.setattr(glslang, "_compile", record)
+    mine = limits.Limits(tool_wall_seconds=7)
+    jobs = [(f"#version 330\nvoid main() {{ float x{k}; }}\n", "frag", "glsl")
+            for k in range(6)]
+    with limits.use(mine), cache.using(tmp_path / "cache"):
+        glslang.prefetch(jobs, workers=2)
+    assert len(seen) == 6 and all(t != threading.current_thread().name for t, _, _ in seen)
+    assert {(lim, folder) for _, lim, folder in seen} == {(mine, tmp_path / "cache")}
