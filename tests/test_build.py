@@ -1138,6 +1138,7 @@ def test_two_documents_never_share_a_tree(tree: Path, capsys,
     assert (out / "box.dae" / "manifest.json").is_file()  # the rest of the batch: built
     index = {d["source"]: d for d in json.loads((out / "index.json").read_bytes())["documents"]}
     assert index["hero.dae"]["status"] == "errors" and index["box.dae"]["status"] == "ok"
+    assert index["hero.dae"]["manifest"] is None  # the manifest there is the other's
     assert build_in("props", "hero.dae") == 1  # every time, and the first stays up to date
     assert build_in("chars", "hero.dae") == 0 and snapshot(out / "hero.dae") == first
     assert "(0 rebuilt, 1 up to date)" in capsys.readouterr().err

@@ -71,7 +71,7 @@ class DocumentResult:
     """One document of a build: where its manifest is and what happened to it."""
 
     source: str  # as the manifest names it (relative to the asset root)
-    manifest: str  # relative to OUTDIR
+    manifest: str | None  # relative to OUTDIR; None: no tree of its own (FXC093's)
     rebuilt: bool
     materials: int
     programs: tuple[str, ...]  # the ids of its distinct programs (shared ids: same program)

@@ -55,4 +55,5 @@ def refused(s: Stale, other: str, state: dict, outdir: Path, root: Path) -> Docu
              f"root {printable_path(was)}; this build's is {printable_path(str(root))}), and "
              "two documents cannot share one; build both under one asset root that holds "
              f"them (--root {printable_path(both)}), or into another OUTDIR", file=s.rel)
-    return DocumentResult(s.rel, f"{s.rel}/manifest.json", False, 0, (), (d,), built=False)
+    return DocumentResult(s.rel, None, False, 0, (), (d,), built=False)  # the manifest
+    # there is the other's: an index naming it would give a reader the wrong materials
