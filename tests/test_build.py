@@ -1099,6 +1099,44 @@ def test_a_partial_build_under_another_root_moves_only_its_own_trees(tree: Path,
         assert (tree / "out" / "assets" / name / "manifest.json").is_file()
 
 
+def test_explain_says_why_each_document_is_built(tree: Path, capsys) -> None:
+    """`--explain` (ninja -d explain, make --debug=b): "why did it rebuild everything?"
+    answered per document, before it is built: the first reason in the order a build
+    checks them, and nothing for a document up to date."""
+    def explained(*extra: str) -> dict[str, str]:
+        assert main(["build", "assets", "-o", "out", "--no-cache", "--explain", *extra]) == 0
+        lines = [line for line in capsys.readouterr().err.splitlines()
+                 if line.startswith("fxc build: explain: ")]
+        return dict(line[len("fxc build: explain: "):].split(": ", 1) for line in lines)
+
+    docs = [f"assets/{n}" for n in ALL]
+    assert explained() == dict.fromkeys(docs, "no state: not built before (or its state "
+                                              "is damaged, or an older fxc's)")
+    assert explained() == {}  # up to date: nothing to say
+    include = tree / "assets" / "shaders" / "common.glsl"
+    include.write_text(include.read_text() + "\n// edited\n")
+    assert explained() == {f"assets/{n}": "assets/shaders/common.glsl changed"
+                           for n in INCLUDE_USERS}
+    (tree / "assets" / "textures" / "wood.png").unlink()
+    (tree / "assets" / "plain.dae").write_text(
+        (tree / "assets" / "plain.dae").read_text() + "<!-- edited -->\n")
+    (tree / "out" / "assets" / ALL[0] / "manifest.json.d").unlink()
+    assert explained() == {"assets/wood1.dae": "assets/textures/wood.png is gone",
+                           "assets/wood2.dae": "assets/textures/wood.png is gone",
+                           "assets/plain.dae": "the document changed",
+                           f"assets/{ALL[0]}": "its output manifest.json.d was deleted"}
+    assert explained("--target", "vulkan") == dict.fromkeys(
+        docs, "the targets changed (glsl, gles2, vulkan -> vulkan)")
+    shutil.copy(tree / "assets" / "textures" / "checker.png",
+                tree / "assets" / "textures" / "wood.png")
+    assert explained("--target", "vulkan") == {
+        "assets/wood1.dae": "assets/textures/wood.png appeared (it was missing)",
+        "assets/wood2.dae": "assets/textures/wood.png appeared (it was missing)"}
+    assert explained("--target", "vulkan", "--limit", "include_depth=9") == dict.fromkeys(
+        docs, "the limits changed")
+    assert set(fxbuild._config(tree, ["glsl"])) == set(fxbuild._CONFIG_NAMES)  # each named
+
+
 def test_two_documents_never_share_a_tree(tree: Path, capsys,
                                           monkeypatch: pytest.MonkeyPatch) -> None:
     """`chars/hero.dae` and `props/hero.dae`, each built alone from its own folder (a

@@ -110,6 +110,7 @@ class BuildResult:
 
 
 Progress = Callable[[int, int, DocumentResult], None]
+Explain = Callable[[str, str], None]  # a document to build (as the index names it), and why
 Finished = Callable[[int, DocumentResult], None]  # a document done: its input place, result
 
 
@@ -240,26 +241,60 @@ def _well_formed(state: object) -> bool:
                     for x in state[key]))
 
 
-def _fresh(state: dict | None, config: dict, source: str, folder: str) -> bool:
-    """Whether the outputs `state` describes are still what a build would write."""
-    if state is None or state.get("config") != config or state.get("retry"):
-        return False
+def _why_stale(state: dict | None, config: dict, source: str, folder: str) -> str | None:
+    """None where the outputs `state` describes are still what a build would write; else
+    why not, in words (`fxc build --explain`: the first reason found, in the order a
+    build checks them, as ninja -d explain says one per edge)."""
+    if state is None:
+        return "no state: not built before (or its state is damaged, or an older fxc's)"
+    if state.get("config") != config:
+        return _config_change(state.get("config") or {}, config)
+    if state.get("retry"):
+        return "the last build of it could not read all of its files"
     deps = state.get("deps") or []
     if not deps or deps[0]["path"] != str(source):
-        return False
+        return "its tree holds another document's outputs"
     taken = state.get("taken_ns", 0)
-    if not all(_unchanged(d, taken) for d in deps):
-        return False
-    if not _all_there(folder, ("manifest.json", "manifest.json.d", *state.get("outputs", ()))):
-        return False  # an output was deleted: write it again
-    return not any(os.path.lexists(p) for p in state.get("missing", ()))
+    changed = next((d["path"] for d in deps if not _unchanged(d, taken)), None)
+    if changed == deps[0]["path"]:
+        return "the document changed"
+    if changed is not None:
+        return f"{_shown(changed, config)} {'changed' if os.path.lexists(changed) else 'is gone'}"
+    gone = _first_missing(folder, ("manifest.json", "manifest.json.d",
+                                   *state.get("outputs", ())))
+    if gone is not None:
+        return f"its output {gone} was deleted"
+    appeared = next((p for p in state.get("missing", ()) if os.path.lexists(p)), None)
+    return None if appeared is None else f"{_shown(appeared, config)} appeared (it was missing)"
 
 
-def _all_there(folder: str, rels: Iterable[str]) -> bool:
-    """Whether every file `rels` (relative to `folder`) is there: a listing per folder they
-    are in, not a stat per file (a document's tree is two folders and a dozen files; a
-    no-change build of 5,136 documents stat'ed 60,000 paths 16 folders deep, a fifth of
-    its time)."""
+#: What each part of a build's configuration (`_config`) is, for `_config_change`.
+_CONFIG_NAMES = {"fxc": "fxc's version or code", "glslang": "glslang", "targets": "the targets",
+                 "root": "the asset root", "limits": "the limits"}
+
+
+def _config_change(was: dict, now: dict) -> str:
+    """The first part of the configuration that differs from the one a state was made with,
+    both values shown where they are short (a code id is a hash: said, not shown)."""
+    key = next((k for k in now if was.get(k) != now[k]), None) or next(iter(now))
+    old, new = was.get(key), now[key]
+    if key in ("targets", "root", "glslang") and old is not None:
+        show = (lambda v: ", ".join(v)) if key == "targets" else str
+        return f"{_CONFIG_NAMES[key]} changed ({show(old)} -> {show(new)})"
+    return f"{_CONFIG_NAMES.get(key, key)} changed"
+
+
+def _shown(path: str, config: dict) -> str:
+    """A dependency's path as a user reads it: below the asset root relative to it."""
+    inside = config["root"].rstrip("/") + "/"
+    return printable_path(path[len(inside):] if path.startswith(inside) else path)
+
+
+def _first_missing(folder: str, rels: Iterable[str]) -> str | None:
+    """The first file of `rels` (relative to `folder`) that is not there, or None: a
+    listing per folder they are in, not a stat per file (a document's tree is two folders
+    and a dozen files; a no-change build of 5,136 documents stat'ed 60,000 paths 16
+    folders deep, a fifth of its time)."""
     listed: dict[str, set[str]] = {}
     for rel in rels:
         sub, _, name = rel.rpartition("/")
@@ -267,8 +302,8 @@ def _all_there(folder: str, rels: Iterable[str]) -> bool:
         if names is None:
             names = listed[sub] = _files_in(f"{folder}/{sub}" if sub else folder)
         if name not in names:
-            return False
-    return True
+            return rel
+    return None
 
 
 def _files_in(folder: str) -> set[str]:
@@ -466,11 +501,13 @@ def _rel(real: str, path: Path, inside: str) -> str:
 def build(inputs: Sequence[Path], outdir: Path, root: Path,
           targets: Sequence[str] = ("glsl", "gles2", "vulkan"), *, strict: bool = False,
           progress: Progress | None = None, jobs: int | None = None,
-          waiting: Callable[[], None] | None = None) -> BuildResult:
+          waiting: Callable[[], None] | None = None,
+          explain: Explain | None = None) -> BuildResult:
     """Bring OUTDIR up to date with `inputs` (document files), incrementally, in `jobs`
     processes (default: `fxc.glslang.WORKERS`, else one per CPU; `fxc.build.workers`),
     one build per OUTDIR at a time: `waiting` is called when another holds it, before
-    this one waits for it to end (`fxc.build.outdir_lock`).
+    this one waits for it to end (`fxc.build.outdir_lock`). `explain` is told, before
+    anything is built, why each document it builds is out of date.
 
     Never raises for a bad document (its problems are its diagnostics, a tree or state it
     could not write among them: FXC117; an index it could not write is a note, FXC117);
@@ -490,12 +527,12 @@ def build(inputs: Sequence[Path], outdir: Path, root: Path,
     make_folder(outdir)  # OUTDIR a file (a typo'd -o): one error, not one per output
     with outdir_lock.exclusive(outdir, waiting) as waited:  # then another build's are there
         return _build_locked(inputs, outdir, root, targets, strict, progress, jobs,
-                             had_outdir or waited)
+                             had_outdir or waited, explain)
 
 
 def _build_locked(inputs: Sequence[Path], outdir: Path, root: Path, targets: Sequence[str],
                   strict: bool, progress: Progress | None, jobs: int | None,
-                  had_outdir: bool) -> BuildResult:
+                  had_outdir: bool, explain: Explain | None = None) -> BuildResult:
     """`build` once it holds OUTDIR (`root` resolved; `had_outdir`: an earlier build may
     have left trees and states there)."""
     from ..atomic import remove_stale, write_atomic
@@ -523,7 +560,7 @@ def _build_locked(inputs: Sequence[Path], outdir: Path, root: Path, targets: Seq
 
     real_paths = RealPaths()  # the scan's, then the readers' (a worker inherits it)
     stale, new, folders = _scan(inputs, outdir, root, config, finished, real_paths,
-                                states=had_outdir)
+                                states=had_outdir, explain=explain)
     if stale:
         _check_writable(outdir)
     known = _record_trees(outdir, folders, had_outdir)  # before any is built
@@ -582,20 +619,22 @@ def _build_stale(stale: list[Stale], here: _Here, jobs: int | None
 
 
 def _scan(inputs: Sequence[Path], outdir: Path, root: Path, config: dict,
-          finished: Finished, real_paths: RealPaths, states: bool = True
-          ) -> tuple[list[Stale], bool, dict[str, str]]:
+          finished: Finished, real_paths: RealPaths, states: bool = True,
+          explain: Explain | None = None) -> tuple[list[Stale], bool, dict[str, str]]:
     """Each input up to date (`finished` with its stored result) or stale: (the stale
     ones, whether one of them was never built, every input's output folder with its
     document's real path). `states`
     False: OUTDIR is new, there is no state to read. Paths are text here: Python 3.11's
     pathlib parses a deep path into parts each time one is made, several per document.
     An input that is an earlier one's document (a link to it: trees go by the document's
-    real path) is that document: built, counted and listed once."""
+    real path) is that document: built, counted and listed once. `explain` is told why
+    each document to build is stale, in input order (`--explain`)."""
     stale: list[Stale] = []
     new = False  # a document built for the first time: its stages are likely not cached
     folders: dict[str, str] = {}
     reals: set[str] = set()
     claimed: list[tuple[Stale, dict]] = []  # stale, and another document's tree is there
+    why: dict[int, str] = {}  # per stale document (its input place), why
     out, inside = str(outdir), str(root).rstrip("/") + "/"
     for k, path in enumerate(inputs):
         real = real_paths.real(path)  # once per document, its folders once per build
@@ -606,7 +645,8 @@ def _scan(inputs: Sequence[Path], outdir: Path, root: Path, config: dict,
         folder = f"{out}/{rel}"
         folders[folder] = real
         state = _read_state(f"{folder}/{STATE}") if states else None
-        if _fresh(state, config, real, folder):
+        why[k] = reason = _why_stale(state, config, real, folder)
+        if reason is None:
             finished(k, _from_state(state, rel))
         elif state is not None and _source_of(state) not in (real, None):
             claimed.append((Stale(k, path, rel, real), state))  # another's tree is there
@@ -615,6 +655,8 @@ def _scan(inputs: Sequence[Path], outdir: Path, root: Path, config: dict,
             new = new or state is None
     if claimed:
         stale = _take_places(claimed, stale, reals, (outdir, root), finished)
+    for s in stale if explain is not None else ():
+        explain(s.rel, why[s.k])
     return stale, new, folders
 
 

@@ -64,6 +64,9 @@ def add_parser(sub, common: argparse.ArgumentParser, lenient: argparse.ArgumentP
                    help="build N documents (and compile N shaders) at once (default: the "
                         "number of CPUs)")
     p.add_argument("-v", "--verbose", action="store_true", help="also print info diagnostics")
+    p.add_argument("--explain", action="store_true",
+                   help="say why each document built is out of date, before building "
+                        "(as ninja -d explain)")
     add_cache_options(p)
     p.set_defaults(func=cmd_build, all_targets=targets)
 
@@ -153,6 +156,11 @@ def _say_waiting(outdir: str) -> None:
         pass
 
 
+def _say_why(source: str, why: str) -> None:
+    """`--explain`'s line for a document about to be built (`fxc.build._why_stale`)."""
+    sys.stderr.write(f"fxc build: explain: {source}: {why}\n")
+
+
 def cmd_build(args: argparse.Namespace) -> int:
     from ..cli import _inputs, _report, _root
     from . import refusal
@@ -165,7 +173,8 @@ def cmd_build(args: argparse.Namespace) -> int:
         try:
             result = build(inputs, Path(args.output), root, args.target or args.all_targets,
                            strict=args.strict, progress=progress, jobs=args.jobs,
-                           waiting=lambda: _say_waiting(args.output))
+                           waiting=lambda: _say_waiting(args.output),
+                           explain=_say_why if args.explain else None)
         except OSError as exc:
             progress.clear()
             sys.stderr.write(f"fxc build: error: {args.output}: {exc.strerror or exc}\n")
