@@ -21,7 +21,7 @@ the submodules `fxc.compile` and `fxc.preview`):
 from __future__ import annotations
 
 import json
-from collections.abc import Iterable, Sequence
+from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING
@@ -142,11 +142,14 @@ def compile_documents(documents: Sequence[ResolvedDocument], targets: Sequence[s
 
 def build_assets(inputs: Iterable[str | Path], output: str | Path, *,
                  root: str | Path | None = None, targets: Sequence[str] | None = None,
-                 strict: bool = False, cache_dir: str | Path | None = None) -> BuildResult:
+                 strict: bool = False, cache_dir: str | Path | None = None,
+                 explain: Callable[[str, str], None] | None = None) -> BuildResult:
     """`fxc build`: bring `output` up to date with every document of `inputs`, incrementally
     (one tree per document, depfiles, index.json; docs/build.md); while another build of
     `output` runs (another thread's, another process's), it waits for that one to end.
-    `cache_dir` turns the persistent glslang cache on for this call. Returns a
+    `cache_dir` turns the persistent glslang cache on for this call; `explain(source,
+    why)` is called, before anything is built, for each document out of date (`fxc
+    build --explain`'s lines). Returns a
     `fxc.build.BuildResult`; a bad document is its diagnostics, never an exception.
     OSError where `output` cannot be made, or nothing can be written in it and a
     document is out of date (nothing is built then)."""
@@ -156,7 +159,7 @@ def build_assets(inputs: Iterable[str | Path], output: str | Path, *,
     given = list(inputs)
     with cache.using(None if cache_dir is None else Path(cache_dir)):
         return build(find_inputs(given, skip=output), Path(output), asset_root(given, root),
-                     list(targets or TARGETS), strict=strict)
+                     list(targets or TARGETS), strict=strict, explain=explain)
 
 
 def lint_assets(inputs: Iterable[str | Path], *, root: str | Path | None = None,

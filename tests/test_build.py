@@ -852,8 +852,13 @@ def test_python_api_build(tree: Path) -> None:
     result = fxc.build_assets(["assets"], "api-out")
     assert result.ok and len(result.documents) == len(ALL)
     assert all(d.rebuilt for d in result.documents)
-    again = fxc.build_assets(["assets"], "api-out")
-    assert not any(d.rebuilt for d in again.documents) and again.compiled == 0
+    why: list[tuple[str, str]] = []
+    again = fxc.build_assets(["assets"], "api-out", explain=lambda *told: why.append(told))
+    assert not any(d.rebuilt for d in again.documents) and again.compiled == 0 and not why
+    (tree / "assets" / "plain.dae").write_text(
+        (tree / "assets" / "plain.dae").read_text() + "<!-- edited -->\n")
+    fxc.build_assets(["assets"], "api-out", explain=lambda *told: why.append(told))
+    assert why == [("assets/plain.dae", "the document changed")]
 
 
 def test_a_second_build_of_one_outdir_waits_for_the_first(tree: Path) -> None:
