@@ -307,6 +307,29 @@ def test_github_escaping_unit():
     assert info == "::notice title=FXC115::x" and warn == "::warning file=a.dae,title=FXC034::x"
 
 
+def test_github_says_when_annotations_are_more_than_shown():
+    """Actions shows ten annotations of each kind a step and drops the rest silently: a
+    notice first says how many there are, only when a kind is past that."""
+    from fxc.lint.run import LintResult
+
+    def report(warnings: int, errors: int) -> list[str]:
+        found = [finding(Diagnostic("warning", "FXC034", f"w{k}", "a.dae", k), "")
+                 for k in range(warnings)]
+        found += [finding(Diagnostic("error", "FXC040", f"e{k}", "b.dae", k), "")
+                  for k in range(errors)]
+        return formats.github(LintResult(found, [], found)).splitlines()
+
+    shown = formats.GITHUB_SHOWN
+    assert len(report(shown, shown)) == 2 * shown and report(shown, 0)[0].startswith("::warn")
+    lines = report(shown + 1, 3)
+    assert lines[0] == (f"::notice title=fxc lint::{shown + 1} warnings: GitHub shows {shown} "
+                        "annotations of each kind a step; every finding is in this step's "
+                        "log (and in --format sarif, for code scanning)")
+    assert len(lines) == shown + 1 + 3 + 1 and lines[1].startswith("::warning file=a.dae")
+    assert report(shown + 1, shown + 2)[0].startswith(
+        f"::notice title=fxc lint::{shown + 2} errors, {shown + 1} warnings: ")
+
+
 def test_github_end_to_end(docs: Path):
     odd = docs / "odd,name:1.dae"
     shutil.copy(docs / "findings.dae", odd)

@@ -7,6 +7,7 @@ Every format renders a finished `LintResult` to a string; none decides what is r
 from __future__ import annotations
 
 import json
+from collections import Counter
 from collections.abc import Callable
 
 from ..model import one_line
@@ -86,9 +87,24 @@ def github_line(f: Finding) -> str:
     return f"::{_GITHUB_COMMAND[f.severity]} {','.join(props)}::{escape_data(f.message)}"
 
 
+#: Annotations of each kind (error, warning, notice) GitHub Actions shows for a step; the
+#: rest are in the step's log only (actions/toolkit, docs/problem-matchers.md).
+GITHUB_SHOWN = 10
+
+
 def github(result: LintResult) -> str:
-    """One workflow command per finding: annotations on the files of a pull request."""
-    return "".join(github_line(f) + "\n" for f in result.findings)
+    """One workflow command per finding: annotations on the files of a pull request. When
+    a kind has more than GitHub shows, a notice first says so: the rest were dropped
+    without a word, and a pull request with 400 warnings looked like one with ten."""
+    lines = [github_line(f) + "\n" for f in result.findings]
+    n = Counter(_GITHUB_COMMAND[f.severity] for f in result.findings)
+    over = [f"{n[kind]} {kind}s" for kind in ("error", "warning", "notice")
+            if n[kind] > GITHUB_SHOWN]
+    if over:
+        lines.insert(0, f"::notice title=fxc lint::{escape_data(', '.join(over))}: GitHub "
+                        f"shows {GITHUB_SHOWN} annotations of each kind a step; every finding "
+                        "is in this step's log (and in --format sarif, for code scanning)\n")
+    return "".join(lines)
 
 
 def formatter(name: str) -> Callable[[LintResult], str]:
