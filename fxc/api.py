@@ -21,6 +21,7 @@ the submodules `fxc.compile` and `fxc.preview`):
 from __future__ import annotations
 
 import json
+import os
 from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -39,15 +40,24 @@ if TYPE_CHECKING:
 
 TARGETS: tuple[str, ...] = ("glsl", "gles2", "vulkan")
 
+#: What the functions take as their inputs: files and folders, or one of them.
+Inputs = Iterable[str | Path] | str | Path
 
-def load(inputs: Iterable[str | Path], root: str | Path | None = None
+
+def _given(inputs: Inputs) -> list[str | Path]:
+    """The inputs as a list: one path given alone is that path (`fxc.load("assets/")`
+    loaded "a", "s", "s"..., an FXC003 for each character), not its characters."""
+    return [inputs] if isinstance(inputs, (str, os.PathLike)) else list(inputs)
+
+
+def load(inputs: Inputs, root: str | Path | None = None
          ) -> list[ResolvedDocument]:
     """Load, read and resolve every input (files or folders), one result per document.
 
     Never raises for a bad document: its problems are in its `diagnostics`. ValueError
     only for unusable arguments (a folder without documents, no common asset root).
     """
-    given = list(inputs)
+    given = _given(inputs)
     paths = find_inputs(given)
     return resolve_files(paths, asset_root(given, root))
 
@@ -140,7 +150,7 @@ def compile_documents(documents: Sequence[ResolvedDocument], targets: Sequence[s
     return CompileResult(manifest, tuple(diags))
 
 
-def build_assets(inputs: Iterable[str | Path], output: str | Path, *,
+def build_assets(inputs: Inputs, output: str | Path, *,
                  root: str | Path | None = None, targets: Sequence[str] | None = None,
                  strict: bool = False, cache_dir: str | Path | None = None,
                  explain: Callable[[str, str], None] | None = None) -> BuildResult:
@@ -156,13 +166,13 @@ def build_assets(inputs: Iterable[str | Path], output: str | Path, *,
     from . import cache
     from .build import build
 
-    given = list(inputs)
+    given = _given(inputs)
     with cache.using(None if cache_dir is None else Path(cache_dir)):
         return build(find_inputs(given, skip=output), Path(output), asset_root(given, root),
                      list(targets or TARGETS), strict=strict, explain=explain)
 
 
-def lint_assets(inputs: Iterable[str | Path], *, root: str | Path | None = None,
+def lint_assets(inputs: Inputs, *, root: str | Path | None = None,
                 targets: Sequence[str] | None = None, schema: bool = False,
                 strict: bool = False, select: Iterable[str] | str = (),
                 ignore: Iterable[str] | str = (), baseline: str | Path | None = None,
@@ -185,7 +195,7 @@ def lint_assets(inputs: Iterable[str | Path], *, root: str | Path | None = None,
                        strict=strict, select=parse_patterns(_patterns(select)),
                        ignore=parse_patterns(_patterns(ignore)),
                        baseline=None if baseline is None else read_baseline(Path(baseline)))
-    given = list(inputs)
+    given = _given(inputs)
     paths = find_inputs(given)
     where = asset_root(given, root)
     glslang.warm_up(opts.targets)  # its tables built while the documents are read

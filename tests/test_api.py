@@ -69,6 +69,18 @@ def test_compile_without_output_writes_nothing(tmp_path: Path, monkeypatch) -> N
     assert {p.target for p in result.programs().values()} == set(fxc.TARGETS)
 
 
+def test_one_input_given_alone_is_that_input(tmp_path: Path) -> None:
+    """`fxc.load("examples")` (a path where a list of them is expected, the usual slip)
+    loaded "e", "x", "a"...: an FXC003 for each character. A path alone is one input."""
+    as_list = [d.source for d in fxc.load([EXAMPLES])]
+    assert [d.source for d in fxc.load(str(EXAMPLES))] == as_list
+    assert [d.source for d in fxc.load(EXAMPLES)] == as_list and len(as_list) > 1
+    built = fxc.build_assets(str(EXAMPLES / "spheres-1.4.1.dae"), tmp_path / "out")
+    assert [Path(d.source).name for d in built.documents] == ["spheres-1.4.1.dae"]
+    linted = fxc.lint_assets(str(EXAMPLES / "spheres-1.4.1.dae"), jobs=1)
+    assert linted.ok and not [f for f in linted.findings if f.code == "FXC003"]
+
+
 def test_bad_arguments_are_value_errors(tmp_path: Path) -> None:
     (tmp_path / "empty").mkdir()
     for call in (lambda: fxc.load([tmp_path / "empty"]),
