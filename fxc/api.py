@@ -44,6 +44,14 @@ TARGETS: tuple[str, ...] = ("glsl", "gles2", "vulkan")
 Inputs = Iterable[str | Path] | str | Path
 
 
+def _targets(targets: Sequence[str] | str | None) -> list[str]:
+    """The targets as a list (default: all three): one named alone is that one
+    (`targets="vulkan"` compiled for "v", "u", "l"..., an FXC116 each, and nothing)."""
+    if isinstance(targets, str):
+        return [targets]
+    return list(targets or TARGETS)
+
+
 def _given(inputs: Inputs) -> list[str | Path]:
     """The inputs as a list: one path given alone is that path (`fxc.load("assets/")`
     loaded "a", "s", "s"..., an FXC003 for each character), not its characters."""
@@ -136,8 +144,9 @@ class CompileResult:
         return json.dumps([d.to_json() for d in self.diagnostics], sort_keys=True)
 
 
-def compile_documents(documents: Sequence[ResolvedDocument], targets: Sequence[str] | None = None,
-            output: str | Path | None = None) -> CompileResult:
+def compile_documents(documents: Sequence[ResolvedDocument],
+                      targets: Sequence[str] | str | None = None,
+                      output: str | Path | None = None) -> CompileResult:
     """Compile every material of `documents` for `targets` (default: all three).
 
     With `output`, writes `output/shaders/*` and `output/manifest.json` atomically, as
@@ -146,12 +155,12 @@ def compile_documents(documents: Sequence[ResolvedDocument], targets: Sequence[s
     items = [(d.source, d.collada_version, list(d.materials), list(d.diagnostics))
              for d in documents]
     manifest, diags = compile_materials(items, None if output is None else Path(output),
-                                        list(targets or TARGETS))
+                                        _targets(targets))
     return CompileResult(manifest, tuple(diags))
 
 
 def build_assets(inputs: Inputs, output: str | Path, *,
-                 root: str | Path | None = None, targets: Sequence[str] | None = None,
+                 root: str | Path | None = None, targets: Sequence[str] | str | None = None,
                  strict: bool = False, cache_dir: str | Path | None = None,
                  explain: Callable[[str, str], None] | None = None) -> BuildResult:
     """`fxc build`: bring `output` up to date with every document of `inputs`, incrementally
@@ -169,11 +178,11 @@ def build_assets(inputs: Inputs, output: str | Path, *,
     given = _given(inputs)
     with cache.using(None if cache_dir is None else Path(cache_dir)):
         return build(find_inputs(given, skip=output), Path(output), asset_root(given, root),
-                     list(targets or TARGETS), strict=strict, explain=explain)
+                     _targets(targets), strict=strict, explain=explain)
 
 
 def lint_assets(inputs: Inputs, *, root: str | Path | None = None,
-                targets: Sequence[str] | None = None, schema: bool = False,
+                targets: Sequence[str] | str | None = None, schema: bool = False,
                 strict: bool = False, select: Iterable[str] | str = (),
                 ignore: Iterable[str] | str = (), baseline: str | Path | None = None,
                 jobs: int | None = None, cache_dir: str | Path | None = None) -> LintResult:
@@ -191,7 +200,7 @@ def lint_assets(inputs: Inputs, *, root: str | Path | None = None,
     from .lint.run import LintOptions, lint
     from .lint.suppress import parse_patterns
 
-    opts = LintOptions(targets=tuple(dict.fromkeys(targets or TARGETS)), schema=schema,
+    opts = LintOptions(targets=tuple(dict.fromkeys(_targets(targets))), schema=schema,
                        strict=strict, select=parse_patterns(_patterns(select)),
                        ignore=parse_patterns(_patterns(ignore)),
                        baseline=None if baseline is None else read_baseline(Path(baseline)))

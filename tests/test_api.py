@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import os
 from pathlib import Path
 
 import fxc
@@ -79,6 +80,18 @@ def test_one_input_given_alone_is_that_input(tmp_path: Path) -> None:
     assert [Path(d.source).name for d in built.documents] == ["spheres-1.4.1.dae"]
     linted = fxc.lint_assets(str(EXAMPLES / "spheres-1.4.1.dae"), jobs=1)
     assert linted.ok and not [f for f in linted.findings if f.code == "FXC003"]
+
+
+def test_one_target_named_alone_is_that_target(tmp_path: Path) -> None:
+    """`targets="vulkan"` compiled for "v", "u", "l"...: an FXC116 each, nothing else."""
+    docs = fxc.load(EXAMPLES / "spheres-1.4.1.dae")
+    result = fxc.compile_documents(docs, targets="vulkan")
+    assert result.ok and result.manifest["targets"] == ["vulkan"]
+    assert fxc.lint_assets(EXAMPLES / "spheres-1.4.1.dae", targets="gles2",
+                           jobs=1).targets == ("gles2",)
+    built = fxc.build_assets(EXAMPLES / "spheres-1.4.1.dae", tmp_path / "out", targets="glsl")
+    assert built.ok and {p.rsplit(".", 2)[1] for p in os.listdir(
+        tmp_path / "out" / built.documents[0].source / "shaders")} == {"glsl"}
 
 
 def test_bad_arguments_are_value_errors(tmp_path: Path) -> None:
