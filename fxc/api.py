@@ -220,8 +220,12 @@ def _patterns(value: Iterable[str] | str) -> list[str]:
 def render_preview(path: str | Path, output: str | Path, *, material: str | None = None,
             backend: str = "gl", size: int = 256, root: str | Path | None = None
             ) -> tuple[Diagnostic, ...]:
-    """Render one material, or a contact sheet of a document's materials, to a PNG."""
-    from .preview import preview_single
+    """Render one material, or a contact sheet of a document's materials, to a PNG.
+    ValueError for a `size` that is no tile size (8 to 4096 pixels, as `--size`)."""
+    from .preview import preview_single, size_problem
+
+    if size_problem(size) is not None:
+        raise ValueError(size_problem(size))
 
     return tuple(preview_single(Path(path), material, backend, size, output,
                                 root=asset_root([path], root)))

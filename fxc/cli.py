@@ -150,13 +150,13 @@ def _usage_error(message: str) -> int:
 
 
 def cmd_preview(args: argparse.Namespace) -> int:
-    from .preview import preview_documents, preview_single
+    from .preview import preview_documents, preview_single, size_problem
 
     inputs = _inputs(args.inputs, args.out_dir)
     if (args.output is None) == (args.out_dir is None):
         return _usage_error("give either -o OUT.png (one document) or --out-dir DIR (batch)")
-    if args.size < 8 or args.size > 4096:
-        return _usage_error("--size must be between 8 and 4096")
+    if size_problem(args.size) is not None:
+        return _usage_error(f"--{size_problem(args.size)}")
     root = _root(args, inputs)
     if args.output is not None:
         if len(inputs) != 1 or (args.backend and len(args.backend) > 1):

@@ -43,6 +43,17 @@ from .render.engine import RenderJob
 from .render.worker import BACKENDS, TARGET_OF, BackendProcess
 
 DEFAULT_SIZE = 256
+#: The tile sizes a preview takes (`--size`, `render_preview(size=)`): below 8 a sphere is
+#: no picture (0 divided by zero in every material's camera, as an FXC211 each), above
+#: 4096 one tile is 64 MB of pixels before anything is drawn.
+SIZES = range(8, 4097)
+
+
+def size_problem(size: object) -> str | None:
+    """Why `size` is no tile size (a message naming `size`), or None where it is one."""
+    if isinstance(size, int) and not isinstance(size, bool) and size in SIZES:
+        return None
+    return f"size must be a whole number between {SIZES.start} and {SIZES.stop - 1}, not {size!r}"
 LABEL_HEIGHT = 18
 SHEET_BACKGROUND = (32, 32, 32)
 LABEL_COLOR = (235, 235, 235)

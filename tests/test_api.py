@@ -106,6 +106,19 @@ def test_bad_arguments_are_value_errors(tmp_path: Path) -> None:
             raise AssertionError("expected ValueError")
 
 
+def test_render_preview_refuses_a_size_that_is_no_tile(tmp_path: Path) -> None:
+    """The CLI bounds --size (8-4096); the API took any: 0 was a ZeroDivisionError per
+    material (FXC211 each), -5 "negative dimensions", 30000 one 3.6 GB tile."""
+    for size in (0, -5, 7, 4097, 30000, 2.5, True):
+        try:
+            fxc.render_preview(EXAMPLES / "spheres-1.4.1.dae", tmp_path / "p.png", size=size)
+        except ValueError as exc:
+            assert "between 8 and 4096" in str(exc)
+        else:
+            raise AssertionError(f"size={size!r} taken")
+    assert not (tmp_path / "p.png").exists()
+
+
 def test_render_preview_writes_a_png(tmp_path: Path) -> None:
     out = tmp_path / "sheet.png"
     diags = fxc.render_preview(EXAMPLES / "spheres-1.4.1.dae", out, material="mat-brick",

@@ -255,3 +255,16 @@ def test_a_contact_sheet_past_sheet_pixels_is_refused_before_rendering(tmp_path,
     assert not png.exists() and starts == []
     assert main(["preview", str(REPO / EXAMPLE), "-o", str(png), "--size", "16"]) == 0
     assert png.is_file() and starts == ["gl"]
+
+
+def test_a_size_that_is_no_tile_is_a_usage_error(tmp_path, capsys):
+    """--size out of 8-4096 (or not a whole number): exit status 2, one line, nothing
+    rendered; the Python API raises ValueError with the same words."""
+    from fxc.cli import main
+
+    png = tmp_path / "p.png"
+    for size in ("0", "7", "4097"):
+        assert main(["preview", str(REPO / EXAMPLE), "-o", str(png), "--size", size]) == 2
+        assert capsys.readouterr().err == (f"fxc preview: error: --size must be a whole "
+                                           f"number between 8 and 4096, not {size}\n")
+    assert not png.exists()
