@@ -697,7 +697,7 @@ def prefetch(jobs, workers: int | None = None) -> None:
     import contextvars
     from concurrent.futures import ThreadPoolExecutor
 
-    here = contextvars.copy_context()  # the caller's cache (`fxc.cache.using`), each job's
+    here = contextvars.copy_context()  # the caller's cache and limits, in each job
     with ThreadPoolExecutor(max_workers=n) as pool:
         list(pool.map(lambda job: here.copy().run(_compile, *job), todo))
 
