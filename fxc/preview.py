@@ -47,13 +47,6 @@ DEFAULT_SIZE = 256
 #: no picture (0 divided by zero in every material's camera, as an FXC211 each), above
 #: 4096 one tile is 64 MB of pixels before anything is drawn.
 SIZES = range(8, 4097)
-
-
-def size_problem(size: object) -> str | None:
-    """Why `size` is no tile size (a message naming `size`), or None where it is one."""
-    if isinstance(size, int) and not isinstance(size, bool) and size in SIZES:
-        return None
-    return f"size must be a whole number between {SIZES.start} and {SIZES.stop - 1}, not {size!r}"
 LABEL_HEIGHT = 18
 SHEET_BACKGROUND = (32, 32, 32)
 LABEL_COLOR = (235, 235, 235)
@@ -79,6 +72,13 @@ class Rendered:
     @property
     def label(self) -> str:
         return self.material if self.material is not None else f"(effect {self.effect})"
+
+
+def size_problem(size: object) -> str | None:
+    """Why `size` is no tile size (a message naming `size`), or None where it is one."""
+    if isinstance(size, int) and not isinstance(size, bool) and size in SIZES:
+        return None
+    return f"size must be a whole number between {SIZES.start} and {SIZES.stop - 1}, not {size!r}"
 
 
 def render_documents(docs: list[ResolvedDocument], root: Path, backends: Sequence[str],
