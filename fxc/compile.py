@@ -407,8 +407,9 @@ def compile_materials(
     manifest = run.table.manifest(head, documents)
     if not keep_documents:
         del manifest["documents"]
-    if stream is not None:
-        _finish(stream, {k: v for k, v in manifest.items() if k != "documents"}, all_diags)
+    if stream is not None and _finish(
+            stream, {k: v for k, v in manifest.items() if k != "documents"}, all_diags):
+        prune_shaders(outdir, program_files(manifest["programs"]))
     all_diags += cache.unwritable_notes()  # about the run (FXC107), not in its manifest
     return manifest, all_diags
 
@@ -462,12 +463,33 @@ def compile_each(items: Iterable[Item | None], folder_of: Callable[[int, str], P
 
 
 def _finish(stream: ManifestStream, manifest: dict, diags: list[Diagnostic],
-            skip: tuple[str, ...] = (), encoded: EncodedTables | None = None) -> None:
+            skip: tuple[str, ...] = (), encoded: EncodedTables | None = None) -> bool:
+    """Whether the manifest was written (else its FXC117 is in `diags`)."""
     try:
         stream.finish({k: v for k, v in manifest.items() if k not in skip}, encoded)
     except OSError as exc:
         stream.abort()
         diags.append(not_written(stream.path, exc, "the manifest"))  # see fxc.cli.cmd_compile
+        return False
+    return True
+
+
+def prune_shaders(folder: Path, keep: set[str]) -> None:
+    """Remove the shader files in `folder/shaders/` that its manifest, just written, does
+    not name (`keep`: `shaders/<name>`, as the manifest names them), an earlier run's:
+    `fxc compile a.dae -o out` and then `fxc compile b.dae -o out` left a.dae's shaders
+    beside b.dae's manifest, and a package made of `out/` shipped them. Hidden files
+    (a temporary being written) stay. (os.scandir: a file's kind comes with its name.)"""
+    try:
+        entries = list(os.scandir(folder / "shaders"))
+    except OSError:  # none, or not a folder
+        return
+    for f in entries:
+        if f.is_file() and f"shaders/{f.name}" not in keep and not f.name.startswith("."):
+            try:
+                os.unlink(f.path)
+            except OSError:
+                pass
 
 
 def _made(folder: Path) -> bool:

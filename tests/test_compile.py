@@ -175,3 +175,32 @@ def test_a_target_named_twice_is_named_once(tmp_path: Path, monkeypatch) -> None
     docs = fxc.load(["a/s.dae"])
     assert fxc.compile_documents(docs, targets=["glsl", "glsl"]).manifest_json() == \
         fxc.compile_documents(docs, targets=["glsl"]).manifest_json()
+
+
+def test_a_second_compile_into_one_folder_leaves_only_its_own_shaders(tmp_path: Path,
+                                                                      monkeypatch) -> None:
+    """`fxc compile a.dae -o out`, then `fxc compile b.dae -o out`: a.dae's shaders stayed
+    beside b.dae's manifest, and a package made of `out/` shipped them. After a manifest
+    is written, the shader files it does not name go; a hidden file stays; a run whose
+    manifest could not be written removes nothing (the old manifest names them)."""
+    from fxc import manifest_stream
+    from fxc.manifest import program_files
+
+    out = tmp_path / "out"
+    first, _ = compile_materials(_items()[:1], out, ["glsl", "vulkan"])
+    before = _tree(out)
+    (out / "shaders" / ".keep").write_text("mine")
+
+    def refused(self, *args, **kwargs):
+        raise OSError(28, "No space left on device")
+
+    with monkeypatch.context() as m:
+        m.setattr(manifest_stream.ManifestStream, "finish", refused)
+        _, diags = compile_materials(_items()[1:], out, ["glsl"])
+    assert any(d.code == "FXC117" for d in diags)
+    assert {k: v for k, v in _tree(out).items() if k in before} == before  # all still there
+    second, _ = compile_materials(_items()[1:], out, ["glsl"])
+    named = program_files(second["programs"])
+    assert {f"shaders/{p.name}" for p in (out / "shaders").iterdir()} == named | {"shaders/.keep"}
+    gone = program_files(first["programs"]) - named
+    assert gone and not any((out / f).exists() for f in gone)  # the first run's own

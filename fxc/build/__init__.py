@@ -328,21 +328,6 @@ def _diag(d: dict) -> Diagnostic:
                       file and printable(file), d["line"])
 
 
-def _prune(folder: Path, keep: set[str]) -> None:
-    """Remove the shader files an earlier build of this document wrote and this one did not.
-    (os.scandir: a file's kind comes with its name, no stat per file.)"""
-    try:
-        entries = list(os.scandir(folder / "shaders"))
-    except OSError:  # none, or not a folder
-        return
-    for f in entries:
-        if f.is_file() and f"shaders/{f.name}" not in keep and not f.name.startswith("."):
-            try:
-                os.unlink(f.path)
-            except OSError:
-                pass
-
-
 class Stale(NamedTuple):
     """A document this build must compile (its state is missing or out of date)."""
 
@@ -407,6 +392,7 @@ def _record(p: _Pending, out: DocumentOutput, config: dict, outdir_run: str
     earlier build left there, write its depfile and its state. `outdir_run`: OUTDIR as the
     depfile names it (`depfile.as_run`, found once per build, not once per document)."""
     from ..atomic import write_atomic
+    from ..compile import prune_shaders
 
     notes = [d for d in out.diagnostics if d.file is None and d.severity == "info"]
     mine = [d for d in out.diagnostics if d not in notes]
@@ -417,7 +403,7 @@ def _record(p: _Pending, out: DocumentOutput, config: dict, outdir_run: str
         return result, notes  # no folder (a file stands there): the manifest's FXC117 says
         # so once, not again for its depfile and state (without one it is built again)
     if not out.new_folder:  # else nothing an earlier build wrote is there
-        _prune(folder, set(out.outputs))
+        prune_shaders(folder, set(out.outputs))
     existing = depfile.existing_stats([real, *loader.found])  # the document first
     found = list(existing)
     try:
