@@ -172,7 +172,9 @@ def cmd_preview(args: argparse.Namespace) -> int:
     index, diags = preview_documents(inputs, root, args.backend or list(BACKENDS), args.size,
                                      args.out_dir)
     _report(diags, args.verbose)
-    sys.stdout.write(f"{Path(args.out_dir) / 'index.json'} ({len(index)} previews)\n")
+    written = Path(args.out_dir) / "index.json"
+    if not any(d.code == "FXC220" and d.file in (str(written), args.out_dir) for d in diags):
+        sys.stdout.write(f"{written} ({len(index)} previews)\n")  # else: not written, said
     return 1 if has_errors(diags) else 0
 
 

@@ -335,6 +335,21 @@ def stable_name(source: str, material: str | None, effect: str | None, backend: 
     return f"{stem}-{doc}.{name}.{backend}"
 
 
+def _unwritable(out: Path) -> Diagnostic | None:
+    """FXC220 where `out` cannot be made or nothing can be written in it (a file stands
+    there, a read-only mount), else None: `--out-dir /dev/null` rendered all its
+    materials and then said so once per image and for the index."""
+    from .atomic import check_writable, make_folder
+
+    try:
+        make_folder(out)
+        check_writable(out)
+    except OSError as exc:
+        return make("error", "FXC220", f"could not write into {out}: "
+                    f"{exc.strerror or exc}; nothing was rendered", file=str(out))
+    return None
+
+
 def _write(path: Path, data: bytes, diags: list[Diagnostic]) -> bool:
     try:
         write_atomic(path, data)
@@ -361,6 +376,9 @@ def preview_documents(paths: Sequence[Path | str], root: Path | str,
     rendering), each once.
     """
     out = Path(out_dir)
+    refused = _unwritable(out)
+    if refused is not None:  # before any frame: every image and the index would fail
+        return [], [refused]
     items = _items([Path(p) for p in paths], Path(root).resolve())
     diags: list[Diagnostic] = []
     unwritten: list[Diagnostic] = []  # after the run's own, as when they were written last

@@ -268,3 +268,28 @@ def test_a_size_that_is_no_tile_is_a_usage_error(tmp_path, capsys):
         assert capsys.readouterr().err == (f"fxc preview: error: --size must be a whole "
                                            f"number between 8 and 4096, not {size}\n")
     assert not png.exists()
+
+
+def test_an_out_dir_that_cannot_be_written_is_one_error_and_nothing_rendered(
+        tmp_path, monkeypatch, capsys):
+    """`--out-dir` where a file stands (or a read-only mount): every material rendered,
+    then an FXC220 per image and one for the index, and still "index.json (N previews)"
+    on stdout. Now one error, exit 1, no frame, no success line."""
+    from fxc.cli import main
+    from fxc.render import worker
+
+    starts: list[str] = []
+    start = worker.BackendProcess._start
+    monkeypatch.setattr(worker.BackendProcess, "_start",
+                        lambda self: (starts.append(self.backend), start(self))[1])
+    blocked = tmp_path / "file"
+    blocked.write_text("not a folder")
+    assert main(["preview", str(REPO / EXAMPLE), "--out-dir", str(blocked), "--size", "16",
+                 "--backend", "gl"]) == 1
+    out, err = capsys.readouterr()
+    assert out == "" and starts == []
+    assert err.splitlines() == [f"{blocked}: error FXC220: could not write into {blocked}: "
+                                "exists and is not a folder; nothing was rendered"]
+    assert main(["preview", str(REPO / EXAMPLE), "--out-dir", str(tmp_path / "ok"),
+                 "--size", "16", "--backend", "gl"]) == 0
+    assert capsys.readouterr().out.startswith(f"{tmp_path / 'ok' / 'index.json'} (")
