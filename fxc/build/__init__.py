@@ -512,22 +512,34 @@ def build(inputs: Sequence[Path], outdir: Path, root: Path,
     had_outdir = outdir.exists()  # else no earlier build left trees to forget
     make_folder(outdir)  # OUTDIR a file (a typo'd -o): one error, not one per output
     with outdir_lock.exclusive(outdir, waiting) as waited:  # then another build's are there
-        return _build_locked(inputs, outdir, root, targets, strict, progress, jobs,
-                             had_outdir or waited, explain)
+        return _build_locked(inputs, outdir, root,
+                             _Asked(targets, strict, progress, jobs, explain),
+                             had_outdir or waited)
 
 
-def _build_locked(inputs: Sequence[Path], outdir: Path, root: Path, targets: Sequence[str],
-                  strict: bool, progress: Progress | None, jobs: int | None,
-                  had_outdir: bool, explain: Explain | None = None) -> BuildResult:
+@dataclass(frozen=True)
+class _Asked:
+    """What the caller of `build` asked for besides the inputs, OUTDIR and the root."""
+
+    targets: Sequence[str]
+    strict: bool
+    progress: Progress | None
+    jobs: int | None
+    explain: Explain | None
+
+
+def _build_locked(inputs: Sequence[Path], outdir: Path, root: Path, asked: _Asked,
+                  had_outdir: bool) -> BuildResult:
     """`build` once it holds OUTDIR (`root` resolved; `had_outdir`: an earlier build may
     have left trees and states there)."""
-    from ..atomic import remove_stale, write_atomic
+    from ..atomic import remove_stale
     from .refusal import Refusal  # (it builds this module's DocumentResult)
 
     start = time.perf_counter()
     since_ns = time.time_ns()  # a state written from now on is this build's
     runs0 = _stage_runs()
     hits0 = cache.STATS["stage_hits"]
+    targets, progress = asked.targets, asked.progress
     config = _config(root, targets)
     results: dict[int, DocumentResult] = {}
     notes: dict[Diagnostic, None] = {}
@@ -538,7 +550,7 @@ def _build_locked(inputs: Sequence[Path], outdir: Path, root: Path, targets: Seq
 
     def finished(k: int, res: DocumentResult) -> None:
         res = refusal.seen(res)
-        if strict:
+        if asked.strict:
             res = replace(res, diagnostics=tuple(strict_diags(res.diagnostics)))
         results[k] = res
         if progress is not None:
@@ -546,7 +558,7 @@ def _build_locked(inputs: Sequence[Path], outdir: Path, root: Path, targets: Seq
 
     real_paths = RealPaths()  # the scan's, then the readers' (a worker inherits it)
     stale, new, folders = _scan(inputs, outdir, root, config, finished, real_paths,
-                                states=had_outdir, explain=explain)
+                                states=had_outdir, explain=asked.explain)
     if stale:
         _check_writable(outdir)
     known = _record_trees(outdir, folders, had_outdir)  # before any is built
@@ -559,7 +571,7 @@ def _build_locked(inputs: Sequence[Path], outdir: Path, root: Path, targets: Seq
     if stale:
         job = Job(root, outdir, list(targets), config, real_paths, since_ns)
         here = _Here(job, finished, notes, refusal.stopped)
-        in_workers, exiting = _build_stale(stale, here, jobs)
+        in_workers, exiting = _build_stale(stale, here, asked.jobs)
         if refusal.stopped():  # those not started (or lost) after it: not built
             for s in stale:
                 if s.k not in results:
@@ -567,11 +579,8 @@ def _build_locked(inputs: Sequence[Path], outdir: Path, root: Path, targets: Seq
     results_list = [results[k] for k in sorted(results)]
     moved = _forget_deleted(outdir, folders, known, root) if had_outdir else None
     remove_stale(outdir)  # a killed build's index temporary (document folders: compile's)
-    index: tuple[Diagnostic, ...] = ()
     try:
-        write_atomic(outdir / INDEX, _index(results_list))
-    except OSError as exc:  # a full disk: the documents' own diagnostics still reach the user
-        index = (not_written(outdir / INDEX, exc, "the build index"),)
+        index = _write_index(outdir, results_list)
     finally:
         for process in exiting:
             process.join()
@@ -580,6 +589,18 @@ def _build_locked(inputs: Sequence[Path], outdir: Path, root: Path, targets: Seq
                        time.perf_counter() - start,
                        tuple(d for d in notes if d.file is None)
                        + tuple(d for d in [refusal.note(), moved] if d is not None) + index)
+
+
+def _write_index(outdir: Path, results: list[DocumentResult]) -> tuple[Diagnostic, ...]:
+    """`index.json`; where it cannot be written, its FXC117 (a full disk: the documents'
+    own diagnostics still reach the user)."""
+    from ..atomic import write_atomic
+
+    try:
+        write_atomic(outdir / INDEX, _index(results))
+    except OSError as exc:
+        return (not_written(outdir / INDEX, exc, "the build index"),)
+    return ()
 
 
 def _build_stale(stale: list[Stale], here: _Here, jobs: int | None
