@@ -12,7 +12,8 @@ dirty on every run, so listing a missing texture would rebuild that document for
 
 Paths are written as the build runs them: relative to the current directory when inside
 it, else absolute. Syntax: `OUT: dep1 dep2 \\` continued lines; a space is `\\ `, `#` is
-`\\#`, `$` is `$$` (what GCC writes and Ninja's and Make's depfile parsers read).
+`\\#`, `$` is `$$` (what GCC writes and Ninja's and Make's depfile parsers read); then an
+empty rule per dependency but the document (`dep2:`), as `gcc -MP` adds.
 
 `fxc compile --depfile` also bumps the manifest's mtime (`touch`): fxc leaves outputs whose
 bytes did not change alone, which an engine comparing mtimes would take for "still stale".
@@ -93,11 +94,18 @@ def _as_run(path: Path, here: Path) -> str:
 
 
 def render(target: str, deps: Iterable[str]) -> bytes:
-    """The depfile text for one output `target` (a path as the build names it)."""
+    """The depfile text for one output `target` (a path as the build names it): the rule,
+    then an empty rule for each dependency but the first, as `gcc -MP` writes them, so
+    that Make does not stop with "No rule to make target 'textures/wood.png'" once a
+    dependency is deleted (a texture the document no longer names; Ninja takes a missing
+    one as dirty, and reads the empty rules as nothing)."""
     lines = [escape(target) + ":"]
-    for dep in dict.fromkeys(deps):  # order kept, duplicates dropped
+    named = [escape(dep) for dep in dict.fromkeys(deps)]  # order kept, duplicates dropped
+    for dep in named:
         lines[-1] += " \\"
-        lines.append(" " + escape(dep))
+        lines.append(" " + dep)
+    if len(named) > 1:
+        lines += ["", *(f"{dep}:" for dep in named[1:])]
     # a name that is not UTF-8 as its own bytes (PEP 383): what the engine stats
     return ("\n".join(lines) + "\n").encode("utf-8", "surrogateescape")
 

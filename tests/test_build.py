@@ -675,7 +675,8 @@ def test_depfile_syntax() -> None:
     text = depfile.render("out dir/manifest.json", ["a b.dae", "c$d.png", "e#f.glsl",
                                                     "a b.dae"]).decode()
     assert text == ("out\\ dir/manifest.json: \\\n a\\ b.dae \\\n c$$d.png \\\n"
-                    " e\\#f.glsl\n")
+                    " e\\#f.glsl\n\nc$$d.png:\ne\\#f.glsl:\n")
+    assert depfile.render("o/manifest.json", ["a.dae"]) == b"o/manifest.json: \\\n a.dae\n"
     with pytest.raises(depfile.DepfileError):
         depfile.escape("new\nline")
 
@@ -731,8 +732,9 @@ def test_a_document_outside_the_root_gets_fxc007_and_a_home(tree: Path, capsys) 
 
 
 def _deps(path: Path) -> list[str]:
-    """The dependencies a depfile lists (this writer's one-per-line layout)."""
-    lines = path.read_text().splitlines()[1:]
+    """The dependencies a depfile lists (this writer's one-per-line layout; the empty
+    rules after the blank line are the same files, for Make)."""
+    lines = path.read_text().split("\n\n")[0].splitlines()[1:]
     return [ln.strip().removesuffix("\\").strip().replace("\\ ", " ") for ln in lines]
 
 

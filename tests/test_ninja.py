@@ -1,8 +1,9 @@
-"""`fxc compile --depfile` under a real Ninja (the PyPI `ninja` package's binary).
+"""`fxc compile --depfile` under a real Ninja (the PyPI `ninja` package's binary), and
+under GNU Make.
 
 One edge per document with `deps = gcc`: after a first build, changing a shared include or
 a shared image must rebuild exactly the documents that read it, and a build with nothing
-changed must be a no-op.
+changed must be a no-op. Under Make, a dependency deleted must not stop the build.
 """
 
 from __future__ import annotations
@@ -98,3 +99,32 @@ def test_untouched_documents_never_rebuild(project: Path) -> None:
         (project / "assets" / "textures" / "checker.png").read_bytes() + b"\0")
     assert built(ninja(project)) == set(INCLUDE_USERS)  # the toon documents use checker.png
     assert plain.stat().st_mtime_ns == before
+
+
+def test_make_goes_on_when_a_dependency_is_deleted(tmp_path: Path) -> None:
+    """Make reads the depfiles with `-include`; a texture deleted (the document no longer
+    names it, or an artist removed it) stopped every later build with "No rule to make
+    target 'assets/textures/wood.png'" until the depfiles were deleted by hand. The empty
+    rule per dependency (`gcc -MP`'s) makes a missing one a reason to rebuild, not an
+    error; and, as under Ninja, a second run does nothing."""
+    make = shutil.which("make")
+    if make is None:
+        pytest.fail("make not found: install it (apt-get install make; scripts/setup-system.sh)")
+    make_tree(tmp_path / "assets")
+    (tmp_path / "Makefile").write_text(
+        f"DOCS := {' '.join(ALL)}\n"
+        "all: $(DOCS:%=out/%/manifest.json)\n"
+        "out/%/manifest.json: assets/%\n"
+        f"\t@echo FXC $<; {_fxc()} compile $< -o out/$* --depfile $@.d --no-cache\n"
+        "-include $(DOCS:%=out/%/manifest.json.d)\n")
+
+    def run() -> str:
+        proc = subprocess.run([make], cwd=tmp_path, capture_output=True, text=True,
+                              env={**os.environ, "PYTHONPATH": str(REPO)})
+        assert proc.returncode == 0, proc.stdout + proc.stderr
+        return proc.stdout
+
+    assert built(run()) == set(ALL)
+    assert not built(run())
+    (tmp_path / "assets" / "textures" / "wood.png").unlink()
+    assert built(run()) == set(IMAGE_USERS)
