@@ -556,6 +556,23 @@ def test_a_report_that_cannot_be_written_names_the_file_asked_for(docs: Path, tm
     assert list(out.parent.iterdir()) == []
 
 
+def test_a_report_that_cannot_be_written_is_said_before_linting(docs: Path, tmp_path: Path,
+                                                                 monkeypatch) -> None:
+    """`-o` or `--write-baseline` where no file can be made (a file where its folder would
+    be, a read-only mount): a lint of thousands of documents ran to its end, then said
+    so. Now exit 2 at once, naming what is in the way, and nothing is linted."""
+    from fxc.lint import run as lint_run
+
+    monkeypatch.setattr(lint_run, "lint", lambda *a, **k: pytest.fail("linted"))
+    blocker = tmp_path / "not-a-folder"
+    blocker.write_text("x")
+    for flag in ("-o", "--write-baseline"):
+        rc, _stdout, err = run(flag, str(blocker / "report.json"), str(docs), root=docs)
+        assert rc == 2 and err.splitlines() == [
+            f"fxc lint: error: cannot write {blocker / 'report.json'}: {blocker}: exists and "
+            "is not a folder"], err
+
+
 def test_a_full_standard_output_is_a_clear_error(docs: Path) -> None:
     """`fxc lint ... > file` on a full disk (/dev/full): exit 2 and a line that says the
     standard output could not be written (it named `None`)."""

@@ -99,6 +99,27 @@ def _options(args: argparse.Namespace):
                        baseline=known)
 
 
+def _unwritable(path: str | None) -> str | None:
+    """Why no report could be written at `path` (its folder cannot be made or written in:
+    a read-only mount, a file where the folder would be), or None: a lint of thousands of
+    documents ran to its end before it said so. Anything but a folder already at `path`
+    (a device, a pipe) is written as it is, so it is not asked here."""
+    from ..atomic import check_writable, make_folder
+
+    if path is None or os.path.exists(path):
+        return None
+    folder = os.path.dirname(path) or "."
+    try:
+        make_folder(folder)
+    except OSError as exc:  # the folder is what the user must fix: named
+        return f"{folder}: {exc.strerror or exc}"
+    try:
+        check_writable(folder)
+    except OSError as exc:  # as the write itself would have said it
+        return exc.strerror or str(exc)
+    return None
+
+
 def _emit(report: str, output: str | None) -> None:
     """The report to stdout or FILE: a regular file atomically, anything else (/dev/null,
     a pipe) written as it is, never replaced."""
@@ -138,6 +159,10 @@ def cmd_lint(args: argparse.Namespace) -> int:
         opts = _options(args)
     except ValueError as exc:  # BaselineError too
         return _usage(str(exc))
+    for report in (args.output, args.write_baseline):
+        refused = _unwritable(report)
+        if refused is not None:  # said before the lint, not after all of it
+            return _usage(f"cannot write {report}: {refused}")
     inputs = _inputs(args.inputs)
     glslang.set_workers(args.jobs)
     glslang.warm_up(opts.targets)  # glslang's tables built while the documents are read
