@@ -27,7 +27,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from .compile import compile_materials, manifest_bytes
+from .compile import compile_materials, item_of, manifest_bytes
 from .diagnostics import has_errors
 from .inputs import asset_root, find_inputs
 from .manifest import material_passes
@@ -44,18 +44,16 @@ TARGETS: tuple[str, ...] = ("glsl", "gles2", "vulkan")
 Inputs = Iterable[str | Path] | str | Path
 
 
+def _given(values: Iterable[str | Path] | str | Path) -> list:
+    """Several values, or one given alone, as a list: a path or a string alone is that one,
+    not its characters (`fxc.load("assets/")` loaded "a", "s", "s"..., an FXC003 each;
+    `targets="vulkan"` compiled for "v", "u", "l"..., an FXC116 each, and nothing)."""
+    return [values] if isinstance(values, (str, os.PathLike)) else list(values)
+
+
 def _targets(targets: Sequence[str] | str | None) -> list[str]:
-    """The targets as a list (default: all three): one named alone is that one
-    (`targets="vulkan"` compiled for "v", "u", "l"..., an FXC116 each, and nothing)."""
-    if isinstance(targets, str):
-        return [targets]
-    return list(targets or TARGETS)
-
-
-def _given(inputs: Inputs) -> list[str | Path]:
-    """The inputs as a list: one path given alone is that path (`fxc.load("assets/")`
-    loaded "a", "s", "s"..., an FXC003 for each character), not its characters."""
-    return [inputs] if isinstance(inputs, (str, os.PathLike)) else list(inputs)
+    """The targets asked for (default: all three)."""
+    return _given(targets or TARGETS)
 
 
 def load(inputs: Inputs, root: str | Path | None = None
@@ -152,8 +150,7 @@ def compile_documents(documents: Sequence[ResolvedDocument],
     With `output`, writes `output/shaders/*` and `output/manifest.json` atomically, as
     `fxc compile -o output` does; without, checks everything and writes nothing.
     """
-    items = [(d.source, d.collada_version, list(d.materials), list(d.diagnostics))
-             for d in documents]
+    items = [item_of(d) for d in documents]
     manifest, diags = compile_materials(items, None if output is None else Path(output),
                                         _targets(targets))
     return CompileResult(manifest, tuple(diags))
@@ -201,8 +198,8 @@ def lint_assets(inputs: Inputs, *, root: str | Path | None = None,
     from .lint.suppress import parse_patterns
 
     opts = LintOptions(targets=tuple(dict.fromkeys(_targets(targets))), schema=schema,
-                       strict=strict, select=parse_patterns(_patterns(select)),
-                       ignore=parse_patterns(_patterns(ignore)),
+                       strict=strict, select=parse_patterns(_given(select)),
+                       ignore=parse_patterns(_given(ignore)),
                        baseline=None if baseline is None else read_baseline(Path(baseline)))
     given = _given(inputs)
     paths = find_inputs(given)
@@ -210,11 +207,6 @@ def lint_assets(inputs: Inputs, *, root: str | Path | None = None,
     glslang.warm_up(opts.targets)  # its tables built while the documents are read
     with cache.using(None if cache_dir is None else Path(cache_dir)):
         return lint(paths, where, opts, jobs)
-
-
-def _patterns(value: Iterable[str] | str) -> list[str]:
-    """One pattern string or several (a bare string is not its characters)."""
-    return [value] if isinstance(value, str) else list(value)
 
 
 def render_preview(path: str | Path, output: str | Path, *, material: str | None = None,

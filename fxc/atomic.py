@@ -110,6 +110,15 @@ def _temporary_name(path: str | Path, folder: str | Path | None = None) -> str:
            f"{_NAMES.next()}.tmp"
 
 
+def writable_folder(folder: str | Path) -> None:
+    """`folder` made where it is missing, and a file made and removed in it: OSError (as
+    `make_folder` or the file's creation says it) where a run could write nothing there.
+    What a command asks of the one folder all its outputs go to (`fxc preview --out-dir`,
+    a lint report's), before the work, so that one cause is one error."""
+    make_folder(folder)
+    check_writable(folder)
+
+
 def check_writable(folder: str | Path) -> None:
     """OSError (as creating a file says it) where no file can be made in `folder`, an
     existing folder: a read-only mount, another user's folder. Asked by a batch before it

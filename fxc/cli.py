@@ -81,7 +81,7 @@ def cmd_compile(args: argparse.Namespace) -> int:
     from . import cache, glslang
 
     glslang.warm_up(args.target or TARGETS)  # first: it overlaps everything below
-    from .compile import compile_materials
+    from .compile import compile_materials, item_of
     from .document import Loader
     from .pipeline import resolve_file
 
@@ -93,7 +93,7 @@ def cmd_compile(args: argparse.Namespace) -> int:
         for p in inputs:
             d = resolve_file(loader, p)
             counted[0] += len(d.materials)
-            yield d.source, d.collada_version, list(d.materials), list(d.diagnostics)
+            yield item_of(d)
 
     targets = args.target or list(TARGETS)
     glslang.set_workers(args.jobs)

@@ -22,11 +22,17 @@ from .diagnostics import make, not_written
 from .generate import MaterialBinding, ProgramVariant, generate_parts
 from .manifest import TABLES, ProgramTable, canonical_json, program_files
 from .manifest_stream import EncodedTables, ManifestStream
-from .model import PROGRAMMABLE_PROFILES, Diagnostic, ResolvedMaterial
+from .model import PROGRAMMABLE_PROFILES, Diagnostic, ResolvedDocument, ResolvedMaterial
 from .passes import build_stage, cross_check, stage_path
 from .targets import Target, load_target
 
 Item = tuple[str, str, list[ResolvedMaterial], list[Diagnostic]]
+
+
+def item_of(doc: ResolvedDocument) -> Item:
+    """A resolved document as `compile_materials` takes it: (source as displayed, COLLADA
+    version, materials, diagnostics so far). One place for the five callers that made it."""
+    return doc.source, doc.collada_version, list(doc.materials), list(doc.diagnostics)
 
 
 def manifest_bytes(manifest: dict) -> bytes:

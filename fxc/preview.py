@@ -33,7 +33,7 @@ from pathlib import Path
 import numpy as np
 from PIL import Image, ImageDraw, ImageFont
 
-from .compile import compile_materials, write_atomic
+from .compile import compile_materials, item_of, write_atomic
 from .diagnostics import make
 from .document import Loader
 from .manifest import material_passes
@@ -89,9 +89,7 @@ def render_documents(docs: list[ResolvedDocument], root: Path, backends: Sequenc
     Returns the previews and every diagnostic (resolution, compilation, rendering). `env`
     is the environment of the backend workers (default: this process's).
     """
-    items = [(d.source, d.collada_version, list(d.materials), list(d.diagnostics))
-             for d in docs]
-    return render_items(items, root, backends, size, env=env)
+    return render_items(map(item_of, docs), root, backends, size, env=env)
 
 
 def render_items(items, root: Path, backends: Sequence[str], size: int, *,
@@ -339,11 +337,10 @@ def _unwritable(out: Path) -> Diagnostic | None:
     """FXC220 where `out` cannot be made or nothing can be written in it (a file stands
     there, a read-only mount), else None: `--out-dir /dev/null` rendered all its
     materials and then said so once per image and for the index."""
-    from .atomic import check_writable, make_folder
+    from .atomic import writable_folder
 
     try:
-        make_folder(out)
-        check_writable(out)
+        writable_folder(out)
     except OSError as exc:
         return make("error", "FXC220", f"could not write into {out}: "
                     f"{exc.strerror or exc}; nothing was rendered", file=str(out))
@@ -409,7 +406,7 @@ def _items(paths: list[Path], root: Path) -> Iterator[tuple]:
     loader = Loader(root)
     for path in paths:
         d = resolve_file(loader, path)
-        yield d.source, d.collada_version, list(d.materials), list(d.diagnostics)
+        yield item_of(d)
 
 
 def preview_single(path: Path | str, material_id: str | None, backend: str = "gl",

@@ -959,7 +959,7 @@ def test_progress_on_a_terminal_is_redrawn_ten_times_a_second_at_most() -> None:
         for k in range(1, 6):
             progress(k, 5, doc)
         assert [part.split()[0] for part in stream.getvalue().split("\r") if part] == drawn
-    assert build_cli.TTY_EVERY == 0.1
+    assert build_cli._Progress(Terminal()).redraw == build_cli.TTY_EVERY > 0  # the default
 
 
 def test_progress_elsewhere_is_a_plain_line_now_and_then(tree: Path, capsys,

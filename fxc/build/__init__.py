@@ -367,7 +367,7 @@ def _read_stale(stale: Iterable[Stale | None], root: Path, pending: dict[int, _P
     GROUP_END passed on where `stale` has it (`root`: the asset root, links resolved;
     `real_paths`: the scan's, which knows the documents' folders already, and the images
     beside them are in the same ones)."""
-    from ..compile import GROUP_END
+    from ..compile import GROUP_END, item_of
     from ..document import Loader
     from ..pipeline import resolve_file
 
@@ -383,7 +383,7 @@ def _read_stale(stale: Iterable[Stale | None], root: Path, pending: dict[int, _P
         doc = resolve_file(loader, s.path)
         loader.forget_documents()  # its parse trees: a group holds many documents
         pending[n] = _Pending(s, loader, taken, doc)
-        yield doc.source, doc.collada_version, list(doc.materials), list(doc.diagnostics)
+        yield item_of(doc)
 
 
 def _record(p: _Pending, out: DocumentOutput, config: dict, outdir_run: str
@@ -652,10 +652,12 @@ def _scan(inputs: Sequence[Path], outdir: Path, root: Path, config: dict,
         folder = f"{out}/{rel}"
         folders[folder] = real
         state = _read_state(f"{folder}/{STATE}") if states else None
-        why[k] = reason = _why_stale(state, config, real, folder)
+        reason = _why_stale(state, config, real, folder)
         if reason is None:
             finished(k, _from_state(state, rel))
-        elif state is not None and _source_of(state) not in (real, None):
+            continue
+        why[k] = reason
+        if state is not None and _source_of(state) not in (real, None):
             claimed.append((Stale(k, path, rel, real), state))  # another's tree is there
         else:
             stale.append(Stale(k, path, rel, real))

@@ -104,19 +104,17 @@ def _unwritable(path: str | None) -> str | None:
     a read-only mount, a file where the folder would be), or None: a lint of thousands of
     documents ran to its end before it said so. Anything but a folder already at `path`
     (a device, a pipe) is written as it is, so it is not asked here."""
-    from ..atomic import check_writable, make_folder
+    from ..atomic import writable_folder
 
     if path is None or os.path.exists(path):
         return None
-    folder = os.path.dirname(path) or "."
     try:
-        make_folder(folder)
-    except OSError as exc:  # the folder is what the user must fix: named
-        return f"{folder}: {exc.strerror or exc}"
-    try:
-        check_writable(folder)
-    except OSError as exc:  # as the write itself would have said it
-        return exc.strerror or str(exc)
+        writable_folder(os.path.dirname(path) or ".")
+    except OSError as exc:  # a folder in the way is named; a refused temporary is not
+        named = exc.filename if isinstance(exc.filename, str) else None
+        why = exc.strerror or str(exc)
+        return why if named is None or os.path.basename(named).startswith(".") else \
+            f"{named}: {why}"
     return None
 
 
