@@ -12,8 +12,12 @@ dirty on every run, so listing a missing texture would rebuild that document for
 
 Paths are written as the build runs them: relative to the current directory when inside
 it, else absolute. Syntax: `OUT: dep1 dep2 \\` continued lines; a space is `\\ `, `#` is
-`\\#`, `$` is `$$` (what GCC writes and Ninja's and Make's depfile parsers read); then an
-empty rule per dependency but the document (`dep2:`), as `gcc -MP` adds.
+`\\#`, `$` is `$$` (what GCC writes and Ninja's and Make's depfile parsers read), and `:` is
+`\\:`, which GCC leaves bare: Make took a bare one inside a name for a second rule
+("target pattern contains no '%'", every later build stopped), and Ninja (1.11 and 1.13 tried)
+and Make both read `\\:` as the colon; then an empty rule per dependency but the document
+(`dep2:`), as `gcc -MP` adds. (A `%` stays bare: Make would want `\\%` in a target, which
+Ninja keeps as two characters; a name ending in `:` is read by Ninja with its backslash.)
 
 `fxc compile --depfile` also bumps the manifest's mtime (`touch`): fxc leaves outputs whose
 bytes did not change alone, which an engine comparing mtimes would take for "still stale".
@@ -28,7 +32,7 @@ import stat
 from collections.abc import Iterable
 from pathlib import Path
 
-_SPECIAL = re.compile(r"[ #$\n\r]")  # what `escape` changes or refuses
+_SPECIAL = re.compile(r"[ #$:\n\r]")  # what `escape` changes or refuses
 
 
 class DepfileError(ValueError):
@@ -53,6 +57,8 @@ def escape(path: str) -> str:
             out.append("\\#")
         elif ch == "$":
             out.append("$$")
+        elif ch == ":":
+            out.append("\\:")
         else:
             out.append(ch)
     return "".join(out)

@@ -673,9 +673,9 @@ def test_errors_are_reported_again_when_up_to_date(tree: Path, capsys) -> None:
 
 def test_depfile_syntax() -> None:
     text = depfile.render("out dir/manifest.json", ["a b.dae", "c$d.png", "e#f.glsl",
-                                                    "a b.dae"]).decode()
+                                                    "a b.dae", "g:h.png"]).decode()
     assert text == ("out\\ dir/manifest.json: \\\n a\\ b.dae \\\n c$$d.png \\\n"
-                    " e\\#f.glsl\n\nc$$d.png:\ne\\#f.glsl:\n")
+                    " e\\#f.glsl \\\n g\\:h.png\n\nc$$d.png:\ne\\#f.glsl:\ng\\:h.png:\n")
     assert depfile.render("o/manifest.json", ["a.dae"]) == b"o/manifest.json: \\\n a.dae\n"
     with pytest.raises(depfile.DepfileError):
         depfile.escape("new\nline")

@@ -128,3 +128,47 @@ def test_make_goes_on_when_a_dependency_is_deleted(tmp_path: Path) -> None:
     assert not built(run())
     (tmp_path / "assets" / "textures" / "wood.png").unlink()
     assert built(run()) == set(IMAGE_USERS)
+
+
+ODD = "a:b#c$d"  # a folder name with the characters a depfile escapes (a space: the unit test)
+
+
+def test_odd_file_names_under_make_and_ninja(tmp_path: Path) -> None:
+    """A document in a folder named with `:`, `#` and `$`: both engines read its depfile,
+    a second run does nothing and an edited image rebuilds it. A bare colon (GCC's way)
+    made Make read a second rule, and every run after the first stopped with "target
+    pattern contains no '%'"."""
+    make = shutil.which("make")
+    if make is None:
+        pytest.fail("make not found: install it (apt-get install make; scripts/setup-system.sh)")
+    make_tree(tmp_path / "assets" / ODD)
+    image = tmp_path / "assets" / ODD / "textures" / "wood.png"
+    make_escaped = ODD.replace(":", "\\:").replace("#", "\\#").replace("$", "$$")
+    (tmp_path / "Makefile").write_text(
+        f"out/w/manifest.json: assets/{make_escaped}/wood1.dae\n"
+        f"\t@echo FXC wood1.dae; {_fxc()} compile 'assets/{ODD.replace('$', '$$')}/wood1.dae'"
+        " -o out/w --depfile $@.d --no-cache\n"
+        "-include out/w/manifest.json.d\n")
+    ninja_escaped = ODD.replace("$", "$$").replace(":", "$:")
+    (tmp_path / "build.ninja").write_text(
+        "rule fxc\n"
+        f"  command = {_fxc()} compile $in -o $outdir --depfile $out.d --no-cache\n"
+        "  depfile = $out.d\n  deps = gcc\n  description = FXC $in\n"
+        f"build n/w/manifest.json: fxc assets/{ninja_escaped}/wood1.dae\n  outdir = n/w\n")
+
+    def run_make() -> str:
+        proc = subprocess.run([make], cwd=tmp_path, capture_output=True, text=True,
+                              env={**os.environ, "PYTHONPATH": str(REPO)})
+        assert proc.returncode == 0, proc.stdout + proc.stderr
+        return proc.stdout
+
+    assert "FXC wood1.dae" in run_make()
+    assert "FXC" not in run_make()
+    assert "FXC 'assets/" in ninja(tmp_path)  # ninja quotes $in for the shell
+    assert "no work to do" in ninja(tmp_path)
+    deps = [ln.strip() for ln in ninja(tmp_path, "-t", "deps").splitlines()[1:]]
+    assert f"assets/{ODD}/textures/wood.png" in deps and f"assets/{ODD}/wood1.dae" in deps
+    time_ns = image.stat().st_mtime_ns + 2_000_000_000
+    os.utime(image, ns=(time_ns, time_ns))
+    assert "FXC wood1.dae" in run_make()
+    assert "FXC 'assets/" in ninja(tmp_path)
