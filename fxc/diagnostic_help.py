@@ -34,9 +34,11 @@ HELP: dict[str, str] = {
     ),
     "FXC003": (
         "fxc could not open an input it was given (or an archive or document on the way): "
-        "the path does not exist, is a folder, or cannot be read. Check the path and the "
-        "file's permissions; inputs that are folders stand for the .dae/.zae files below "
-        "them only when given as folders on the command line. A file whose name is not "
+        "the path does not exist, is a link to nothing (a moved asset), a folder, a FIFO "
+        "or a device (never opened), or cannot be read. A folder's walk takes such a "
+        ".dae/.zae entry as an input too, so that it is reported, not skipped. Check the "
+        "path and the file's permissions; inputs that are folders stand for the .dae/.zae "
+        "files below them only when given as folders on the command line. A file whose name is not "
         "UTF-8 (Latin-1 bytes from an old archive, shown as \\xNN) is refused too: the "
         "manifests and reports that would name it are UTF-8; rename it (convmv does a "
         "whole tree). As a warning: a folder below an input folder could not be listed "

@@ -317,16 +317,39 @@ def _unquote_path(text: str) -> str:
 
 
 def _not_a_document(absolute: str) -> tuple[str, str]:
-    """FXC003's severity and words for an input that is no file: nothing there, a folder,
-    or a folder a folder input's walk could not list (`fxc.inputs`), which stands for
-    the documents it may hold: a warning, as it may hold none (a locked textures/)."""
+    """FXC003's severity and words for an input that is no file: nothing there, a link to
+    nothing, a FIFO or a device (not opened: a FIFO would wait for a writer forever), a
+    folder, or a folder a folder input's walk could not list (`fxc.inputs`), which stands
+    for the documents it may hold: a warning, as it may hold none (a locked textures/)."""
     if not os.path.isdir(absolute):
-        return "error", "input file does not exist"
+        try:
+            st = os.stat(absolute)
+        except OSError:
+            if os.path.islink(absolute):
+                return "error", f"a link to {_link_target(absolute)}, which does not exist"
+            return "error", "input file does not exist"
+        return "error", f"is {_file_kind(st.st_mode)}, not a .dae or .zae file"
     why = unlistable(absolute)
     if why is not None:
         return "warning", (f"a folder that cannot be listed ({why}): the .dae and .zae "
                            "files in it, if any, were not read")
     return "error", "is a folder, not a .dae or .zae file"
+
+
+def _link_target(link: str) -> str:
+    try:
+        return printable_path(os.readlink(link))
+    except OSError:  # gone since
+        return "a file"
+
+
+def _file_kind(mode: int) -> str:
+    """What stands where a document was named that is neither a file nor a folder."""
+    for test, words in ((stat.S_ISFIFO, "a FIFO"), (stat.S_ISSOCK, "a socket"),
+                        (stat.S_ISCHR, "a character device"), (stat.S_ISBLK, "a block device")):
+        if test(mode):
+            return words
+    return "not a regular file"
 
 
 class Loader:
@@ -389,7 +412,9 @@ class Loader:
             return None
         if status != "ok" or loc is None:
             severity, what = _not_a_document(absolute)
-            self._diag(severity, "FXC003", what, display or given)
+            # a link to nothing is named as given: `display` is where it points
+            self._diag(severity, "FXC003", what,
+                       given if os.path.islink(absolute) else display or given)
             return None
         return self._load_loc(loc)
 

@@ -107,7 +107,10 @@ def _documents_below(folder: Path, skip: _Folder | None = None) -> list[Path]:
                 if entry.is_dir(follow_symlinks=False):
                     if skip is None or not skip.is_(entry):
                         todo.append((entry.path, (*parts, name)))
-                elif name[-4:].lower() in DOCUMENT_SUFFIXES and entry.is_file():
+                elif name[-4:].lower() in DOCUMENT_SUFFIXES and not entry.is_dir():
+                    # a file, a link to one, and also a link to nothing or a FIFO: an
+                    # input the Loader says it cannot read (FXC003), not one left out in
+                    # silence (a moved asset's link, a build of nothing for it)
                     found.append(((*parts, name), entry.path))
             except OSError:  # gone, or not ours to look at, since the folder was listed
                 continue

@@ -1144,6 +1144,27 @@ def test_explain_says_why_each_document_is_built(tree: Path, capsys) -> None:
     assert set(fxbuild._config(tree, ["glsl"])) == set(fxbuild._CONFIG_NAMES)  # each named
 
 
+def test_a_broken_link_and_a_fifo_in_an_asset_folder_are_errors(tree: Path, capsys) -> None:
+    """A folder's walk skipped a `.dae` link whose target was moved, and a FIFO, without a
+    word: the build said nothing was wrong and built nothing for them. Now each is an input
+    the Loader refuses, saying what stands there (the FIFO is not opened, which would wait
+    for a writer); the other documents build; a second build tries them again and
+    `--explain` says why (it said "its tree holds another document's outputs")."""
+    (tree / "assets" / "moved.dae").symlink_to("gone/moved.dae")
+    os.mkfifo(tree / "assets" / "pipe.dae")
+    assert run_build("--explain") == 1
+    err = capsys.readouterr().err
+    assert "assets/moved.dae: error FXC003: a link to gone/moved.dae, which does not " \
+        "exist" in err
+    assert "assets/pipe.dae: error FXC003: is a FIFO, not a .dae or .zae file" in err
+    assert f"{len(ALL) + 2} document(s) ({len(ALL) + 2} rebuilt" in err
+    assert run_build("--explain") == 1
+    why = "it could not be read when last built (not there, or not a file)"
+    err = capsys.readouterr().err
+    assert f"explain: assets/pipe.dae: {why}" in err and "explain: assets/gone/moved.dae: " \
+        f"{why}" in err and "(2 rebuilt" in err
+
+
 def test_two_documents_never_share_a_tree(tree: Path, capsys,
                                           monkeypatch: pytest.MonkeyPatch) -> None:
     """`chars/hero.dae` and `props/hero.dae`, each built alone from its own folder (a

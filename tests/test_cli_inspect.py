@@ -134,7 +134,9 @@ def test_a_folder_walk_finds_what_rglob_found_in_its_order(tmp_path):
     """find_inputs walks folders with os.scandir: the same files as rglob, in the same
     (Path) order, which is not the order of their texts ("a-c" < "a/b" as text, but
     the folder a sorts before a-c), links to folders not followed, links to files
-    taken, hidden files and folders skipped, any case of the suffix."""
+    taken, hidden files and folders skipped, any case of the suffix; and, unlike rglob, a
+    link to nothing and a FIFO named as documents are taken, for the Loader to refuse
+    (FXC003), not left out in silence."""
     from fxc.inputs import find_inputs
 
     root = tmp_path / "assets"
@@ -146,11 +148,13 @@ def test_a_folder_walk_finds_what_rglob_found_in_its_order(tmp_path):
     (root / "link-to-folder").symlink_to(root / "outside", target_is_directory=True)
     (root / "c" / "link.dae").symlink_to(root / "a" / "z.zae")
     (root / "c" / "broken.dae").symlink_to(root / "nowhere.dae")
+    os.mkfifo(root / "c" / "pipe.dae")
     found = find_inputs([root])
-    assert found == _rglob_documents(root)
+    assert found == sorted([*_rglob_documents(root), root / "c" / "broken.dae",
+                            root / "c" / "pipe.dae"])
     assert [p.relative_to(root).as_posix() for p in found] == [
-        "a/b/x.dae", "a/z.zae", "a-c/y.DAE", "a.dae/inner.dae", "c/link.dae", "c/v.Zae",
-        "outside/o.dae"]
+        "a/b/x.dae", "a/z.zae", "a-c/y.DAE", "a.dae/inner.dae", "c/broken.dae", "c/link.dae",
+        "c/pipe.dae", "c/v.Zae", "outside/o.dae"]
     corpus = corpus_dir()
     assert find_inputs([corpus]) == _rglob_documents(corpus)
 

@@ -252,7 +252,9 @@ def _why_stale(state: dict | None, config: dict, source: str, folder: str) -> st
     if state.get("retry"):
         return "the last build of it could not read all of its files"
     deps = state.get("deps") or []
-    if not deps or deps[0]["path"] != str(source):
+    if not deps:  # the document itself was not there to read (FXC003): tried each build
+        return "it could not be read when last built (not there, or not a file)"
+    if deps[0]["path"] != str(source):
         return "its tree holds another document's outputs"
     taken = state.get("taken_ns", 0)
     changed = next((d["path"] for d in deps if not _unchanged(d, taken)), None)
