@@ -3,10 +3,10 @@
 Asset pipelines are mostly Python; shelling out to `fxc compile` and parsing its output
 costs a process start per call and loses the objects. This module is small on purpose:
 find inputs, load and resolve them, compile them (to a folder or in memory), read the
-result as objects or JSON, build an OUTDIR, lint (a CI script's findings, in any of
-lint's report formats), and render a preview. The CLI is built on the same functions,
-so the two never disagree. Everything is re-exported from `fxc` itself (the names avoid
-the submodules `fxc.compile` and `fxc.preview`):
+result as objects or JSON, build an OUTDIR (or ask what a build would do), lint (a CI
+script's findings, in any of lint's report formats), and render a preview. The CLI is
+built on the same functions, so the two never disagree. Everything is re-exported from
+`fxc` itself (the names avoid the submodules `fxc.compile` and `fxc.preview`):
 
     import fxc
     docs = fxc.load(["assets/"])                  # resolved documents, with diagnostics
@@ -36,6 +36,7 @@ from .pipeline import resolve_files
 
 if TYPE_CHECKING:
     from .build import BuildResult
+    from .build.plan import BuildPlan
     from .lint.run import LintResult
 
 TARGETS: tuple[str, ...] = ("glsl", "gles2", "vulkan")
@@ -176,6 +177,20 @@ def build_assets(inputs: Inputs, output: str | Path, *,
     with cache.using(None if cache_dir is None else Path(cache_dir)):
         return build(find_inputs(given, skip=output), Path(output), asset_root(given, root),
                      _targets(targets), strict=strict, explain=explain)
+
+
+def plan_build(inputs: Inputs, output: str | Path, *, root: str | Path | None = None,
+               targets: Sequence[str] | str | None = None) -> BuildPlan:
+    """`fxc build --dry-run`: what `build_assets(inputs, output, ...)` would do now, with
+    nothing written or read but the inputs' states and files' stamps: a
+    `fxc.build.plan.BuildPlan` (`stale`: each document it would build, and why;
+    `removed`: trees it would remove; `refused`: FXC093; `up_to_date`). ValueError where
+    `output` is the asset root, OSError where it is a file."""
+    from .build.plan import plan
+
+    given = _given(inputs)
+    return plan(find_inputs(given, skip=output), Path(output), asset_root(given, root),
+                _targets(targets))
 
 
 def lint_assets(inputs: Inputs, *, root: str | Path | None = None,

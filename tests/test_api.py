@@ -94,6 +94,18 @@ def test_one_target_named_alone_is_that_target(tmp_path: Path) -> None:
         tmp_path / "out" / built.documents[0].source / "shaders")} == {"glsl"}
 
 
+def test_plan_build_says_what_build_assets_would_do(tmp_path: Path) -> None:
+    """A pipeline asks whether OUTDIR is current before it packages it."""
+    (tmp_path / "twins.dae").write_text(TWINS)
+    out = tmp_path / "out"
+    plan = fxc.plan_build(tmp_path / "twins.dae", out, targets="glsl")
+    assert not plan.up_to_date and plan.documents == 1 and not out.exists()
+    assert fxc.build_assets(tmp_path / "twins.dae", out, targets="glsl").documents
+    assert fxc.plan_build(tmp_path / "twins.dae", out, targets="glsl").up_to_date
+    plan = fxc.plan_build(tmp_path / "twins.dae", out, targets=["glsl", "vulkan"])
+    assert plan.stale == (("twins.dae", "the targets changed (glsl -> glsl, vulkan)"),)
+
+
 def test_bad_arguments_are_value_errors(tmp_path: Path) -> None:
     (tmp_path / "empty").mkdir()
     for call in (lambda: fxc.load([tmp_path / "empty"]),

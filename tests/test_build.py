@@ -1165,6 +1165,48 @@ def test_a_broken_link_and_a_fifo_in_an_asset_folder_are_errors(tree: Path, caps
         f"{why}" in err and "(2 rebuilt" in err
 
 
+def test_a_dry_run_says_what_the_build_would_do_and_writes_nothing(tree: Path,
+                                                                   capsys) -> None:
+    """`fxc build -n` (ninja -n, make -q): each document a build would read again, with
+    `--explain`'s reason, and each tree it would remove; exit 1 while OUTDIR is not up to
+    date, 0 once it is; no OUTDIR made, no file in it touched. What it lists is what the
+    next build then builds, and the API's `plan_build` says the same."""
+    def dry() -> tuple[int, list[str]]:
+        rc = main(["build", "assets", "-o", "out", "--no-cache", "-n"])
+        return rc, capsys.readouterr().err.splitlines()
+
+    rc, lines = dry()
+    assert rc == 1 and not (tree / "out").exists()
+    assert lines[-1] == (f"fxc build: dry run: {len(ALL)} of {len(ALL)} document(s) would be "
+                         "built, 0 tree(s) removed, 0 refused; nothing was written")
+    assert run_build() == 0
+    capsys.readouterr()
+    assert dry() == (0, ["fxc build: dry run: 0 of 5 document(s) would be built, 0 tree(s) "
+                         "removed, 0 refused; nothing was written"])
+    include = tree / "assets" / "shaders" / "common.glsl"
+    include.write_text(include.read_text() + "\n// edited\n")
+    (tree / "assets" / "plain.dae").unlink()
+    before = snapshot(tree / "out")
+    rc, lines = dry()
+    assert rc == 1 and snapshot(tree / "out") == before
+    assert lines == [*(f"fxc build: would build: assets/{n}: assets/shaders/common.glsl "
+                       "changed" for n in INCLUDE_USERS),
+                     "fxc build: would remove: out/assets/plain.dae/ (its document "
+                     "assets/plain.dae is gone)",
+                     "fxc build: dry run: 2 of 4 document(s) would be built, 1 tree(s) "
+                     "removed, 0 refused; nothing was written"]
+    plan = fxc.plan_build("assets", "out")
+    assert [s for s, _why in plan.stale] == [f"assets/{n}" for n in INCLUDE_USERS]
+    assert not plan.up_to_date and plan.removed == (
+        ("out/assets/plain.dae", "its document assets/plain.dae is gone"),)
+    assert main(["build", "assets", "-o", "out", "--no-cache", "--explain"]) == 0
+    built = [ln.split(": ")[2] for ln in capsys.readouterr().err.splitlines()
+             if ln.startswith("fxc build: explain: ")]
+    assert built == [s for s, _why in plan.stale]
+    assert not (tree / "out" / "assets" / "plain.dae").exists()
+    assert dry()[0] == 0 and fxc.plan_build("assets", "out").up_to_date
+
+
 def test_two_documents_never_share_a_tree(tree: Path, capsys,
                                           monkeypatch: pytest.MonkeyPatch) -> None:
     """`chars/hero.dae` and `props/hero.dae`, each built alone from its own folder (a

@@ -763,11 +763,7 @@ def _check_writable(outdir: Path) -> None:
 def _record_trees(outdir: Path, folders: Iterable[str], had_outdir: bool) -> set[str]:
     """The trees earlier builds made in OUTDIR (relative to it: `fxc.build.trees`), with
     this build's `folders` (full paths) recorded before it builds any of them."""
-    recorded = trees.read(outdir) if had_outdir else None
-    if recorded is not None:
-        known = recorded
-    else:  # a new OUTDIR, or no record to trust (an older fxc's OUTDIR): what is there
-        known = trees.walk(outdir, STATE) if had_outdir else set()
+    recorded, known = _known_trees(outdir, had_outdir)
     mine = _relative(outdir, folders)
     if recorded is None or not mine <= recorded:
         try:
@@ -775,6 +771,16 @@ def _record_trees(outdir: Path, folders: Iterable[str], had_outdir: bool) -> set
         except OSError:  # OUTDIR not writable: each tree reports its own FXC117
             pass
     return known | mine
+
+
+def _known_trees(outdir: Path, had_outdir: bool) -> tuple[set[str] | None, set[str]]:
+    """(The record of trees earlier builds made in OUTDIR, None where there is none to
+    trust; the trees known: the record, else what a walk finds.)"""
+    recorded = trees.read(outdir) if had_outdir else None
+    if recorded is not None:
+        return recorded, recorded
+    # a new OUTDIR, or no record to trust (an older fxc's OUTDIR): what is there
+    return None, trees.walk(outdir, STATE) if had_outdir else set()
 
 
 def _relative(outdir: Path, folders: Iterable[str]) -> set[str]:
@@ -785,16 +791,35 @@ def _relative(outdir: Path, folders: Iterable[str]) -> set[str]:
 def _forget_deleted(outdir: Path, kept: dict[str, str], known: set[str], root: Path
                     ) -> Diagnostic | None:
     """Remove the output tree of every document an earlier build made (`known`, relative
-    to OUTDIR) whose source file is gone (not merely left out of this build's inputs,
-    `kept`, this build's folders with their documents' real paths: a partial build keeps
-    the rest), or is a folder that can be listed now (one a folder input's walk could not
-    list, once its documents are what a build takes), or is one of this build's documents,
-    whose tree is now elsewhere: the asset root (`root`) moved, so every path below it
-    did (another working folder, whose default root is another, or another --root). Only
-    files fxc wrote are removed, and folders only when that leaves them empty; the
-    record of trees loses those, and any folder that no longer holds a tree. Returns the
-    warning that says trees moved, or None."""
+    to OUTDIR) that `_deleted` finds gone; the record of trees loses those, and any
+    folder that no longer holds a tree. Returns the warning that says trees moved (the
+    asset root did), or None."""
+    forgotten, doomed, moved = _deleted(outdir, kept, known)
+    for folder, state in doomed:
+        _remove_tree(folder, state, outdir)
+    if forgotten:
+        try:
+            trees.write(outdir, known - forgotten)
+        except OSError:
+            pass
+    return _moved_note(outdir, root, moved) if moved else None
+
+
+def _deleted(outdir: Path, kept: dict[str, str], known: set[str]
+             ) -> tuple[set[str], list[tuple[Path, dict]], dict[str, int]]:
+    """Of the trees earlier builds made (`known`, relative to OUTDIR), those to forget:
+    a tree whose source file is gone (not merely left out of this build's inputs, `kept`,
+    this build's folders with their documents' real paths: a partial build keeps the
+    rest), or is a folder that can be listed now (one a folder input's walk could not
+    list, once its documents are what a build takes), or is one of this build's
+    documents, whose tree is now elsewhere: the asset root moved, so every path below it
+    did (another working folder, whose default root is another, or another --root).
+    Returns (every record to drop, relative; the trees among them to remove, with their
+    states: only files fxc wrote are removed, `_remove_tree`; per earlier asset root, how
+    many trees moved away from it). Nothing is changed here: `fxc build --dry-run` asks
+    it too."""
     gone = set()
+    doomed: list[tuple[Path, dict]] = []
     moved: dict[str, int] = {}  # the asset roots trees were moved away from: how many
     built = set(kept.values())
     real = RealPaths()  # each folder of the trees resolved once: a partial build's are many
@@ -817,13 +842,8 @@ def _forget_deleted(outdir: Path, kept: dict[str, str], known: set[str], root: P
                                           or unlistable(source) is not None):
             continue  # there, or a folder still unlistable (a partial build keeps it)
         gone.add(rel)
-        _remove_tree(folder, state, outdir)
-    if gone:
-        try:
-            trees.write(outdir, known - gone)
-        except OSError:
-            pass
-    return _moved_note(outdir, root, moved) if moved else None
+        doomed.append((folder, state))
+    return gone, doomed, moved
 
 
 def _moved_note(outdir: Path, root: Path, moved: dict[str, int]) -> Diagnostic:

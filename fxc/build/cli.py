@@ -19,6 +19,7 @@ import time
 from pathlib import Path
 
 from .. import cache, glslang
+from ..diagnostics import printable
 from . import BuildResult, DocumentResult, build, outdir_lock, without_cycle_collector
 
 
@@ -64,6 +65,10 @@ def add_parser(sub, common: argparse.ArgumentParser, lenient: argparse.ArgumentP
                    help="build N documents (and compile N shaders) at once (default: the "
                         "number of CPUs)")
     p.add_argument("-v", "--verbose", action="store_true", help="also print info diagnostics")
+    p.add_argument("-n", "--dry-run", action="store_true",
+                   help="say what a build would do (each document out of date and why, "
+                   "trees to remove), write nothing; exit 0 when OUTDIR is up to date, 1 "
+                   "when it is not (as make -q)")
     p.add_argument("--explain", action="store_true",
                    help="say why each document built is out of date, before building "
                         "(as ninja -d explain)")
@@ -167,6 +172,8 @@ def cmd_build(args: argparse.Namespace) -> int:
 
     inputs = _inputs(args.inputs, args.output)
     root = _root(args, inputs)
+    if args.dry_run:
+        return _dry_run(args, inputs, root)
     glslang.set_workers(args.jobs)
     progress = _Progress()
     with cache.using(cache_dir(args)), without_cycle_collector():
@@ -190,3 +197,30 @@ def cmd_build(args: argparse.Namespace) -> int:
             _report(doc.diagnostics, args.verbose)
     sys.stderr.write(summary(result) + "\n")
     return 0 if result.ok else 1
+
+
+def _dry_run(args: argparse.Namespace, inputs: list[Path], root: Path) -> int:
+    """`fxc build --dry-run`: the plan's lines (`fxc.build.plan`), and whether OUTDIR is
+    up to date as the exit status."""
+    from ..cli import _report
+    from .plan import plan
+
+    try:
+        p = plan(inputs, Path(args.output), root, args.target or args.all_targets)
+    except OSError as exc:
+        sys.stderr.write(f"fxc build: error: {args.output}: {exc.strerror or exc}\n")
+        return 2
+    except ValueError as exc:
+        sys.stderr.write(f"fxc build: error: {exc}\n")
+        return 2
+    out = sys.stderr
+    for source, why in p.stale:
+        out.write(f"fxc build: would build: {printable(source)}: {why}\n")
+    for tree, why in p.removed:
+        out.write(f"fxc build: would remove: {printable(tree)}/ ({printable(why)})\n")
+    for doc in p.refused:
+        _report(doc.diagnostics, args.verbose)
+    out.write(f"fxc build: dry run: {len(p.stale)} of {p.documents} document(s) would be "
+              f"built, {len(p.removed)} tree(s) removed, {len(p.refused)} refused; nothing "
+              "was written\n")
+    return 0 if p.up_to_date else 1
