@@ -182,7 +182,8 @@ def build_assets(inputs: Inputs, output: str | Path, *,
 def plan_build(inputs: Inputs, output: str | Path, *, root: str | Path | None = None,
                targets: Sequence[str] | str | None = None) -> BuildPlan:
     """`fxc build --dry-run`: what `build_assets(inputs, output, ...)` would do now, with
-    nothing written or read but the inputs' states and files' stamps: a
+    nothing written and no document parsed (the states, the files' stamps and, where a
+    stamp changed, their hashes: what a build judges by): a
     `fxc.build.plan.BuildPlan` (`stale`: each document it would build, and why;
     `removed`: trees it would remove; `refused`: FXC093; `up_to_date`). ValueError where
     `output` is the asset root, OSError where it is a file."""

@@ -1,6 +1,6 @@
 """`fxc build --dry-run`: what a build would do, found the way a build finds it, with
 nothing written (as `ninja -n`, `make -n`): no OUTDIR made, no lock taken, no document
-read, the cache untouched.
+parsed (a file whose stamp changed is hashed, as a build judges it), the cache untouched.
 
 A dry run is the same scan as a build's (`fxc.build._scan`: each document's state, its
 files' sizes, times and hashes) and the same question about trees whose documents are
