@@ -507,16 +507,22 @@ def build(inputs: Sequence[Path], outdir: Path, root: Path,
     root = Path(root).resolve()
     outdir = Path(outdir)
     targets = list(dict.fromkeys(targets))  # named twice, once: the same build, state too
-    if outdir.resolve() == root:  # `fxc build . -o .`: a tree would be where its document is
-        raise ValueError(f"{outdir}: OUTDIR is the asset root, where each document's tree "
-                         "(OUTDIR/<document>/) would take the document's own place; name "
-                         "another folder (-o build/, say)")
+    refuse_root_outdir(outdir, root)
     had_outdir = outdir.exists()  # else no earlier build left trees to forget
     make_folder(outdir)  # OUTDIR a file (a typo'd -o): one error, not one per output
     with outdir_lock.exclusive(outdir, waiting) as waited:  # then another build's are there
         return _build_locked(inputs, outdir, root,
                              _Asked(targets, strict, progress, jobs, explain),
                              had_outdir or waited)
+
+
+def refuse_root_outdir(outdir: Path, root: Path) -> None:
+    """ValueError where OUTDIR is the asset root (`root`, resolved): `fxc build . -o .`,
+    where each document's tree would be where its document is."""
+    if outdir.resolve() == root:
+        raise ValueError(f"{outdir}: OUTDIR is the asset root, where each document's tree "
+                         "(OUTDIR/<document>/) would take the document's own place; name "
+                         "another folder (-o build/, say)")
 
 
 @dataclass(frozen=True)

@@ -12,13 +12,23 @@ would do nothing, 1 when it would build or remove something, or refuse a documen
 
 from __future__ import annotations
 
+import errno
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
 from ..inputs import printable_path
 from ..real_paths import RealPaths
-from . import DocumentResult, _config, _deleted, _known_trees, _scan, _source_of
+from . import (
+    DocumentResult,
+    _config,
+    _deleted,
+    _known_trees,
+    _scan,
+    _shown,
+    _source_of,
+    refuse_root_outdir,
+)
 
 
 @dataclass(frozen=True)
@@ -43,36 +53,28 @@ def plan(inputs: Sequence[Path], outdir: Path, root: Path,
     root = Path(root).resolve()
     outdir = Path(outdir)
     targets = list(dict.fromkeys(targets))
-    if outdir.resolve() == root:
-        raise ValueError(f"{outdir}: OUTDIR is the asset root, where each document's tree "
-                         "would take the document's own place; name another folder")
+    refuse_root_outdir(outdir, root)
     had_outdir = outdir.is_dir()
     if outdir.exists() and not had_outdir:
-        raise NotADirectoryError(20, "exists and is not a folder", str(outdir))
+        raise NotADirectoryError(errno.ENOTDIR, "exists and is not a folder", str(outdir))
     results: dict[int, DocumentResult] = {}
     why: list[tuple[str, str]] = []
 
     def finished(k: int, res: DocumentResult) -> None:
         results[k] = res
 
-    stale, _new, folders = _scan(inputs, outdir, root, _config(root, targets), finished,
+    config = _config(root, targets)
+    stale, _new, folders = _scan(inputs, outdir, root, config, finished,
                                  RealPaths(), states=had_outdir,
                                  explain=lambda rel, reason: why.append((rel, reason)))
     removed: list[tuple[str, str]] = []
     if had_outdir:
         built = set(folders.values())
         for folder, state in _deleted(outdir, folders, _known_trees(outdir, True)[1])[1]:
-            source = _shown(_source_of(state) or "?", root)
+            source = _shown(_source_of(state) or "?", config)
             removed.append((printable_path(str(folder)), f"{source} is built at another "
                             "place now (another asset root)" if _source_of(state) in built
                             else f"its document {source} is gone"))
     refused = tuple(r for r in results.values() if any(d.code == "FXC093"
                                                        for d in r.diagnostics))
     return BuildPlan(len(results) + len(stale), tuple(why), tuple(removed), refused)
-
-
-
-def _shown(source: str, root: Path) -> str:
-    """A state's document (a real path) as the build names documents: below the root."""
-    inside = str(root).rstrip("/") + "/"
-    return printable_path(source[len(inside):] if source.startswith(inside) else source)
