@@ -376,6 +376,7 @@ def preview_documents(paths: Sequence[Path | str], root: Path | str,
     refused = _unwritable(out)
     if refused is not None:  # before any frame: every image and the index would fail
         return [], [refused]
+    earlier = _earlier_images(out)  # before this run's index replaces the last one's
     items = _items([Path(p) for p in paths], Path(root).resolve())
     diags: list[Diagnostic] = []
     unwritten: list[Diagnostic] = []  # after the run's own, as when they were written last
@@ -396,8 +397,38 @@ def preview_documents(paths: Sequence[Path | str], root: Path | str,
                       "image": rel, "diagnostics": [d.to_json() for d in shown]})
     diags += unwritten
     text = json.dumps(index, indent=2, ensure_ascii=False) + "\n"
-    _write(out / "index.json", text.encode("utf-8"), diags)
+    if _write(out / "index.json", text.encode("utf-8"), diags):
+        _remove_images(out, earlier - {e["image"] for e in index})
     return index, diags
+
+
+def _earlier_images(out: Path) -> set[str]:
+    """The images the last batch into `out` wrote, as its index names them: those this
+    one does not write again are removed once its own index is written. A material
+    deleted from its document, or one that no longer renders (its `image` null), left
+    its last picture there, which a folder viewer or a published page of previews still
+    showed. Only names an index of fxc's could hold (`<stable_name>.png`, no folder): the
+    folder may hold a person's files, and an index is not proof it is fxc's."""
+    try:
+        earlier = json.loads((out / "index.json").read_bytes())
+    except (OSError, ValueError):
+        return set()
+    if not isinstance(earlier, list):
+        return set()
+    return {name for e in earlier if isinstance(e, dict)
+            and isinstance(name := e.get("image"), str) and _IMAGE_NAME.fullmatch(name)}
+
+
+#: What `stable_name` and the batch make, `.png` added (`-2`... for an id met twice).
+_IMAGE_NAME = re.compile(r"[A-Za-z0-9_-][A-Za-z0-9._-]*\.png")
+
+
+def _remove_images(out: Path, names: set[str]) -> None:
+    for name in names:
+        try:
+            (out / name).unlink()
+        except OSError:  # gone already, or not ours to remove: left
+            pass
 
 
 def _items(paths: list[Path], root: Path) -> Iterator[tuple]:

@@ -293,3 +293,28 @@ def test_an_out_dir_that_cannot_be_written_is_one_error_and_nothing_rendered(
     assert main(["preview", str(REPO / EXAMPLE), "--out-dir", str(tmp_path / "ok"),
                  "--size", "16", "--backend", "gl"]) == 0
     assert capsys.readouterr().out.startswith(f"{tmp_path / 'ok' / 'index.json'} (")
+
+
+def test_a_batch_removes_the_images_of_the_last_batch_it_does_not_make(tmp_path):
+    """`--out-dir` again with fewer materials (a document dropped, a material deleted, one
+    that no longer renders): the last batch's pictures of those stayed beside the new
+    index, and a folder viewer or a published page still showed them. Now the images
+    the last index named and this one does not are removed once this index is written;
+    nothing else is (a person's file, a name no fxc index holds, a path out of the
+    folder that a damaged index names)."""
+    from fxc import preview
+
+    out = tmp_path / "out"
+    docs = [str(REPO / "examples" / n) for n in ("spheres-1.4.1.dae", "spheres-1.5.0.dae")]
+    first, _ = preview.preview_documents(docs, REPO, ["gl"], 16, out)
+    (out / "notes.png").write_bytes(b"mine")
+    kept, _ = preview.preview_documents(docs[:1], REPO, ["gl"], 16, out)
+    images = {e["image"] for e in kept}
+    assert images and images < {e["image"] for e in first}
+    assert {p.name for p in out.glob("*.png")} == images | {"notes.png"}
+    (tmp_path / "outside.png").write_bytes(b"not fxc's")
+    (out / "index.json").write_text(json.dumps(
+        [{"image": "../outside.png"}, {"image": "sub/x.png"}, {"image": 3}, "x"]))
+    preview.preview_documents(docs[:1], REPO, ["gl"], 16, out)
+    assert (tmp_path / "outside.png").read_bytes() == b"not fxc's"
+    assert {p.name for p in out.glob("*.png")} == images | {"notes.png"}
