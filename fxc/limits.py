@@ -9,7 +9,8 @@ only; the batch goes on. The defaults keep one fxc process under 1 GB whatever t
 The limits in force are a context variable, set once by the CLI (`use`), so that deep
 readers (an include expander, a texture decoder) need no extra parameter threaded through
 modules other people own. Render workers are separate processes: they read the same
-limits from the `FXC_LIMITS` environment variable that `env_value` writes.
+limits from the `FXC_LIMITS` environment variable that each is started with
+(`env_value`: its caller's context's limits, not the process's environment).
 """
 
 from __future__ import annotations
@@ -156,18 +157,16 @@ def current() -> Limits:
 
 @contextlib.contextmanager
 def use(limits: Limits) -> Iterator[Limits]:
-    """Run a block under `limits` (and let the processes it starts inherit them)."""
+    """Run a block under `limits`: this context's (a thread's own; the worker processes
+    a build or lint forks from it have them too), never the process's environment. It
+    once set FXC_LIMITS as well, which every other thread without limits of its own then
+    read, and a render worker started from another thread inherited; a process fxc
+    starts is given its caller's limits (`env_value`)."""
     token = _CURRENT.set(limits)
-    old = os.environ.get(ENV)
-    os.environ[ENV] = limits.to_env()
     try:
         yield limits
     finally:
         _CURRENT.reset(token)
-        if old is None:
-            os.environ.pop(ENV, None)
-        else:
-            os.environ[ENV] = old
 
 
 def env_value() -> str:

@@ -630,3 +630,43 @@ def test_render_workers_do_not_write_a_mesa_cache() -> None:
 
     env = environment("gl", {"PATH": os.environ.get("PATH", "")})
     assert env["MESA_SHADER_CACHE_DISABLE"] == "true"
+
+
+def test_limits_set_in_one_thread_are_not_another_threads() -> None:
+    """`fxc.limits.use` in one thread (a pipeline compiling two asset packs at once, one
+    with wider limits) wrote them to the process's FXC_LIMITS, which every other thread
+    without limits of its own then read (`current()` falls back to it), and which a
+    render worker started from another thread inherited in place of its own thread's.
+    Now each thread has the limits its own context set, and a render worker is given its
+    caller's."""
+    import threading
+
+    from fxc import limits
+    from fxc.render.worker import environment
+
+    wide = limits.Limits(document_bytes=2 * limits.MiB * 1024)
+    inside, outside = threading.Event(), threading.Event()
+    seen: dict[str, object] = {}
+
+    def pipeline_a() -> None:
+        with limits.use(wide):
+            inside.set()
+            outside.wait(10)
+            seen["a"] = limits.current()
+            seen["a_env"] = environment("gl", {})[limits.ENV]
+
+    def pipeline_b() -> None:
+        inside.wait(10)
+        seen["b"] = limits.current()
+        seen["b_env"] = environment("gl", dict(os.environ))[limits.ENV]
+        outside.set()
+
+    threads = [threading.Thread(target=pipeline_a), threading.Thread(target=pipeline_b)]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join(10)
+    assert seen["a"] == wide and limits.from_env({limits.ENV: seen["a_env"]}) == wide
+    assert seen["b"] == limits.Limits()
+    assert limits.from_env({limits.ENV: seen["b_env"]}) == limits.Limits()
+    assert limits.ENV not in os.environ

@@ -69,7 +69,9 @@ def environment(backend: str, base: dict[str, str] | None = None) -> dict[str, s
     # run must write nothing outside its output (and a cache there grows without bound)
     env.setdefault("MESA_SHADER_CACHE_DISABLE", "true")
     env.setdefault("MESA_GLSL_CACHE_DISABLE", "true")  # the name older Mesa reads
-    env.setdefault(limits.ENV, limits.env_value())  # image limits for the texture decoder
+    # image limits for the texture decoder: the caller's (its thread's `limits.use`), never
+    # an FXC_LIMITS this process was started with or another thread's
+    env[limits.ENV] = limits.env_value()
     package_root = str(Path(__file__).resolve().parents[2])
     env["PYTHONPATH"] = os.pathsep.join(p for p in (package_root, env.get("PYTHONPATH")) if p)
     return env
