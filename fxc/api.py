@@ -57,6 +57,15 @@ def _targets(targets: Sequence[str] | str | None) -> list[str]:
     return _given(targets or TARGETS)
 
 
+def _jobs(jobs: object) -> int | None:
+    """`jobs` checked: None (one per CPU) or a whole number of at least 1; ValueError
+    otherwise (`jobs="2"` was a TypeError deep in the worker pool)."""
+    if jobs is None or (isinstance(jobs, int) and not isinstance(jobs, bool) and jobs >= 1):
+        return jobs
+    raise ValueError(f"jobs must be a whole number of at least 1 (or None: one per CPU), "
+                     f"not {jobs!r}")
+
+
 def load(inputs: Inputs, root: str | Path | None = None
          ) -> list[ResolvedDocument]:
     """Load, read and resolve every input (files or folders), one result per document.
@@ -160,13 +169,15 @@ def compile_documents(documents: Sequence[ResolvedDocument],
 def build_assets(inputs: Inputs, output: str | Path, *,
                  root: str | Path | None = None, targets: Sequence[str] | str | None = None,
                  strict: bool = False, cache_dir: str | Path | None = None,
-                 explain: Callable[[str, str], None] | None = None) -> BuildResult:
+                 explain: Callable[[str, str], None] | None = None,
+                 jobs: int | None = None) -> BuildResult:
     """`fxc build`: bring `output` up to date with every document of `inputs`, incrementally
     (one tree per document, depfiles, index.json; docs/build.md); while another build of
     `output` runs (another thread's, another process's), it waits for that one to end.
     `cache_dir` turns the persistent glslang cache on for this call; `explain(source,
     why)` is called, before anything is built, for each document out of date (`fxc
-    build --explain`'s lines). Returns a
+    build --explain`'s lines); `jobs`: worker processes (default: one per CPU, as `-j`).
+    Returns a
     `fxc.build.BuildResult`; a bad document is its diagnostics, never an exception.
     OSError where `output` cannot be made, or nothing can be written in it and a
     document is out of date (nothing is built then)."""
@@ -174,9 +185,10 @@ def build_assets(inputs: Inputs, output: str | Path, *,
     from .build import build
 
     given = _given(inputs)
+    jobs = _jobs(jobs)
     with cache.using(None if cache_dir is None else Path(cache_dir)):
         return build(find_inputs(given, skip=output), Path(output), asset_root(given, root),
-                     _targets(targets), strict=strict, explain=explain)
+                     _targets(targets), strict=strict, explain=explain, jobs=jobs)
 
 
 def plan_build(inputs: Inputs, output: str | Path, *, root: str | Path | None = None,
@@ -213,6 +225,7 @@ def lint_assets(inputs: Inputs, *, root: str | Path | None = None,
     from .lint.run import LintOptions, lint
     from .lint.suppress import parse_patterns
 
+    jobs = _jobs(jobs)
     opts = LintOptions(targets=tuple(dict.fromkeys(_targets(targets))), schema=schema,
                        strict=strict, select=parse_patterns(_given(select)),
                        ignore=parse_patterns(_given(ignore)),

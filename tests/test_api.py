@@ -118,6 +118,28 @@ def test_bad_arguments_are_value_errors(tmp_path: Path) -> None:
             raise AssertionError("expected ValueError")
 
 
+def test_jobs_are_taken_by_build_and_lint_and_checked(tmp_path: Path) -> None:
+    """`build_assets` had no `jobs` (a pipeline could not choose the worker processes of
+    its build) and `lint_assets(jobs="2")` was a TypeError deep in its pool. Every N gives
+    the same build; a value that is no count is a ValueError naming it."""
+    doc = EXAMPLES / "spheres-1.4.1.dae"
+    one = fxc.build_assets(doc, tmp_path / "one", jobs=1)
+    two = fxc.build_assets(doc, tmp_path / "two", jobs=2)
+    assert one.ok and [d.manifest for d in one.documents] == [d.manifest for d in two.documents]
+    name = one.documents[0].manifest
+    assert (tmp_path / "one" / name).read_bytes() == (tmp_path / "two" / name).read_bytes()
+    for bad in ("2", 0, -1, 1.5, True):
+        for call in (lambda n=bad: fxc.build_assets(doc, tmp_path / "bad", jobs=n),
+                     lambda n=bad: fxc.lint_assets(doc, jobs=n)):
+            try:
+                call()
+            except ValueError as exc:
+                assert repr(bad) in str(exc)
+            else:
+                raise AssertionError(f"jobs={bad!r} taken")
+    assert not (tmp_path / "bad").exists()
+
+
 def test_render_preview_refuses_a_size_that_is_no_tile(tmp_path: Path) -> None:
     """The CLI bounds --size (8-4096); the API took any: 0 was a ZeroDivisionError per
     material (FXC211 each), -5 "negative dimensions", 30000 one 3.6 GB tile."""
