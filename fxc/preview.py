@@ -506,19 +506,23 @@ def _sheet_too_big(doc: ResolvedDocument, size: int) -> Diagnostic | None:
                 file=doc.source)
 
 
+def _columns(tiles: int) -> int:
+    """A contact sheet's columns: a near-square grid (one place for the sheet's size,
+    checked before rendering, and its drawing)."""
+    return math.ceil(math.sqrt(max(1, tiles)))
+
+
 def sheet_size(tiles: int, size: int) -> tuple[int, int]:
     """(width, height) of a contact sheet of `tiles` tiles of `size` pixels."""
-    n = max(1, tiles)
-    cols = math.ceil(math.sqrt(n))
-    return cols * size, math.ceil(n / cols) * (size + LABEL_HEIGHT)
+    cols = _columns(tiles)
+    return cols * size, math.ceil(max(1, tiles) / cols) * (size + LABEL_HEIGHT)
 
 
 def contact_sheet(tiles: list[tuple[str, np.ndarray | None]], size: int) -> np.ndarray:
     """Tiles in a near-square grid, each labelled underneath; a missing image is grey."""
-    n = max(1, len(tiles))
-    cols = math.ceil(math.sqrt(n))
+    cols = _columns(len(tiles))
     cell_h = size + LABEL_HEIGHT
-    sheet = Image.new("RGB", sheet_size(n, size), SHEET_BACKGROUND)
+    sheet = Image.new("RGB", sheet_size(len(tiles), size), SHEET_BACKGROUND)
     draw = ImageDraw.Draw(sheet)
     font = _font()
     for i, (label, image) in enumerate(tiles):
