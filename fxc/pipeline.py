@@ -17,7 +17,9 @@ from .read import read_document, read_effect, read_library_images
 from .resolve import resolve_document
 
 
-def _display(path: Path, root: Path) -> str:
+def display_name(path: Path, root: Path) -> str:
+    """An input as diagnostics and outputs name it: relative to the asset root when below
+    it, else as given."""
     try:
         shown = path.resolve().relative_to(root).as_posix()
     except ValueError:
@@ -41,7 +43,7 @@ def resolve_file(loader: Loader, path: Path) -> ResolvedDocument:
     try:
         return _resolve_file(loader, path, start)
     except Exception as exc:  # noqa: BLE001 - the per-input last line of defence
-        source = _display(path, loader.root)
+        source = display_name(path, loader.root)
         diags = tuple(loader.diagnostics[start:]) + (
             internal_error(exc, "reading and resolving", source),)
         return ResolvedDocument(source, "", (), (), (), diags)
@@ -51,7 +53,7 @@ def _resolve_file(loader: Loader, path: Path, start: int) -> ResolvedDocument:
     doc = loader.load(path)
     if doc is None:
         diags = tuple(loader.diagnostics[start:])
-        return ResolvedDocument(_display(path, loader.root), "", (), (), (), diags)
+        return ResolvedDocument(display_name(path, loader.root), "", (), (), (), diags)
     model = read_document(doc)
     effect_cache: dict[str, Effect | None] = {}
 

@@ -18,7 +18,7 @@ from ..compile import compile_materials
 from ..diagnostics import make
 from ..document import Document, Loader
 from ..model import Diagnostic, ResolvedDocument
-from ..pipeline import _display, resolve_file
+from ..pipeline import display_name, resolve_file
 from . import baseline as baselines
 from . import schema as xsd
 from . import suppress
@@ -127,7 +127,7 @@ def lint(inputs: list[Path], root: Path, opts: LintOptions, jobs: int = 1) -> Li
     loader = Loader(root)
     report = _Report(Sources(loader), opts)
     for chunk in chunks_linted(inputs, lambda paths: _chunk(loader, paths, opts), jobs,
-                               lambda path: _display(path, loader.root),
+                               lambda path: display_name(path, loader.root),
                                _compile_schemas if opts.schema else lambda: None):
         report.add(chunk)
         del chunk  # not held while the next one is linted
