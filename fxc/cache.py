@@ -59,7 +59,7 @@ from contextlib import contextmanager
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from . import json_text
+from . import json_text, work_counts
 from .atomic import remove_stale, write_atomic
 
 if TYPE_CHECKING:
@@ -399,6 +399,7 @@ def load_stage(text: str, ext: str, tname: str, args: tuple[str, ...], spirv: bo
                          None if blob is None else base64.b64decode(blob, validate=True),
                          _reflection(value["reflection"]))
         STATS["stage_hits"] += 1
+        work_counts.add("stage_hits")
         return result
     except (KeyError, TypeError, ValueError):  # a valid entry of another shape: a miss
         STATS["damaged"] += 1

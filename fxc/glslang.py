@@ -40,7 +40,7 @@ import tempfile
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 
-from . import cache, glslang_warm, limits, spirv_words
+from . import cache, glslang_warm, limits, spirv_words, work_counts
 from .diagnostics import make
 from .model import Diagnostic
 
@@ -334,6 +334,7 @@ def _run(argv: list[str], cwd: Path) -> tuple[subprocess.CompletedProcess | None
     preexec_fn, which can deadlock a child forked while the compile thread pool runs.
     """
     RUNS[argv[0]] = RUNS.get(argv[0], 0) + 1
+    work_counts.add(argv[0])
     exe = find_tool(argv[0])[0] or argv[0]
     lim = limits.current()
     try:
@@ -543,6 +544,7 @@ def _glslang_native(units: list[tuple[str, str]], opts: tuple[int, int, int], sp
     if mod is None:
         return _Run(None, problem=_native_missing())
     RUNS["native glslang"] += 1
+    work_counts.add("native glslang")
     try:
         status, out, blobs = mod.compile(
             [(name, STAGES[name.rsplit(".", 1)[1]], text) for name, text in units], *opts,

@@ -1207,6 +1207,38 @@ def test_a_dry_run_says_what_the_build_would_do_and_writes_nothing(tree: Path,
     assert dry()[0] == 0 and fxc.plan_build("assets", "out").up_to_date
 
 
+def test_a_build_counts_its_own_compiles_not_another_threads(tree: Path) -> None:
+    """A build's "N compiled, M from cache" were the process's counters read before and
+    after it: a pipeline compiling in another thread meanwhile (`fxc.work_counts`) added
+    its stages to them."""
+    import threading
+
+    glslang.clear_cache()
+    alone = fxc.build_assets("assets", "alone", jobs=1)
+    assert alone.compiled > 0
+    stop, compiled = threading.Event(), []
+
+    def other_pipeline() -> None:
+        while not stop.is_set():  # a new text each time: compiled, never found
+            glslang.check_glsl(f"#version 330\nvoid main() {{ float x{len(compiled)}; }}\n",
+                               "frag", "glsl")
+            compiled.append(1)
+
+    thread = threading.Thread(target=other_pipeline)
+    thread.start()
+    try:
+        while not compiled:
+            time.sleep(0.01)
+        glslang.clear_cache()
+        before = len(compiled)
+        together = fxc.build_assets("assets", "together", jobs=1)
+        assert len(compiled) > before  # the other thread compiled while the build ran
+    finally:
+        stop.set()
+        thread.join()
+    assert (together.compiled, together.from_cache) == (alone.compiled, alone.from_cache)
+
+
 def test_two_documents_never_share_a_tree(tree: Path, capsys,
                                           monkeypatch: pytest.MonkeyPatch) -> None:
     """`chars/hero.dae` and `props/hero.dae`, each built alone from its own folder (a

@@ -34,6 +34,7 @@ import gc
 import json
 import os
 import time
+from collections import Counter
 from collections.abc import Callable, Iterable, Iterator, Sequence
 from contextlib import contextmanager
 from dataclasses import dataclass, replace
@@ -41,7 +42,7 @@ from functools import cached_property
 from pathlib import Path
 from typing import TYPE_CHECKING, NamedTuple
 
-from .. import __version__, cache, depfile, digest, glslang, glslang_warm, json_text
+from .. import __version__, depfile, digest, glslang, glslang_warm, json_text, work_counts
 from ..code_id import code_id
 from ..diagnostics import make, not_written, printable
 from ..diagnostics import strict as strict_diags
@@ -511,9 +512,10 @@ def build(inputs: Sequence[Path], outdir: Path, root: Path,
     had_outdir = outdir.exists()  # else no earlier build left trees to forget
     make_folder(outdir)  # OUTDIR a file (a typo'd -o): one error, not one per output
     with outdir_lock.exclusive(outdir, waiting) as waited:  # then another build's are there
-        return _build_locked(inputs, outdir, root,
-                             _Asked(targets, strict, progress, jobs, explain),
-                             had_outdir or waited)
+        with work_counts.counting() as counts:  # this build's, not the process's
+            return _build_locked(inputs, outdir, root,
+                                 _Asked(targets, strict, progress, jobs, explain),
+                                 had_outdir or waited, counts)
 
 
 def refuse_root_outdir(outdir: Path, root: Path) -> None:
@@ -537,16 +539,15 @@ class _Asked:
 
 
 def _build_locked(inputs: Sequence[Path], outdir: Path, root: Path, asked: _Asked,
-                  had_outdir: bool) -> BuildResult:
+                  had_outdir: bool, counts: Counter) -> BuildResult:
     """`build` once it holds OUTDIR (`root` resolved; `had_outdir`: an earlier build may
-    have left trees and states there)."""
+    have left trees and states there; `counts`: what this process compiles for it,
+    `fxc.work_counts`)."""
     from ..atomic import remove_stale
     from .refusal import Refusal  # (it builds this module's DocumentResult)
 
     start = time.perf_counter()
     since_ns = time.time_ns()  # a state written from now on is this build's
-    runs0 = _stage_runs()
-    hits0 = cache.STATS["stage_hits"]
     targets, progress = asked.targets, asked.progress
     config = _config(root, targets)
     results: dict[int, DocumentResult] = {}
@@ -592,8 +593,9 @@ def _build_locked(inputs: Sequence[Path], outdir: Path, root: Path, asked: _Aske
     finally:
         for process in exiting:
             process.join()
-    return BuildResult(tuple(results_list), _stage_runs() - runs0 + in_workers[0],
-                       cache.STATS["stage_hits"] - hits0 + in_workers[1],
+    return BuildResult(tuple(results_list),
+                       work_counts.compiled(counts) + in_workers[0],
+                       work_counts.from_cache(counts) + in_workers[1],
                        time.perf_counter() - start,
                        tuple(d for d in notes if d.file is None)
                        + tuple(d for d in [refusal.note(), moved] if d is not None) + index)
@@ -906,10 +908,6 @@ def _source_of(state: dict | None) -> str | None:
         return state["deps"][0]["path"]
     root, source = state.get("config", {}).get("root"), state.get("source")
     return os.path.join(root, source) if root and source else None
-
-
-def _stage_runs() -> int:
-    return glslang.RUNS["glslangValidator"] + glslang.RUNS["native glslang"]
 
 
 def _index(results: Sequence[DocumentResult]) -> bytes:

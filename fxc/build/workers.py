@@ -32,7 +32,7 @@ import time
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field, replace
 
-from .. import cache, glslang, worker_processes
+from .. import glslang, work_counts, worker_processes
 from ..compile import GROUP_END
 from ..model import Diagnostic
 from ..worker_processes import die_with_parent as _die_with_parent
@@ -45,7 +45,6 @@ from . import (
     Stale,
     _from_state,
     _read_state,
-    _stage_runs,
     compile_run,
     lost,
     without_cycle_collector,
@@ -188,20 +187,21 @@ def _serve(conn, job: Job) -> None:
     reports = _Reports(conn)
     feed = _Feed(conn, reports)
     while True:  # again after a bug, with the documents still to come
-        runs, hits = _stage_runs(), cache.STATS["stage_hits"]
         # a group per share (the feed's GROUP_END): a crash or a bug in a group cannot be
         # told from its neighbours', so the parent builds the share's unfinished documents
         # again one share each (`_Pool._blame`); and a group does not sit on documents
         # another worker could take
-        try:
-            notes = compile_run(feed.documents(), job, reports.add)
-        except Exception as exc:  # noqa: BLE001 - a bug: the parent reports it per document
-            reports.flush()  # then the first the parent has not been told of is this one
-            feed.drop()  # the parent gives what this run did not start to whoever asks
-            conn.send(("failed", f"{type(exc).__name__}: {exc}"))
-            continue
+        with work_counts.counting() as counts:
+            try:
+                notes = compile_run(feed.documents(), job, reports.add)
+            except Exception as exc:  # noqa: BLE001 - a bug: the parent reports it per
+                # document
+                reports.flush()  # then the first the parent has not been told of is this one
+                feed.drop()  # the parent gives what this run did not start to whoever asks
+                conn.send(("failed", f"{type(exc).__name__}: {exc}"))
+                continue
         reports.flush()
-        conn.send(("done", notes, _stage_runs() - runs, cache.STATS["stage_hits"] - hits))
+        conn.send(("done", notes, work_counts.compiled(counts), work_counts.from_cache(counts)))
         return
 
 

@@ -1,0 +1,49 @@
+"""How many stages a block of work compiled, or read back from the cache: per block.
+
+`fxc.glslang.RUNS` and `fxc.cache.STATS` count for the whole process. A build read them
+before and after it ran, and so counted in its summary ("N compiled, M from cache") the
+compiles of any other thread of the process: a pipeline building two OUTDIRs at once
+from a thread pool got each build's counts wrong. A build now counts into its own
+`Counter` (`counting`), which the places that compile or hit the cache add to (`add`)
+through the context: glslang's compile threads run in copies of their caller's
+(`fxc.glslang.prefetch`), so what they compile counts for the block that asked.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import contextvars
+from collections import Counter
+from collections.abc import Iterator
+
+#: The counters of the blocks running in this context, innermost last.
+_ACTIVE: contextvars.ContextVar[tuple[Counter, ...]] = contextvars.ContextVar(
+    "fxc_work_counts", default=())
+
+
+def add(name: str) -> None:
+    """One more `name` (a tool's name, "native glslang", "stage_hits") for every block
+    counting in this context."""
+    for counts in _ACTIVE.get():
+        counts[name] += 1
+
+
+@contextlib.contextmanager
+def counting() -> Iterator[Counter]:
+    """A counter of what is done in this block (and the threads it hands work to)."""
+    counts: Counter = Counter()
+    token = _ACTIVE.set((*_ACTIVE.get(), counts))
+    try:
+        yield counts
+    finally:
+        _ACTIVE.reset(token)
+
+
+def compiled(counts: Counter) -> int:
+    """The stages glslang compiled (in this process or as a tool) among `counts`."""
+    return counts["glslangValidator"] + counts["native glslang"]
+
+
+def from_cache(counts: Counter) -> int:
+    """The stage results read back from the persistent cache among `counts`."""
+    return counts["stage_hits"]
