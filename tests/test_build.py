@@ -717,7 +717,8 @@ def test_real_paths_are_realpath(tmp_path: Path, monkeypatch) -> None:
 
 def test_a_document_outside_the_root_gets_fxc007_and_a_home(tree: Path, capsys) -> None:
     """--root narrower than the inputs: the document outside it is refused (FXC007), its
-    result still has a place in OUTDIR (`_outside/NAME`), and the others build."""
+    result still has a place in OUTDIR (`_outside/<hash of its path>/NAME`), and the others
+    build."""
     (tree / "elsewhere").mkdir()
     shutil.copy(tree / "assets" / "plain.dae", tree / "elsewhere" / "stray.dae")
     rc = main(["build", "assets", "elsewhere/stray.dae", "-o", "out", "--no-cache",
@@ -726,9 +727,36 @@ def test_a_document_outside_the_root_gets_fxc007_and_a_home(tree: Path, capsys) 
     assert "FXC007" in capsys.readouterr().err
     index = json.loads((tree / "out" / fxbuild.INDEX).read_bytes())
     homes = {d["manifest"]: d["status"] for d in index["documents"]}
-    assert homes.pop("_outside/stray.dae/manifest.json") == "errors"
+    (home,) = [h for h in homes if h.startswith("_outside/")]
+    assert re.fullmatch(r"_outside/[0-9a-f]{12}/stray\.dae/manifest\.json", home)
+    assert homes.pop(home) == "errors"
     assert sorted(homes) == sorted(f"{name}/manifest.json" for name in ALL)
     assert set(homes.values()) <= {"ok", "warnings"}
+
+
+def test_documents_outside_the_root_of_one_name_get_a_home_each(tree: Path) -> None:
+    """`other/a/x.dae` and `other/b/x.dae` outside --root both had `_outside/x.dae/`: one
+    manifest written over the other, the index naming that one tree twice. Each has its
+    own now, the same from build to build."""
+    for folder in ("a", "b"):
+        (tree / "other" / folder).mkdir(parents=True)
+        shutil.copy(tree / "assets" / "plain.dae", tree / "other" / folder / "x.dae")
+    args = ["build", "assets", "other/a/x.dae", "other/b/x.dae", "-o", "out", "--no-cache",
+            "--root", "assets"]
+    assert main(args) == 1
+
+    def homes() -> dict[str, str]:
+        index = json.loads((tree / "out" / fxbuild.INDEX).read_bytes())
+        return {d["source"]: d["manifest"] for d in index["documents"]
+                if d["manifest"].startswith("_outside/")}
+
+    first = homes()
+    assert sorted(first) == ["other/a/x.dae", "other/b/x.dae"]
+    assert len(set(first.values())) == 2
+    for source, manifest in first.items():
+        written = json.loads((tree / "out" / manifest).read_bytes())
+        assert [d["source"] for d in written["documents"]] == [source]
+    assert main(args) == 1 and homes() == first
 
 
 def _deps(path: Path) -> list[str]:

@@ -31,6 +31,7 @@ not depend on what was built before it.
 from __future__ import annotations
 
 import gc
+import hashlib
 import json
 import os
 import time
@@ -480,8 +481,12 @@ def _rel(real: str, path: Path, inside: str) -> str:
     a strict JSON reader takes."""
     if real.startswith(inside):
         return printable_path(real[len(inside):])
-    # compile reports FXC007; its output has a home
-    return "_outside/" + printable_path(Path(path).name)
+    # compile reports FXC007; its output has a home, one per document: `other/a/x.dae` and
+    # `other/b/x.dae` both had `_outside/x.dae/`, one manifest over the other, and the
+    # index named it twice. A folder per real path (a hash: stable from build to build),
+    # the document's name below it as every tree has.
+    where = hashlib.sha256(real.encode("utf-8", "surrogateescape")).hexdigest()[:12]
+    return f"_outside/{where}/{printable_path(Path(path).name)}"
 
 
 # --------------------------------------------------------------------------- the build
