@@ -15,8 +15,8 @@ dataclass_code.install()  # before any fxc module makes its dataclasses
 __version__ = "0.1.0"
 
 _API = ("load", "compile_documents", "build_assets", "plan_build", "lint_assets",
-        "render_preview",
-        "find_inputs", "asset_root", "CompileResult", "Program", "Material", "TARGETS")
+        "render_preview", "find_inputs", "asset_root", "CompileResult", "Program", "Material",
+        "TARGETS")
 
 __all__ = [*_API, "Diagnostic", "__version__"]
 

@@ -1187,7 +1187,8 @@ def test_a_broken_link_and_a_fifo_in_an_asset_folder_are_errors(tree: Path, caps
     assert "assets/pipe.dae: error FXC003: is a FIFO, not a .dae or .zae file" in err
     assert f"{len(ALL) + 2} document(s) ({len(ALL) + 2} rebuilt" in err
     assert run_build("--explain") == 1
-    why = "it could not be read when last built (not there, or not a file)"
+    why = ("it could not be read when last built (not there, not a file, or outside the "
+           "asset root)")
     err = capsys.readouterr().err
     assert f"explain: assets/pipe.dae: {why}" in err and "explain: assets/gone/moved.dae: " \
         f"{why}" in err and "(2 rebuilt" in err

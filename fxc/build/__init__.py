@@ -255,7 +255,8 @@ def _why_stale(state: dict | None, config: dict, source: str, folder: str) -> st
         return "the last build of it could not read all of its files"
     deps = state.get("deps") or []
     if not deps:  # the document itself was not there to read (FXC003): tried each build
-        return "it could not be read when last built (not there, or not a file)"
+        return ("it could not be read when last built (not there, not a file, or outside "
+                "the asset root)")
     if deps[0]["path"] != str(source):
         return "its tree holds another document's outputs"
     taken = state.get("taken_ns", 0)
