@@ -685,8 +685,10 @@ HELP: dict[str, str] = {
     ),
     "FXC220": (
         "The preview image or index.json could not be written (the folder is not "
-        "writable, or a file stands where a folder must go). Check the -o / --out-dir "
-        "path and its permissions."
+        "writable, or a file stands where a folder must go), or --out-dir names an fxc "
+        "build's OUTDIR, whose index.json the batch's would replace (nothing is rendered). "
+        "Check the -o / --out-dir path and its permissions; give previews a folder of "
+        "their own."
     ),
     "FXC221": (
         "fxc preview --material names a material id that the document does not have; "

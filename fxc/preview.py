@@ -347,6 +347,18 @@ def _unwritable(out: Path) -> Diagnostic | None:
     return None
 
 
+def _build_outdir(out: Path) -> Diagnostic | None:
+    """FXC220 where `out` is an `fxc build` OUTDIR (its lock file is there): the batch's
+    index.json would replace the build's, which everything reading that OUTDIR goes by."""
+    from .build.outdir_lock import LOCK
+
+    if not (out / LOCK).exists():
+        return None
+    return make("error", "FXC220", f"{out} is an fxc build's OUTDIR: this batch's index.json "
+                "would replace the build's; nothing was rendered: give the previews a folder "
+                "of their own", file=str(out))
+
+
 def _write(path: Path, data: bytes, diags: list[Diagnostic]) -> bool:
     try:
         write_atomic(path, data)
@@ -373,7 +385,7 @@ def preview_documents(paths: Sequence[Path | str], root: Path | str,
     rendering), each once.
     """
     out = Path(out_dir)
-    refused = _unwritable(out)
+    refused = _build_outdir(out) or _unwritable(out)
     if refused is not None:  # before any frame: every image and the index would fail
         return [], [refused]
     earlier = _earlier_images(out)  # before this run's index replaces the last one's

@@ -318,3 +318,28 @@ def test_a_batch_removes_the_images_of_the_last_batch_it_does_not_make(tmp_path)
     preview.preview_documents(docs[:1], REPO, ["gl"], 16, out)
     assert (tmp_path / "outside.png").read_bytes() == b"not fxc's"
     assert {p.name for p in out.glob("*.png")} == images | {"notes.png"}
+
+
+def test_a_batch_and_a_build_do_not_take_each_others_folder(tmp_path):
+    """`fxc preview --out-dir OUT` into a build's OUTDIR replaced the build's index.json
+    (what everything reading OUTDIR goes by), and `fxc build -o DIR` into a preview
+    folder replaced the preview's: each is now refused before it writes anything."""
+    from fxc import build as fxbuild
+    from fxc import preview
+    from fxc.inputs import asset_root
+
+    doc = REPO / "examples" / "spheres-1.4.1.dae"
+    built = tmp_path / "built"
+    fxbuild.build([doc], built, asset_root([doc]), ["glsl"])
+    index = (built / "index.json").read_bytes()
+    images, diags = preview.preview_documents([doc], REPO, ["gl"], 16, built)
+    assert images == [] and [d.code for d in diags] == ["FXC220"]
+    assert "build's OUTDIR" in diags[0].message
+    assert (built / "index.json").read_bytes() == index and not list(built.glob("*.png"))
+
+    shown = tmp_path / "shown"
+    preview.preview_documents([doc], REPO, ["gl"], 16, shown)
+    before = sorted(p.name for p in shown.iterdir())
+    r = fxc("build", str(doc), "-o", str(shown), "--no-cache")
+    assert r.returncode == 2 and "holds an fxc preview batch" in r.stderr, r.stderr
+    assert sorted(p.name for p in shown.iterdir()) == before

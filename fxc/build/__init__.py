@@ -516,6 +516,7 @@ def build(inputs: Sequence[Path], outdir: Path, root: Path,
     targets = list(dict.fromkeys(targets))  # named twice, once: the same build, state too
     refuse_root_outdir(outdir, root)
     had_outdir = outdir.exists()  # else no earlier build left trees to forget
+    refuse_preview_folder(outdir)
     make_folder(outdir)  # OUTDIR a file (a typo'd -o): one error, not one per output
     with outdir_lock.exclusive(outdir, waiting) as waited:  # then another build's are there
         with work_counts.counting() as counts:  # this build's, not the process's
@@ -531,6 +532,23 @@ def refuse_root_outdir(outdir: Path, root: Path) -> None:
         raise ValueError(f"{outdir}: OUTDIR is the asset root, where each document's tree "
                          "(OUTDIR/<document>/) would take the document's own place; name "
                          "another folder (-o build/, say)")
+
+
+def refuse_preview_folder(outdir: Path) -> None:
+    """ValueError where OUTDIR holds an `fxc preview --out-dir` batch and no build (its
+    index.json, a list, would be replaced by the build's, and its images left beside
+    document trees). Asked only where no build's lock is there: one lstat per build."""
+    if (outdir / outdir_lock.LOCK).exists():
+        return
+    try:
+        with open(outdir / INDEX, "rb") as f:
+            head = f.read(64).lstrip()
+    except OSError:
+        return
+    if head.startswith(b"["):
+        raise ValueError(f"{outdir}: holds an fxc preview batch (an index.json that is a "
+                         "list), which the build's index.json would replace; build into "
+                         "another folder")
 
 
 @dataclass(frozen=True)

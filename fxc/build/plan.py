@@ -27,6 +27,7 @@ from . import (
     _scan,
     _shown,
     _source_of,
+    refuse_preview_folder,
     refuse_root_outdir,
 )
 
@@ -54,6 +55,7 @@ def plan(inputs: Sequence[Path], outdir: Path, root: Path,
     outdir = Path(outdir)
     targets = list(dict.fromkeys(targets))
     refuse_root_outdir(outdir, root)
+    refuse_preview_folder(outdir)
     had_outdir = outdir.is_dir()
     if outdir.exists() and not had_outdir:
         raise NotADirectoryError(errno.ENOTDIR, "exists and is not a folder", str(outdir))
