@@ -172,8 +172,9 @@ def cmd_preview(args: argparse.Namespace) -> int:
     index, diags = preview_documents(inputs, root, args.backend or list(BACKENDS), args.size,
                                      args.out_dir)
     _report(diags, args.verbose)
-    written = Path(args.out_dir) / "index.json"
-    if not any(d.code == "FXC220" and d.file in (str(written), args.out_dir) for d in diags):
+    out = Path(args.out_dir)  # as preview_documents names it (`dir/` is `dir`)
+    written = out / "index.json"
+    if not any(d.code == "FXC220" and d.file in (str(written), str(out)) for d in diags):
         sys.stdout.write(f"{written} ({len(index)} previews)\n")  # else: not written, said
     return 1 if has_errors(diags) else 0
 

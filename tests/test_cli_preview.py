@@ -290,6 +290,10 @@ def test_an_out_dir_that_cannot_be_written_is_one_error_and_nothing_rendered(
     assert out == "" and starts == []
     assert err.splitlines() == [f"{blocked}: error FXC220: could not write into {blocked}: "
                                 "exists and is not a folder; nothing was rendered"]
+    # named with a trailing slash: still no success line (the error names `file`)
+    assert main(["preview", str(REPO / EXAMPLE), "--out-dir", f"{blocked}/", "--size", "16",
+                 "--backend", "gl"]) == 1
+    assert capsys.readouterr().out == ""
     assert main(["preview", str(REPO / EXAMPLE), "--out-dir", str(tmp_path / "ok"),
                  "--size", "16", "--backend", "gl"]) == 0
     assert capsys.readouterr().out.startswith(f"{tmp_path / 'ok' / 'index.json'} (")
