@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import contextlib
 import contextvars
+import threading
 from collections import Counter
 from collections.abc import Iterator
 
@@ -21,11 +22,19 @@ _ACTIVE: contextvars.ContextVar[tuple[Counter, ...]] = contextvars.ContextVar(
     "fxc_work_counts", default=())
 
 
+#: `counts[name] += 1` is a read and a write: two compile threads of one block (they
+#: share its counter) could lose one of their adds between them.
+_LOCK = threading.Lock()
+
+
 def add(name: str) -> None:
     """One more `name` (a tool's name, "native glslang", "stage_hits") for every block
     counting in this context."""
-    for counts in _ACTIVE.get():
-        counts[name] += 1
+    active = _ACTIVE.get()
+    if active:
+        with _LOCK:
+            for counts in active:
+                counts[name] += 1
 
 
 @contextlib.contextmanager

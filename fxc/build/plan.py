@@ -73,9 +73,10 @@ def plan(inputs: Sequence[Path], outdir: Path, root: Path,
     if had_outdir:
         built = set(folders.values())
         for folder, state in _deleted(outdir, folders, _known_trees(outdir, True)[1])[1]:
-            source = _shown(_source_of(state) or "?", config)
+            real = _source_of(state)
+            source = _shown(real or "?", config)
             removed.append((printable_path(str(folder)), f"{source} is built at another "
-                            "place now (another asset root)" if _source_of(state) in built
+                            "place now (another asset root)" if real in built
                             else f"its document {source} is gone"))
     refused = tuple(r for r in results.values() if any(d.code == "FXC093"
                                                        for d in r.diagnostics))
