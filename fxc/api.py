@@ -197,8 +197,9 @@ def plan_build(inputs: Inputs, output: str | Path, *, root: str | Path | None = 
     nothing written and no document parsed (the states, the files' stamps and, where a
     stamp changed, their hashes: what a build judges by): a
     `fxc.build.plan.BuildPlan` (`stale`: each document it would build, and why;
-    `removed`: trees it would remove; `refused`: FXC093; `up_to_date`). ValueError where
-    `output` is the asset root, OSError where it is a file."""
+    `removed`: trees it would remove; `refused`: FXC093; `taken_over`: trees built at
+    another asset root that it would keep, `fxc.build.relocation`; `up_to_date`).
+    ValueError where `output` is the asset root, OSError where it is a file."""
     from .build.plan import plan
 
     given = _given(inputs)

@@ -346,6 +346,16 @@ HELP: dict[str, str] = {
         "asset root that holds them (the message names one: --root), or into another "
         "OUTDIR; deleting the other tree by hand also frees the place."
     ),
+    "FXC094": (
+        "A document's outputs depend on the files below the asset root, not on where the "
+        "root is, so when a checkout moves, or a CI job restores OUTDIR from a cache into "
+        "a workspace at another path, a tree whose document read the same files at the "
+        "same places below the new root (their bytes compared, mtimes aside) is what a "
+        "build would write again: it is kept with its mtimes, and only its state and its "
+        "depfile are rewritten to name the new root. A document that named a file by an "
+        "absolute path (file:///home/..., which reads another file once the root moves) "
+        "is built again. Nothing to fix: this note says why nothing was rebuilt."
+    ),
     # ------------------------------------------------------------------ FXC1xx generation
     "FXC100": (
         "glslangValidator rejected a shader that fxc generated from profile_COMMON, which "
@@ -765,6 +775,7 @@ SEVERITY: dict[str, tuple[str, ...]] = {
     "FXC091": ("warning",),
     "FXC092": ("warning",),
     "FXC093": ("error",),
+    "FXC094": ("info",),
     "FXC100": ("error",),
     "FXC101": ("warning",),
     "FXC102": ("error",),

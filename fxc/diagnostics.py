@@ -74,6 +74,8 @@ CODES: dict[str, str] = {
     "FXC091": "fxc build's worker processes could not run; the build went on in one process",
     "FXC092": "fxc build's document trees moved in OUTDIR: the asset root changed",
     "FXC093": "fxc build: another document's tree holds this document's place in OUTDIR",
+    "FXC094": "fxc build kept document trees built at another asset root: the same files "
+              "at the same places below this one",
     # FXC1xx: code generation (fxc.generate, fxc.blend, fxc.compile) and tools (fxc.glslang)
     "FXC100": "generated shader rejected by glslang (a bug in fxc: please report it)",
     "FXC101": "glslang warning on a generated shader",

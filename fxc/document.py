@@ -389,6 +389,10 @@ class Loader:
         # just checked for, as images are) and every path looked for and not found
         self.found: dict[Path, None] = {}
         self.missing: dict[Path, None] = {}
+        # a URI or xml:base with an absolute local path was followed: what the document
+        # reads then depends on where the asset root is, not only on what lies below it
+        # (`fxc build` takes a tree over to a moved root only without one, fxc.build.moved)
+        self.absolute_paths = False
 
     # ------------------------------------------------------------------ public
 
@@ -604,6 +608,7 @@ class Loader:
                                  context, by_name)
         if parts.query:
             doc.diag("info", "FXC009", f"{uri!r}: query '?{parts.query}' ignored", context)
+        self.absolute_paths = self.absolute_paths or absolute
         status, loc, display = self._locate(path)
         if by_name and absolute and status in ("missing", "refused"):
             why = ("is outside the asset root (not looked at)" if status == "refused"

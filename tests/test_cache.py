@@ -117,6 +117,10 @@ def test_unwritable_cache_is_only_slower(tmp_path: Path) -> None:
     with cache.using(blocker / "cache"):
         assert compile_fresh(FRAG.replace("VALUE", "0.625")).ok
     glslang.clear_cache()
+    # said once, and taken by whoever asks next: left here, it reached the next test's
+    # compile (the diagnostic goldens, run after this file alone)
+    assert [n.code for n in cache.unwritable_notes()] == ["FXC107"]
+    assert cache.unwritable_notes() == []
 
 
 _CHILD = """

@@ -68,6 +68,7 @@ ENVIRONMENT: dict[str, str] = {
     "FXC091": "tests/test_build_workers.py::test_workers_that_cannot_run",
     "FXC092": "tests/test_build.py::test_a_moved_asset_root_moves_the_trees_and_says_so",
     "FXC093": "tests/test_build.py::test_two_documents_never_share_a_tree",
+    "FXC094": "tests/test_build_relocation.py::test_a_moved_checkout_keeps_its_trees",
     # generated shaders are correct by construction: a tool's complaint is a bug, injected
     "FXC100": "tests/test_glslang.py::test_error_points_at_file_and_line",
     "FXC101": "tests/test_diagnostic_catalogue.py::test_fxc101_glslang_warning",

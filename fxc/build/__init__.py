@@ -17,15 +17,16 @@ shader costs one inode, and the persistent cache (fxc.cache) keeps it from being
 compiled again in later builds.
 
 A document is rebuilt when its state is missing, was made by another fxc (version and
-code), glslang, target list or asset root, or one of its dependencies changed: every file
-the Loader found (the document, external documents, includes, images) or a path it looked
-for in vain that now exists. A dependency is fingerprinted by size + mtime_ns, with a
-SHA-256 of its bytes as the judge when those differ: a stat costs microseconds and a hash
-of a large document tens of milliseconds, and a `touch` or a checkout that rewrites
-identical bytes must not rebuild (git-style "racily clean" files, modified in the same
-instant the state was written, are always hashed). A document that is up to date is not
-read at all; its stored diagnostics are reported again, so the exit status of a build does
-not depend on what was built before it.
+code), glslang, target list or asset root (but a tree whose files are all the same at the
+same places below a moved root is taken over, `fxc.build.relocation`), or one of its
+dependencies changed: every file the Loader found (the document, external documents,
+includes, images) or a path it looked for in vain that now exists. A dependency is
+fingerprinted by size + mtime_ns, with an XXH3-128 digest of its bytes as the judge when
+those differ: a stat costs microseconds and a hash of a large document milliseconds, and
+a `touch` or a checkout that rewrites identical bytes must not rebuild (git-style "racily
+clean" files, modified in the same instant the state was written, are always hashed). A
+document that is up to date is not read at all; its stored diagnostics are reported
+again, so the exit status of a build does not depend on what was built before it.
 """
 
 from __future__ import annotations
@@ -51,6 +52,7 @@ from ..inputs import printable_path, unlistable
 from ..model import Diagnostic, ResolvedDocument
 from ..real_paths import RealPaths
 from . import outdir_lock, trees
+from .relocation import TakenOver
 
 if TYPE_CHECKING:
     from ..compile import DocumentOutput
@@ -61,7 +63,8 @@ if TYPE_CHECKING:
 
 STATE = ".fxc-build.json"
 INDEX = glslang_warm.BUILD_INDEX  # "index.json" (the `fxc` command's warm-up checks it too)
-STATE_VERSION = 3  # 3: dependencies' digests are XXH3-128 (`fxc.digest`), not SHA-256
+STATE_VERSION = 4  # 4: `absolute_paths` (`fxc.build.relocation`); 3: dependencies'
+# digests are XXH3-128 (`fxc.digest`), not SHA-256
 RACY_NS = 2_000_000_000  # a file changed this close to when its fingerprint was taken
 #: Besides the targets', the GLSL whose glslang tables a build makes before it reads: 1.10,
 #: a profile_GLSL text's language when it has no #version (`glslang.warm_up`).
@@ -219,7 +222,7 @@ _NONE = type(None)
 #: given (`_fresh`, `_from_state`, `_forget_deleted`, a dead worker's `_Pool`).
 _STATE_FIELDS = {"config": dict, "taken_ns": int, "deps": list, "missing": list,
                  "retry": bool, "outputs": list, "source": str, "materials": int,
-                 "programs": list, "diagnostics": list}
+                 "programs": list, "diagnostics": list, "absolute_paths": bool}
 _DEP_FIELDS = {"path": str, "size": int, "mtime_ns": int, digest.NAME: (str, _NONE)}
 _DIAG_FIELDS = {"severity": str, "code": str, "message": str, "file": (str, _NONE),
                 "line": (int, _NONE)}
@@ -435,17 +438,21 @@ def _record(p: _Pending, out: DocumentOutput, config: dict, outdir_run: str
                              for d in [*out.diagnostics, *mine]),
              "outputs": sorted(out.outputs), "source": p.doc.source,
              "materials": result.materials, "programs": list(result.programs),
-             "diagnostics": [d.to_json() for d in mine]}
-    # compact: json's C encoder (indent= takes the pure-Python one, 4x slower); a person
-    # reads it with `python3 -m json.tool`
+             "diagnostics": [d.to_json() for d in mine],
+             "absolute_paths": loader.absolute_paths}
     try:
-        write_atomic(folder / STATE, json_text.compact_ascii(state).encode() + b"\n",
-                     fresh=out.new_folder)
+        write_atomic(folder / STATE, state_bytes(state), fresh=out.new_folder)
     except OSError as exc:  # a full disk, say: this document's problem, not the batch's
         # (without a state the next build takes it up again)
         mine.append(not_written(folder / STATE, exc, "the build state"))
         result = replace(result, diagnostics=tuple(mine))
     return result, notes
+
+
+def state_bytes(state: dict) -> bytes:
+    """A state as its file holds it: compact, json's C encoder (indent= takes the
+    pure-Python one, 4x slower); a person reads it with `python3 -m json.tool`."""
+    return json_text.compact_ascii(state).encode() + b"\n"
 
 
 def compile_run(items: Iterable[Stale | None], job: Job,
@@ -590,10 +597,11 @@ def _build_locked(inputs: Sequence[Path], outdir: Path, root: Path, asked: _Aske
             progress(len(results), expected, res)  # its value when called: set below
 
     real_paths = RealPaths()  # the scan's, then the readers' (a worker inherits it)
-    stale, new, folders = _scan(inputs, outdir, root, config, finished, real_paths,
-                                states=had_outdir, explain=asked.explain)
+    stale, new, folders, taken = _scan(inputs, outdir, root, config, finished, real_paths,
+                                       states=had_outdir, explain=asked.explain)
     if stale:
         _check_writable(outdir)
+    taken_note = _take_over(taken, outdir, root, results)
     known = _record_trees(outdir, folders, had_outdir)  # before any is built
     expected = len(results) + len(stale)  # links to one document: it is built once
     if new:  # a document never built: its stages are likely not cached. The tables are
@@ -622,7 +630,22 @@ def _build_locked(inputs: Sequence[Path], outdir: Path, root: Path, asked: _Aske
                        work_counts.from_cache(counts) + in_workers[1],
                        time.perf_counter() - start,
                        tuple(d for d in notes if d.file is None)
-                       + tuple(d for d in [refusal.note(), moved] if d is not None) + index)
+                       + tuple(d for d in [refusal.note(), moved, taken_note] if d is not None)
+                       + index)
+
+
+def _take_over(taken: list[TakenOver], outdir: Path, root: Path,
+               results: dict[int, DocumentResult]) -> Diagnostic | None:
+    """Write the states (and depfiles) of the trees this build keeps from another asset
+    root (`fxc.build.relocation`); a depfile's FXC117 goes to its document's result.
+    Returns FXC094, which says so, or None."""
+    if not taken:
+        return None
+    from .relocation import take_over, taken_note
+
+    for k, d in take_over(taken, outdir).items():
+        results[k] = replace(results[k], diagnostics=(*results[k].diagnostics, d))
+    return taken_note(outdir, root, taken)
 
 
 def _write_index(outdir: Path, results: list[DocumentResult]) -> tuple[Diagnostic, ...]:
@@ -659,12 +682,20 @@ def _build_stale(stale: list[Stale], here: _Here, jobs: int | None
     return (totals.compiled, totals.from_cache), totals.exiting
 
 
+class Scan(NamedTuple):
+    """What a build's scan of its inputs found (`_scan`)."""
+
+    stale: list[Stale]  # the documents to build
+    new: bool  # whether one of them was never built: its stages are likely not cached
+    folders: dict[str, str]  # every input's output folder, with its document's real path
+    taken: list[TakenOver]  # up to date, built at another asset root: states to rewrite
+
+
 def _scan(inputs: Sequence[Path], outdir: Path, root: Path, config: dict,
           finished: Finished, real_paths: RealPaths, states: bool = True,
-          explain: Explain | None = None) -> tuple[list[Stale], bool, dict[str, str]]:
-    """Each input up to date (`finished` with its stored result) or stale: (the stale
-    ones, whether one of them was never built, every input's output folder with its
-    document's real path). `states`
+          explain: Explain | None = None) -> Scan:
+    """Each input up to date (`finished` with its stored result; a tree built at another
+    asset root with the same files below it is `taken`) or stale. `states`
     False: OUTDIR is new, there is no state to read. Paths are text here: Python 3.11's
     pathlib parses a deep path into parts each time one is made, several per document.
     An input that is an earlier one's document (a link to it: trees go by the document's
@@ -673,6 +704,7 @@ def _scan(inputs: Sequence[Path], outdir: Path, root: Path, config: dict,
     stale: list[Stale] = []
     new = False  # a document built for the first time: its stages are likely not cached
     folders: dict[str, str] = {}
+    taken: list[TakenOver] = []
     reals: set[str] = set()
     claimed: list[tuple[Stale, dict]] = []  # stale, and another document's tree is there
     why: dict[int, str] = {}  # per stale document (its input place), why
@@ -687,6 +719,10 @@ def _scan(inputs: Sequence[Path], outdir: Path, root: Path, config: dict,
         folders[folder] = real
         state = _read_state(f"{folder}/{STATE}") if states else None
         reason = _why_stale(state, config, real, folder)
+        moved = None if reason is None or state is None else _moved(state, config, real, folder)
+        if moved is not None:
+            taken.append(TakenOver(k, folder, rel, moved, state["config"]["root"]))
+            state, reason = moved, None
         if reason is None:
             finished(k, _from_state(state, rel))
             continue
@@ -700,7 +736,19 @@ def _scan(inputs: Sequence[Path], outdir: Path, root: Path, config: dict,
         stale = _take_places(claimed, stale, reals, (outdir, root), finished)
     for s in stale if explain is not None else ():
         explain(s.rel, why[s.k])
-    return stale, new, folders
+    return Scan(stale, new, folders, taken)
+
+
+def _moved(state: dict, config: dict, real: str, folder: str) -> dict | None:
+    """The state of a tree built at another asset root, moved to this build's, where the
+    tree is what this build would write (`fxc.build.relocation`); else None."""
+    if state["config"]["root"] == config["root"]:
+        return None  # the common case: stale for another reason
+    from .relocation import moved_state
+
+    moved = moved_state(state, config)
+    return moved if moved is not None and _why_stale(moved, config, real, folder) is None \
+        else None
 
 
 def _take_places(claimed: list[tuple[Stale, dict]], stale: list[Stale], reals: set[str],

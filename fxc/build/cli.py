@@ -218,9 +218,13 @@ def _dry_run(args: argparse.Namespace, inputs: list[Path], root: Path) -> int:
         out.write(f"fxc build: would build: {printable(source)}: {why}\n")
     for tree, why in p.removed:
         out.write(f"fxc build: would remove: {printable(tree)}/ ({printable(why)})\n")
+    for source, was in p.taken_over:
+        out.write(f"fxc build: would take over: {printable(source)} (built at asset root "
+                  f"{printable(was)}, the same files below this one)\n")
     for doc in p.refused:
         _report(doc.diagnostics, args.verbose)
+    taken = f", {len(p.taken_over)} taken over" if p.taken_over else ""
     out.write(f"fxc build: dry run: {len(p.stale)} of {p.documents} document(s) would be "
-              f"built, {len(p.removed)} tree(s) removed, {len(p.refused)} refused; nothing "
-              "was written\n")
+              f"built, {len(p.removed)} tree(s) removed, {len(p.refused)} refused{taken}; "
+              "nothing was written\n")
     return 0 if p.up_to_date else 1

@@ -40,10 +40,14 @@ class BuildPlan:
     stale: tuple[tuple[str, str], ...]  # (document as the index names it, why), input order
     removed: tuple[tuple[str, str], ...]  # (tree, as OUTDIR/..., why it would go)
     refused: tuple[DocumentResult, ...]  # not built: FXC093, another's tree at its place
+    #: (document, the asset root its tree was built at): kept, up to date, its state and
+    #: depfile rewritten for this root (`fxc.build.relocation`): nothing built
+    taken_over: tuple[tuple[str, str], ...] = ()
 
     @property
     def up_to_date(self) -> bool:
-        """Whether a build would neither build, remove nor refuse anything."""
+        """Whether a build would neither build, remove nor refuse anything (a tree it
+        takes over from another asset root is up to date: only its state is rewritten)."""
         return not (self.stale or self.removed or self.refused)
 
 
@@ -66,7 +70,7 @@ def plan(inputs: Sequence[Path], outdir: Path, root: Path,
         results[k] = res
 
     config = _config(root, targets)
-    stale, _new, folders = _scan(inputs, outdir, root, config, finished,
+    stale, _new, folders, taken = _scan(inputs, outdir, root, config, finished,
                                  RealPaths(), states=had_outdir,
                                  explain=lambda rel, reason: why.append((rel, reason)))
     removed: list[tuple[str, str]] = []
@@ -80,4 +84,5 @@ def plan(inputs: Sequence[Path], outdir: Path, root: Path,
                             else f"its document {source} is gone"))
     refused = tuple(r for r in results.values() if any(d.code == "FXC093"
                                                        for d in r.diagnostics))
-    return BuildPlan(len(results) + len(stale), tuple(why), tuple(removed), refused)
+    return BuildPlan(len(results) + len(stale), tuple(why), tuple(removed), refused,
+                     tuple((t.rel, t.was) for t in taken))
