@@ -605,7 +605,9 @@ def _compile(text: str, stage: str, target) -> _Result:
     key = (text, ext, tname)
     hit = _cached(key)
     if hit is not None:
+        work_counts.reused(key)
         return hit
+    work_counts.met(key)  # compiled or read from disk now (counted there)
     stored = cache.load_stage(text, ext, tname, args, spirv)  # fxc/cache.py: on disk
     if stored is not None:
         _compile_cache[key] = stored

@@ -1268,6 +1268,21 @@ def test_a_build_counts_its_own_compiles_not_another_threads(tree: Path) -> None
     assert (together.compiled, together.from_cache) == (alone.compiled, alone.from_cache)
 
 
+def test_a_second_build_in_one_process_counts_what_it_had_in_memory(tree: Path) -> None:
+    """A pipeline that builds again (a watch loop, a second OUTDIR) has its stages in
+    memory already: its summary said "0 compiled, 0 from cache" for every document it
+    built. Those now count as from the cache, once per stage, as a build from a persistent
+    cache counts them."""
+    glslang.clear_cache()
+    first = fxc.build_assets("assets", "first", jobs=1)
+    assert first.compiled > 0 and first.from_cache == 0
+    again = fxc.build_assets("assets", "again", jobs=1)
+    assert sum(d.rebuilt for d in again.documents) == len(ALL)
+    assert (again.compiled, again.from_cache) == (0, first.compiled)
+    with_disk = fxc.build_assets("assets", "disk", jobs=1, cache_dir=tree / "cache")
+    assert (with_disk.compiled, with_disk.from_cache) == (0, first.compiled)
+
+
 def test_two_documents_never_share_a_tree(tree: Path, capsys,
                                           monkeypatch: pytest.MonkeyPatch) -> None:
     """`chars/hero.dae` and `props/hero.dae`, each built alone from its own folder (a
