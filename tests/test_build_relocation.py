@@ -107,6 +107,24 @@ def test_a_file_changed_in_the_move_rebuilds_its_documents(checkout: Path, monke
     assert f"FXC094: {len(ALL) - len(IMAGE_USERS)} document tree(s) taken over" in err
 
 
+def test_a_partial_build_after_the_move_keeps_the_other_trees(checkout: Path, monkeypatch,
+                                                              capsys) -> None:
+    """A partial build after the move (one document) took every other tree for one whose
+    document is gone (its state named the old place) and removed it. A tree whose
+    document is at its place below the new root stays; one whose document is gone there
+    still goes."""
+    assert build() == 0
+    new = _moved(checkout, monkeypatch)
+    (new / "assets" / "wood2.dae").unlink()
+    assert main(["build", "assets/plain.dae", "-o", "out", "--no-cache"]) == 0
+    trees = {p.parent.name for p in (new / "out").rglob("manifest.json")}
+    assert trees == {*ALL, ABSOLUTE} - {"wood2.dae"}
+    assert not (new / "out" / "assets" / "wood2.dae").exists()
+    capsys.readouterr()
+    assert build() == 0  # the rest taken over then, but the absolute one
+    assert f"(1 rebuilt, {len(ALL) - 1} up to date)" in capsys.readouterr().err
+
+
 def test_a_depfile_that_names_the_old_place_is_rewritten(tmp_path: Path, monkeypatch,
                                                          capsys) -> None:
     """Built from a folder above the checkout, the depfiles name its files through its

@@ -52,7 +52,7 @@ from ..inputs import printable_path, unlistable
 from ..model import Diagnostic, ResolvedDocument
 from ..real_paths import RealPaths
 from . import outdir_lock, trees
-from .relocation import TakenOver
+from .relocation import TakenOver, at_root
 
 if TYPE_CHECKING:
     from ..compile import DocumentOutput
@@ -874,7 +874,7 @@ def _forget_deleted(outdir: Path, kept: dict[str, str], known: set[str], root: P
     to OUTDIR) that `_deleted` finds gone; the record of trees loses those, and any
     folder that no longer holds a tree. Returns the warning that says trees moved (the
     asset root did), or None."""
-    forgotten, doomed, moved = _deleted(outdir, kept, known)
+    forgotten, doomed, moved = _deleted(outdir, kept, known, root)
     for folder, state in doomed:
         _remove_tree(folder, state, outdir)
     if forgotten:
@@ -885,7 +885,7 @@ def _forget_deleted(outdir: Path, kept: dict[str, str], known: set[str], root: P
     return _moved_note(outdir, root, moved) if moved else None
 
 
-def _deleted(outdir: Path, kept: dict[str, str], known: set[str]
+def _deleted(outdir: Path, kept: dict[str, str], known: set[str], root: Path
              ) -> tuple[set[str], list[tuple[Path, dict]], dict[str, int]]:
     """Of the trees earlier builds made (`known`, relative to OUTDIR), those to forget:
     a tree whose source file is gone (not merely left out of this build's inputs, `kept`,
@@ -893,11 +893,13 @@ def _deleted(outdir: Path, kept: dict[str, str], known: set[str]
     rest), or is a folder that can be listed now (one a folder input's walk could not
     list, once its documents are what a build takes), or is one of this build's
     documents, whose tree is now elsewhere: the asset root moved, so every path below it
-    did (another working folder, whose default root is another, or another --root).
-    Returns (every record to drop, relative; the trees among them to remove, with their
-    states: only files fxc wrote are removed, `_remove_tree`; per earlier asset root, how
-    many trees moved away from it). Nothing is changed here: `fxc build --dry-run` asks
-    it too."""
+    did (another working folder, whose default root is another, or another --root). A
+    tree built at another asset root whose document is at its place below this one
+    (`root`) is there too: a checkout that moved (`fxc.build.relocation`), which a partial
+    build must not strip of every tree it did not take. Returns (every record to drop,
+    relative; the trees among them to remove, with their states: only files fxc wrote are
+    removed, `_remove_tree`; per earlier asset root, how many trees moved away from it).
+    Nothing is changed here: `fxc build --dry-run` asks it too."""
     gone = set()
     doomed: list[tuple[Path, dict]] = []
     moved: dict[str, int] = {}  # the asset roots trees were moved away from: how many
@@ -918,12 +920,18 @@ def _deleted(outdir: Path, kept: dict[str, str], known: set[str]
         if source in built:  # this build wrote its tree elsewhere: this one is stale
             was = str(state["config"].get("root"))
             moved[was] = moved.get(was, 0) + 1
-        elif os.path.lexists(source) and (not os.path.isdir(source)
-                                          or unlistable(source) is not None):
+        elif _there(source) or _there(at_root(source, state["config"]["root"], str(root))):
             continue  # there, or a folder still unlistable (a partial build keeps it)
         gone.add(rel)
         doomed.append((folder, state))
     return gone, doomed, moved
+
+
+def _there(source: str | None) -> bool:
+    """Whether a tree's document is there still: a file, or a folder that is still
+    unlistable (a partial build keeps its tree)."""
+    return source is not None and os.path.lexists(source) and (
+        not os.path.isdir(source) or unlistable(source) is not None)
 
 
 def _moved_note(outdir: Path, root: Path, moved: dict[str, int]) -> Diagnostic:

@@ -76,7 +76,8 @@ def plan(inputs: Sequence[Path], outdir: Path, root: Path,
     removed: list[tuple[str, str]] = []
     if had_outdir:
         built = set(folders.values())
-        for folder, state in _deleted(outdir, folders, _known_trees(outdir, True)[1])[1]:
+        known = _known_trees(outdir, True)[1]
+        for folder, state in _deleted(outdir, folders, known, root)[1]:
             real = _source_of(state)
             source = _shown(real or "?", config)
             removed.append((printable_path(str(folder)), f"{source} is built at another "

@@ -58,15 +58,22 @@ def moved_state(state: dict, config: dict) -> dict | None:
     if (old == new or not isinstance(old, str) or {**was, "root": new} != config
             or state.get("absolute_paths") is not False):
         return None
-    before, after = _inside(old), _inside(new)
     if any(old in d["message"] or old in (d["file"] or "") for d in state["diagnostics"]):
         return None
-    deps = [{**d, "path": after + d["path"][len(before):]} for d in state["deps"]
-            if d["path"].startswith(before)]
-    missing = [after + p[len(before):] for p in state["missing"] if p.startswith(before)]
-    if len(deps) != len(state["deps"]) or len(missing) != len(state["missing"]):
+    deps = [{**d, "path": at_root(d["path"], old, new)} for d in state["deps"]]
+    missing = [at_root(p, old, new) for p in state["missing"]]
+    if any(d["path"] is None for d in deps) or None in missing:
         return None
     return {**state, "config": config, "deps": deps, "missing": missing}
+
+
+def at_root(path: str, was: str, root: str) -> str | None:
+    """`path`, below the asset root `was`, at its place below `root`; None where it lies
+    outside `was` or the two are one (a tree whose document is there is not gone, for a
+    partial build after the move: `fxc.build._deleted`)."""
+    before, after = _inside(was), _inside(root)
+    return after + path[len(before):] if path.startswith(before) and before != after \
+        else None
 
 
 def _inside(root: str) -> str:
