@@ -170,25 +170,29 @@ def build_assets(inputs: Inputs, output: str | Path, *,
                  root: str | Path | None = None, targets: Sequence[str] | str | None = None,
                  strict: bool = False, cache_dir: str | Path | None = None,
                  explain: Callable[[str, str], None] | None = None,
-                 jobs: int | None = None) -> BuildResult:
+                 jobs: int | None = None, depfile: str | Path | None = None) -> BuildResult:
     """`fxc build`: bring `output` up to date with every document of `inputs`, incrementally
     (one tree per document, depfiles, index.json; docs/build.md); while another build of
     `output` runs (another thread's, another process's), it waits for that one to end.
     `cache_dir` turns the persistent glslang cache on for this call; `explain(source,
     why)` is called, before anything is built, for each document out of date (`fxc
-    build --explain`'s lines); `jobs`: worker processes (default: one per CPU, as `-j`).
-    Returns a
+    build --explain`'s lines); `jobs`: worker processes (default: one per CPU, as `-j`);
+    `depfile`: one depfile for the whole build written there (`--depfile`). Returns a
     `fxc.build.BuildResult`; a bad document is its diagnostics, never an exception.
     OSError where `output` cannot be made, or nothing can be written in it and a
     document is out of date (nothing is built then)."""
     from . import cache
     from .build import build
+    from .build.build_depfile import BuildDepfile
 
     given = _given(inputs)
     jobs = _jobs(jobs)
+    walked: list[str] = []
+    paths = find_inputs(given, skip=output, walked=walked)
+    whole = None if depfile is None else BuildDepfile(Path(depfile), tuple(walked))
     with cache.using(None if cache_dir is None else Path(cache_dir)):
-        return build(find_inputs(given, skip=output), Path(output), asset_root(given, root),
-                     _targets(targets), strict=strict, explain=explain, jobs=jobs)
+        return build(paths, Path(output), asset_root(given, root), _targets(targets),
+                     strict=strict, explain=explain, jobs=jobs, depfile=whole)
 
 
 def plan_build(inputs: Inputs, output: str | Path, *, root: str | Path | None = None,

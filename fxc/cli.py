@@ -29,11 +29,12 @@ class _Parser(argparse.ArgumentParser):
 INPUTS_HELP = ".dae or .zae files, or folders of them"
 
 
-def _inputs(given: list[str], output: str | None = None) -> list[Path]:
-    """fxc.inputs.find_inputs (`output`: the command's OUTDIR, not looked into), a folder
-    without documents being a usage error (exit 2)."""
+def _inputs(given: list[str], output: str | None = None,
+            walked: list[str] | None = None) -> list[Path]:
+    """fxc.inputs.find_inputs (`output`: the command's OUTDIR, not looked into; `walked`:
+    the folders listed), a folder without documents being a usage error (exit 2)."""
     try:
-        return find_inputs(given, skip=output)
+        return find_inputs(given, skip=output, walked=walked)
     except ValueError as exc:
         sys.stderr.write(f"fxc: error: {exc}\n")
         raise SystemExit(2) from None

@@ -10,7 +10,8 @@ from pathlib import Path
 DOCUMENT_SUFFIXES = (".dae", ".zae")
 
 
-def find_inputs(given: Iterable[str | Path], skip: str | Path | None = None) -> list[Path]:
+def find_inputs(given: Iterable[str | Path], skip: str | Path | None = None,
+                walked: list[str] | None = None) -> list[Path]:
     """The input paths, a folder standing for the .dae/.zae files below it (any case).
 
     An asset build points fxc at its asset folder; the files are taken in sorted path
@@ -26,6 +27,10 @@ def find_inputs(given: Iterable[str | Path], skip: str | Path | None = None) -> 
     not walk its own earlier trees on every run, 1,468 folders for the CTS corpus, which
     took the scan from 16 to 39 ms of a 0.18 s no-change build, nor take a .dae left
     there for an input); a file in it named as such is still an input.
+
+    `walked`: every folder listed is added to it, named as the walk reached it (`fxc
+    build --depfile` lists them: a document added or removed changes its folder's mtime,
+    which a build engine then sees).
     """
     out: list[Path] = []
     seen: set[str] = set()
@@ -39,7 +44,7 @@ def find_inputs(given: Iterable[str | Path], skip: str | Path | None = None) -> 
             why = unlistable(p)
             if why is not None:  # named, as a folder with documents must be
                 raise ValueError(f"{g}: a folder that cannot be listed ({why})")
-            found = _documents_below(p, skipped)
+            found = _documents_below(p, skipped, walked)
             if not found:
                 raise ValueError(f"{g}: a folder without .dae or .zae files")
         for f in found:
@@ -77,7 +82,8 @@ class _Folder:
             return False
 
 
-def _documents_below(folder: Path, skip: _Folder | None = None) -> list[Path]:
+def _documents_below(folder: Path, skip: _Folder | None = None,
+                     walked: list[str] | None = None) -> list[Path]:
     """The documents below `folder` in the order Path sorts them (by their parts).
 
     One os.scandir per folder, on text, not Path.rglob: rglob made a Path of every file
@@ -99,6 +105,8 @@ def _documents_below(folder: Path, skip: _Folder | None = None) -> list[Path]:
         except OSError:
             found.append((parts, here))
             continue
+        if walked is not None:
+            walked.append(here)
         for entry in entries:
             name = entry.name
             if name.startswith("."):

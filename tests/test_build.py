@@ -1283,6 +1283,33 @@ def test_a_second_build_in_one_process_counts_what_it_had_in_memory(tree: Path) 
     assert (with_disk.compiled, with_disk.from_cache) == (0, first.compiled)
 
 
+def test_a_whole_build_depfile_names_every_file_and_folder(tree: Path) -> None:
+    """`--depfile` (`fxc.build.build_depfile`): OUTDIR/index.json depends on every file a
+    document read, each once, then on every folder walked; the documents up to date
+    (their states read by the scan) and those rebuilt alike, the index touched."""
+    (tree / "assets" / "empty").mkdir()
+    result = fxc.build_assets("assets", "out", depfile="out/index.json.d", jobs=1)
+    assert result.ok
+    text = (tree / "out" / "index.json.d").read_text()
+    head = text.split("\n\n")[0].splitlines()
+    assert head[0] == "out/index.json: \\"
+    named = [line.strip(" \\") for line in head[1:]]
+    files = [*(f"assets/{n}" for n in ALL), "assets/textures/checker.png",
+             "assets/textures/wood.png",
+             *(f"assets/shaders/{n}" for n in ("common.glsl", "lighting.glsl", "outline.vert"))]
+    assert len(named) == len(set(named))
+    assert set(named) == {*files, "assets", "assets/shaders", "assets/textures",
+                          "assets/empty"}, named
+    assert named[-4:] == sorted(named[-4:], key=lambda n: n != "assets")  # folders last
+    index = (tree / "out" / "index.json").stat().st_mtime_ns
+    plain = tree / "assets" / "plain.dae"
+    plain.write_text(plain.read_text() + "<!-- edited -->\n")
+    again = fxc.build_assets("assets", "out", depfile="out/index.json.d", jobs=1)
+    assert sum(d.rebuilt for d in again.documents) == 1
+    assert (tree / "out" / "index.json.d").read_text() == text
+    assert (tree / "out" / "index.json").stat().st_mtime_ns > index  # same bytes, touched
+
+
 def test_two_documents_never_share_a_tree(tree: Path, capsys,
                                           monkeypatch: pytest.MonkeyPatch) -> None:
     """`chars/hero.dae` and `props/hero.dae`, each built alone from its own folder (a

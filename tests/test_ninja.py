@@ -172,3 +172,87 @@ def test_odd_file_names_under_make_and_ninja(tmp_path: Path) -> None:
     os.utime(image, ns=(time_ns, time_ns))
     assert "FXC wood1.dae" in run_make()
     assert "FXC 'assets/" in ninja(tmp_path)
+
+
+def _build_edge(folder: Path) -> None:
+    """The whole asset tree as one edge: `fxc build --depfile`, OUTDIR/index.json its
+    output (fxc.build.build_depfile)."""
+    (folder / "build.ninja").write_text(
+        "rule fxcbuild\n"
+        f"  command = {_fxc()} build assets -o out --depfile out/index.json.d --no-cache "
+        "--explain\n"
+        "  depfile = out/index.json.d\n"
+        "  deps = gcc\n"
+        "  description = FXC BUILD\n"
+        "build out/index.json: fxcbuild\n")
+
+
+def _explained(output: str) -> set[str]:
+    """The documents a run's `fxc build --explain` says it builds."""
+    return set(re.findall(r"explain: assets/(\S+):", output))
+
+
+def test_one_edge_for_the_whole_tree(tmp_path: Path) -> None:
+    """Under Ninja, one `fxc build --depfile` edge: run again only when a file a document
+    read changed (then fxc rebuilds just its users), or a document was added or removed
+    (its folder's mtime: the new tree built, the old one removed); a no-op otherwise."""
+    make_tree(tmp_path / "assets")
+    _build_edge(tmp_path)
+    first = ninja(tmp_path)
+    assert _explained(first) == set(ALL)
+    assert "no work to do" in ninja(tmp_path)
+    inc = tmp_path / "assets" / "shaders" / "common.glsl"
+    inc.write_text(inc.read_text() + "\n// edited\n")
+    assert _explained(ninja(tmp_path)) == set(INCLUDE_USERS)
+    assert "no work to do" in ninja(tmp_path)
+    image = tmp_path / "assets" / "textures" / "wood.png"  # its bytes reach no manifest,
+    image.write_bytes(image.read_bytes() + b"\0")  # nor the index: touched all the same
+    assert _explained(ninja(tmp_path)) == set(IMAGE_USERS)
+    assert "no work to do" in ninja(tmp_path)
+    new = tmp_path / "assets" / "props" / "crate.dae"  # a folder no document was in
+    new.parent.mkdir()  # assets/ changed: run, nothing to build, and props/ now listed
+    out = ninja(tmp_path)
+    assert "FXC BUILD" in out and not _explained(out)
+    assert "no work to do" in ninja(tmp_path)
+    shutil.copy(tmp_path / "assets" / "plain.dae", new)
+    assert _explained(ninja(tmp_path)) == {"props/crate.dae"}
+    assert (tmp_path / "out" / "assets" / "props" / "crate.dae" / "manifest.json").is_file()
+    assert "no work to do" in ninja(tmp_path)
+    (tmp_path / "assets" / "wood2.dae").unlink()
+    out = ninja(tmp_path)
+    assert "FXC BUILD" in out and not _explained(out)
+    assert not (tmp_path / "out" / "assets" / "wood2.dae").exists()
+    assert "no work to do" in ninja(tmp_path)
+
+
+def test_one_make_rule_for_the_whole_tree(tmp_path: Path) -> None:
+    """The same under Make, which reads the build's depfile with `-include`: a folder as
+    a prerequisite is judged by its mtime too, so an added document runs the build."""
+    make = shutil.which("make")
+    if make is None:
+        pytest.fail("make not found: install it (apt-get install make; scripts/setup-system.sh)")
+    make_tree(tmp_path / "assets")
+    (tmp_path / "Makefile").write_text(
+        "out/index.json:\n"
+        f"\t@echo FXC BUILD; {_fxc()} build assets -o out --depfile $@.d --no-cache "
+        "--explain\n"
+        "-include out/index.json.d\n")
+
+    def run() -> str:
+        proc = subprocess.run([make], cwd=tmp_path, capture_output=True, text=True,
+                              env={**os.environ, "PYTHONPATH": str(REPO)})
+        assert proc.returncode == 0, proc.stdout + proc.stderr
+        return proc.stdout + proc.stderr
+
+    assert _explained(run()) == set(ALL)
+    assert "FXC BUILD" not in run()
+    inc = tmp_path / "assets" / "shaders" / "common.glsl"
+    inc.write_text(inc.read_text() + "\n// edited\n")
+    assert _explained(run()) == set(INCLUDE_USERS)
+    assert "FXC BUILD" not in run()
+    shutil.copy(tmp_path / "assets" / "plain.dae", tmp_path / "assets" / "shaders" / "x.dae")
+    assert _explained(run()) == {"shaders/x.dae"}
+    assert "FXC BUILD" not in run()
+    (tmp_path / "assets" / "textures" / "wood.png").unlink()  # its empty rule: no error
+    assert _explained(run()) == set(IMAGE_USERS)
+    assert "FXC BUILD" not in run()

@@ -57,6 +57,7 @@ from .relocation import TakenOver, at_root
 if TYPE_CHECKING:
     from ..compile import DocumentOutput
     from ..document import Loader
+    from .build_depfile import BuildDepfile
 
 # fxc.compile and fxc.pipeline (Jinja2, the readers) load when a build runs, not when the
 # command line is parsed: `fxc inspect` must not pay for them.
@@ -504,12 +505,14 @@ def build(inputs: Sequence[Path], outdir: Path, root: Path,
           targets: Sequence[str] = ("glsl", "gles2", "vulkan"), *, strict: bool = False,
           progress: Progress | None = None, jobs: int | None = None,
           waiting: Callable[[], None] | None = None,
-          explain: Explain | None = None) -> BuildResult:
+          explain: Explain | None = None, depfile: BuildDepfile | None = None
+          ) -> BuildResult:
     """Bring OUTDIR up to date with `inputs` (document files), incrementally, in `jobs`
     processes (default: `fxc.glslang.WORKERS`, else one per CPU; `fxc.build.workers`),
     one build per OUTDIR at a time: `waiting` is called when another holds it, before
     this one waits for it to end (`fxc.build.outdir_lock`). `explain` is told, before
-    anything is built, why each document it builds is out of date.
+    anything is built, why each document it builds is out of date. `depfile`: one
+    depfile for the whole build to write (`fxc.build.build_depfile`).
 
     Never raises for a bad document (its problems are its diagnostics, a tree or state it
     could not write among them: FXC117; an index it could not write is a note, FXC117);
@@ -528,7 +531,8 @@ def build(inputs: Sequence[Path], outdir: Path, root: Path,
     with outdir_lock.exclusive(outdir, waiting) as waited:  # then another build's are there
         with work_counts.counting() as counts:  # this build's, not the process's
             return _build_locked(inputs, outdir, root,
-                                 _Asked(targets, strict, progress, jobs, explain),
+                                 _Asked(targets, strict, progress, jobs, explain,
+                                        depfile),
                                  had_outdir or waited, counts)
 
 
@@ -567,6 +571,7 @@ class _Asked:
     progress: Progress | None
     jobs: int | None
     explain: Explain | None
+    depfile: BuildDepfile | None = None
 
 
 def _build_locked(inputs: Sequence[Path], outdir: Path, root: Path, asked: _Asked,
@@ -597,8 +602,9 @@ def _build_locked(inputs: Sequence[Path], outdir: Path, root: Path, asked: _Aske
             progress(len(results), expected, res)  # its value when called: set below
 
     real_paths = RealPaths()  # the scan's, then the readers' (a worker inherits it)
+    kept: dict[str, dict] | None = {} if asked.depfile is not None else None
     stale, new, folders, taken = _scan(inputs, outdir, root, config, finished, real_paths,
-                                       states=had_outdir, explain=asked.explain)
+                                       states=had_outdir, explain=asked.explain, keep=kept)
     if stale:
         _check_writable(outdir)
     taken_note = _take_over(taken, outdir, root, results)
@@ -622,6 +628,11 @@ def _build_locked(inputs: Sequence[Path], outdir: Path, root: Path, asked: _Aske
     remove_stale(outdir)  # a killed build's index temporary (document folders: compile's)
     try:
         index = _write_index(outdir, results_list)
+        if asked.depfile is not None:
+            from .build_depfile import write
+
+            index += tuple(d for d in [write(asked.depfile, outdir, folders, kept or {})]
+                           if d is not None)
     finally:
         for process in exiting:
             process.join()
@@ -693,9 +704,10 @@ class Scan(NamedTuple):
 
 def _scan(inputs: Sequence[Path], outdir: Path, root: Path, config: dict,
           finished: Finished, real_paths: RealPaths, states: bool = True,
-          explain: Explain | None = None) -> Scan:
-    """Each input up to date (`finished` with its stored result; a tree built at another
-    asset root with the same files below it is `taken`) or stale. `states`
+          explain: Explain | None = None, keep: dict[str, dict] | None = None) -> Scan:
+    """Each input up to date (`finished` with its stored result, and its state put in
+    `keep` by its tree's folder where one is given; a tree built at another asset root
+    with the same files below it is `taken`) or stale. `states`
     False: OUTDIR is new, there is no state to read. Paths are text here: Python 3.11's
     pathlib parses a deep path into parts each time one is made, several per document.
     An input that is an earlier one's document (a link to it: trees go by the document's
@@ -725,6 +737,8 @@ def _scan(inputs: Sequence[Path], outdir: Path, root: Path, config: dict,
             state, reason = moved, None
         if reason is None:
             finished(k, _from_state(state, rel))
+            if keep is not None:
+                keep[folder] = state
             continue
         why[k] = reason
         if state is not None and _source_of(state) not in (real, None):

@@ -21,6 +21,7 @@ from pathlib import Path
 from .. import cache, glslang
 from ..diagnostics import printable
 from . import BuildResult, DocumentResult, build, outdir_lock, without_cycle_collector
+from .build_depfile import BuildDepfile
 
 
 def add_cache_options(parser: argparse.ArgumentParser) -> None:
@@ -72,6 +73,10 @@ def add_parser(sub, common: argparse.ArgumentParser, lenient: argparse.ArgumentP
     p.add_argument("--explain", action="store_true",
                    help="say why each document built is out of date, before building "
                         "(as ninja -d explain)")
+    p.add_argument("--depfile", metavar="FILE",
+                   help="also write one depfile for the whole build: OUTDIR/index.json "
+                        "depends on every file a document read and every folder walked "
+                        "(one Ninja/Make edge for the whole tree; docs/build.md)")
     add_cache_options(p)
     p.set_defaults(func=cmd_build, all_targets=targets)
 
@@ -170,10 +175,12 @@ def cmd_build(args: argparse.Namespace) -> int:
     from ..cli import _inputs, _report, _root
     from . import refusal
 
-    inputs = _inputs(args.inputs, args.output)
+    walked: list[str] = []
+    inputs = _inputs(args.inputs, args.output, walked)
     root = _root(args, inputs)
     if args.dry_run:
         return _dry_run(args, inputs, root)
+    whole = None if args.depfile is None else BuildDepfile(Path(args.depfile), tuple(walked))
     glslang.set_workers(args.jobs)
     progress = _Progress()
     with cache.using(cache_dir(args)), without_cycle_collector():
@@ -181,7 +188,7 @@ def cmd_build(args: argparse.Namespace) -> int:
             result = build(inputs, Path(args.output), root, args.target or args.all_targets,
                            strict=args.strict, progress=progress, jobs=args.jobs,
                            waiting=lambda: _say_waiting(args.output),
-                           explain=_say_why if args.explain else None)
+                           explain=_say_why if args.explain else None, depfile=whole)
         except OSError as exc:
             progress.clear()
             sys.stderr.write(f"fxc build: error: {args.output}: {exc.strerror or exc}\n")
