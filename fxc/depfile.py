@@ -85,7 +85,7 @@ def _here(cwd: Path | None) -> Path:
     return found
 
 
-def _as_run(path: Path, here: Path) -> str:
+def _as_run(path: str | Path, here: Path) -> str:
     a, h = os.path.abspath(path), str(here)
     if a.startswith(h) and a[len(h):len(h) + 1] == "/":  # the common case, as text (a
         return a[len(h) + 1:]  # build names thousands: a PurePath made each was most of it)
@@ -156,7 +156,7 @@ def write(depfile: Path, target: str, files: Iterable[Path], cwd: Path | None = 
     write_checked(depfile, target, existing(files), cwd)
 
 
-def write_checked(depfile: Path, target: str, files: Iterable[Path],
+def write_checked(depfile: Path, target: str, files: Iterable[str | Path],
                   cwd: Path | None = None, fresh: bool = False) -> None:
     """`write` of files the caller has just found to exist (`existing`): not checked again.
     `fresh`: the depfile's folder was just made by this process (`write_atomic`'s)."""

@@ -47,13 +47,14 @@ def write(asked: BuildDepfile, outdir: Path, trees: dict[str, str],
     from .. import depfile
     from . import INDEX
 
-    files: list[Path] = []
+    files: list[str] = []  # text, not Path: a build of 5,136 documents names 21,000
     for folder, real in trees.items():
         files += _deps(states.get(folder) or _state_at(folder), real)
-    present = depfile.existing_stats(files)  # a file deleted since it was read: not listed
-    named = [*present, *(Path(f) for f in asked.folders)]
+    # not stat'ed again: each was there when its document was judged or built just now (a
+    # file deleted since makes the engine run the build once more, which leaves it out)
     try:
-        depfile.write_checked(asked.path, depfile.as_run(outdir / INDEX), named)
+        depfile.write_checked(asked.path, depfile.as_run(outdir / INDEX),
+                              [*files, *asked.folders])
     except (depfile.DepfileError, OSError) as exc:
         return not_written(asked.path, exc, "the depfile")
     if os.path.exists(outdir / INDEX):
@@ -67,11 +68,11 @@ def _state_at(folder: str) -> dict | None:
     return _read_state(f"{folder}/{STATE}")
 
 
-def _deps(state: dict | None, real: str) -> Sequence[Path]:
+def _deps(state: dict | None, real: str) -> Sequence[str]:
     """The files a document read, as its state has them; the document alone where there
     is no state of its own (not written, or another document's tree at its place)."""
     from . import _source_of
 
     if state is None or _source_of(state) != real:
-        return [Path(real)]
-    return [Path(d["path"]) for d in state["deps"]]
+        return [real] if os.path.isfile(real) else []
+    return [d["path"] for d in state["deps"]]
