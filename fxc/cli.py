@@ -15,7 +15,7 @@ import sys
 from dataclasses import replace
 from pathlib import Path
 
-from . import __version__, limits
+from . import __version__, limits, real_paths
 from .diagnostics import has_errors, strict
 from .inputs import asset_root, find_inputs
 
@@ -189,6 +189,11 @@ def build_parser() -> argparse.ArgumentParser:
     common.add_argument("--root", metavar="DIR",
                         help="asset root: nothing outside it is read (default: the current "
                              "directory, or the input's folder when the input lies outside it)")
+    common.add_argument("--trust-links", action="store_true",
+                        help="take a symbolic link below the asset root for its file, "
+                             "wherever it points (a Bazel execroot or sandbox, made of "
+                             "links to the source tree); paths are still checked against "
+                             "the root as written")
     limits.add_arguments(common)
 
     lenient = _Parser(add_help=False)
@@ -242,7 +247,30 @@ def build_parser() -> argparse.ArgumentParser:
     prev.add_argument("--size", type=int, default=256, help="tile size in pixels (256)")
     prev.add_argument("-v", "--verbose", action="store_true", help="also print info diagnostics")
     prev.set_defaults(func=cmd_preview)
+
+    work = sub.add_parser(
+        "worker", help="a Bazel persistent worker: fxc commands read from stdin",
+        description="With --persistent_worker: read Bazel WorkRequests (JSON) from stdin, "
+                    "each an fxc command line, and answer each on stdout with its exit "
+                    "status and output (docs/build.md). Else run the one command ARGS "
+                    "(@FILE: its arguments a line each).")
+    work.add_argument("--persistent_worker", action="store_true",
+                      help="serve requests until stdin ends")
+    work.add_argument("command_line", nargs=argparse.REMAINDER, metavar="ARGS")
+    work.set_defaults(func=cmd_worker)
     return p
+
+
+def cmd_worker(args: argparse.Namespace) -> int:
+    from . import worker
+
+    if args.persistent_worker:
+        return worker.main(["--persistent_worker"])
+    if not args.command_line:
+        sys.stderr.write("fxc worker: error: give --persistent_worker, or a command line "
+                         "(ARGS or @FILE)\n")
+        return 2
+    return worker.run_one(args.command_line)
 
 
 # Collect young objects every 100,000 allocations, not every 700: a library's resolved
@@ -262,7 +290,7 @@ def main(argv: list[str] | None = None) -> int:
         sys.stderr.write(f"fxc: error: {exc}\n")
         return 2
     try:
-        with limits.use(bounds):
+        with limits.use(bounds), real_paths.trusting(getattr(args, "trust_links", False)):
             return args.func(args)
     except SystemExit:
         raise

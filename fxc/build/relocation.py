@@ -95,7 +95,7 @@ def take_over(taken: Iterable[TakenOver], outdir: Path) -> dict[int, Diagnostic]
         try:
             depfile.write_checked(Path(name),
                                   depfile.under(outdir_run, f"{t.rel}/manifest.json"),
-                                  [Path(d["path"]) for d in t.state["deps"]])
+                                  [d["path"] for d in t.state["deps"]])
         except (depfile.DepfileError, OSError) as exc:
             failed[t.k] = not_written(name, exc, "the depfile")
             continue  # its old state stays: the next build tries again
