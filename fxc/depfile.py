@@ -16,8 +16,12 @@ it, else absolute. Syntax: `OUT: dep1 dep2 \\` continued lines; a space is `\\ `
 `\\:`, which GCC leaves bare: Make took a bare one inside a name for a second rule
 ("target pattern contains no '%'", every later build stopped), and Ninja (1.11 and 1.13 tried)
 and Make both read `\\:` as the colon; then an empty rule per dependency but the document
-(`dep2:`), as `gcc -MP` adds. (A `%` stays bare: Make would want `\\%` in a target, which
-Ninja keeps as two characters; a name ending in `:` is read by Ninja with its backslash.)
+(`dep2:`), as `gcc -MP` adds, with a `%` there written `\\%`: Make took `50%grey.png:`
+for a pattern rule, so once that texture was deleted every build stopped with "No rule
+to make target"; Ninja reads those rules as nothing, so the `\\%` costs it nothing.
+(A `%` stays bare in the rule itself: in a prerequisite Make takes it as it is, in the
+target Make would want `\\%`, which Ninja keeps as two characters; a name ending in `:`
+is read by Ninja with its backslash.)
 
 `fxc compile --depfile` also bumps the manifest's mtime (`touch`): fxc leaves outputs whose
 bytes did not change alone, which an engine comparing mtimes would take for "still stale".
@@ -110,10 +114,16 @@ def render(target: str, deps: Iterable[str]) -> bytes:
     for dep in named:
         lines[-1] += " \\"
         lines.append(" " + dep)
-    if len(named) > 1:
-        lines += ["", *(f"{dep}:" for dep in named[1:])]
+    if len(named) > 1:  # a target here: Make's pattern character quoted (Ninja ignores them)
+        lines += ["", *(_make_target(dep) + ":" for dep in named[1:])]
     # a name that is not UTF-8 as its own bytes (PEP 383): what the engine stats
     return ("\n".join(lines) + "\n").encode("utf-8", "surrogateescape")
+
+
+def _make_target(dep: str) -> str:
+    """`dep` (escaped) as the target of an empty rule: `%` quoted, else Make takes the rule
+    for a pattern rule."""
+    return dep.replace("%", "\\%")
 
 
 _NO_FILE = (errno.ENOENT, errno.ENOTDIR, errno.EBADF, errno.ELOOP)

@@ -256,3 +256,44 @@ def test_one_make_rule_for_the_whole_tree(tmp_path: Path) -> None:
     (tmp_path / "assets" / "textures" / "wood.png").unlink()  # its empty rule: no error
     assert _explained(run()) == set(IMAGE_USERS)
     assert "FXC BUILD" not in run()
+
+
+def test_a_texture_named_with_a_percent_under_make_and_ninja(tmp_path: Path) -> None:
+    """`50%grey.png`: its empty rule (`gcc -MP`'s) was a pattern rule to Make, so once the
+    texture was deleted every later build stopped with "No rule to make target". Written
+    `\\%` there, Make rebuilds the document; Ninja lists the file as it is named."""
+    make = shutil.which("make")
+    if make is None:
+        pytest.fail("make not found: install it (apt-get install make; scripts/setup-system.sh)")
+    make_tree(tmp_path / "assets")
+    image = tmp_path / "assets" / "textures" / "50%grey.png"
+    shutil.copy(tmp_path / "assets" / "textures" / "wood.png", image)
+    doc = tmp_path / "assets" / "wood1.dae"
+    doc.write_text(doc.read_text().replace("textures/wood.png", "textures/50%25grey.png"))
+    (tmp_path / "Makefile").write_text(
+        "out/w/manifest.json: assets/wood1.dae\n"
+        f"\t@echo FXC wood1.dae; {_fxc()} compile assets/wood1.dae -o out/w --depfile $@.d "
+        "--no-cache\n"
+        "-include out/w/manifest.json.d\n")
+    (tmp_path / "build.ninja").write_text(
+        "rule fxc\n"
+        f"  command = {_fxc()} compile $in -o $outdir --depfile $out.d --no-cache\n"
+        "  depfile = $out.d\n  deps = gcc\n  description = FXC $in\n"
+        "build n/w/manifest.json: fxc assets/wood1.dae\n  outdir = n/w\n")
+
+    def run_make() -> str:
+        proc = subprocess.run([make], cwd=tmp_path, capture_output=True, text=True,
+                              env={**os.environ, "PYTHONPATH": str(REPO)})
+        assert proc.returncode == 0, proc.stdout + proc.stderr
+        return proc.stdout
+
+    assert "FXC wood1.dae" in run_make()
+    assert "textures/50%grey.png" in (tmp_path / "out" / "w" / "manifest.json.d").read_text()
+    assert "FXC" not in run_make()
+    assert "FXC assets/wood1.dae" in ninja(tmp_path)
+    assert "no work to do" in ninja(tmp_path)
+    deps = [ln.strip() for ln in ninja(tmp_path, "-t", "deps").splitlines()[1:]]
+    assert "assets/textures/50%grey.png" in deps
+    image.unlink()
+    assert "FXC wood1.dae" in run_make()
+    assert "FXC assets/wood1.dae" in ninja(tmp_path)
