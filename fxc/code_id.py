@@ -26,9 +26,27 @@ def code_id() -> str:
     import fxc
 
     if not _code_id:
-        roots = [Path(__file__).parent] + [data_dir(n) for n in ("profiles", "templates")]
-        _code_id.append(digest.of_parts(_code_parts(roots))[:16])
+        _code_id.append(digest.of_parts(_code_parts(_roots()))[:16])
     return f"{fxc.__version__}+{_code_id[0]}"
+
+
+def _roots() -> list[Path]:
+    return [Path(__file__).parent] + [data_dir(n) for n in ("profiles", "templates")]
+
+
+def code_stamp() -> tuple[tuple[str, int, int], ...]:
+    """The files `code_id` reads, as they are now (path, size, mtime_ns), without reading
+    them: what a long-lived process (`fxc worker`) compares to learn that fxc changed
+    under it, for about a millisecond."""
+    stamps = []
+    for base in _roots():
+        for _parts, path in _code_files(str(base)):
+            try:
+                st = os.stat(path)
+            except OSError:
+                continue
+            stamps.append((path, st.st_size, st.st_mtime_ns))
+    return tuple(stamps)
 
 
 def _code_parts(roots: list[Path]) -> Iterator[bytes]:

@@ -22,6 +22,14 @@ so that it cannot break a response.
 Without `--persistent_worker` (Bazel runs an action so where workers are off, or
 remotely), `fxc worker ARGS...` runs the one command, a flagfile (`@FILE`, an argument a
 line) expanded, and exits with its status.
+
+A worker lives as long as Bazel's server, hours; Bazel starts it again only when the
+tool's own files change, which a wrapper script around an installed fxc does not. So
+when a request arrives (at most once a second, `RECHECK_S`) the worker looks at fxc's
+files (`fxc.code_id.code_stamp`), and where one changed (an upgrade, an edit in a
+checkout) it starts itself again in place (`os.execv`: the same process for Bazel, the
+same stdin and stdout) and hands the new one the request (`HANDED`), so that no request
+is answered by code that is gone.
 """
 
 from __future__ import annotations
@@ -32,18 +40,24 @@ import io
 import json
 import os
 import sys
-from collections.abc import Iterable, Iterator
+import time
+from collections.abc import Callable, Iterable, Iterator
 from typing import IO
 
 #: A request larger than this that is still not one JSON object is not Bazel's: the
 #: worker stops (exit 2) rather than grow without end.
 MAX_REQUEST = 64 << 20
+#: Seconds between two looks at fxc's files (a look is about a millisecond of stats).
+RECHECK_S = 1.0
+#: The environment variable a worker started again in place finds its first input in.
+HANDED = "FXC_WORKER_HANDED"
 
 
 def main(args: list[str]) -> int:
     """`fxc worker [--persistent_worker | ARGS...]`."""
     if args == ["--persistent_worker"] or args[-1:] == ["--persistent_worker"]:
-        return serve(_chunks(sys.stdin.fileno()), _protocol_stream())
+        stdin = _Input(sys.stdin.fileno(), _Restart(_protocol_stream()))
+        return serve(stdin, stdin.restart.protocol, stdin.between_requests)
     return run_one(args)
 
 
@@ -80,10 +94,12 @@ def expand_flagfiles(args: list[str]) -> list[str]:
     return out
 
 
-def serve(requests: Iterable[str], responses: IO[str]) -> int:
+def serve(requests: Iterable[str], responses: IO[str],
+          idle: Callable[[], None] | None = None) -> int:
     """Answer each WorkRequest read from `requests` (text as it arrives) on `responses`,
-    until it ends."""
-    for request in read_requests(requests):
+    until it ends; `idle` is called whenever nothing of a request is read but not
+    answered (before the first, after each answer)."""
+    for request in read_requests(requests, idle):
         if request is None:
             sys.stderr.write("fxc worker: error: stdin is not a stream of JSON objects\n")
             return 2
@@ -92,29 +108,52 @@ def serve(requests: Iterable[str], responses: IO[str]) -> int:
     return 0
 
 
-def _chunks(fd: int) -> Iterator[str]:
-    """What arrives on `fd`, as soon as it does: Bazel ends a request with its closing
+class _Input:
+    """stdin as it arrives, as soon as it does: Bazel ends a request with its closing
     brace, no newline, and waits for the answer, so a reader of lines (Python's file
     iteration, readline) would wait for the next request before answering this one (the
-    last never: seen with Bazel 4.2, every action hung)."""
-    decoder = codecs.getincrementaldecoder("utf-8")("replace")
-    while True:
-        data = os.read(fd, 1 << 16)
-        if not data:
-            tail = decoder.decode(b"", final=True)
-            if tail:
-                yield tail
-            return
-        yield decoder.decode(data)
+    last never: seen with Bazel 4.2, every action hung). A worker started again in place
+    reads first what the one before it handed over (`HANDED`)."""
+
+    def __init__(self, fd: int, restart: _Restart) -> None:
+        self.fd, self.restart = fd, restart
+        self.idle = False  # nothing of a request read and not answered
+
+    def between_requests(self) -> None:
+        self.idle = True
+
+    def __iter__(self) -> Iterator[str]:
+        handed = os.environ.pop(HANDED, None)
+        if handed:
+            yield handed
+        decoder = codecs.getincrementaldecoder("utf-8")("replace")
+        while True:
+            data = os.read(self.fd, 1 << 16)
+            text = decoder.decode(data, final=not data)
+            if self.idle and text.strip() and not decoder.getstate()[0]:
+                self.restart.if_changed(text)  # a new request begins: by fxc as it is now
+            self.idle = False
+            if text:
+                yield text
+            if not data:
+                return
 
 
-def read_requests(chunks: Iterable[str]) -> Iterator[dict | None]:
+def read_requests(chunks: Iterable[str], idle: Callable[[], None] | None = None
+                  ) -> Iterator[dict | None]:
     """The JSON objects in `chunks` (text as it arrives), one after another, however it is
     split (one a line, a pretty-printed one, none ending in a newline); None, then the
-    end, where what is there cannot become one."""
+    end, where what is there cannot become one. `idle` is called before each wait for
+    more text while none is pending."""
     decoder = json.JSONDecoder()
     pending = ""
-    for chunk in chunks:
+    source = iter(chunks)
+    while True:
+        if idle is not None and not pending.strip():
+            idle()
+        chunk = next(source, None)
+        if chunk is None:
+            break
         pending += chunk
         while pending.strip():
             text = pending.lstrip()
@@ -163,6 +202,35 @@ class _Captured:
     def text(self) -> str:
         self.stream.flush()
         return self.raw.getvalue().decode("utf-8", errors="replace")
+
+
+class _Restart:
+    """The worker started again in place once fxc's files changed (`code_stamp`)."""
+
+    def __init__(self, protocol: IO[str]) -> None:
+        from .code_id import code_stamp
+
+        self.protocol = protocol
+        self.stamp = code_stamp()
+        self.looked = time.monotonic()
+
+    def if_changed(self, arrived: str) -> None:
+        """Start again in place, handing over `arrived` (all that was read of the next
+        request), where fxc's files changed; else nothing."""
+        from .code_id import code_stamp
+
+        if time.monotonic() - self.looked < RECHECK_S or len(arrived) > 1 << 16:
+            return  # (a request that large waits for the next look: the environment's)
+        self.looked = time.monotonic()
+        if code_stamp() == self.stamp:
+            return
+        sys.stderr.write("fxc worker: fxc's files changed since this worker started; "
+                         "starting it again\n")
+        sys.stderr.flush()
+        self.protocol.flush()
+        os.dup2(self.protocol.fileno(), 1)  # the protocol's stdout, as Bazel gave it
+        os.environ[HANDED] = arrived
+        os.execv(sys.executable, [sys.executable, *sys.orig_argv[1:]])
 
 
 def _protocol_stream() -> IO[str]:

@@ -120,3 +120,38 @@ def test_without_persistent_worker_it_runs_the_one_command(tree: Path) -> None:
     proc = subprocess.run([*_fxc(), "worker", f"@{flagfile}"], cwd=tree, capture_output=True,
                           text=True, env={**os.environ, "PYTHONPATH": str(REPO)})
     assert proc.returncode == 1 and "FXC003" in proc.stderr
+
+
+def test_the_worker_starts_again_when_fxc_changes(tree: Path, tmp_path: Path) -> None:
+    """Bazel keeps a worker for hours and starts it again only when the tool's own files
+    change, which a wrapper around an installed fxc does not: the worker answered with
+    the code it started with after fxc was upgraded. It now looks at fxc's files as a
+    request arrives and starts itself again in place (the same process, stdin and
+    stdout), handing the request over: the new code answers it."""
+    import shutil
+    import time
+
+    copy = tmp_path / "fxc-copy"
+    for name in ("fxc", "profiles", "templates", "schemas"):
+        shutil.copytree(REPO / name, copy / name, ignore=shutil.ignore_patterns("__pycache__"))
+    proc = subprocess.Popen([sys.executable, "-m", "fxc", "worker", "--persistent_worker"],
+                            cwd=tree, stdin=subprocess.PIPE, stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True,
+                            env={**os.environ, "PYTHONPATH": str(copy)})
+    worker = Worker.__new__(Worker)
+    worker.proc = proc
+    first = worker.ask(["--version"], 1)
+    assert first["exitCode"] == 0 and "upgraded" not in first["output"], first
+    pid = proc.pid
+    init = copy / "fxc" / "__init__.py"
+    text = init.read_text()
+    assert text.count('__version__ = "') == 1
+    init.write_text(text.replace('__version__ = "', '__version__ = "upgraded-'))
+    time.sleep(1.1)  # its looks are a second apart at most (fxc.worker.RECHECK_S)
+    second = worker.ask(["--version"], 2)
+    assert second["exitCode"] == 0 and second["requestId"] == 2
+    assert "fxc upgraded-" in second["output"], second  # the new code answered
+    assert worker.ask(["inspect", "assets/plain.dae"], 3)["exitCode"] == 0
+    rc, out, err = worker.close()
+    assert (rc, out, proc.pid) == (0, "", pid)
+    assert err.count("fxc's files changed since this worker started; starting it again") == 1
