@@ -59,6 +59,21 @@ def built(output: str) -> set[str]:
     return set(re.findall(r"FXC assets/(\S+)", output))
 
 
+def _make() -> str:
+    found = shutil.which("make")
+    if found is None:
+        pytest.fail("make not found: install it (apt-get install make; scripts/setup-system.sh)")
+    return found
+
+
+def run_make(folder: Path) -> str:
+    """`make` in `folder`, which must succeed: what it printed, stdout then stderr."""
+    proc = subprocess.run([_make()], cwd=folder, capture_output=True, text=True,
+                          env={**os.environ, "PYTHONPATH": str(REPO)})
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+    return proc.stdout + proc.stderr
+
+
 @pytest.fixture(scope="module")
 def project(tmp_path_factory: pytest.TempPathFactory) -> Path:
     folder = tmp_path_factory.mktemp("ninja")
@@ -107,9 +122,6 @@ def test_make_goes_on_when_a_dependency_is_deleted(tmp_path: Path) -> None:
     target 'assets/textures/wood.png'" until the depfiles were deleted by hand. The empty
     rule per dependency (`gcc -MP`'s) makes a missing one a reason to rebuild, not an
     error; and, as under Ninja, a second run does nothing."""
-    make = shutil.which("make")
-    if make is None:
-        pytest.fail("make not found: install it (apt-get install make; scripts/setup-system.sh)")
     make_tree(tmp_path / "assets")
     (tmp_path / "Makefile").write_text(
         f"DOCS := {' '.join(ALL)}\n"
@@ -118,16 +130,11 @@ def test_make_goes_on_when_a_dependency_is_deleted(tmp_path: Path) -> None:
         f"\t@echo FXC $<; {_fxc()} compile $< -o out/$* --depfile $@.d --no-cache\n"
         "-include $(DOCS:%=out/%/manifest.json.d)\n")
 
-    def run() -> str:
-        proc = subprocess.run([make], cwd=tmp_path, capture_output=True, text=True,
-                              env={**os.environ, "PYTHONPATH": str(REPO)})
-        assert proc.returncode == 0, proc.stdout + proc.stderr
-        return proc.stdout
 
-    assert built(run()) == set(ALL)
-    assert not built(run())
+    assert built(run_make(tmp_path)) == set(ALL)
+    assert not built(run_make(tmp_path))
     (tmp_path / "assets" / "textures" / "wood.png").unlink()
-    assert built(run()) == set(IMAGE_USERS)
+    assert built(run_make(tmp_path)) == set(IMAGE_USERS)
 
 
 ODD = "a:b#c$d"  # a folder name with the characters a depfile escapes (a space: the unit test)
@@ -138,9 +145,6 @@ def test_odd_file_names_under_make_and_ninja(tmp_path: Path) -> None:
     a second run does nothing and an edited image rebuilds it. A bare colon (GCC's way)
     made Make read a second rule, and every run after the first stopped with "target
     pattern contains no '%'"."""
-    make = shutil.which("make")
-    if make is None:
-        pytest.fail("make not found: install it (apt-get install make; scripts/setup-system.sh)")
     make_tree(tmp_path / "assets" / ODD)
     image = tmp_path / "assets" / ODD / "textures" / "wood.png"
     make_escaped = ODD.replace(":", "\\:").replace("#", "\\#").replace("$", "$$")
@@ -156,21 +160,16 @@ def test_odd_file_names_under_make_and_ninja(tmp_path: Path) -> None:
         "  depfile = $out.d\n  deps = gcc\n  description = FXC $in\n"
         f"build n/w/manifest.json: fxc assets/{ninja_escaped}/wood1.dae\n  outdir = n/w\n")
 
-    def run_make() -> str:
-        proc = subprocess.run([make], cwd=tmp_path, capture_output=True, text=True,
-                              env={**os.environ, "PYTHONPATH": str(REPO)})
-        assert proc.returncode == 0, proc.stdout + proc.stderr
-        return proc.stdout
 
-    assert "FXC wood1.dae" in run_make()
-    assert "FXC" not in run_make()
+    assert "FXC wood1.dae" in run_make(tmp_path)
+    assert "FXC" not in run_make(tmp_path)
     assert "FXC 'assets/" in ninja(tmp_path)  # ninja quotes $in for the shell
     assert "no work to do" in ninja(tmp_path)
     deps = [ln.strip() for ln in ninja(tmp_path, "-t", "deps").splitlines()[1:]]
     assert f"assets/{ODD}/textures/wood.png" in deps and f"assets/{ODD}/wood1.dae" in deps
     time_ns = image.stat().st_mtime_ns + 2_000_000_000
     os.utime(image, ns=(time_ns, time_ns))
-    assert "FXC wood1.dae" in run_make()
+    assert "FXC wood1.dae" in run_make(tmp_path)
     assert "FXC 'assets/" in ninja(tmp_path)
 
 
@@ -228,9 +227,6 @@ def test_one_edge_for_the_whole_tree(tmp_path: Path) -> None:
 def test_one_make_rule_for_the_whole_tree(tmp_path: Path) -> None:
     """The same under Make, which reads the build's depfile with `-include`: a folder as
     a prerequisite is judged by its mtime too, so an added document runs the build."""
-    make = shutil.which("make")
-    if make is None:
-        pytest.fail("make not found: install it (apt-get install make; scripts/setup-system.sh)")
     make_tree(tmp_path / "assets")
     (tmp_path / "Makefile").write_text(
         "out/index.json:\n"
@@ -238,33 +234,25 @@ def test_one_make_rule_for_the_whole_tree(tmp_path: Path) -> None:
         "--explain\n"
         "-include out/index.json.d\n")
 
-    def run() -> str:
-        proc = subprocess.run([make], cwd=tmp_path, capture_output=True, text=True,
-                              env={**os.environ, "PYTHONPATH": str(REPO)})
-        assert proc.returncode == 0, proc.stdout + proc.stderr
-        return proc.stdout + proc.stderr
 
-    assert _explained(run()) == set(ALL)
-    assert "FXC BUILD" not in run()
+    assert _explained(run_make(tmp_path)) == set(ALL)
+    assert "FXC BUILD" not in run_make(tmp_path)
     inc = tmp_path / "assets" / "shaders" / "common.glsl"
     inc.write_text(inc.read_text() + "\n// edited\n")
-    assert _explained(run()) == set(INCLUDE_USERS)
-    assert "FXC BUILD" not in run()
+    assert _explained(run_make(tmp_path)) == set(INCLUDE_USERS)
+    assert "FXC BUILD" not in run_make(tmp_path)
     shutil.copy(tmp_path / "assets" / "plain.dae", tmp_path / "assets" / "shaders" / "x.dae")
-    assert _explained(run()) == {"shaders/x.dae"}
-    assert "FXC BUILD" not in run()
+    assert _explained(run_make(tmp_path)) == {"shaders/x.dae"}
+    assert "FXC BUILD" not in run_make(tmp_path)
     (tmp_path / "assets" / "textures" / "wood.png").unlink()  # its empty rule: no error
-    assert _explained(run()) == set(IMAGE_USERS)
-    assert "FXC BUILD" not in run()
+    assert _explained(run_make(tmp_path)) == set(IMAGE_USERS)
+    assert "FXC BUILD" not in run_make(tmp_path)
 
 
 def test_a_texture_named_with_a_percent_under_make_and_ninja(tmp_path: Path) -> None:
     """`50%grey.png`: its empty rule (`gcc -MP`'s) was a pattern rule to Make, so once the
     texture was deleted every later build stopped with "No rule to make target". Written
     `\\%` there, Make rebuilds the document; Ninja lists the file as it is named."""
-    make = shutil.which("make")
-    if make is None:
-        pytest.fail("make not found: install it (apt-get install make; scripts/setup-system.sh)")
     make_tree(tmp_path / "assets")
     image = tmp_path / "assets" / "textures" / "50%grey.png"
     shutil.copy(tmp_path / "assets" / "textures" / "wood.png", image)
@@ -281,19 +269,14 @@ def test_a_texture_named_with_a_percent_under_make_and_ninja(tmp_path: Path) -> 
         "  depfile = $out.d\n  deps = gcc\n  description = FXC $in\n"
         "build n/w/manifest.json: fxc assets/wood1.dae\n  outdir = n/w\n")
 
-    def run_make() -> str:
-        proc = subprocess.run([make], cwd=tmp_path, capture_output=True, text=True,
-                              env={**os.environ, "PYTHONPATH": str(REPO)})
-        assert proc.returncode == 0, proc.stdout + proc.stderr
-        return proc.stdout
 
-    assert "FXC wood1.dae" in run_make()
+    assert "FXC wood1.dae" in run_make(tmp_path)
     assert "textures/50%grey.png" in (tmp_path / "out" / "w" / "manifest.json.d").read_text()
-    assert "FXC" not in run_make()
+    assert "FXC" not in run_make(tmp_path)
     assert "FXC assets/wood1.dae" in ninja(tmp_path)
     assert "no work to do" in ninja(tmp_path)
     deps = [ln.strip() for ln in ninja(tmp_path, "-t", "deps").splitlines()[1:]]
     assert "assets/textures/50%grey.png" in deps
     image.unlink()
-    assert "FXC wood1.dae" in run_make()
+    assert "FXC wood1.dae" in run_make(tmp_path)
     assert "FXC assets/wood1.dae" in ninja(tmp_path)
