@@ -265,7 +265,7 @@ def cmd_worker(args: argparse.Namespace) -> int:
     from . import worker
 
     if args.persistent_worker:
-        return worker.main(["--persistent_worker"])
+        return worker.persistent()
     if not args.command_line:
         sys.stderr.write("fxc worker: error: give --persistent_worker, or a command line "
                          "(ARGS or @FILE)\n")

@@ -391,7 +391,8 @@ class Loader:
         self.missing: dict[Path, None] = {}
         # a URI or xml:base with an absolute local path was followed: what the document
         # reads then depends on where the asset root is, not only on what lies below it
-        # (`fxc build` takes a tree over to a moved root only without one, fxc.build.moved)
+        # (`fxc build` takes a tree over to a moved root only without one,
+        # fxc.build.relocation)
         self.absolute_paths = False
 
     # ------------------------------------------------------------------ public

@@ -53,12 +53,10 @@ RECHECK_S = 1.0
 HANDED = "FXC_WORKER_HANDED"
 
 
-def main(args: list[str]) -> int:
-    """`fxc worker [--persistent_worker | ARGS...]`."""
-    if args == ["--persistent_worker"] or args[-1:] == ["--persistent_worker"]:
-        stdin = _Input(sys.stdin.fileno(), _Restart(_protocol_stream()))
-        return serve(stdin, stdin.restart.protocol, stdin.between_requests)
-    return run_one(args)
+def persistent() -> int:
+    """`fxc worker --persistent_worker`: serve this process's stdin until it ends."""
+    stdin = _Input(sys.stdin.fileno(), _Restart(_protocol_stream()))
+    return serve(stdin, stdin.restart.protocol, stdin.between_requests)
 
 
 def run_one(args: list[str]) -> int:

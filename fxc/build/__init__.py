@@ -32,7 +32,6 @@ again, so the exit status of a build does not depend on what was built before it
 from __future__ import annotations
 
 import gc
-import hashlib
 import json
 import os
 import time
@@ -415,12 +414,9 @@ def _record(p: _Pending, out: DocumentOutput, config: dict, outdir_run: str
         prune_shaders(folder, set(out.outputs))
     existing = depfile.existing_stats([real, *loader.found])  # the document first
     found = list(existing)
-    try:
-        depfile.write_checked(folder / "manifest.json.d",
-                              depfile.under(outdir_run, f"{rel}/manifest.json"), found,
-                              fresh=out.new_folder)
-    except (depfile.DepfileError, OSError) as exc:
-        mine.append(depfile.problem(folder / "manifest.json.d", exc))
+    unwritten = write_tree_depfile(folder, outdir_run, rel, found, fresh=out.new_folder)
+    if unwritten is not None:
+        mine.append(unwritten)
         result = replace(result, diagnostics=tuple(mine))
     digests = loader.digests or {}
     deps = [fingerprint(q, digests.get(q), existing[q]) for q in found]
@@ -448,6 +444,21 @@ def _record(p: _Pending, out: DocumentOutput, config: dict, outdir_run: str
         mine.append(not_written(folder / STATE, exc, "the build state"))
         result = replace(result, diagnostics=tuple(mine))
     return result, notes
+
+
+def write_tree_depfile(folder: str | Path, outdir_run: str, rel: str,
+                       files: Iterable[str | Path], fresh: bool = False) -> Diagnostic | None:
+    """A document tree's depfile, `folder`/manifest.json.d: its manifest (`rel`/manifest.json
+    in OUTDIR, which the build names `outdir_run`) depends on `files`, found to exist. Its
+    FXC117 where it cannot be written, else None. What a build writes for a document it
+    built and for one it took over (`fxc.build.relocation`)."""
+    path = os.path.join(folder, "manifest.json.d")
+    try:
+        depfile.write_checked(Path(path), depfile.under(outdir_run, f"{rel}/manifest.json"),
+                              files, fresh=fresh)
+    except (depfile.DepfileError, OSError) as exc:
+        return depfile.problem(path, exc)
+    return None
 
 
 def state_bytes(state: dict) -> bytes:
@@ -494,7 +505,7 @@ def _rel(real: str, path: Path, inside: str) -> str:
     # `other/b/x.dae` both had `_outside/x.dae/`, one manifest over the other, and the
     # index named it twice. A folder per real path (a hash: stable from build to build),
     # the document's name below it as every tree has.
-    where = hashlib.sha256(real.encode("utf-8", "surrogateescape")).hexdigest()[:12]
+    where = digest.of_bytes(real.encode("utf-8", "surrogateescape"))[:12]
     return f"_outside/{where}/{printable_path(Path(path).name)}"
 
 
@@ -631,8 +642,8 @@ def _build_locked(inputs: Sequence[Path], outdir: Path, root: Path, asked: _Aske
         if asked.depfile is not None:
             from .build_depfile import write
 
-            index += tuple(d for d in [write(asked.depfile, outdir, folders, kept or {})]
-                           if d is not None)
+            whole = write(asked.depfile, outdir, folders, kept or {})
+            index += (whole,) if whole is not None else ()
     finally:
         for process in exiting:
             process.join()

@@ -71,8 +71,8 @@ def plan(inputs: Sequence[Path], outdir: Path, root: Path,
 
     config = _config(root, targets)
     stale, _new, folders, taken = _scan(inputs, outdir, root, config, finished,
-                                 RealPaths(), states=had_outdir,
-                                 explain=lambda rel, reason: why.append((rel, reason)))
+                                        RealPaths(), states=had_outdir,
+                                        explain=lambda rel, reason: why.append((rel, reason)))
     removed: list[tuple[str, str]] = []
     if had_outdir:
         built = set(folders.values())

@@ -31,7 +31,7 @@ from collections.abc import Iterable
 from pathlib import Path
 from typing import NamedTuple
 
-from ..diagnostics import make, not_written
+from ..diagnostics import make
 from ..inputs import printable_path
 from ..model import Diagnostic
 
@@ -82,22 +82,20 @@ def _inside(root: str) -> str:
 
 def take_over(taken: Iterable[TakenOver], outdir: Path) -> dict[int, Diagnostic]:
     """Write each taken-over tree's depfile (where its text changes) and then its state;
-    the FXC117 of a depfile that could not be written, by its document's input place. A state that
-    cannot be written is left as it was: the next build takes the tree over again."""
+    the FXC117 of a depfile that could not be written, by its document's input place. A
+    state that cannot be written is left as it was: the next build takes the tree over
+    again."""
     from .. import depfile
     from ..atomic import write_atomic
-    from . import STATE, state_bytes
+    from . import STATE, state_bytes, write_tree_depfile
 
     outdir_run = depfile.as_run(outdir)
     failed: dict[int, Diagnostic] = {}
     for t in taken:
-        name = os.path.join(t.folder, "manifest.json.d")
-        try:
-            depfile.write_checked(Path(name),
-                                  depfile.under(outdir_run, f"{t.rel}/manifest.json"),
-                                  [d["path"] for d in t.state["deps"]])
-        except (depfile.DepfileError, OSError) as exc:
-            failed[t.k] = not_written(name, exc, "the depfile")
+        unwritten = write_tree_depfile(t.folder, outdir_run, t.rel,
+                                       [d["path"] for d in t.state["deps"]])
+        if unwritten is not None:
+            failed[t.k] = unwritten
             continue  # its old state stays: the next build tries again
         try:
             write_atomic(os.path.join(t.folder, STATE), state_bytes(t.state))
