@@ -1297,10 +1297,10 @@ def test_a_whole_build_depfile_names_every_file_and_folder(tree: Path) -> None:
     files = [*(f"assets/{n}" for n in ALL), "assets/textures/checker.png",
              "assets/textures/wood.png",
              *(f"assets/shaders/{n}" for n in ("common.glsl", "lighting.glsl", "outline.vert"))]
+    folders = {"assets", "assets/shaders", "assets/textures", "assets/empty"}
     assert len(named) == len(set(named))
-    assert set(named) == {*files, "assets", "assets/shaders", "assets/textures",
-                          "assets/empty"}, named
-    assert named[-4:] == sorted(named[-4:], key=lambda n: n != "assets")  # folders last
+    assert set(named[:-4]) == set(files) and set(named[-4:]) == folders, named  # files first
+    assert named[0] == f"assets/{min(ALL)}" and named[-4] == "assets"  # input, walk order
     index = (tree / "out" / "index.json").stat().st_mtime_ns
     plain = tree / "assets" / "plain.dae"
     plain.write_text(plain.read_text() + "<!-- edited -->\n")
