@@ -151,7 +151,7 @@ def _usage_error(message: str) -> int:
 
 
 def cmd_preview(args: argparse.Namespace) -> int:
-    from .preview import preview_documents, preview_single, size_problem
+    from .preview import preview_batch, preview_single, size_problem
 
     inputs = _inputs(args.inputs, args.out_dir)
     if (args.output is None) == (args.out_dir is None):
@@ -170,13 +170,16 @@ def cmd_preview(args: argparse.Namespace) -> int:
         return 1 if has_errors(diags) else 0
     if args.material is not None:
         return _usage_error("--material goes with -o; --out-dir renders every material")
-    index, diags = preview_documents(inputs, root, args.backend or list(BACKENDS), args.size,
-                                     args.out_dir)
+    batch = preview_batch(inputs, root, args.backend or list(BACKENDS), args.size,
+                          args.out_dir, reuse=not args.rerender)
+    diags = batch.diagnostics
     _report(diags, args.verbose)
-    out = Path(args.out_dir)  # as preview_documents names it (`dir/` is `dir`)
+    out = Path(args.out_dir)  # as preview_batch names it (`dir/` is `dir`)
     written = out / "index.json"
     if not any(d.code == "FXC220" and d.file in (str(written), str(out)) for d in diags):
-        sys.stdout.write(f"{written} ({len(index)} previews)\n")  # else: not written, said
+        # else: not written, said
+        sys.stdout.write(f"{written} ({len(batch.index)} previews: {batch.drawn} drawn, "
+                         f"{batch.reused} unchanged)\n")
     return 1 if has_errors(diags) else 0
 
 
@@ -245,6 +248,10 @@ def build_parser() -> argparse.ArgumentParser:
                       help="gl (EGL), osmesa, gles2 or vulkan (lavapipe); repeatable with "
                            "--out-dir (default: gl for -o, all four for --out-dir)")
     prev.add_argument("--size", type=int, default=256, help="tile size in pixels (256)")
+    prev.add_argument("--rerender", action="store_true",
+                      help="with --out-dir: draw every image again, even those the last "
+                           "batch into DIR drew from the same shaders, values, images and "
+                           "driver (by default those are left as they are)")
     prev.add_argument("-v", "--verbose", action="store_true", help="also print info diagnostics")
     prev.set_defaults(func=cmd_preview)
 

@@ -226,6 +226,15 @@ def printable(text: str) -> str:
     return _CONTROL.sub(lambda m: f"\\x{ord(m.group(0)):02x}", text)
 
 
+def replayed(d: dict) -> Diagnostic:
+    """A diagnostic read back from a file fxc wrote (a build's state, a preview batch's),
+    its text made printable again: fxc wrote it so, but a folder restored from a cache
+    others could fill must not put ESC sequences on the user's terminal through it."""
+    file = d["file"]
+    return Diagnostic(printable(d["severity"]), printable(d["code"]), printable(d["message"]),
+                      file and printable(file), d["line"])
+
+
 def has_errors(diagnostics) -> bool:
     return any(d.severity == "error" for d in diagnostics)
 

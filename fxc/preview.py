@@ -28,19 +28,21 @@ import re
 import tempfile
 from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
+from functools import partial
 from pathlib import Path
 
 import numpy as np
 from PIL import Image, ImageDraw, ImageFont
 
 from .compile import compile_materials, item_of, write_atomic
-from .diagnostics import make
+from .diagnostics import make, replayed
 from .document import Loader
 from .manifest import material_passes
 from .model import PROGRAMMABLE_PROFILES, Diagnostic, ResolvedDocument, ResolvedMaterial
 from .pipeline import resolve_file, resolve_files
+from .preview_reuse import STATE, Reuse
 from .render.engine import RenderJob
-from .render.worker import BACKENDS, TARGET_OF, BackendProcess
+from .render.worker import BACKENDS, TARGET_OF, BackendProcess, environment
 
 DEFAULT_SIZE = 256
 #: The tile sizes a preview takes (`--size`, `render_preview(size=)`): below 8 a sphere is
@@ -68,6 +70,12 @@ class Rendered:
     #: (`_Owners.of`), included files' diagnostics too; the run reports these already,
     #: they are repeated in its index entry
     compiled: tuple[Diagnostic, ...] = ()
+    #: its file's name without `.png` (`stable_name`, `-2`... for an id met twice), given
+    #: to every preview that had something to draw
+    name: str | None = None
+    #: not drawn: the image a batch into the same folder drew from the same job stands
+    #: for it (`fxc.preview_reuse`); `image` is None, `diagnostics` that render's
+    reused: bool = False
 
     @property
     def label(self) -> str:
@@ -106,14 +114,8 @@ def render_items(items, root: Path, backends: Sequence[str], size: int, *,
 CHUNK_DOCUMENTS = 256
 
 
-def rendered_items(items, root: Path, backends: Sequence[str], size: int,
-                   diags: list[Diagnostic], *, env: dict[str, str] | None = None
-                   ) -> Iterator[Rendered]:
-    """Each preview of `render_items` as it is rendered, its diagnostics and the run's
-    added to `diags` as they come (the backends' last words when the last one is taken).
-    `items` are taken `CHUNK_DOCUMENTS` at a time (a generator of them is read as the
-    batch goes). A batch writes each image as it comes and lets it go: held until the
-    end, the images of 10,000 materials on four backends at 256 px took 10 GB."""
+def known_backends(backends: Sequence[str], diags: list[Diagnostic]) -> list[str]:
+    """`backends` once each, in order; FXC222 for a name that is none."""
     wanted = []
     for b in backends:
         if b not in BACKENDS:
@@ -121,7 +123,22 @@ def rendered_items(items, root: Path, backends: Sequence[str], size: int,
                               f"{', '.join(BACKENDS)})"))
         elif b not in wanted:
             wanted.append(b)
+    return wanted
+
+
+def rendered_items(items, root: Path, backends: Sequence[str], size: int,
+                   diags: list[Diagnostic], *, env: dict[str, str] | None = None,
+                   reuse: Reuse | None = None) -> Iterator[Rendered]:
+    """Each preview of `render_items` as it is rendered, its diagnostics and the run's
+    added to `diags` as they come (the backends' last words when the last one is taken).
+    `items` are taken `CHUNK_DOCUMENTS` at a time (a generator of them is read as the
+    batch goes). A batch writes each image as it comes and lets it go: held until the
+    end, the images of 10,000 materials on four backends at 256 px took 10 GB. `reuse`:
+    asked before each frame whether an earlier image stands for it (then not drawn), and
+    told the libraries each backend's workers had mapped."""
+    wanted = known_backends(backends, diags)
     targets = sorted({TARGET_OF[b] for b in wanted})
+    names = _Names()
     run_notes: set[Diagnostic] = set()  # about the run (FXC106...): once, not once a chunk
     with tempfile.TemporaryDirectory(prefix="fxc-preview-") as build:
         procs = {b: BackendProcess(b, env) for b in wanted}
@@ -135,13 +152,16 @@ def rendered_items(items, root: Path, backends: Sequence[str], size: int,
                             continue
                         run_notes.add(d)
                     diags.append(d)
-                for r in _render_manifest(manifest, _Owners(chunk, owners), build,
-                                          Path(root), procs, size):
+                frames = _Frames(manifest, _Owners(chunk, owners), build, Path(root), size,
+                                 names, reuse)
+                for r in frames.rendered(procs):
                     diags += r.diagnostics
                     yield r
         finally:
-            for proc in procs.values():
+            for b, proc in procs.items():
                 diags += proc.close()
+                if reuse is not None and proc.started:
+                    reuse.worker_libraries(b, proc.libraries)
 
 
 def _chunks(items, n: int) -> Iterator[list]:
@@ -269,37 +289,86 @@ def _nothing_to_render(mat: dict, target: str, owned: list[Diagnostic],
     return "the compile step made no program for it"
 
 
-def _render_manifest(manifest: dict, owners: _Owners, build: str, root: Path,
-                     procs: dict[str, BackendProcess], size: int) -> Iterator[Rendered]:
-    for i, doc in enumerate(manifest["documents"]):
-        source = doc["source"]
-        for index, mat in enumerate(doc["materials"]):
-            jobs: dict[str, RenderJob | None] = {}
-            label = mat.get("id") or f"effect {mat.get('effect')}"
-            for b, proc in procs.items():
-                target = TARGET_OF[b]
-                passes = material_passes(manifest, mat, target)
-                if not passes:
-                    jobs[b] = None
-                    continue
-                jobs[b] = RenderJob(tuple(passes), target, build, str(root), size,
-                                    size, source, label)
-                proc.submit(jobs[b])
-            for b, proc in procs.items():
-                job, target = jobs[b], TARGET_OF[b]
-                failed = job is None and target in (mat.get("targets") or {})
-                compiled = owners.of(i, index, target, failed)
-                if job is None:
-                    why = _nothing_to_render(mat, target, owners.compiled(i, index, target),
-                                             compiled)
-                    d = make("warning", "FXC213", f"{b}: material {label}: nothing to render "
-                             f"for target {target} ({why})", file=source)
-                    yield Rendered(source, mat.get("id"), mat.get("effect"), index, b, None,
-                                   (d,), compiled)
-                    continue
-                image, rdiags = proc.result(job)
-                yield Rendered(source, mat.get("id"), mat.get("effect"), index, b, image,
-                               tuple(rdiags), compiled)
+class _Names:
+    """Each preview's file name, in the batch's order: `stable_name`, with `-2`, `-3`...
+    for an id met again in one document (document order kept)."""
+
+    def __init__(self) -> None:
+        self.taken: set[str] = set()
+
+    def take(self, source: str, material: str | None, effect: str | None, backend: str
+             ) -> str:
+        base = stable_name(source, material, effect, backend)
+        name, n = base, 2
+        while name in self.taken:
+            name, n = f"{base}-{n}", n + 1
+        self.taken.add(name)
+        return name
+
+
+@dataclass
+class _Frames:
+    """One chunk's compile output drawn: each material's frames sent to every backend at
+    once (the workers draw side by side), then taken back in order."""
+
+    manifest: dict
+    owners: _Owners
+    build: str
+    root: Path
+    size: int
+    names: _Names
+    reuse: Reuse | None
+
+    def rendered(self, procs: dict[str, BackendProcess]) -> Iterator[Rendered]:
+        for i, doc in enumerate(self.manifest["documents"]):
+            for index, mat in enumerate(doc["materials"]):
+                jobs = self._submitted(doc["source"], mat, procs)
+                for b, proc in procs.items():
+                    yield self._taken(i, index, doc["source"], mat, b, proc, jobs[b])
+
+    def _submitted(self, source: str, mat: dict, procs: dict[str, BackendProcess]
+                   ) -> dict[str, tuple[RenderJob, str, list[dict] | None] | None]:
+        """Per backend: None (nothing to draw), else the job, its name and, where an
+        earlier image stands for it, that render's diagnostics (JSON; then not sent)."""
+        jobs: dict[str, tuple[RenderJob, str, list[dict] | None] | None] = {}
+        label = _label(mat)
+        for b, proc in procs.items():
+            passes = material_passes(self.manifest, mat, TARGET_OF[b])
+            if not passes:
+                jobs[b] = None
+                continue
+            job = RenderJob(tuple(passes), TARGET_OF[b], self.build, str(self.root),
+                            self.size, self.size, source, label)
+            name = self.names.take(source, mat.get("id"), mat.get("effect"), b)
+            earlier = None if self.reuse is None else \
+                self.reuse.earlier_image(name, job, b)
+            if earlier is None:
+                proc.submit(job)
+            jobs[b] = (job, name, earlier)
+        return jobs
+
+    def _taken(self, i: int, index: int, source: str, mat: dict, b: str,
+               proc: BackendProcess, sent: tuple[RenderJob, str, list[dict] | None] | None
+               ) -> Rendered:
+        target = TARGET_OF[b]
+        failed = sent is None and target in (mat.get("targets") or {})
+        compiled = self.owners.of(i, index, target, failed)
+        made = partial(Rendered, source, mat.get("id"), mat.get("effect"), index, b)
+        if sent is None:
+            why = _nothing_to_render(mat, target, self.owners.compiled(i, index, target),
+                                     compiled)
+            d = make("warning", "FXC213", f"{b}: material {_label(mat)}: nothing to render "
+                     f"for target {target} ({why})", file=source)
+            return made(None, (d,), compiled)
+        job, name, earlier = sent
+        if earlier is not None:
+            return made(None, tuple(replayed(d) for d in earlier), compiled, name, True)
+        image, rdiags = proc.result(job)
+        return made(image, tuple(rdiags), compiled, name)
+
+
+def _label(mat: dict) -> str:
+    return mat.get("id") or f"effect {mat.get('effect')}"
 
 
 # --------------------------------------------------------------------------- files
@@ -369,10 +438,29 @@ def _write(path: Path, data: bytes, diags: list[Diagnostic]) -> bool:
         return False
 
 
+@dataclass(frozen=True)
+class Batch:
+    """What a preview batch into a folder did (`preview_batch`)."""
+
+    index: list[dict]  # index.json's entries
+    diagnostics: list[Diagnostic]  # resolution, compilation and rendering, each once
+    drawn: int  # images rendered now
+    reused: int  # earlier images that stood for this batch's (`fxc.preview_reuse`)
+
+
 def preview_documents(paths: Sequence[Path | str], root: Path | str,
                       backends: Sequence[str] = BACKENDS, size: int = DEFAULT_SIZE,
-                      out_dir: Path | str = "preview", *, env: dict[str, str] | None = None
-                      ) -> tuple[list[dict], list[Diagnostic]]:
+                      out_dir: Path | str = "preview", *, env: dict[str, str] | None = None,
+                      reuse: bool = True) -> tuple[list[dict], list[Diagnostic]]:
+    """`preview_batch`'s index entries and diagnostics."""
+    batch = preview_batch(paths, root, backends, size, out_dir, env=env, reuse=reuse)
+    return batch.index, batch.diagnostics
+
+
+def preview_batch(paths: Sequence[Path | str], root: Path | str,
+                  backends: Sequence[str] = BACKENDS, size: int = DEFAULT_SIZE,
+                  out_dir: Path | str = "preview", *, env: dict[str, str] | None = None,
+                  reuse: bool = True) -> Batch:
     """Preview every material of `paths` on every backend into `out_dir`.
 
     Writes `out_dir/<stable_name>.png` per (document, material, backend) that rendered
@@ -381,29 +469,32 @@ def preview_documents(paths: Sequence[Path | str], root: Path | str,
     PNG's path relative to `out_dir` (null when nothing was rendered) and `diagnostics`
     (JSON) what compiling its document said about that material on the backend's target
     (those at the document's included files too, `_Owners`), then that preview's render
-    diagnostics. Returns that list and all diagnostics (resolution, compilation and
-    rendering), each once.
+    diagnostics. An image the last batch into `out_dir` drew from the same job, by the same
+    driver, is left as it is and not drawn again (`fxc.preview_reuse`; `reuse=False`:
+    every image is drawn); the index and the diagnostics are the same either way.
     """
     out = Path(out_dir)
     refused = _build_outdir(out) or _unwritable(out)
     if refused is not None:  # before any frame: every image and the index would fail
-        return [], [refused]
+        return Batch([], [refused], 0, 0)
     earlier = _earlier_images(out)  # before this run's index replaces the last one's
-    items = _items([Path(p) for p in paths], Path(root).resolve())
     diags: list[Diagnostic] = []
+    wanted = known_backends(backends, [])  # rendered_items reports the unknown ones
+    keeper = Reuse(out, {b: environment(b, env) for b in wanted}, enabled=reuse)
+    items = _items([Path(p) for p in paths], Path(root).resolve())
     unwritten: list[Diagnostic] = []  # after the run's own, as when they were written last
     index: list[dict] = []
-    taken: set[str] = set()
-    for r in rendered_items(items, Path(root).resolve(), backends, size, diags, env=env):
+    drawn = 0
+    for r in rendered_items(items, Path(root).resolve(), backends, size, diags, env=env,
+                            reuse=keeper):
         rel = None
-        if r.image is not None:
-            base = stable_name(r.source, r.material, r.effect, r.backend)
-            name, n = base, 2
-            while name in taken:  # same id twice in one document: keep document order
-                name, n = f"{base}-{n}", n + 1
-            taken.add(name)
-            if _write(out / f"{name}.png", png_bytes(r.image), unwritten):
-                rel = f"{name}.png"
+        if r.reused:
+            rel = f"{r.name}.png"
+        elif r.image is not None:
+            drawn += 1
+            if _write(out / f"{r.name}.png", png_bytes(r.image), unwritten):
+                rel = f"{r.name}.png"
+                keeper.rendered(r.name, [d.to_json() for d in r.diagnostics])
         shown = dict.fromkeys((*r.compiled, *r.diagnostics))
         index.append({"source": r.source, "material": r.material, "backend": r.backend,
                       "image": rel, "diagnostics": [d.to_json() for d in shown]})
@@ -411,7 +502,8 @@ def preview_documents(paths: Sequence[Path | str], root: Path | str,
     text = json.dumps(index, indent=2, ensure_ascii=False) + "\n"
     if _write(out / "index.json", text.encode("utf-8"), diags):
         _remove_images(out, earlier - {e["image"] for e in index})
-    return index, diags
+        _write(out / STATE, keeper.state(), diags)
+    return Batch(index, diags, drawn, keeper.reused)
 
 
 def _earlier_images(out: Path) -> set[str]:

@@ -209,6 +209,7 @@ def test_a_batch_is_compiled_and_rendered_a_chunk_of_documents_at_a_time(tmp_pat
     from corpus import all_documents
     from fxc import preview
     from fxc.diagnostics import make
+    from fxc.preview_reuse import STATE
 
     docs = [str(p) for p in all_documents()[:12]] + [str(REPO / EXAMPLE)]
     note = make("info", "FXC107", "cache not written")  # about the run: each compile says it
@@ -227,7 +228,8 @@ def test_a_batch_is_compiled_and_rendered_a_chunk_of_documents_at_a_time(tmp_pat
         monkeypatch.setattr(preview, "compile_materials", counted)
         out = tmp_path / str(chunk)
         index, diags = preview.preview_documents(docs, REPO, ["gl"], 16, out)
-        runs[chunk] = (index, {p.name: p.read_bytes() for p in out.iterdir()},
+        runs[chunk] = (index, {p.name: p.read_bytes() for p in out.iterdir()
+                               if p.name != STATE},  # its images' mtimes differ
                        sorted(d.format() for d in diags))
         assert compiled == ([13] if chunk == 1000 else [5, 5, 3]), compiled
         assert len(set(runs[chunk][2])) == len(runs[chunk][2])  # each once

@@ -45,7 +45,7 @@ from typing import TYPE_CHECKING, NamedTuple
 
 from .. import __version__, depfile, digest, glslang, glslang_warm, json_text, work_counts
 from ..code_id import code_id
-from ..diagnostics import make, not_written, printable
+from ..diagnostics import make, not_written, replayed
 from ..diagnostics import strict as strict_diags
 from ..inputs import printable_path, unlistable
 from ..model import Diagnostic, ResolvedDocument
@@ -327,15 +327,6 @@ def _files_in(folder: str) -> set[str]:
 # --------------------------------------------------------------------------- one document
 
 
-def _diag(d: dict) -> Diagnostic:
-    """A diagnostic an up-to-date document's state replays, its text made printable again:
-    fxc wrote it so, but an OUTDIR restored from a cache others could fill must not put
-    ESC sequences on the user's terminal through it."""
-    file = d["file"]
-    return Diagnostic(printable(d["severity"]), printable(d["code"]), printable(d["message"]),
-                      file and printable(file), d["line"])
-
-
 class Stale(NamedTuple):
     """A document this build must compile (its state is missing or out of date)."""
 
@@ -491,7 +482,8 @@ def compile_run(items: Iterable[Stale | None], job: Job,
 
 def _from_state(state: dict, rel: str) -> DocumentResult:
     return DocumentResult(state["source"], f"{rel}/manifest.json", False, state["materials"],
-                          tuple(state["programs"]), tuple(_diag(d) for d in state["diagnostics"]))
+                          tuple(state["programs"]),
+                          tuple(replayed(d) for d in state["diagnostics"]))
 
 
 def _rel(real: str, path: Path, inside: str) -> str:

@@ -17,7 +17,11 @@ is quoted when a worker dies. Messages:
 
     worker -> ("ready", info) | ("unavailable", message)          once, at start
     parent -> ("render", RenderJob) ; worker -> ("frame", rgba | None, shape, diagnostics)
-    parent -> ("close",)            ; worker -> ("closed", diagnostics)
+    parent -> ("close",)            ; worker -> ("closed", diagnostics, libraries)
+
+`info["libraries"]` and the closing `libraries` are the shared libraries the worker has
+mapped then (its driver, LLVM, the loaders, a texture decoder loaded at a first
+textured frame): what a preview batch keys its earlier images on (`fxc.preview_reuse`).
 
 Run as `python -m fxc.render BACKEND` (fxc/render/__main__.py).
 """
@@ -39,6 +43,7 @@ from .. import limits
 from ..diagnostics import make
 from ..model import Diagnostic
 from .engine import BackendUnavailable, Engine, RenderJob
+from .libraries import mapped_libraries
 
 BACKENDS: tuple[str, ...] = ("gl", "osmesa", "gles2", "vulkan")
 #: The compile target whose shaders each backend draws.
@@ -132,6 +137,8 @@ class BackendProcess:
         self.unavailable: str | None = None
         self._pending = False
         self.started = 0  # worker processes started: more than one after a recycle
+        #: the shared libraries its workers reported (`fxc.preview_reuse`)
+        self.libraries: set[str] = set()
         self._leftover: list[Diagnostic] = []  # what recycled workers said on their way out
 
     def _start(self) -> None:
@@ -148,6 +155,7 @@ class BackendProcess:
             self._stop()
         else:
             self.info = msg[1]
+            self.libraries.update(self.info.get("libraries") or ())
 
     def _fail_start(self, why: str) -> None:
         tail = self._stderr_tail()
@@ -258,6 +266,7 @@ class BackendProcess:
                 msg = _recv(self._proc.stdout)
                 if msg is not None and msg[0] == "closed":
                     diags += list(msg[1])
+                    self.libraries.update(msg[2])
             except (BrokenPipeError, OSError):
                 pass
         self._stop()
@@ -286,7 +295,7 @@ def _serve(backend: str, proto_in: BinaryIO, proto_out: BinaryIO) -> int:
     _send(proto_out, ("ready", {"backend": backend,
                                 "renderer": getattr(renderer, "renderer_string", "?"),
                                 "context": getattr(renderer, "context_kind", "?"),
-                                "pid": os.getpid()}))
+                                "pid": os.getpid(), "libraries": mapped_libraries()}))
     engine = Engine(CLIP_OF[backend])
     while True:
         msg = _recv(proto_in)
@@ -313,7 +322,7 @@ def _serve(backend: str, proto_in: BinaryIO, proto_out: BinaryIO) -> int:
         leftover.append(make("error", "FXC211", f"{backend}: closing failed: {exc}"))
     if msg is not None:
         try:
-            _send(proto_out, ("closed", leftover))
+            _send(proto_out, ("closed", leftover, mapped_libraries()))
         except (BrokenPipeError, OSError):
             pass
     return 0

@@ -1,0 +1,249 @@
+"""`fxc preview --out-dir`: an image rendered by an earlier batch into the folder stands
+for this batch's when nothing it was drawn from changed.
+
+Why: a batch renders every image again, about 30 ms an image a backend here; a library of
+10,000 materials on four backends is some twenty minutes each time a pipeline or an artist
+asks for its pictures, most of them the same pixels as the last time. A frame depends
+only on its job (`fxc.render.worker`: a recycled worker draws the same pixels), so an
+image is reused when the key of its job matches the one it was rendered from and the PNG
+is still the file that batch wrote (its size and mtime). The key holds:
+
+- what the material is drawn with: its passes as the manifest joins them (programs,
+  values, states, samplers), the bytes of the shader files they name and of every image
+  they sample (a texture edited in place changes the key; a missing one is keyed as
+  missing), the size, the target and the backend, and the document and label that its
+  diagnostics name;
+- what draws it: fxc's code (`fxc.code_id`: the scene, the renderer), the limits the
+  texture decoder runs under, the environment variables that steer Mesa and the loaders,
+  the CPU (llvmpipe's and lavapipe's code is generated for the host's instruction set),
+  and every shared library the backend's worker process had mapped (Mesa's driver, LLVM,
+  the Vulkan loader, PyOpenGL's and numpy's native parts), as path, size and mtime.
+
+The libraries are learnt from a worker (`/proc/self/maps`, sent when it is ready and when
+it closes) and recorded in `STATE`; the next batch checks them with a `stat` each, so a
+batch that reuses every image of a backend starts no worker for it. A Debian upgrade of
+Mesa or LLVM changes a library's mtime, and every image of that backend is drawn again.
+`--rerender` ignores what is there. The state is written after the index, atomically;
+a state that cannot be read is ignored (everything is rendered again), never trusted.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import platform
+from collections.abc import Iterable
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from . import digest, limits
+from .code_id import code_id
+from .json_text import canonical
+from .render.engine import RenderJob
+
+#: Beside the images and index.json in the batch's folder.
+STATE = ".fxc-preview.json"
+STATE_VERSION = 1
+#: What the key of a job starts with: a new spelling of the key is a new version.
+KEY_VERSION = 1
+#: Environment variables that change what a backend draws or which driver draws it.
+_ENV_PREFIXES = ("MESA_", "GALLIUM_", "GALLIVM_", "LP_", "LIBGL_", "VK_", "EGL_",
+                 "__EGL_", "__GLX_", "PYOPENGL_", "LD_")
+
+
+def _stamp(path: str) -> list:
+    """[path, size, mtime_ns] as the file is now; a missing one has size -1."""
+    try:
+        st = os.stat(path)
+    except OSError:
+        return [path, -1, 0]
+    return [path, st.st_size, st.st_mtime_ns]
+
+
+def _cpu() -> str:
+    """The host's CPU as far as generated code depends on it: its model and flags."""
+    model = flags = ""
+    try:
+        with open("/proc/cpuinfo", encoding="utf-8", errors="replace") as f:
+            for line in f:
+                name, _, value = line.partition(":")
+                name = name.strip()
+                if name == "model name" and not model:
+                    model = value.strip()
+                elif name == "flags" and not flags:
+                    flags = value.strip()
+                if model and flags:
+                    break
+    except OSError:
+        pass
+    return f"{platform.machine()}|{model}|{flags}"
+
+
+def driver_key(backend: str, env: dict[str, str], libraries: Iterable[str]) -> str:
+    """What draws `backend`'s images (module docstring), as a digest."""
+    steering = sorted((k, v) for k, v in env.items() if k.startswith(_ENV_PREFIXES))
+    parts = {"backend": backend, "fxc": code_id(), "limits": limits.env_value(),
+             "cpu": _cpu(), "env": steering, "libraries": [_stamp(p) for p in libraries]}
+    return digest.of_bytes(canonical(parts).encode("utf-8"))
+
+
+class _FileDigests:
+    """Each file's digest read once per batch (a texture many materials share)."""
+
+    def __init__(self) -> None:
+        self._known: dict[tuple[str, str], str] = {}
+
+    def shader(self, build_dir: str, rel: str) -> str:
+        return self._of(build_dir, rel, lambda: digest.of_file(os.path.join(build_dir, rel)))
+
+    def image(self, root: str, rel: str) -> str:
+        from .render.textures import read_asset
+
+        # as the texture decoder reads it (archives walked into), never more than it would
+        return self._of(root, rel, lambda: digest.of_bytes(read_asset(Path(root), rel)))
+
+    def _of(self, base: str, rel: str, read) -> str:
+        key = (base, rel)
+        if key not in self._known:
+            try:
+                self._known[key] = read()
+            except Exception as exc:  # noqa: BLE001 - unreadable is a key, the render says why
+                self._known[key] = f"unreadable:{type(exc).__name__}"
+        return self._known[key]
+
+
+def _files_of(job: RenderJob, files: _FileDigests) -> list:
+    """The digests of the shader files and images `job`'s passes name, in their order."""
+    out: list = []
+    for p in job.passes:
+        for stage, entry in sorted((p.get("stages") or {}).items()):
+            for kind in ("source", "spirv"):
+                rel = (entry or {}).get(kind)
+                if isinstance(rel, str):
+                    out.append([stage, kind, files.shader(job.build_dir, rel)])
+        for s in p.get("samplers") or []:
+            image = s.get("image") or {}
+            path = image.get("path") if isinstance(image, dict) else None
+            if isinstance(path, str) and path:
+                out.append([s.get("name"), files.image(job.asset_root, path)])
+    return out
+
+
+@dataclass
+class Earlier:
+    """What the last batch into a folder recorded (`STATE`): per backend the libraries
+    its worker had mapped and the driver key they made, per image the job key, the PNG's
+    size and mtime, and the render's diagnostics (JSON) that its index entry repeats."""
+
+    drivers: dict[str, dict] = field(default_factory=dict)
+    images: dict[str, dict] = field(default_factory=dict)
+
+    @classmethod
+    def read(cls, out: Path) -> Earlier:
+        try:
+            data = json.loads((out / STATE).read_bytes())
+        except (OSError, ValueError):
+            return cls()
+        if not isinstance(data, dict) or data.get("version") != STATE_VERSION:
+            return cls()
+        drivers, images = data.get("drivers"), data.get("images")
+        if not isinstance(drivers, dict) or not isinstance(images, dict):
+            return cls()
+        return cls({b: d for b, d in drivers.items() if _driver_entry(d)},
+                   {n: e for n, e in images.items() if _image_entry(e)})
+
+
+def _driver_entry(d: object) -> bool:
+    return isinstance(d, dict) and isinstance(d.get("key"), str) \
+        and isinstance(d.get("libraries"), list) \
+        and all(isinstance(p, str) for p in d["libraries"])
+
+
+def _image_entry(e: object) -> bool:
+    return isinstance(e, dict) and isinstance(e.get("key"), str) \
+        and isinstance(e.get("backend"), str) \
+        and isinstance(e.get("size"), int) and isinstance(e.get("mtime_ns"), int) \
+        and isinstance(e.get("diagnostics"), list)
+
+
+class Reuse:
+    """One batch's decisions: which images stand as they are, and the state it leaves.
+
+    `env`: each backend's worker environment (`fxc.render.worker.environment`). With
+    `enabled` False (`--rerender`) nothing is reused, and the state is written afresh.
+    """
+
+    def __init__(self, out: Path, envs: dict[str, dict[str, str]], enabled: bool = True
+                 ) -> None:
+        self.out = out
+        self.envs = envs
+        self.earlier = Earlier.read(out) if enabled else Earlier()
+        self._files = _FileDigests()
+        self._same: dict[str, bool] = {}  # backend -> its driver is the last batch's
+        self.images: dict[str, dict] = {}  # this batch's entries, for STATE
+        self.libraries: dict[str, list[str]] = {}  # backend -> what its worker mapped
+        self.reused = 0
+
+    def _same_driver(self, backend: str) -> bool:
+        """Whether what draws `backend` is what drew the last batch's images of it: the
+        libraries its state lists, a stat each, make the key it recorded."""
+        if backend not in self._same:
+            d = self.earlier.drivers.get(backend)
+            if d is not None:
+                self.libraries[backend] = list(d["libraries"])
+            self._same[backend] = d is not None and \
+                driver_key(backend, self.envs[backend], d["libraries"]) == d["key"]
+        return self._same[backend]
+
+    def job_key(self, job: RenderJob, backend: str) -> str:
+        parts = {"v": KEY_VERSION, "backend": backend, "target": job.target,
+                 "size": [job.width, job.height], "source": job.source, "label": job.label,
+                 "passes": list(job.passes), "files": _files_of(job, self._files)}
+        return digest.of_bytes(canonical(parts).encode("utf-8"))
+
+    def earlier_image(self, name: str, job: RenderJob, backend: str) -> list[dict] | None:
+        """The render diagnostics (JSON) of `name`'s earlier image where it stands for
+        `job`'s, else None (render it). Either way `name` is noted for the state."""
+        key = self.job_key(job, backend)
+        self.images[name] = {"key": key, "backend": backend}
+        e = self.earlier.images.get(name)
+        if e is None or e["key"] != key or e["backend"] != backend \
+                or not self._same_driver(backend):
+            return None
+        try:
+            st = os.stat(self.out / f"{name}.png")
+        except OSError:
+            return None
+        if (st.st_size, st.st_mtime_ns) != (e["size"], e["mtime_ns"]):
+            return None  # replaced or edited since: drawn again
+        self.images[name] = dict(e)
+        self.reused += 1
+        return list(e["diagnostics"])
+
+    def rendered(self, name: str, diagnostics: list[dict]) -> None:
+        """`name` was drawn now and its PNG written, the render saying `diagnostics`."""
+        entry = self.images[name]
+        try:
+            st = os.stat(self.out / f"{name}.png")
+        except OSError:
+            return
+        entry.update(size=st.st_size, mtime_ns=st.st_mtime_ns, diagnostics=diagnostics)
+
+    def worker_libraries(self, backend: str, libraries: Iterable[str]) -> None:
+        """What `backend`'s workers had mapped in this batch: with those of the last batch
+        that still exist, what its images are keyed on from now (a library only a
+        textured frame loads stays listed through a batch that drew none)."""
+        kept = [p for p in self.libraries.get(backend, ()) if os.path.exists(p)]
+        self.libraries[backend] = sorted({*kept, *libraries})
+
+    def state(self) -> bytes:
+        """The state this batch leaves: per backend the libraries and the driver key they
+        make now, and the images it wrote or kept, all of a backend's keyed on its driver
+        (an image kept was drawn by the libraries of the last batch, all still as they
+        were, and a list with more in it only asks more of the next batch)."""
+        drivers = {b: {"libraries": libs, "key": driver_key(b, self.envs[b], libs)}
+                   for b, libs in sorted(self.libraries.items())}
+        images = {name: e for name, e in sorted(self.images.items())
+                  if "size" in e and e["backend"] in drivers}
+        return (canonical({"version": STATE_VERSION, "drivers": drivers, "images": images})
+                + "\n").encode("utf-8")

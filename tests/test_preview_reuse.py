@@ -1,0 +1,237 @@
+"""`fxc preview --out-dir` draws again only the images whose job or driver changed
+(`fxc.preview_reuse`), and what it leaves is what drawing everything would have made."""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+from PIL import Image
+
+from fxc import preview
+from fxc.preview_reuse import STATE, driver_key
+from fxc.render.worker import BackendProcess, environment
+
+REPO = Path(__file__).resolve().parents[1]
+#: Vulkan under the Khronos validation layer: a validation message is an error (FXC212)
+VALIDATION = {**os.environ, "VK_INSTANCE_LAYERS": "VK_LAYER_KHRONOS_validation"}
+BACKENDS = ["gl", "vulkan"]
+SIZE = 16
+
+EFFECT = """<effect id="{name}-fx"><profile_COMMON>
+  <newparam sid="{name}-surface"><surface type="2D">
+    <init_from>{name}-img</init_from></surface></newparam>
+  <newparam sid="{name}-sampler"><sampler2D>
+    <source>{name}-surface</source></sampler2D></newparam>
+  <technique sid="common"><{shading}><diffuse>
+    <texture texture="{name}-sampler" texcoord="TEX0"/></diffuse></{shading}></technique>
+</profile_COMMON></effect>"""
+DOCUMENT = """<?xml version="1.0" encoding="utf-8"?>
+<COLLADA xmlns="http://www.collada.org/2005/11/COLLADASchema" version="1.4.1">
+  <asset><unit meter="1"/><up_axis>Y_UP</up_axis></asset>
+  <library_images>
+    <image id="wood-img"><init_from>tex/wood.png</init_from></image>
+    <image id="stone-img"><init_from>tex/stone.png</init_from></image>
+    <image id="gone-img"><init_from>tex/gone.png</init_from></image>
+  </library_images>
+  <library_effects>
+    {wood}
+    {stone}
+    {gone}
+    <effect id="paint-fx"><profile_COMMON><technique sid="common"><blinn>
+      <diffuse><color>{paint} 1</color></diffuse></blinn></technique></profile_COMMON></effect>
+  </library_effects>
+  <library_materials>
+    <material id="wood"><instance_effect url="#wood-fx"/></material>
+    <material id="stone"><instance_effect url="#stone-fx"/></material>
+    <material id="gone"><instance_effect url="#gone-fx"/></material>
+    <material id="paint"><instance_effect url="#paint-fx"/></material>
+  </library_materials>
+</COLLADA>
+"""
+
+
+def _assets(folder: Path, paint: str = "0.8 0.2 0.1") -> Path:
+    """A document of four materials: two textured from their own image, one whose image
+    is missing (its previews say FXC200), one plain colour."""
+    (folder / "tex").mkdir(parents=True, exist_ok=True)
+    _paint(folder / "tex/wood.png", (150, 90, 40))
+    _paint(folder / "tex/stone.png", (120, 120, 130))
+    doc = folder / "lib.dae"
+    doc.write_text(DOCUMENT.format(wood=EFFECT.format(name="wood", shading="lambert"),
+                                   stone=EFFECT.format(name="stone", shading="phong"),
+                                   gone=EFFECT.format(name="gone", shading="lambert"),
+                                   paint=paint))
+    return doc
+
+
+def _paint(path: Path, rgb: tuple[int, int, int]) -> None:
+    Image.new("RGB", (8, 8), rgb).save(path)
+
+
+def _batch(doc: Path, out: Path, *, size: int = SIZE, reuse: bool = True,
+           backends: list[str] = BACKENDS) -> preview.Batch:
+    batch = preview.preview_batch([doc], doc.parent, backends, size, out, env=VALIDATION,
+                                  reuse=reuse)
+    broken = [d.format() for d in batch.diagnostics if d.severity == "error"]
+    assert not broken, broken  # validation messages, a backend that did not start
+    return batch
+
+
+def _files(out: Path) -> dict[str, tuple[bytes, int]]:
+    """Each file the batch leaves but its state: bytes and mtime."""
+    return {p.name: (p.read_bytes(), p.stat().st_mtime_ns) for p in sorted(out.iterdir())
+            if p.name != STATE}
+
+
+def _drawn_again(before: dict, after: dict) -> set[str]:
+    """The PNGs written again (an unchanged file keeps its mtime)."""
+    return {name for name in after if name.endswith(".png")
+            and after[name][1] != before.get(name, (b"", None))[1]}
+
+
+def _images_of(out: Path, material: str) -> set[str]:
+    return {e["image"] for e in json.loads((out / "index.json").read_text())
+            if e["material"] == material}
+
+
+@pytest.fixture
+def started(monkeypatch):
+    """The render worker processes started, by backend."""
+    count: list[str] = []
+    start = BackendProcess._start
+
+    def counted(self):
+        count.append(self.backend)
+        return start(self)
+
+    monkeypatch.setattr(BackendProcess, "_start", counted)
+    return count
+
+
+def test_a_second_batch_draws_nothing_starts_no_worker_and_changes_no_file(tmp_path, started):
+    doc = _assets(tmp_path / "assets")
+    out = tmp_path / "out"
+    first = _batch(doc, out)
+    assert (first.drawn, first.reused) == (8, 0) and sorted(started) == BACKENDS
+    before = _files(out)
+    started.clear()
+    again = _batch(doc, out)
+    assert (again.drawn, again.reused) == (0, 8)
+    assert started == []  # every image stood: no driver was even loaded
+    assert _files(out) == before  # the images and the index: bytes and mtimes
+    assert again.index == first.index
+    # the missing image's FXC200 (a render's own diagnostic) is said again, as drawn
+    assert [d.format() for d in again.diagnostics] == [d.format() for d in first.diagnostics]
+    assert any(d.code == "FXC200" for d in again.diagnostics)
+    state = json.loads((out / STATE).read_text())
+    assert sorted(state["drivers"]) == BACKENDS
+    for b in BACKENDS:  # the driver a worker had mapped is what the images are keyed on
+        libraries = state["drivers"][b]["libraries"]
+        assert any("mesa" in p or "dri" in p or "lvp" in p for p in libraries), libraries
+
+
+def test_an_edited_texture_or_value_redraws_exactly_its_materials(tmp_path):
+    doc = _assets(tmp_path / "assets")
+    out = tmp_path / "out"
+    _batch(doc, out)
+    before = _files(out)
+    _paint(doc.parent / "tex/wood.png", (20, 200, 20))  # edited in place
+    batch = _batch(doc, out)
+    assert (batch.drawn, batch.reused) == (2, 6)
+    assert _drawn_again(before, _files(out)) == _images_of(out, "wood")
+
+    before = _files(out)
+    doc.write_text(doc.read_text().replace("0.8 0.2 0.1", "0.1 0.2 0.8"))  # paint's colour
+    batch = _batch(doc, out)
+    assert (batch.drawn, batch.reused) == (2, 6)
+    assert _drawn_again(before, _files(out)) == _images_of(out, "paint")
+
+    # what the batch left is what drawing everything gives
+    fresh = tmp_path / "fresh"
+    drawn = _batch(doc, fresh, reuse=False)
+    assert drawn.drawn == 8
+    assert {n: b for n, (b, _) in _files(out).items()} == \
+        {n: b for n, (b, _) in _files(fresh).items()}
+
+
+def test_another_size_or_backend_set_is_drawn_and_the_rest_removed(tmp_path):
+    doc = _assets(tmp_path / "assets")
+    out = tmp_path / "out"
+    _batch(doc, out)
+    assert _batch(doc, out, size=SIZE * 2).drawn == 8
+    gl = _batch(doc, out, size=SIZE * 2, backends=["gl"])
+    assert (gl.drawn, gl.reused) == (0, 4)
+    assert sorted(p.name for p in out.glob("*.png")) == sorted(e["image"] for e in gl.index)
+    assert _batch(doc, out, size=SIZE * 2).drawn == 4  # vulkan's were removed
+
+
+def test_a_changed_driver_library_redraws_that_backend_only(tmp_path, started):
+    """The libraries a worker had mapped are checked with a stat each: one replaced (an
+    upgrade of Mesa or LLVM) makes every image of its backend drawn again. A library of
+    the test's own stands for the driver's here, listed in the state as a worker would."""
+    doc = _assets(tmp_path / "assets")
+    out = tmp_path / "out"
+    _batch(doc, out)
+    fake = tmp_path / "libfake_driver.so"
+    fake.write_bytes(b"\x7fELF one")
+    state = json.loads((out / STATE).read_text())
+    gl = state["drivers"]["gl"]
+    gl["libraries"] = sorted([*gl["libraries"], str(fake)])
+    gl["key"] = driver_key("gl", environment("gl", VALIDATION), gl["libraries"])
+    (out / STATE).write_text(json.dumps(state))
+    assert _batch(doc, out).drawn == 0  # the state as a worker would have left it
+
+    fake.write_bytes(b"\x7fELF two, upgraded")
+    started.clear()
+    batch = _batch(doc, out)
+    assert (batch.drawn, batch.reused) == (4, 4)
+    assert started == ["gl"]  # the same pixels, so the files stay; vulkan's were not drawn
+
+    # a worker that does not map a listed library (one a textured frame loads, say) keeps
+    # it listed: the images drawn with it are still keyed on it
+    _paint(doc.parent / "tex/wood.png", (20, 200, 20))
+    assert _batch(doc, out).drawn == 2
+    assert str(fake) in json.loads((out / STATE).read_text())["drivers"]["gl"]["libraries"]
+    fake.write_bytes(b"\x7fELF three")
+    assert _batch(doc, out).drawn == 4
+
+
+def test_an_edited_png_or_a_damaged_state_is_not_trusted(tmp_path):
+    doc = _assets(tmp_path / "assets")
+    out = tmp_path / "out"
+    _batch(doc, out)
+    before = _files(out)
+    name = sorted(_images_of(out, "stone"))[0]
+    (out / name).write_bytes(b"not the picture")
+    batch = _batch(doc, out)
+    assert (batch.drawn, batch.reused) == (1, 7)
+    assert (out / name).read_bytes() == before[name][0]
+
+    for junk in ("{", '{"version": 1, "drivers": [], "images": 3}', '{"version": 99}'):
+        (out / STATE).write_text(junk)
+        batch = _batch(doc, out)
+        assert batch.drawn == 8, junk
+        assert {n: b for n, (b, _) in _files(out).items()} == \
+            {n: b for n, (b, _) in before.items()}
+
+
+def test_rerender_on_the_command_line_draws_everything(tmp_path):
+    doc = _assets(tmp_path / "assets")
+    out = tmp_path / "out"
+
+    def run(*extra: str) -> str:
+        r = subprocess.run([sys.executable, "-m", "fxc", "preview", str(doc), "--out-dir",
+                            str(out), "--backend", "gl", "--size", str(SIZE), *extra],
+                           capture_output=True, text=True, cwd=doc.parent, check=False,
+                           env={**os.environ, "PYTHONPATH": str(REPO)})
+        assert r.returncode == 0 and "Traceback" not in r.stderr, r.stderr
+        return r.stdout
+
+    assert run() == f"{out}/index.json (4 previews: 4 drawn, 0 unchanged)\n"
+    assert run() == f"{out}/index.json (4 previews: 0 drawn, 4 unchanged)\n"
+    assert run("--rerender") == f"{out}/index.json (4 previews: 4 drawn, 0 unchanged)\n"
