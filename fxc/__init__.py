@@ -1,7 +1,8 @@
 """fxc: a COLLADA FX effects compiler.
 
 The Python API (`fxc.api`, re-exported here): `load`, `compile_documents`, `build_assets`,
-`plan_build`, `lint_assets`, `render_preview`, `find_inputs`, `asset_root`, and the result types
+`plan_build`, `lint_assets`, `render_preview`, `render_previews`, `find_inputs`, `asset_root`,
+and the result types
 `CompileResult`, `Program`, `Material`, `Diagnostic`. The submodules are imported on first
 use, so `import fxc` stays cheap for the CLI.
 """
@@ -15,8 +16,8 @@ dataclass_code.install()  # before any fxc module makes its dataclasses
 __version__ = "0.1.0"
 
 _API = ("load", "compile_documents", "build_assets", "plan_build", "lint_assets",
-        "render_preview", "find_inputs", "asset_root", "CompileResult", "Program", "Material",
-        "TARGETS")
+        "render_preview", "render_previews", "find_inputs", "asset_root", "CompileResult",
+        "Program", "Material", "TARGETS")
 
 __all__ = [*_API, "Diagnostic", "__version__"]
 

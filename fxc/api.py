@@ -4,7 +4,8 @@ Asset pipelines are mostly Python; shelling out to `fxc compile` and parsing its
 costs a process start per call and loses the objects. This module is small on purpose:
 find inputs, load and resolve them, compile them (to a folder or in memory), read the
 result as objects or JSON, build an OUTDIR (or ask what a build would do), lint (a CI
-script's findings, in any of lint's report formats), and render a preview. The CLI is
+script's findings, in any of lint's report formats), and render a preview or a folder
+of them (drawing again only what changed). The CLI is
 built on the same functions, so the two never disagree. Everything is re-exported from
 `fxc` itself (the names avoid the submodules `fxc.compile` and `fxc.preview`):
 
@@ -38,6 +39,7 @@ if TYPE_CHECKING:
     from .build import BuildResult
     from .build.plan import BuildPlan
     from .lint.run import LintResult
+    from .preview import Batch as PreviewBatch
 
 TARGETS: tuple[str, ...] = ("glsl", "gles2", "vulkan")
 
@@ -255,3 +257,22 @@ def render_preview(path: str | Path, output: str | Path, *, material: str | None
 
     return tuple(preview_single(Path(path), material, backend, size, output,
                                 root=asset_root([path], root)))
+
+
+def render_previews(inputs: Inputs, output: str | Path, *,
+                    backends: Sequence[str] | str = ("gl", "osmesa", "gles2", "vulkan"),
+                    size: int = 256, root: str | Path | None = None, reuse: bool = True
+                    ) -> PreviewBatch:
+    """`fxc preview --out-dir`: every material of `inputs` (files or folders) on each
+    backend, a PNG each and `output`/index.json. An image the last batch into `output`
+    drew from the same job by the same driver is left as it is (`fxc.preview_reuse`;
+    `reuse=False`, `--rerender`: every image drawn). A `fxc.preview.Batch`: `index` (the
+    index's entries), `diagnostics`, `drawn`, `reused`. ValueError for a `size` that is no
+    tile size or a folder without documents."""
+    from .preview import preview_batch, size_problem
+
+    if size_problem(size) is not None:
+        raise ValueError(size_problem(size))
+    given = _given(inputs)
+    return preview_batch(find_inputs(given, skip=output), asset_root(given, root),
+                         _given(backends), size, output, reuse=reuse)

@@ -32,8 +32,10 @@ from __future__ import annotations
 import json
 import os
 import platform
+import zipfile
 from collections.abc import Iterable
 from dataclasses import dataclass, field
+from functools import cache
 from pathlib import Path
 
 from . import digest, limits
@@ -60,6 +62,7 @@ def _stamp(path: str) -> list:
     return [path, st.st_size, st.st_mtime_ns]
 
 
+@cache
 def _cpu() -> str:
     """The host's CPU as far as generated code depends on it: its model and flags."""
     model = flags = ""
@@ -107,8 +110,8 @@ class _FileDigests:
         if key not in self._known:
             try:
                 self._known[key] = read()
-            except Exception as exc:  # noqa: BLE001 - unreadable is a key, the render says why
-                self._known[key] = f"unreadable:{type(exc).__name__}"
+            except (OSError, zipfile.BadZipFile) as exc:  # what the texture decoder meets
+                self._known[key] = f"unreadable:{type(exc).__name__}"  # the render says why
         return self._known[key]
 
 

@@ -42,6 +42,8 @@ sys.path.insert(0, str(REPO / "bench"))
 
 import library  # noqa: E402 - bench/library.py: a seeded material library
 
+from fxc.preview_reuse import STATE as PREVIEW_STATE  # noqa: E402
+
 SEED = 11
 DOCS, MATERIALS = 4, 300
 # fxc.atomic's temporaries: .<name>.<writer's pid>.<a token drawn per process, a count>.tmp
@@ -365,6 +367,9 @@ def test_preview_killed_then_rerun(tmp_path) -> None:
     k = random.Random(f"{SEED}:preview").randrange(1, len(reference))
     kill_after_files(_preview(out), out, k)
     for rel, data in tree(out).items():
+        if rel == PREVIEW_STATE:  # whole, though not the reference's bytes: it holds mtimes
+            assert json.loads(data)["images"].keys() <= _state(reference)["images"].keys()
+            continue
         assert data == reference[rel], f"{rel}: torn"
         if rel.endswith(".png"):
             with Image.open(out / rel) as im:
@@ -372,7 +377,15 @@ def test_preview_killed_then_rerun(tmp_path) -> None:
     assert all(TMP.match(p.name) for p in leftovers(out))
     r = run(_preview(out))
     assert r.returncode == 0, r.stderr[-3000:]
-    assert tree(out) == reference
+    again = tree(out)
+    assert _state(again)["images"].keys() == _state(reference)["images"].keys()
+    assert {k: v for k, v in again.items() if k != PREVIEW_STATE} == \
+        {k: v for k, v in reference.items() if k != PREVIEW_STATE}
+
+
+def _state(files: dict[str, bytes]) -> dict:
+    """A preview folder's `fxc.preview_reuse` state, read."""
+    return json.loads(files[PREVIEW_STATE])
 
 
 # ------------------------------------------------------------------ unwritable outputs

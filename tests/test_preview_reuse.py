@@ -151,6 +151,13 @@ def test_an_edited_texture_or_value_redraws_exactly_its_materials(tmp_path):
     assert (batch.drawn, batch.reused) == (2, 6)
     assert _drawn_again(before, _files(out)) == _images_of(out, "paint")
 
+    before = _files(out)
+    _paint(doc.parent / "tex/gone.png", (10, 10, 200))  # the missing image appears
+    batch = _batch(doc, out)
+    assert (batch.drawn, batch.reused) == (2, 6)
+    assert _drawn_again(before, _files(out)) == _images_of(out, "gone")
+    assert not any(d.code == "FXC200" for d in batch.diagnostics)
+
     # what the batch left is what drawing everything gives
     fresh = tmp_path / "fresh"
     drawn = _batch(doc, fresh, reuse=False)
@@ -235,3 +242,19 @@ def test_rerender_on_the_command_line_draws_everything(tmp_path):
     assert run() == f"{out}/index.json (4 previews: 4 drawn, 0 unchanged)\n"
     assert run() == f"{out}/index.json (4 previews: 0 drawn, 4 unchanged)\n"
     assert run("--rerender") == f"{out}/index.json (4 previews: 4 drawn, 0 unchanged)\n"
+
+
+def test_the_python_api_previews_a_folder_and_draws_again_only_what_changed(tmp_path):
+    import fxc
+
+    doc = _assets(tmp_path / "assets")
+    out = tmp_path / "out"
+    first = fxc.render_previews(doc.parent, out, backends="gl", size=SIZE, root=doc.parent)
+    assert (first.drawn, first.reused, len(first.index)) == (4, 0, 4)
+    assert [e["material"] for e in first.index] == ["wood", "stone", "gone", "paint"]
+    _paint(doc.parent / "tex/stone.png", (200, 10, 10))
+    again = fxc.render_previews(doc.parent, out, backends="gl", size=SIZE, root=doc.parent)
+    assert (again.drawn, again.reused) == (1, 3)
+    assert again.index[1]["image"] == first.index[1]["image"]
+    with pytest.raises(ValueError):
+        fxc.render_previews(doc.parent, out, backends="gl", size=3)
