@@ -261,18 +261,19 @@ def render_preview(path: str | Path, output: str | Path, *, material: str | None
 
 def render_previews(inputs: Inputs, output: str | Path, *,
                     backends: Sequence[str] | str = ("gl", "osmesa", "gles2", "vulkan"),
-                    size: int = 256, root: str | Path | None = None, reuse: bool = True
-                    ) -> PreviewBatch:
+                    size: int = 256, root: str | Path | None = None, reuse: bool = True,
+                    jobs: int | None = None) -> PreviewBatch:
     """`fxc preview --out-dir`: every material of `inputs` (files or folders) on each
     backend, a PNG each and `output`/index.json. An image the last batch into `output`
     drew from the same job by the same driver is left as it is (`fxc.preview_reuse`;
-    `reuse=False`, `--rerender`: every image drawn). A `fxc.preview.Batch`: `index` (the
-    index's entries), `diagnostics`, `drawn`, `reused`. ValueError for a `size` that is no
-    tile size or a folder without documents."""
+    `reuse=False`, `--rerender`: every image drawn); `jobs`: the most worker processes
+    each backend draws in at once (`-j`; default one per CPU). A `fxc.preview.Batch`:
+    `index` (the index's entries), `diagnostics`, `drawn`, `reused`. ValueError for a
+    `size` that is no tile size or a folder without documents."""
     from .preview import preview_batch, size_problem
 
     if size_problem(size) is not None:
         raise ValueError(size_problem(size))
     given = _given(inputs)
     return preview_batch(find_inputs(given, skip=output), asset_root(given, root),
-                         _given(backends), size, output, reuse=reuse)
+                         _given(backends), size, output, reuse=reuse, workers=_jobs(jobs))

@@ -171,7 +171,7 @@ def cmd_preview(args: argparse.Namespace) -> int:
     if args.material is not None:
         return _usage_error("--material goes with -o; --out-dir renders every material")
     batch = preview_batch(inputs, root, args.backend or list(BACKENDS), args.size,
-                          args.out_dir, reuse=not args.rerender)
+                          args.out_dir, reuse=not args.rerender, workers=args.jobs)
     diags = batch.diagnostics
     _report(diags, args.verbose)
     out = Path(args.out_dir)  # as preview_batch names it (`dir/` is `dir`)
@@ -248,6 +248,10 @@ def build_parser() -> argparse.ArgumentParser:
                       help="gl (EGL), osmesa, gles2 or vulkan (lavapipe); repeatable with "
                            "--out-dir (default: gl for -o, all four for --out-dir)")
     prev.add_argument("--size", type=int, default=256, help="tile size in pixels (256)")
+    prev.add_argument("-j", "--jobs", type=_jobs, metavar="N",
+                      help="with --out-dir: the most worker processes each backend draws "
+                           "in at once (default: one per CPU, started as the frames need "
+                           "them)")
     prev.add_argument("--rerender", action="store_true",
                       help="with --out-dir: draw every image again, even those the last "
                            "batch into DIR drew from the same shaders, values, images and "

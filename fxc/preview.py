@@ -26,8 +26,9 @@ import json
 import math
 import re
 import tempfile
+from collections import deque
 from collections.abc import Iterator, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from functools import partial
 from pathlib import Path
 
@@ -37,12 +38,13 @@ from PIL import Image, ImageDraw, ImageFont
 from .compile import compile_materials, item_of, write_atomic
 from .diagnostics import make, replayed
 from .document import Loader
+from .glslang_warm import cpus
 from .manifest import material_passes
 from .model import PROGRAMMABLE_PROFILES, Diagnostic, ResolvedDocument, ResolvedMaterial
 from .pipeline import resolve_file, resolve_files
 from .preview_reuse import STATE, Reuse
 from .render.engine import RenderJob
-from .render.worker import BACKENDS, TARGET_OF, BackendProcess, environment
+from .render.worker import BACKENDS, TARGET_OF, BackendPool, BackendProcess, environment
 
 DEFAULT_SIZE = 256
 #: The tile sizes a preview takes (`--size`, `render_preview(size=)`): below 8 a sphere is
@@ -101,10 +103,12 @@ def render_documents(docs: list[ResolvedDocument], root: Path, backends: Sequenc
 
 
 def render_items(items, root: Path, backends: Sequence[str], size: int, *,
-                 env: dict[str, str] | None = None) -> tuple[list[Rendered], list[Diagnostic]]:
+                 env: dict[str, str] | None = None, workers: int = 1
+                 ) -> tuple[list[Rendered], list[Diagnostic]]:
     """`render_documents` for compile items (source, version, materials, diagnostics)."""
     diags: list[Diagnostic] = []
-    return list(rendered_items(items, root, backends, size, diags, env=env)), diags
+    return list(rendered_items(items, root, backends, size, diags, env=env,
+                               workers=workers)), diags
 
 
 #: Documents a batch compiles and renders at a time: its memory does not grow with the
@@ -128,20 +132,21 @@ def known_backends(backends: Sequence[str], diags: list[Diagnostic]) -> list[str
 
 def rendered_items(items, root: Path, backends: Sequence[str], size: int,
                    diags: list[Diagnostic], *, env: dict[str, str] | None = None,
-                   reuse: Reuse | None = None) -> Iterator[Rendered]:
+                   reuse: Reuse | None = None, workers: int = 1) -> Iterator[Rendered]:
     """Each preview of `render_items` as it is rendered, its diagnostics and the run's
     added to `diags` as they come (the backends' last words when the last one is taken).
     `items` are taken `CHUNK_DOCUMENTS` at a time (a generator of them is read as the
     batch goes). A batch writes each image as it comes and lets it go: held until the
     end, the images of 10,000 materials on four backends at 256 px took 10 GB. `reuse`:
     asked before each frame whether an earlier image stands for it (then not drawn), and
-    told the libraries each backend's workers had mapped."""
+    told the libraries each backend's workers had mapped. `workers`: the most processes
+    a backend draws in at once (`BackendPool`); the previews are the same for any."""
     wanted = known_backends(backends, diags)
     targets = sorted({TARGET_OF[b] for b in wanted})
     names = _Names()
     run_notes: set[Diagnostic] = set()  # about the run (FXC106...): once, not once a chunk
     with tempfile.TemporaryDirectory(prefix="fxc-preview-") as build:
-        procs = {b: BackendProcess(b, env) for b in wanted}
+        pools = {b: BackendPool(b, env, workers) for b in wanted}
         try:
             for chunk in _chunks(items, CHUNK_DOCUMENTS):
                 owners: dict[tuple[int, int, str | None], list[Diagnostic]] = {}
@@ -154,14 +159,14 @@ def rendered_items(items, root: Path, backends: Sequence[str], size: int,
                     diags.append(d)
                 frames = _Frames(manifest, _Owners(chunk, owners), build, Path(root), size,
                                  names, reuse)
-                for r in frames.rendered(procs):
+                for r in frames.rendered(pools):
                     diags += r.diagnostics
                     yield r
         finally:
-            for b, proc in procs.items():
-                diags += proc.close()
-                if reuse is not None and proc.started:
-                    reuse.worker_libraries(b, proc.libraries)
+            for b, pool in pools.items():
+                diags += pool.close()
+                if reuse is not None and pool.started:
+                    reuse.worker_libraries(b, pool.libraries)
 
 
 def _chunks(items, n: int) -> Iterator[list]:
@@ -308,8 +313,10 @@ class _Names:
 
 @dataclass
 class _Frames:
-    """One chunk's compile output drawn: each material's frames sent to every backend at
-    once (the workers draw side by side), then taken back in order."""
+    """One chunk's compile output drawn. Each material's frames go to a free worker of
+    every backend at once (the workers draw side by side), and the materials after it
+    are sent while those are drawn, as long as every backend they need has a free
+    worker (`BackendPool`); the frames are taken back in the batch's order."""
 
     manifest: dict
     owners: _Owners
@@ -319,20 +326,27 @@ class _Frames:
     names: _Names
     reuse: Reuse | None
 
-    def rendered(self, procs: dict[str, BackendProcess]) -> Iterator[Rendered]:
+    def rendered(self, pools: dict[str, BackendPool]) -> Iterator[Rendered]:
+        sent: deque[tuple[int, int, str, dict, dict[str, _Sent | None]]] = deque()
         for i, doc in enumerate(self.manifest["documents"]):
             for index, mat in enumerate(doc["materials"]):
-                jobs = self._submitted(doc["source"], mat, procs)
-                for b, proc in procs.items():
-                    yield self._taken(i, index, doc["source"], mat, b, proc, jobs[b])
+                jobs = self._planned(doc["source"], mat, pools)
+                drawn = [b for b, job in jobs.items() if job is not None and job.drawn]
+                while sent and any(pools[b].free() is None for b in drawn):
+                    yield from self._taken(*sent.popleft())  # the oldest: a worker freed
+                for b in drawn:
+                    jobs[b] = jobs[b].to(pools[b].free())
+                sent.append((i, index, doc["source"], mat, jobs))
+        while sent:
+            yield from self._taken(*sent.popleft())
 
-    def _submitted(self, source: str, mat: dict, procs: dict[str, BackendProcess]
-                   ) -> dict[str, tuple[RenderJob, str, list[dict] | None] | None]:
-        """Per backend: None (nothing to draw), else the job, its name and, where an
-        earlier image stands for it, that render's diagnostics (JSON; then not sent)."""
-        jobs: dict[str, tuple[RenderJob, str, list[dict] | None] | None] = {}
+    def _planned(self, source: str, mat: dict, pools: dict[str, BackendPool]
+                 ) -> dict[str, _Sent | None]:
+        """Per backend: None (nothing to draw), else its job, name and, where an earlier
+        image stands for it, that render's diagnostics (then it is not drawn)."""
+        jobs: dict[str, _Sent | None] = {}
         label = _label(mat)
-        for b, proc in procs.items():
+        for b in pools:
             passes = material_passes(self.manifest, mat, TARGET_OF[b])
             if not passes:
                 jobs[b] = None
@@ -342,29 +356,48 @@ class _Frames:
             name = self.names.take(source, mat.get("id"), mat.get("effect"), b)
             earlier = None if self.reuse is None else \
                 self.reuse.earlier_image(name, job, b)
-            if earlier is None:
-                proc.submit(job)
-            jobs[b] = (job, name, earlier)
+            jobs[b] = _Sent(job, name, earlier)
         return jobs
 
-    def _taken(self, i: int, index: int, source: str, mat: dict, b: str,
-               proc: BackendProcess, sent: tuple[RenderJob, str, list[dict] | None] | None
-               ) -> Rendered:
-        target = TARGET_OF[b]
-        failed = sent is None and target in (mat.get("targets") or {})
-        compiled = self.owners.of(i, index, target, failed)
-        made = partial(Rendered, source, mat.get("id"), mat.get("effect"), index, b)
-        if sent is None:
-            why = _nothing_to_render(mat, target, self.owners.compiled(i, index, target),
-                                     compiled)
-            d = make("warning", "FXC213", f"{b}: material {_label(mat)}: nothing to render "
-                     f"for target {target} ({why})", file=source)
-            return made(None, (d,), compiled)
-        job, name, earlier = sent
-        if earlier is not None:
-            return made(None, tuple(replayed(d) for d in earlier), compiled, name, True)
-        image, rdiags = proc.result(job)
-        return made(image, tuple(rdiags), compiled, name)
+    def _taken(self, i: int, index: int, source: str, mat: dict,
+               jobs: dict[str, _Sent | None]) -> Iterator[Rendered]:
+        for b, sent in jobs.items():
+            target = TARGET_OF[b]
+            failed = sent is None and target in (mat.get("targets") or {})
+            compiled = self.owners.of(i, index, target, failed)
+            made = partial(Rendered, source, mat.get("id"), mat.get("effect"), index, b)
+            if sent is None:
+                why = _nothing_to_render(mat, target, self.owners.compiled(i, index, target),
+                                         compiled)
+                d = make("warning", "FXC213", f"{b}: material {_label(mat)}: nothing to "
+                         f"render for target {target} ({why})", file=source)
+                yield made(None, (d,), compiled)
+            elif sent.earlier is not None:
+                yield made(None, tuple(replayed(d) for d in sent.earlier), compiled,
+                           sent.name, True)
+            else:
+                image, rdiags = sent.worker.result(sent.job)
+                yield made(image, tuple(rdiags), compiled, sent.name)
+
+
+@dataclass(frozen=True)
+class _Sent:
+    """A preview with something to draw: its job and file name; `earlier`: the render
+    diagnostics (JSON) of the earlier image that stands for it, else None and `worker`
+    is drawing it."""
+
+    job: RenderJob
+    name: str
+    earlier: list[dict] | None
+    worker: BackendProcess | None = None
+
+    @property
+    def drawn(self) -> bool:
+        return self.earlier is None
+
+    def to(self, worker: BackendProcess) -> _Sent:
+        worker.submit(self.job)
+        return replace(self, worker=worker)
 
 
 def _label(mat: dict) -> str:
@@ -451,16 +484,18 @@ class Batch:
 def preview_documents(paths: Sequence[Path | str], root: Path | str,
                       backends: Sequence[str] = BACKENDS, size: int = DEFAULT_SIZE,
                       out_dir: Path | str = "preview", *, env: dict[str, str] | None = None,
-                      reuse: bool = True) -> tuple[list[dict], list[Diagnostic]]:
+                      reuse: bool = True, workers: int | None = None
+                      ) -> tuple[list[dict], list[Diagnostic]]:
     """`preview_batch`'s index entries and diagnostics."""
-    batch = preview_batch(paths, root, backends, size, out_dir, env=env, reuse=reuse)
+    batch = preview_batch(paths, root, backends, size, out_dir, env=env, reuse=reuse,
+                          workers=workers)
     return batch.index, batch.diagnostics
 
 
 def preview_batch(paths: Sequence[Path | str], root: Path | str,
                   backends: Sequence[str] = BACKENDS, size: int = DEFAULT_SIZE,
                   out_dir: Path | str = "preview", *, env: dict[str, str] | None = None,
-                  reuse: bool = True) -> Batch:
+                  reuse: bool = True, workers: int | None = None) -> Batch:
     """Preview every material of `paths` on every backend into `out_dir`.
 
     Writes `out_dir/<stable_name>.png` per (document, material, backend) that rendered
@@ -472,6 +507,8 @@ def preview_batch(paths: Sequence[Path | str], root: Path | str,
     diagnostics. An image the last batch into `out_dir` drew from the same job, by the same
     driver, is left as it is and not drawn again (`fxc.preview_reuse`; `reuse=False`:
     every image is drawn); the index and the diagnostics are the same either way.
+    `workers`: the most processes each backend draws in at once (default: one per CPU,
+    started only as frames find the others busy); the images are the same for any.
     """
     out = Path(out_dir)
     refused = _build_outdir(out) or _unwritable(out)
@@ -486,7 +523,7 @@ def preview_batch(paths: Sequence[Path | str], root: Path | str,
     index: list[dict] = []
     drawn = 0
     for r in rendered_items(items, Path(root).resolve(), backends, size, diags, env=env,
-                            reuse=keeper):
+                            reuse=keeper, workers=workers or cpus()):
         rel = None
         if r.reused:
             rel = f"{r.name}.png"

@@ -13,6 +13,7 @@ import pytest
 from PIL import Image
 
 from fxc import preview
+from fxc.glslang_warm import cpus
 from fxc.preview_reuse import STATE, driver_key
 from fxc.render.worker import BackendProcess, environment
 
@@ -74,9 +75,9 @@ def _paint(path: Path, rgb: tuple[int, int, int]) -> None:
 
 
 def _batch(doc: Path, out: Path, *, size: int = SIZE, reuse: bool = True,
-           backends: list[str] = BACKENDS) -> preview.Batch:
+           backends: list[str] = BACKENDS, workers: int | None = None) -> preview.Batch:
     batch = preview.preview_batch([doc], doc.parent, backends, size, out, env=VALIDATION,
-                                  reuse=reuse)
+                                  reuse=reuse, workers=workers)
     broken = [d.format() for d in batch.diagnostics if d.severity == "error"]
     assert not broken, broken  # validation messages, a backend that did not start
     return batch
@@ -117,7 +118,10 @@ def test_a_second_batch_draws_nothing_starts_no_worker_and_changes_no_file(tmp_p
     doc = _assets(tmp_path / "assets")
     out = tmp_path / "out"
     first = _batch(doc, out)
-    assert (first.drawn, first.reused) == (8, 0) and sorted(started) == BACKENDS
+    assert (first.drawn, first.reused) == (8, 0)
+    # a worker per CPU at most, each started when the frames found the others busy
+    k = min(cpus(), 4)
+    assert {b: started.count(b) for b in started} == {"gl": k, "vulkan": k}
     before = _files(out)
     started.clear()
     again = _batch(doc, out)
@@ -158,9 +162,9 @@ def test_an_edited_texture_or_value_redraws_exactly_its_materials(tmp_path):
     assert _drawn_again(before, _files(out)) == _images_of(out, "gone")
     assert not any(d.code == "FXC200" for d in batch.diagnostics)
 
-    # what the batch left is what drawing everything gives
+    # what the batch left is what drawing everything gives, with any number of workers
     fresh = tmp_path / "fresh"
-    drawn = _batch(doc, fresh, reuse=False)
+    drawn = _batch(doc, fresh, reuse=False, workers=1)
     assert drawn.drawn == 8
     assert {n: b for n, (b, _) in _files(out).items()} == \
         {n: b for n, (b, _) in _files(fresh).items()}
@@ -197,7 +201,7 @@ def test_a_changed_driver_library_redraws_that_backend_only(tmp_path, started):
     started.clear()
     batch = _batch(doc, out)
     assert (batch.drawn, batch.reused) == (4, 4)
-    assert started == ["gl"]  # the same pixels, so the files stay; vulkan's were not drawn
+    assert set(started) == {"gl"}  # the same pixels, so the files stay; not vulkan's
 
     # a worker that does not map a listed library (one a textured frame loads, say) keeps
     # it listed: the images drawn with it are still keyed on it

@@ -267,6 +267,47 @@ def test_a_worker_past_its_memory_limit_is_recycled_with_the_same_pixels(backend
     assert not [d.format() for d in diags if d.code in ("FXC210", "FXC211", "FXC212")]
 
 
+def test_a_pool_of_workers_draws_the_frames_of_one_worker_in_the_same_order(monkeypatch
+                                                                           ) -> None:
+    """`BackendPool`: a frame goes to a free worker of its backend, a new one where all
+    are busy, up to `workers`; the frames come back in the batch's order, the same
+    pixels and diagnostics as one worker draws. A worker that dies costs its own frame
+    only (FXC211), and the next frame of that worker starts a fresh one."""
+    items = _example_items()
+    backends = ["gl", "vulkan"]
+    plain, plain_diags = render_items(items, ROOT, backends, 32, env=VALIDATION)
+    procs: dict[str, set[int]] = {b: set() for b in backends}
+    start, submit = BackendProcess._start, BackendProcess.submit
+    doomed = next(r.label for r in plain if r.image is not None and r.backend == "vulkan")
+    killed: list[str] = []
+
+    def counted(self):
+        procs[self.backend].add(id(self))
+        return start(self)
+
+    def submitted(self, job):  # one Vulkan worker dies with the frame of `doomed`
+        submit(self, job)
+        if job.label == doomed and self.backend == "vulkan" and not killed:
+            killed.append(job.label)
+            self._proc.kill()
+
+    monkeypatch.setattr(BackendProcess, "_start", counted)
+    monkeypatch.setattr(BackendProcess, "submit", submitted)
+    pooled, diags = render_items(items, ROOT, backends, 32, env=VALIDATION, workers=3)
+    frames = sum(r.image is not None for r in plain)
+    assert frames >= 10 and killed == [doomed]
+    assert {b: len(p) for b, p in procs.items()} == {"gl": 3, "vulkan": 3}
+    assert [(r.source, r.label, r.backend) for r in pooled] == \
+        [(r.source, r.label, r.backend) for r in plain]
+    for a, b in zip(plain, pooled):
+        if (b.label, b.backend) == (doomed, "vulkan"):
+            assert b.image is None and [d.code for d in b.diagnostics] == ["FXC211"]
+            continue
+        assert a.diagnostics == b.diagnostics
+        assert (a.image is None and b.image is None) or np.array_equal(a.image, b.image)
+    assert [d for d in diags if d.code != "FXC211"] == plain_diags
+
+
 def test_pyopengl_platform_is_fixed_per_process() -> None:
     """Asking one process for osmesa after gl (EGL) is refused with a clear reason, which is
     why every backend runs in a worker of its own."""

@@ -252,6 +252,11 @@ class BackendProcess:
         if resident > limits.current().render_worker_bytes:
             self._leftover += self.close()
 
+    @property
+    def busy(self) -> bool:
+        """A job was sent and its frame not taken yet (`result`)."""
+        return self._pending
+
     def render(self, job: RenderJob) -> tuple[np.ndarray | None, list[Diagnostic]]:
         self.submit(job)
         return self.result(job)
@@ -277,6 +282,47 @@ class BackendProcess:
 
     def __exit__(self, *exc) -> None:
         self.close()
+
+
+class BackendPool:
+    """Up to `workers` processes of one backend, each started when a frame finds all the
+    others busy: a batch draws as many frames at once as its slowest backend needs and
+    the cores allow (lavapipe's frames cost several times llvmpipe's, so a batch of both
+    grows more Vulkan workers than GL ones), and a backend whose every frame stood
+    (`fxc.preview_reuse`) starts none. A frame depends on its job only, so the images are
+    the same for any number of workers; each worker holds one frame at a time, so its
+    memory check (`render_worker_bytes`) and a death are each one frame's matter, as with
+    one process."""
+
+    def __init__(self, backend: str, env: dict[str, str] | None = None, workers: int = 1
+                 ) -> None:
+        self.backend = backend
+        self._env = env
+        self.workers = max(1, workers)
+        self.procs: list[BackendProcess] = []
+
+    def free(self) -> BackendProcess | None:
+        """A worker with no frame in hand (a new one where all are busy and there is room
+        for more), or None: take a frame first. A backend that cannot start is never busy:
+        its one worker answers every job with FXC210, and no second one is tried."""
+        for proc in self.procs:
+            if not proc.busy:
+                return proc
+        if len(self.procs) < self.workers:
+            self.procs.append(BackendProcess(self.backend, self._env))
+            return self.procs[-1]
+        return None
+
+    @property
+    def started(self) -> int:
+        return sum(p.started for p in self.procs)
+
+    @property
+    def libraries(self) -> set[str]:
+        return set().union(*(p.libraries for p in self.procs))
+
+    def close(self) -> list[Diagnostic]:
+        return [d for p in self.procs for d in p.close()]
 
 
 # --------------------------------------------------------------------------- worker side
