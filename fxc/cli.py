@@ -150,6 +150,29 @@ def _usage_error(message: str) -> int:
     return 2
 
 
+class _PreviewProgress:
+    """`fxc preview --out-dir`'s progress (`fxc.progress`): the documents reached of the
+    inputs, the previews so far, drawn and unchanged, their rate, and the document."""
+
+    def __init__(self, documents: int) -> None:
+        from .progress import ProgressLine
+
+        self.line = ProgressLine("fxc preview")
+        self.documents, self.seen, self.source = documents, 0, None
+        self.previews = self.drawn = self.reused = 0
+
+    def __call__(self, r) -> None:
+        if r.source != self.source:
+            self.source, self.seen = r.source, self.seen + 1
+        self.previews += 1
+        self.drawn += r.image is not None
+        self.reused += r.reused
+        if self.line.due():
+            self.line.show(f"[{self.seen}/{self.documents}] {self.previews} previews "
+                           f"({self.drawn} drawn, {self.reused} unchanged), "
+                           f"{self.line.rate(self.previews):.1f}/s  {r.source}")
+
+
 def cmd_preview(args: argparse.Namespace) -> int:
     from .preview import preview_batch, preview_single, size_problem
 
@@ -170,8 +193,13 @@ def cmd_preview(args: argparse.Namespace) -> int:
         return 1 if has_errors(diags) else 0
     if args.material is not None:
         return _usage_error("--material goes with -o; --out-dir renders every material")
-    batch = preview_batch(inputs, root, args.backend or list(BACKENDS), args.size,
-                          args.out_dir, reuse=not args.rerender, workers=args.jobs)
+    progress = _PreviewProgress(len(inputs))
+    try:
+        batch = preview_batch(inputs, root, args.backend or list(BACKENDS), args.size,
+                              args.out_dir, reuse=not args.rerender, workers=args.jobs,
+                              progress=progress)
+    finally:
+        progress.line.clear()
     diags = batch.diagnostics
     _report(diags, args.verbose)
     out = Path(args.out_dir)  # as preview_batch names it (`dir/` is `dir`)

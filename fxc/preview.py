@@ -27,7 +27,7 @@ import math
 import re
 import tempfile
 from collections import deque
-from collections.abc import Iterator, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass, replace
 from functools import partial
 from pathlib import Path
@@ -495,7 +495,8 @@ def preview_documents(paths: Sequence[Path | str], root: Path | str,
 def preview_batch(paths: Sequence[Path | str], root: Path | str,
                   backends: Sequence[str] = BACKENDS, size: int = DEFAULT_SIZE,
                   out_dir: Path | str = "preview", *, env: dict[str, str] | None = None,
-                  reuse: bool = True, workers: int | None = None) -> Batch:
+                  reuse: bool = True, workers: int | None = None,
+                  progress: Callable[[Rendered], None] | None = None) -> Batch:
     """Preview every material of `paths` on every backend into `out_dir`.
 
     Writes `out_dir/<stable_name>.png` per (document, material, backend) that rendered
@@ -509,6 +510,7 @@ def preview_batch(paths: Sequence[Path | str], root: Path | str,
     every image is drawn); the index and the diagnostics are the same either way.
     `workers`: the most processes each backend draws in at once (default: one per CPU,
     started only as frames find the others busy); the images are the same for any.
+    `progress` is told each preview when its file is written (or stood).
     """
     out = Path(out_dir)
     refused = _build_outdir(out) or _unwritable(out)
@@ -535,6 +537,8 @@ def preview_batch(paths: Sequence[Path | str], root: Path | str,
         shown = dict.fromkeys((*r.compiled, *r.diagnostics))
         index.append({"source": r.source, "material": r.material, "backend": r.backend,
                       "image": rel, "diagnostics": [d.to_json() for d in shown]})
+        if progress is not None:
+            progress(r)
     diags += unwritten
     text = json.dumps(index, indent=2, ensure_ascii=False) + "\n"
     if _write(out / "index.json", text.encode("utf-8"), diags):

@@ -262,3 +262,26 @@ def test_the_python_api_previews_a_folder_and_draws_again_only_what_changed(tmp_
     assert again.index[1]["image"] == first.index[1]["image"]
     with pytest.raises(ValueError):
         fxc.render_previews(doc.parent, out, backends="gl", size=3)
+
+
+def test_a_batch_shows_its_progress(tmp_path, capsys, monkeypatch):
+    """Not on a terminal (a CI log): a plain line now and then (`fxc.progress`), here at
+    every preview, with the documents reached, the previews drawn and unchanged so far."""
+    from fxc import progress
+    from fxc.cli import main
+
+    doc = _assets(tmp_path / "assets")
+    out = tmp_path / "out"
+    args = ["preview", str(doc), "--root", str(doc.parent), "--out-dir", str(out),
+            "--backend", "gl", "--size", str(SIZE)]
+    assert main(args) == 0
+    assert "fxc preview: [" not in capsys.readouterr().err  # a short batch: none
+    monkeypatch.setattr(progress, "PLAIN_EVERY", 0.0)
+    for rerender in (False, True):
+        assert main(args + (["--rerender"] if rerender else [])) == 0
+        lines = [line for line in capsys.readouterr().err.splitlines()
+                 if line.startswith("fxc preview: [")]
+        assert [line.split("/s")[0].rsplit(", ", 1)[0] for line in lines] == \
+            [f"fxc preview: [1/1] {k} previews ({k if rerender else 0} drawn, "
+             f"{0 if rerender else k} unchanged)" for k in range(1, 5)]
+        assert all(line.endswith("  lib.dae") for line in lines), lines  # as the index names it

@@ -13,13 +13,12 @@ line per document; a build shorter than that prints only the diagnostics and the
 from __future__ import annotations
 
 import argparse
-import shutil
 import sys
-import time
 from pathlib import Path
 
 from .. import cache, glslang
 from ..diagnostics import printable
+from ..progress import PLAIN_EVERY, TTY_EVERY, ProgressLine
 from . import BuildResult, DocumentResult, build, outdir_lock, without_cycle_collector
 from .build_depfile import BuildDepfile
 
@@ -87,59 +86,28 @@ def _jobs(value: str) -> int:
     return parse(value)
 
 
-#: Seconds between two plain progress lines when stderr is not a terminal.
-PLAIN_EVERY = 10.0
-#: Seconds between two redraws of the terminal's progress line (the first is at once).
-TTY_EVERY = 0.1
-
-
 class _Progress:
-    """The one-line terminal display, or plain lines now and then (`PLAIN_EVERY`)."""
+    """`fxc build`'s progress (`fxc.progress`): the documents done, their rate, how many
+    were rebuilt, and the one just done."""
 
     def __init__(self, stream=None, every: float | None = None,
                  redraw: float | None = None) -> None:
-        self.stream = stream or sys.stderr
-        self.tty = self.stream.isatty()
-        self.start = self.last = time.perf_counter()
-        self.every = PLAIN_EVERY if every is None else every
-        self.redraw = TTY_EVERY if redraw is None else redraw
+        self.line = ProgressLine("fxc build", stream, PLAIN_EVERY if every is None else every,
+                                 TTY_EVERY if redraw is None else redraw)
         self.rebuilt = 0
-        self.shown = False
+
+    @property
+    def redraw(self) -> float:
+        return self.line.redraw
 
     def __call__(self, done: int, total: int, doc: DocumentResult) -> None:
         self.rebuilt += doc.rebuilt
-        now = time.perf_counter()
-        if not self.tty and (now - self.last < self.every or done == total):
-            return  # a plain line now and then; the summary says the end
-        if self.tty and self.shown and now - self.last < self.redraw:
-            return
-        line = (f"[{done}/{total}] {done / max(now - self.start, 1e-9):.1f} doc/s, "
-                f"{self.rebuilt} rebuilt  {doc.source}")
-        if self.tty:
-            width = shutil.get_terminal_size((80, 20)).columns - 1
-            self._write("\r" + line[:width].ljust(width))
-            self.shown = True
-        else:
-            self._write(f"fxc build: {line}\n")
-        self.last = now
+        if self.line.due(last=done == total):
+            self.line.show(f"[{done}/{total}] {self.line.rate(done):.1f} doc/s, "
+                           f"{self.rebuilt} rebuilt  {doc.source}")
 
     def clear(self) -> None:
-        if self.shown:
-            width = shutil.get_terminal_size((80, 20)).columns - 1
-            self._write("\r" + " " * width + "\r")
-
-    def _write(self, text: str) -> None:
-        """A line of progress, unless its reader is gone (`2>&1 | head`): then none, and
-        the build goes on to its end (the broken pipe, raised in the parent between two
-        documents, stopped a build with workers unindexed, and in the build's own process
-        cost each document a second build)."""
-        if self.stream is None:
-            return
-        try:
-            self.stream.write(text)
-            self.stream.flush()
-        except (OSError, ValueError):  # a broken pipe, a closed stream
-            self.stream, self.shown = None, False
+        self.line.clear()
 
 
 def summary(result: BuildResult) -> str:
