@@ -14,10 +14,14 @@ import os
 import sys
 from dataclasses import replace
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from . import __version__, limits, real_paths
 from .diagnostics import has_errors, strict
 from .inputs import asset_root, find_inputs
+
+if TYPE_CHECKING:
+    from .preview import Rendered
 
 
 class _Parser(argparse.ArgumentParser):
@@ -161,7 +165,7 @@ class _PreviewProgress:
         self.documents, self.seen, self.source = documents, 0, None
         self.previews = self.drawn = self.reused = 0
 
-    def __call__(self, r) -> None:
+    def __call__(self, r: Rendered) -> None:
         if r.source != self.source:
             self.source, self.seen = r.source, self.seen + 1
         self.previews += 1
