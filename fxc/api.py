@@ -262,18 +262,26 @@ def render_preview(path: str | Path, output: str | Path, *, material: str | None
 def render_previews(inputs: Inputs, output: str | Path, *,
                     backends: Sequence[str] | str = ("gl", "osmesa", "gles2", "vulkan"),
                     size: int = 256, root: str | Path | None = None, reuse: bool = True,
-                    jobs: int | None = None) -> PreviewBatch:
+                    jobs: int | None = None, depfile: str | Path | None = None
+                    ) -> PreviewBatch:
     """`fxc preview --out-dir`: every material of `inputs` (files or folders) on each
     backend, a PNG each and `output`/index.json. An image the last batch into `output`
     drew from the same job by the same driver is left as it is (`fxc.preview_reuse`;
     `reuse=False`, `--rerender`: every image drawn); `jobs`: the most worker processes
-    each backend draws in at once (`-j`; default one per CPU). A `fxc.preview.Batch`:
+    each backend draws in at once (`-j`; default one per CPU); `depfile`: a depfile for
+    the batch written there (`--depfile`: `output`/index.json depends on every file the
+    documents read and the folders listed). A `fxc.preview.Batch`:
     `index` (the index's entries), `diagnostics`, `drawn`, `reused`. ValueError for a
     `size` that is no tile size or a folder without documents."""
     from .preview import preview_batch, size_problem
 
     if size_problem(size) is not None:
         raise ValueError(size_problem(size))
+    from .build.build_depfile import BuildDepfile
+
     given = _given(inputs)
-    return preview_batch(find_inputs(given, skip=output), asset_root(given, root),
-                         _given(backends), size, output, reuse=reuse, workers=_jobs(jobs))
+    walked: list[str] = []
+    paths = find_inputs(given, skip=output, walked=walked)
+    whole = None if depfile is None else BuildDepfile(Path(depfile), tuple(walked))
+    return preview_batch(paths, asset_root(given, root), _given(backends), size, output,
+                         reuse=reuse, workers=_jobs(jobs), depfile=whole)

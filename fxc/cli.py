@@ -180,7 +180,8 @@ class _PreviewProgress:
 def cmd_preview(args: argparse.Namespace) -> int:
     from .preview import preview_batch, preview_single, size_problem
 
-    inputs = _inputs(args.inputs, args.out_dir)
+    walked: list[str] = []  # the folders listed: what --depfile adds
+    inputs = _inputs(args.inputs, args.out_dir, walked)
     if (args.output is None) == (args.out_dir is None):
         return _usage_error("give either -o OUT.png (one document) or --out-dir DIR (batch)")
     if size_problem(args.size) is not None:
@@ -189,6 +190,12 @@ def cmd_preview(args: argparse.Namespace) -> int:
     if args.output is not None:
         if len(inputs) != 1 or (args.backend and len(args.backend) > 1):
             return _usage_error("-o renders one document on one backend; use --out-dir")
+        batch_only = [flag for flag, given in (("--depfile", args.depfile),
+                                               ("--rerender", args.rerender),
+                                               ("-j", args.jobs)) if given]
+        if batch_only:
+            return _usage_error(f"{', '.join(batch_only)}: with --out-dir only (-o draws "
+                                "its one image every time)")
         diags = preview_single(inputs[0], args.material, (args.backend or ["gl"])[0],
                                args.size, args.output, root=root)
         _report(diags, args.verbose)
@@ -197,11 +204,16 @@ def cmd_preview(args: argparse.Namespace) -> int:
         return 1 if has_errors(diags) else 0
     if args.material is not None:
         return _usage_error("--material goes with -o; --out-dir renders every material")
+    whole = None
+    if args.depfile is not None:
+        from .build.build_depfile import BuildDepfile
+
+        whole = BuildDepfile(Path(args.depfile), tuple(walked))
     progress = _PreviewProgress(len(inputs))
     try:
         batch = preview_batch(inputs, root, args.backend or list(BACKENDS), args.size,
                               args.out_dir, reuse=not args.rerender, workers=args.jobs,
-                              progress=progress)
+                              progress=progress, depfile=whole)
     finally:
         progress.line.clear()
     diags = batch.diagnostics
@@ -284,6 +296,10 @@ def build_parser() -> argparse.ArgumentParser:
                       help="with --out-dir: the most worker processes each backend draws "
                            "in at once (default: one per CPU, started as the frames need "
                            "them)")
+    prev.add_argument("--depfile", metavar="FILE",
+                      help="with --out-dir: also write a Make/Ninja depfile, DIR/index.json "
+                           "depending on every file the documents read (includes, images) "
+                           "and the folders listed")
     prev.add_argument("--rerender", action="store_true",
                       help="with --out-dir: draw every image again, even those the last "
                            "batch into DIR drew from the same shaders, values, images and "

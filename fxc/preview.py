@@ -31,6 +31,7 @@ from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass, replace
 from functools import partial
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 from PIL import Image, ImageDraw, ImageFont
@@ -45,6 +46,9 @@ from .pipeline import resolve_file, resolve_files
 from .preview_reuse import STATE, Reuse
 from .render.engine import RenderJob
 from .render.worker import BACKENDS, TARGET_OF, BackendPool, BackendProcess, environment
+
+if TYPE_CHECKING:
+    from .build.build_depfile import BuildDepfile
 
 DEFAULT_SIZE = 256
 #: The tile sizes a preview takes (`--size`, `render_preview(size=)`): below 8 a sphere is
@@ -496,7 +500,8 @@ def preview_batch(paths: Sequence[Path | str], root: Path | str,
                   backends: Sequence[str] = BACKENDS, size: int = DEFAULT_SIZE,
                   out_dir: Path | str = "preview", *, env: dict[str, str] | None = None,
                   reuse: bool = True, workers: int | None = None,
-                  progress: Callable[[Rendered], None] | None = None) -> Batch:
+                  progress: Callable[[Rendered], None] | None = None,
+                  depfile: BuildDepfile | None = None) -> Batch:
     """Preview every material of `paths` on every backend into `out_dir`.
 
     Writes `out_dir/<stable_name>.png` per (document, material, backend) that rendered
@@ -510,7 +515,10 @@ def preview_batch(paths: Sequence[Path | str], root: Path | str,
     every image is drawn); the index and the diagnostics are the same either way.
     `workers`: the most processes each backend draws in at once (default: one per CPU,
     started only as frames find the others busy); the images are the same for any.
-    `progress` is told each preview when its file is written (or stood).
+    `progress` is told each preview when its file is written (or stood). `depfile`: also
+    a Make/Ninja depfile there, `out_dir`/index.json depending on every file the
+    documents read (their includes and images too) and on the folders the inputs' walk
+    listed, as `fxc build --depfile` writes; the index is touched after it.
     """
     out = Path(out_dir)
     refused = _build_outdir(out) or _unwritable(out)
@@ -520,7 +528,8 @@ def preview_batch(paths: Sequence[Path | str], root: Path | str,
     diags: list[Diagnostic] = []
     wanted = known_backends(backends, [])  # rendered_items reports the unknown ones
     keeper = Reuse(out, {b: environment(b, env) for b in wanted}, enabled=reuse)
-    items = _items([Path(p) for p in paths], Path(root).resolve())
+    loader = Loader(Path(root).resolve())  # what it found is what `depfile` lists
+    items = _items([Path(p) for p in paths], loader)
     unwritten: list[Diagnostic] = []  # after the run's own, as when they were written last
     index: list[dict] = []
     drawn = 0
@@ -544,7 +553,24 @@ def preview_batch(paths: Sequence[Path | str], root: Path | str,
     if _write(out / "index.json", text.encode("utf-8"), diags):
         _remove_images(out, earlier - {e["image"] for e in index})
         _write(out / STATE, keeper.state(), diags)
+        if depfile is not None:
+            diags += _write_depfile(depfile, out / "index.json", loader)
     return Batch(index, diags, drawn, keeper.reused)
+
+
+def _write_depfile(asked: BuildDepfile, index: Path, loader: Loader) -> list[Diagnostic]:
+    """The batch's depfile (`preview_batch`), then the index touched: fxc leaves an index
+    whose bytes did not change alone, and an engine comparing mtimes would take it for
+    older than the image just edited and run the batch every time."""
+    from . import depfile
+
+    try:
+        depfile.write_checked(asked.path, depfile.as_run(index),
+                              [*depfile.existing(loader.found), *asked.folders])
+    except (depfile.DepfileError, OSError) as exc:
+        return [depfile.problem(str(asked.path), exc)]
+    depfile.touch(index)
+    return []
 
 
 def _earlier_images(out: Path) -> set[str]:
@@ -576,10 +602,9 @@ def _remove_images(out: Path, names: set[str]) -> None:
             pass
 
 
-def _items(paths: list[Path], root: Path) -> Iterator[tuple]:
+def _items(paths: list[Path], loader: Loader) -> Iterator[tuple]:
     """Each input resolved as the batch reaches it (`rendered_items`' chunks), as compile
     items."""
-    loader = Loader(root)
     for path in paths:
         d = resolve_file(loader, path)
         yield item_of(d)

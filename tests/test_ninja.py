@@ -8,6 +8,7 @@ changed must be a no-op. Under Make, a dependency deleted must not stop the buil
 
 from __future__ import annotations
 
+import json
 import os
 import re
 import shutil
@@ -16,6 +17,7 @@ import sys
 from pathlib import Path
 
 import pytest
+from PIL import Image, ImageOps
 
 from build_tree import ALL, IMAGE_USERS, INCLUDE_USERS, make_tree
 
@@ -280,3 +282,48 @@ def test_a_texture_named_with_a_percent_under_make_and_ninja(tmp_path: Path) -> 
     image.unlink()
     assert "FXC wood1.dae" in run_make(tmp_path)
     assert "FXC assets/wood1.dae" in ninja(tmp_path)
+
+
+def test_a_preview_batch_as_one_edge(tmp_path: Path) -> None:
+    """`fxc preview --out-dir out --depfile`: run again only when a file the documents
+    read changed (an include, an image) or a document came or went, then drawing only the
+    previews it changed (`fxc.preview_reuse`); a no-op otherwise."""
+    make_tree(tmp_path / "assets")
+    (tmp_path / "build.ninja").write_text(
+        "rule preview\n"
+        f"  command = {_fxc()} preview assets --out-dir out --depfile out/index.json.d "
+        "--backend gl --size 16\n"
+        "  depfile = out/index.json.d\n"
+        "  deps = gcc\n"
+        "  description = PREVIEW\n"
+        "build out/index.json: preview\n")
+
+    def drawn(output: str) -> tuple[int, int]:
+        """(drawn, unchanged) from the batch's summary line."""
+        found = re.search(r"\((\d+) previews: (\d+) drawn, (\d+) unchanged\)", output)
+        assert found, output
+        return int(found[2]), int(found[3])
+
+    def of(*docs: str, material: str | None = None) -> int:  # those previews, by the index
+        index = json.loads((tmp_path / "out" / "index.json").read_text())
+        return sum(e["source"] in {f"assets/{d}" for d in docs}
+                   and material in (None, e["material"]) for e in index)
+
+    first = drawn(ninja(tmp_path))
+    total = of(*ALL)
+    assert first == (total, 0) and total > len(ALL)  # the toons have more than one
+    assert "no work to do" in ninja(tmp_path)
+    image = tmp_path / "assets" / "textures" / "wood.png"
+    with Image.open(image) as im:
+        ImageOps.invert(im.convert("RGB")).save(image)  # other pixels for the woods
+    assert drawn(ninja(tmp_path)) == (of(*IMAGE_USERS), total - of(*IMAGE_USERS))
+    assert "no work to do" in ninja(tmp_path)
+    inc = tmp_path / "assets" / "shaders" / "common.glsl"  # toon_red's technique has it
+    inc.write_text(inc.read_text() + "\n// edited\n")  # (flat_default's has not)
+    toon_red = of(*INCLUDE_USERS, material="toon_red")
+    assert toon_red == len(INCLUDE_USERS) < of(*INCLUDE_USERS)
+    assert drawn(ninja(tmp_path)) == (toon_red, total - toon_red)
+    assert "no work to do" in ninja(tmp_path)
+    shutil.copy(tmp_path / "assets" / "plain.dae", tmp_path / "assets" / "plain2.dae")
+    assert drawn(ninja(tmp_path)) == (1, total)  # the folder's mtime: the new one drawn
+    assert "no work to do" in ninja(tmp_path)

@@ -262,6 +262,12 @@ def test_the_python_api_previews_a_folder_and_draws_again_only_what_changed(tmp_
     assert again.index[1]["image"] == first.index[1]["image"]
     with pytest.raises(ValueError):
         fxc.render_previews(doc.parent, out, backends="gl", size=3)
+    deps = out / "index.json.d"
+    fxc.render_previews(doc.parent, out, backends="gl", size=SIZE, root=doc.parent,
+                        depfile=deps)
+    listed = deps.read_text()
+    assert listed.startswith(f"{out}/index.json:") and "tex/stone.png" in listed
+    assert f" {doc.parent}\n" in listed or f" {doc.parent} " in listed  # the folder walked
 
 
 def test_a_batch_shows_its_progress(tmp_path, capsys, monkeypatch):
