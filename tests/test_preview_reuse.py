@@ -246,6 +246,13 @@ def test_rerender_on_the_command_line_draws_everything(tmp_path):
     assert run() == f"{out}/index.json (4 previews: 4 drawn, 0 unchanged)\n"
     assert run() == f"{out}/index.json (4 previews: 0 drawn, 4 unchanged)\n"
     assert run("--rerender") == f"{out}/index.json (4 previews: 4 drawn, 0 unchanged)\n"
+    for flag in (["--rerender"], ["-j", "2"], ["--depfile", "d"]):  # a batch's, not -o's
+        r = subprocess.run([sys.executable, "-m", "fxc", "preview", str(doc), "-o",
+                            str(tmp_path / "one.png"), *flag], capture_output=True,
+                           text=True, cwd=doc.parent, check=False,
+                           env={**os.environ, "PYTHONPATH": str(REPO)})
+        assert r.returncode == 2 and f"{flag[0]}: with --out-dir only" in r.stderr, r.stderr
+        assert not (tmp_path / "one.png").exists()
 
 
 def test_the_python_api_previews_a_folder_and_draws_again_only_what_changed(tmp_path):
