@@ -57,7 +57,7 @@ def _stamp(path: str) -> list:
     """[path, size, mtime_ns] as the file is now; a missing one has size -1."""
     try:
         st = os.stat(path)
-    except OSError:
+    except (OSError, ValueError):  # ValueError: a NUL in a path a damaged state names
         return [path, -1, 0]
     return [path, st.st_size, st.st_mtime_ns]
 
@@ -166,7 +166,17 @@ def _image_entry(e: object) -> bool:
     return isinstance(e, dict) and isinstance(e.get("key"), str) \
         and isinstance(e.get("backend"), str) \
         and isinstance(e.get("size"), int) and isinstance(e.get("mtime_ns"), int) \
-        and isinstance(e.get("diagnostics"), list)
+        and isinstance(e.get("diagnostics"), list) and all(map(_diagnostic, e["diagnostics"]))
+
+
+def _diagnostic(d: object) -> bool:
+    """A diagnostic as `Diagnostic.to_json` spells it: what a reused preview says again
+    (`fxc.diagnostics.replayed`). A folder restored from a cache others fill may hold
+    anything; an entry that is not one is not reused."""
+    return isinstance(d, dict) and all(isinstance(d.get(k), str)
+                                       for k in ("severity", "code", "message")) \
+        and isinstance(d.get("file"), (str, type(None))) \
+        and (d.get("line") is None or type(d.get("line")) is int)
 
 
 class Reuse:

@@ -223,6 +223,19 @@ def test_an_edited_png_or_a_damaged_state_is_not_trusted(tmp_path):
     assert (batch.drawn, batch.reused) == (1, 7)
     assert (out / name).read_bytes() == before[name][0]
 
+    state = json.loads((out / STATE).read_text())  # an entry whose diagnostics are not
+    for e in state["images"].values():  # diagnostics (a cache others fill): not reused
+        e["diagnostics"] = [1, {"severity": "error"}]
+    (out / STATE).write_text(json.dumps(state))
+    batch = _batch(doc, out)
+    assert batch.drawn == 8 and "Traceback" not in str(batch.diagnostics)
+
+    state = json.loads((out / STATE).read_text())  # a library os.stat refuses (a NUL):
+    state["drivers"]["gl"]["libraries"].append("/lib/x\0.so")  # another driver
+    (out / STATE).write_text(json.dumps(state))
+    batch = _batch(doc, out)
+    assert (batch.drawn, batch.reused) == (4, 4)
+
     for junk in ("{", '{"version": 1, "drivers": [], "images": 3}', '{"version": 99}'):
         (out / STATE).write_text(junk)
         batch = _batch(doc, out)
