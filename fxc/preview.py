@@ -43,7 +43,7 @@ from .glslang_warm import cpus
 from .manifest import material_passes
 from .model import PROGRAMMABLE_PROFILES, Diagnostic, ResolvedDocument, ResolvedMaterial
 from .pipeline import resolve_file, resolve_files
-from .preview_reuse import STATE, Reuse
+from .preview_reuse import STATE, Frame, Reuse
 from .render.engine import RenderJob
 from .render.worker import BACKENDS, TARGET_OF, BackendPool, BackendProcess, environment
 
@@ -351,15 +351,19 @@ class _Frames:
         jobs: dict[str, _Sent | None] = {}
         label = _label(mat)
         for b in pools:
-            passes = material_passes(self.manifest, mat, TARGET_OF[b])
-            if not passes:
+            target = TARGET_OF[b]
+            if not _has_passes(self.manifest, mat, target):
                 jobs[b] = None
                 continue
-            job = RenderJob(tuple(passes), TARGET_OF[b], self.build, str(self.root),
-                            self.size, self.size, source, label)
             name = self.names.take(source, mat.get("id"), mat.get("effect"), b)
-            earlier = None if self.reuse is None else \
-                self.reuse.earlier_image(name, job, b)
+            earlier = None if self.reuse is None else self.reuse.earlier_image(
+                name, Frame(self.manifest, mat, target, b, source, label, self.size,
+                            self.build, str(self.root)))
+            job = None
+            if earlier is None:  # to draw: its passes joined
+                job = RenderJob(tuple(material_passes(self.manifest, mat, target)), target,
+                                self.build, str(self.root), self.size, self.size, source,
+                                label)
             jobs[b] = _Sent(job, name, earlier)
         return jobs
 
@@ -390,7 +394,7 @@ class _Sent:
     diagnostics (JSON) of the earlier image that stands for it, else None and `worker`
     is drawing it."""
 
-    job: RenderJob
+    job: RenderJob | None  # None: an earlier image stands for it
     name: str
     earlier: list[dict] | None
     worker: BackendProcess | None = None
@@ -402,6 +406,13 @@ class _Sent:
     def to(self, worker: BackendProcess) -> _Sent:
         worker.submit(self.job)
         return replace(self, worker=worker)
+
+
+def _has_passes(manifest: dict, mat: dict, target: str) -> bool:
+    """Whether `material_passes` would give the material any pass on `target`, without
+    joining them."""
+    program = ((mat.get("targets") or {}).get(target) or {}).get("program")
+    return program is not None and bool(manifest["programs"][program]["passes"])
 
 
 def _label(mat: dict) -> str:

@@ -41,13 +41,13 @@ from pathlib import Path
 from . import digest, limits
 from .code_id import code_id
 from .json_text import canonical
-from .render.engine import RenderJob
+from .manifest import referenced
 
 #: Beside the images and index.json in the batch's folder.
 STATE = ".fxc-preview.json"
 STATE_VERSION = 1
 #: What the key of a job starts with: a new spelling of the key is a new version.
-KEY_VERSION = 1
+KEY_VERSION = 2
 #: Environment variables that change what a backend draws or which driver draws it.
 _ENV_PREFIXES = ("MESA_", "GALLIUM_", "GALLIVM_", "LP_", "LIBGL_", "VK_", "EGL_",
                  "__EGL_", "__GLX_", "PYOPENGL_", "LD_")
@@ -115,21 +115,41 @@ class _FileDigests:
         return self._known[key]
 
 
-def _files_of(job: RenderJob, files: _FileDigests) -> list:
-    """The digests of the shader files and images `job`'s passes name, in their order."""
+def _files_of(manifest: dict, material: dict, target: str, build_dir: str, root: str,
+              files: _FileDigests) -> list:
+    """The digests of the shader files of `material`'s program on `target` and of every
+    image the material names (any target's: a superset is only stricter), in order."""
     out: list = []
-    for p in job.passes:
-        for stage, entry in sorted((p.get("stages") or {}).items()):
+    entry = (material.get("targets") or {}).get(target) or {}
+    program = manifest["programs"].get(entry.get("program")) or {}
+    for p in program.get("passes") or ():
+        for stage, where in sorted((p.get("stages") or {}).items()):
             for kind in ("source", "spirv"):
-                rel = (entry or {}).get(kind)
+                rel = (where or {}).get(kind)
                 if isinstance(rel, str):
-                    out.append([stage, kind, files.shader(job.build_dir, rel)])
-        for s in p.get("samplers") or []:
-            image = s.get("image") or {}
-            path = image.get("path") if isinstance(image, dict) else None
-            if isinstance(path, str) and path:
-                out.append([s.get("name"), files.image(job.asset_root, path)])
+                    out.append([stage, kind, files.shader(build_dir, rel)])
+    for image_id in sorted(referenced(material)["images"]):
+        path = (manifest["images"].get(image_id) or {}).get("path")
+        if isinstance(path, str) and path:
+            out.append([image_id, files.image(root, path)])
     return out
+
+
+@dataclass(frozen=True)
+class Frame:
+    """One preview to draw, as the batch knows it before it joins the passes: its
+    material's manifest entry, the target and backend, the document and label its
+    diagnostics name, the tile size, and where the shader files and images are."""
+
+    manifest: dict
+    material: dict
+    target: str
+    backend: str
+    source: str
+    label: str
+    size: int
+    build_dir: str
+    root: str
 
 
 @dataclass
@@ -208,16 +228,26 @@ class Reuse:
                 driver_key(backend, self.envs[backend], d["libraries"]) == d["key"]
         return self._same[backend]
 
-    def job_key(self, job: RenderJob, backend: str) -> str:
-        parts = {"v": KEY_VERSION, "backend": backend, "target": job.target,
-                 "size": [job.width, job.height], "source": job.source, "label": job.label,
-                 "passes": list(job.passes), "files": _files_of(job, self._files)}
+    def key(self, frame: Frame) -> str:
+        """The key of what `frame` draws. Its material's manifest entry on the target
+        stands for the passes it joins: every table entry it names (program, states,
+        images, techniques) is named by a hash of its content, and the joining is fxc's
+        code (in the driver key). So the entry is hashed, not the joined passes: a third
+        of a batch that draws nothing was joining and hashing them."""
+        m = frame.material
+        mine = {**{k: v for k, v in m.items() if k != "targets"},
+                "target": (m.get("targets") or {}).get(frame.target)}
+        parts = {"v": KEY_VERSION, "backend": frame.backend, "target": frame.target,
+                 "size": frame.size, "source": frame.source, "label": frame.label,
+                 "material": mine,
+                 "files": _files_of(frame.manifest, m, frame.target, frame.build_dir,
+                                    frame.root, self._files)}
         return digest.of_bytes(canonical(parts).encode("utf-8"))
 
-    def earlier_image(self, name: str, job: RenderJob, backend: str) -> list[dict] | None:
+    def earlier_image(self, name: str, frame: Frame) -> list[dict] | None:
         """The render diagnostics (JSON) of `name`'s earlier image where it stands for
-        `job`'s, else None (render it). Either way `name` is noted for the state."""
-        key = self.job_key(job, backend)
+        `frame`, else None (draw it). Either way `name` is noted for the state."""
+        key, backend = self.key(frame), frame.backend
         self.images[name] = {"key": key, "backend": backend}
         e = self.earlier.images.get(name)
         if e is None or e["key"] != key or e["backend"] != backend \
