@@ -8,9 +8,10 @@ only on its job (`fxc.render.worker`: a recycled worker draws the same pixels), 
 image is reused when the key of its job matches the one it was rendered from and the PNG
 is still the file that batch wrote (its size and mtime). The key holds:
 
-- what the material is drawn with: its passes as the manifest joins them (programs,
-  values, states, samplers), the bytes of the shader files they name and of every image
-  they sample (a texture edited in place changes the key; a missing one is keyed as
+- what the material is drawn with: its manifest entry on the target (its values, and
+  its program, states, images and technique by the content hashes that name them: what
+  the passes are joined from), the bytes of its program's shader files and of every
+  image it names (a texture edited in place changes the key; a missing one is keyed as
   missing), the size, the target and the backend, and the document and label that its
   diagnostics name;
 - what draws it: fxc's code (`fxc.code_id`: the scene, the renderer), the limits the
@@ -232,8 +233,8 @@ class Reuse:
         """The key of what `frame` draws. Its material's manifest entry on the target
         stands for the passes it joins: every table entry it names (program, states,
         images, techniques) is named by a hash of its content, and the joining is fxc's
-        code (in the driver key). So the entry is hashed, not the joined passes: a third
-        of a batch that draws nothing was joining and hashing them."""
+        code (in the driver key). So the entry is hashed, not the joined passes: joining
+        and hashing them was more than half of a batch that draws nothing."""
         m = frame.material
         mine = {**{k: v for k, v in m.items() if k != "targets"},
                 "target": (m.get("targets") or {}).get(frame.target)}
