@@ -311,3 +311,33 @@ def test_a_batch_shows_its_progress(tmp_path, capsys, monkeypatch):
             [f"fxc preview: [1/1] {k} previews ({k if rerender else 0} drawn, "
              f"{0 if rerender else k} unchanged)" for k in range(1, 5)]
         assert all(line.endswith("  lib.dae") for line in lines), lines  # as the index names it
+
+
+def test_other_spirv_for_the_same_text_redraws_the_vulkan_previews(tmp_path, monkeypatch,
+                                                                    started):
+    """The SPIR-V is glslang's, and fxc's code id leaves its native module out: another
+    glslang may write other words for the same shader text. The key holds the shader
+    files' bytes, so the Vulkan previews are drawn again and the GL ones stand. Here the
+    module's generator word (its header's third: no meaning to a driver) stands for it."""
+    from dataclasses import replace
+
+    from fxc import glslang
+
+    doc = _assets(tmp_path / "assets")
+    out = tmp_path / "out"
+    _batch(doc, out)
+    compile_stage = glslang.compile_stage
+
+    def other_generator(text, stage, target):
+        res = compile_stage(text, stage, target)
+        if res.spirv is None:
+            return res
+        words = bytearray(res.spirv)
+        words[8:12] = (0x7E570000).to_bytes(4, "little")  # another generator
+        return replace(res, spirv=bytes(words))
+
+    monkeypatch.setattr(glslang, "compile_stage", other_generator)
+    started.clear()
+    batch = _batch(doc, out)
+    assert (batch.drawn, batch.reused) == (4, 4)
+    assert set(started) == {"vulkan"}  # the GL previews stood
