@@ -331,25 +331,29 @@ class _Frames:
     reuse: Reuse | None
 
     def rendered(self, pools: dict[str, BackendPool]) -> Iterator[Rendered]:
+        planned = [(i, index, doc["source"], mat, self._planned(doc["source"], mat, pools))
+                   for i, doc in enumerate(self.manifest["documents"])
+                   for index, mat in enumerate(doc["materials"])]
+        for b, pool in pools.items():  # as many workers as the frames to draw are worth
+            pool.expect(sum(jobs[b] is not None and jobs[b].drawn for *_, jobs in planned))
         sent: deque[tuple[int, int, str, dict, dict[str, _Sent | None]]] = deque()
-        for i, doc in enumerate(self.manifest["documents"]):
-            for index, mat in enumerate(doc["materials"]):
-                jobs = self._planned(doc["source"], mat, pools)
-                drawn = [b for b, job in jobs.items() if job is not None and job.drawn]
-                while sent and any(pools[b].free() is None for b in drawn):
-                    yield from self._taken(*sent.popleft())  # the oldest: a worker freed
-                for b in drawn:
-                    jobs[b] = jobs[b].to(pools[b].free())
-                sent.append((i, index, doc["source"], mat, jobs))
+        for i, index, source, mat, jobs in planned:
+            drawn = [b for b, job in jobs.items() if job is not None and job.drawn]
+            while sent and not all(pools[b].ready() for b in drawn):
+                yield from self._taken(*sent.popleft())  # the oldest: a worker freed
+            for b in drawn:
+                job = self._job(mat, b, source)
+                jobs[b] = replace(jobs[b], job=job, worker=pools[b].submit(job))
+            sent.append((i, index, source, mat, jobs))
         while sent:
             yield from self._taken(*sent.popleft())
 
     def _planned(self, source: str, mat: dict, pools: dict[str, BackendPool]
                  ) -> dict[str, _Sent | None]:
-        """Per backend: None (nothing to draw), else its job, name and, where an earlier
-        image stands for it, that render's diagnostics (then it is not drawn)."""
+        """Per backend: None (nothing to draw), else its name and, where an earlier image
+        stands for it, that render's diagnostics (then it is not drawn). No pass is
+        joined here: a chunk is planned whole before its frames are sent."""
         jobs: dict[str, _Sent | None] = {}
-        label = _label(mat)
         for b in pools:
             target = TARGET_OF[b]
             if not _has_passes(self.manifest, mat, target):
@@ -357,15 +361,17 @@ class _Frames:
                 continue
             name = self.names.take(source, mat.get("id"), mat.get("effect"), b)
             earlier = None if self.reuse is None else self.reuse.earlier_image(
-                name, Frame(self.manifest, mat, target, b, source, label, self.size,
+                name, Frame(self.manifest, mat, target, b, source, _label(mat), self.size,
                             self.build, str(self.root)))
-            job = None
-            if earlier is None:  # to draw: its passes joined
-                job = RenderJob(tuple(material_passes(self.manifest, mat, target)), target,
-                                self.build, str(self.root), self.size, self.size, source,
-                                label)
-            jobs[b] = _Sent(job, name, earlier)
+            jobs[b] = _Sent(name, earlier)
         return jobs
+
+    def _job(self, mat: dict, backend: str, source: str) -> RenderJob:
+        """What a worker is sent: the material's passes joined, for a frame to draw."""
+        target = TARGET_OF[backend]
+        return RenderJob(tuple(material_passes(self.manifest, mat, target)), target,
+                         self.build, str(self.root), self.size, self.size, source,
+                         _label(mat))
 
     def _taken(self, i: int, index: int, source: str, mat: dict,
                jobs: dict[str, _Sent | None]) -> Iterator[Rendered]:
@@ -390,22 +396,18 @@ class _Frames:
 
 @dataclass(frozen=True)
 class _Sent:
-    """A preview with something to draw: its job and file name; `earlier`: the render
-    diagnostics (JSON) of the earlier image that stands for it, else None and `worker`
-    is drawing it."""
+    """A preview with something to draw: its file name; `earlier`: the render diagnostics
+    (JSON) of the earlier image that stands for it, else None, and once sent, `worker`
+    is drawing `job`."""
 
-    job: RenderJob | None  # None: an earlier image stands for it
     name: str
     earlier: list[dict] | None
+    job: RenderJob | None = None
     worker: BackendProcess | None = None
 
     @property
     def drawn(self) -> bool:
         return self.earlier is None
-
-    def to(self, worker: BackendProcess) -> _Sent:
-        worker.submit(self.job)
-        return replace(self, worker=worker)
 
 
 def _has_passes(manifest: dict, mat: dict, target: str) -> bool:

@@ -114,9 +114,13 @@ def started(monkeypatch):
     return count
 
 
-def test_a_second_batch_draws_nothing_starts_no_worker_and_changes_no_file(tmp_path, started):
+def test_a_second_batch_draws_nothing_starts_no_worker_and_changes_no_file(tmp_path, started,
+                                                                             monkeypatch):
+    from fxc.render import worker
+
     doc = _assets(tmp_path / "assets")
     out = tmp_path / "out"
+    monkeypatch.setattr(worker, "FRAMES_PER_WORKER", 1)  # a worker a frame is worth it
     first = _batch(doc, out)
     assert (first.drawn, first.reused) == (8, 0)
     # a worker per CPU at most, each started when the frames found the others busy
@@ -341,3 +345,15 @@ def test_other_spirv_for_the_same_text_redraws_the_vulkan_previews(tmp_path, mon
     batch = _batch(doc, out)
     assert (batch.drawn, batch.reused) == (4, 4)
     assert set(started) == {"vulkan"}  # the GL previews stood
+
+
+def test_a_few_frames_are_drawn_by_one_worker_a_backend(tmp_path, started):
+    """A worker's start costs about half a second of the cores: a pool starts one for
+    each `FRAMES_PER_WORKER` frames it is to draw, so a batch that draws a few (an edit
+    among previews that stand) starts one a backend, whatever -j allows."""
+    from fxc.render import worker
+
+    doc = _assets(tmp_path / "assets")
+    assert worker.FRAMES_PER_WORKER >= 4
+    batch = _batch(doc, tmp_path / "out", workers=4)
+    assert batch.drawn == 8 and sorted(started) == ["gl", "vulkan"]

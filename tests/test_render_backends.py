@@ -273,6 +273,8 @@ def test_a_pool_of_workers_draws_the_frames_of_one_worker_in_the_same_order(monk
     are busy, up to `workers`; the frames come back in the batch's order, the same
     pixels and diagnostics as one worker draws. A worker that dies costs its own frame
     only (FXC211), and the next frame of that worker starts a fresh one."""
+    from fxc.render import worker as worker_module
+
     items = _example_items()
     backends = ["gl", "vulkan"]
     plain, plain_diags = render_items(items, ROOT, backends, 32, env=VALIDATION)
@@ -293,6 +295,7 @@ def test_a_pool_of_workers_draws_the_frames_of_one_worker_in_the_same_order(monk
 
     monkeypatch.setattr(BackendProcess, "_start", counted)
     monkeypatch.setattr(BackendProcess, "submit", submitted)
+    monkeypatch.setattr(worker_module, "FRAMES_PER_WORKER", 1)  # a worker a frame is worth
     pooled, diags = render_items(items, ROOT, backends, 32, env=VALIDATION, workers=3)
     frames = sum(r.image is not None for r in plain)
     assert frames >= 10 and killed == [doomed]

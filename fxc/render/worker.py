@@ -284,15 +284,24 @@ class BackendProcess:
         self.close()
 
 
+#: Frames a backend is to draw per worker its pool may have (`BackendPool.expect`). A
+#: worker's start and its first compiles cost about half a second of the cores, which a
+#: batch that draws frames here and there (an edited texture's materials among thousands
+#: that stood) paid for nothing: 368 of 8,000 previews on four backends (92 a backend)
+#: took 13.4 s with two workers a backend, 10.6-11.3 s with one.
+FRAMES_PER_WORKER = 100
+
+
 class BackendPool:
     """Up to `workers` processes of one backend, each started when a frame finds all the
-    others busy: a batch draws as many frames at once as its slowest backend needs and
-    the cores allow (lavapipe's frames cost several times llvmpipe's, so a batch of both
-    grows more Vulkan workers than GL ones), and a backend whose every frame stood
-    (`fxc.preview_reuse`) starts none. A frame depends on its job only, so the images are
-    the same for any number of workers; each worker holds one frame at a time, so its
-    memory check (`render_worker_bytes`) and a death are each one frame's matter, as with
-    one process."""
+    others busy, and no more than the frames to draw are worth (`expect`): a batch draws
+    as many frames at once as its slowest backend needs and the cores allow (lavapipe's
+    frames cost several times llvmpipe's, so a batch of both grows more Vulkan workers
+    than GL ones), and a backend whose every frame stood (`fxc.preview_reuse`) starts
+    none. A frame depends on its job only, so the images are the same for any number of
+    workers; each worker holds one frame at a time, so its memory check
+    (`render_worker_bytes`) and a death are each one frame's matter, as with one
+    process."""
 
     def __init__(self, backend: str, env: dict[str, str] | None = None, workers: int = 1
                  ) -> None:
@@ -300,18 +309,33 @@ class BackendPool:
         self._env = env
         self.workers = max(1, workers)
         self.procs: list[BackendProcess] = []
+        self._worth = self.workers  # the most workers the frames ahead are worth
 
-    def free(self) -> BackendProcess | None:
-        """A worker with no frame in hand (a new one where all are busy and there is room
-        for more), or None: take a frame first. A backend that cannot start is never busy:
+    def expect(self, frames: int) -> None:
+        """`frames` are to be drawn next (a chunk's): workers are started for them only
+        up to one per `FRAMES_PER_WORKER` (one at least); those running stay."""
+        self._worth = max(1, -(-frames // FRAMES_PER_WORKER))
+
+    def ready(self) -> bool:
+        """Whether a frame can be sent now (`submit`) without one being taken first."""
+        return self._idle() is not None or self._may_grow()
+
+    def submit(self, job: RenderJob) -> BackendProcess:
+        """Send `job` to an idle worker, or to a new one (`ready` said there is room); the
+        worker whose `result` gives its frame. A backend that cannot start is never busy:
         its one worker answers every job with FXC210, and no second one is tried."""
-        for proc in self.procs:
-            if not proc.busy:
-                return proc
-        if len(self.procs) < self.workers:
-            self.procs.append(BackendProcess(self.backend, self._env))
-            return self.procs[-1]
-        return None
+        proc = self._idle()
+        if proc is None:
+            proc = BackendProcess(self.backend, self._env)
+            self.procs.append(proc)
+        proc.submit(job)
+        return proc
+
+    def _idle(self) -> BackendProcess | None:
+        return next((p for p in self.procs if not p.busy), None)
+
+    def _may_grow(self) -> bool:
+        return len(self.procs) < min(self.workers, self._worth)
 
     @property
     def started(self) -> int:
