@@ -975,6 +975,7 @@ def test_progress_on_a_terminal_is_redrawn_ten_times_a_second_at_most() -> None:
     terminal 0.3 s of its 0.8 (piped: 0.52 s) and wrote 1.3 MB there. The first document
     is shown at once, then a redraw at most every `redraw` seconds."""
     from fxc.build import cli as build_cli
+    from fxc.progress import TTY_EVERY
 
     class Terminal(io.StringIO):
         def isatty(self) -> bool:
@@ -987,7 +988,7 @@ def test_progress_on_a_terminal_is_redrawn_ten_times_a_second_at_most() -> None:
         for k in range(1, 6):
             progress(k, 5, doc)
         assert [part.split()[0] for part in stream.getvalue().split("\r") if part] == drawn
-    assert build_cli._Progress(Terminal()).redraw == build_cli.TTY_EVERY > 0  # the default
+    assert build_cli._Progress(Terminal()).redraw == TTY_EVERY > 0  # the default
 
 
 def test_progress_elsewhere_is_a_plain_line_now_and_then(tree: Path, capsys,
@@ -995,12 +996,13 @@ def test_progress_elsewhere_is_a_plain_line_now_and_then(tree: Path, capsys,
     """Not on a terminal (a CI log): a plain line with the counts at most every
     PLAIN_EVERY seconds, none for the last document (the summary follows), none at all in a
     build shorter than that."""
+    from fxc import progress
     from fxc.build import cli as build_cli
 
     run_build()
     quiet = capsys.readouterr().err.splitlines()
     assert not any("doc/s" in line for line in quiet) and quiet[-1].startswith("fxc build:")
-    monkeypatch.setattr(build_cli, "PLAIN_EVERY", 0.0)  # a line at every document
+    monkeypatch.setattr(progress, "PLAIN_EVERY", 0.0)  # a line at every document
     assert main(["build", "assets", "-o", "out2", "--no-cache", "-j", "1"]) == 0
     lines = [line for line in capsys.readouterr().err.splitlines() if "doc/s" in line]
     n = len(ALL)
@@ -1023,11 +1025,11 @@ def test_a_progress_reader_that_goes_away_does_not_stop_the_build(tree: Path,
     With workers the broken pipe stopped the build where it was, nothing indexed (exit
     status 1, its message written to the reader that was gone); in the build's own
     process it cost each document a second build."""
-    from fxc.build import cli as build_cli
+    from fxc import progress
     from fxc.build import workers
 
     monkeypatch.setattr(workers, "MIN_DOCUMENTS", 1)  # -j 2: workers even for five
-    monkeypatch.setattr(build_cli, "PLAIN_EVERY", 0.0)  # a progress line at every document
+    monkeypatch.setattr(progress, "PLAIN_EVERY", 0.0)  # a progress line at every document
     read, write = os.pipe()
     os.close(read)  # the reader went away: every write is EPIPE (Python ignores SIGPIPE)
     broken = os.fdopen(write, "w")

@@ -304,8 +304,9 @@ def test_a_batch_shows_its_progress(tmp_path, capsys, monkeypatch):
     out = tmp_path / "out"
     args = ["preview", str(doc), "--root", str(doc.parent), "--out-dir", str(out),
             "--backend", "gl", "--size", str(SIZE)]
+    monkeypatch.setattr(progress, "PLAIN_EVERY", 3600.0)  # a batch shorter than that
     assert main(args) == 0
-    assert "fxc preview: [" not in capsys.readouterr().err  # a short batch: none
+    assert "fxc preview: [" not in capsys.readouterr().err  # says none
     monkeypatch.setattr(progress, "PLAIN_EVERY", 0.0)
     for rerender in (False, True):
         assert main(args + (["--rerender"] if rerender else [])) == 0

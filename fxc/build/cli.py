@@ -18,7 +18,7 @@ from pathlib import Path
 
 from .. import cache, glslang
 from ..diagnostics import printable
-from ..progress import PLAIN_EVERY, TTY_EVERY, ProgressLine
+from ..progress import ProgressLine
 from . import BuildResult, DocumentResult, build, outdir_lock, without_cycle_collector
 from .build_depfile import BuildDepfile
 
@@ -92,8 +92,7 @@ class _Progress:
 
     def __init__(self, stream=None, every: float | None = None,
                  redraw: float | None = None) -> None:
-        self.line = ProgressLine("fxc build", stream, PLAIN_EVERY if every is None else every,
-                                 TTY_EVERY if redraw is None else redraw)
+        self.line = ProgressLine("fxc build", stream, every, redraw)
         self.rebuilt = 0
 
     @property
