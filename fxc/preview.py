@@ -541,12 +541,13 @@ def preview_batch(paths: Sequence[Path | str], root: Path | str,
     diags: list[Diagnostic] = []
     wanted = known_backends(backends, [])  # rendered_items reports the unknown ones
     keeper = Reuse(out, {b: environment(b, env) for b in wanted}, enabled=reuse)
-    loader = Loader(Path(root).resolve())  # what it found is what `depfile` lists
+    where = Path(root).resolve()
+    loader = Loader(where)  # what it found is what `depfile` lists
     items = _items([Path(p) for p in paths], loader)
     unwritten: list[Diagnostic] = []  # after the run's own, as when they were written last
     index: list[dict] = []
     drawn = 0
-    for r in rendered_items(items, Path(root).resolve(), backends, size, diags, env=env,
+    for r in rendered_items(items, where, backends, size, diags, env=env,
                             reuse=keeper, workers=workers or cpus()):
         rel = None
         if r.reused:

@@ -999,6 +999,7 @@ def test_progress_elsewhere_is_a_plain_line_now_and_then(tree: Path, capsys,
     from fxc import progress
     from fxc.build import cli as build_cli
 
+    monkeypatch.setattr(progress, "PLAIN_EVERY", 3600.0)  # a build shorter than that
     run_build()
     quiet = capsys.readouterr().err.splitlines()
     assert not any("doc/s" in line for line in quiet) and quiet[-1].startswith("fxc build:")
